@@ -1,0 +1,93 @@
+"""Every config group composes, the YAML matches the schema's defaults, bad values fail in one line."""
+
+from dataclasses import asdict
+
+import pytest
+from omegaconf import OmegaConf
+
+from wormopt.config.compose import CONF_DIR, compose
+from wormopt.config.problem import Problem
+from wormopt.errors import ConfigError, PhysicsError
+from wormopt.model.params import Dynamics, Gait, SimSettings, WormModel
+
+GROUPS = sorted(p.name for p in CONF_DIR.iterdir() if p.is_dir())
+
+
+@pytest.mark.parametrize("group", GROUPS)
+def test_every_option_of_every_group_composes(group):
+    for option in sorted((CONF_DIR / group).glob("*.yaml")):
+        cfg = compose([f"{group}={option.stem}"])
+        Problem.from_cfg(cfg)
+
+
+def test_yaml_defaults_equal_schema_defaults():
+    cfg = compose([])
+    assert OmegaConf.to_container(cfg.dynamics) == asdict(Dynamics())
+    assert OmegaConf.to_container(cfg.gait) == asdict(Gait())
+    assert OmegaConf.to_container(cfg.sim) == asdict(SimSettings())
+    assert WormModel.from_cfg(cfg) == WormModel()
+
+
+def test_mask_presets_hold_the_study_segments():
+    assert [list(compose([f"mask={m}"]).mask.segments) for m in ("none", "center2", "center3", "center5")] == [
+        [], [6, 7], [5, 6, 7], [4, 5, 6, 7, 8]]
+    assert Problem.from_cfg(compose(["mask.segments=[2,9]"])).constraint.label == "mask=2,9"
+
+
+@pytest.mark.parametrize("override, words", [
+    (["dynamics.k=abc"], "dynamics.k=abc"),
+    (["dynamics.nope=1"], "nope"),
+    (["mask=center4"], "unknown mask 'center4': choose one of center2, center3, center5, none"),
+    (["budget=two"], "budget=two"),
+    (["sim.threads=1.5"], "sim.threads"),
+])
+def test_bad_overrides_are_one_line(override, words):
+    with pytest.raises(ConfigError) as err:
+        compose(override)
+    assert words in str(err.value) and "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("override, words", [
+    ("dynamics.m=0", "dynamics.m=0.0 is not physical: allowed finite and > 0"),
+    ("dynamics.L0=-1", "dynamics.L0"),
+    ("dynamics.mu=-0.1", "dynamics.mu"),
+    ("gait.a=1.0", "gait.a=1.0 is not physical: allowed 0 <= a < 1"),
+    ("gait.f=0", "gait.f"),
+    ("dynamics.n_segments=1", "dynamics.n_segments=1 is not physical: allowed an integer >= 2"),
+    ("dynamics.inactive=floppy", "dynamics.inactive='floppy'"),
+    ("sim.dt=3e-4", "sim.dt=0.0003 is unstable"),
+    ("sim.measure_cycles=0", "sim.measure_cycles"),
+])
+def test_non_physical_parameters_name_the_parameter_and_range(override, words):
+    with pytest.raises(PhysicsError) as err:
+        Problem.from_cfg(compose([override]))
+    assert words in str(err.value) and "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("overrides, words", [
+    (["budget=0"], "budget=0 is out of range: allowed 1..11"),
+    (["budget=12"], "budget=12 is out of range"),
+    (["mask.segments=[0,3]"], "mask.segments has [0]: segments are numbered 1..11"),
+    (["mask.segments=[12]"], "mask.segments has [12]"),
+    (["mask=center5", "budget=7"], "budget=7 is infeasible with mask.segments=[4, 5, 6, 7, 8]: only 6"),
+])
+def test_bad_constraints_are_one_line(overrides, words):
+    with pytest.raises(ConfigError) as err:
+        Problem.from_cfg(compose(overrides))
+    assert words in str(err.value)
+
+
+def test_critical_dt_is_about_2e_4_with_default_gains():
+    from wormopt.model.params import critical_dt
+
+    assert critical_dt(WormModel()) == pytest.approx(2.236e-4, rel=1e-3)
+    # the bound is real: just below it the run is fine, just above it the state blows up
+    import numpy as np
+
+    from wormopt.simulator.engine import Simulator
+
+    ok = WormModel().with_(sim={"dt": 2.2e-4, "warmup_cycles": 1, "measure_cycles": 1})
+    assert np.isfinite(Simulator(ok).steady_state(np.ones((1, 11), bool)).velocity).all()
+    ok.sim.dt = 2.3e-4  # bypass validation to show what it prevents
+    with pytest.raises(PhysicsError, match="collapsed|diverged"):
+        Simulator(ok).steady_state(np.ones((1, 11), bool))
