@@ -1,0 +1,80 @@
+"""Benchmark: the full N = 11 oracle (2048 configurations, 10 gait cycles each) with the defaults.
+
+Times, in one run on this machine:
+  * the batched kernel (``Simulator.steady_state`` on all 2048 configurations), warm, median of 5;
+  * a straightforward numba loop of the reference scheme (``kernels.reference_run``, MODEL.md's
+    formulas, one configuration at a time, one thread), on a random sample, as configurations/s;
+  * the whole warm command ``wormopt oracle`` (start-up, Hydra, the run directory, the CSV), median of 3.
+
+Usage: python bench/bench_oracle.py [--sample 96] [--repeat 5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from wormopt.model.configuration import enumerate_configs
+from wormopt.model.params import WormModel
+from wormopt.simulator.engine import Simulator
+
+
+def timed(fn, repeat: int) -> list[float]:
+    out = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        fn()
+        out.append(time.perf_counter() - start)
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sample", type=int, default=96, help="configurations for the reference loop")
+    parser.add_argument("--repeat", type=int, default=5)
+    args = parser.parse_args()
+
+    model = WormModel()
+    sim = Simulator(model)
+    configs = enumerate_configs(model.n)
+    n_steps = sim.measurement_marks()[2]
+    mass_steps = len(configs) * n_steps * (model.n + 1)
+    sim.steady_state(configs[:2])  # compile or load the cache
+    fast = timed(lambda: sim.steady_state(configs), args.repeat)
+    fast_med = statistics.median(fast)
+
+    sample = configs[np.random.default_rng(0).choice(len(configs), args.sample, replace=False)]
+    x0, v0 = sim.initial_state(1)
+    sim._reference(x0[0].copy(), v0[0].copy(), sample[0], 0, 10)  # compile
+
+    def reference_loop() -> None:
+        for active in sample:
+            sim._reference(x0[0].copy(), v0[0].copy(), active, 0, n_steps)
+
+    ref = timed(reference_loop, 1)[0]
+    ref_per_config = ref / len(sample)
+
+    with tempfile.TemporaryDirectory() as tmp:
+        cmd = [str(Path(sys.executable).with_name("wormopt")), "oracle", f"hydra.run.dir={tmp}/run"]
+        subprocess.run(cmd, check=True, capture_output=True)  # warm
+        command = timed(lambda: subprocess.run(cmd, check=True, capture_output=True), 3)
+
+    print(f"oracle N={model.n}: {len(configs)} configurations x {n_steps} steps x {model.n + 1} masses")
+    print(f"  batched kernel      median {fast_med:.3f} s of {args.repeat} (min {min(fast):.3f}, max {max(fast):.3f})"
+          f"  {len(configs) / fast_med:,.0f} configurations/s  {mass_steps / fast_med:.3g} mass-steps/s")
+    print(f"  reference loop      {ref_per_config * 1e3:.1f} ms/configuration over {len(sample)} "
+          f"({1 / ref_per_config:,.1f} configurations/s; full oracle would take {ref_per_config * len(configs):.0f} s)")
+    print(f"  speed-up            {ref_per_config * len(configs) / fast_med:.1f}x")
+    print(f"  wormopt oracle      median {statistics.median(command):.2f} s wall of 3 "
+          f"(min {min(command):.2f}, max {max(command):.2f}), warm numba cache")
+
+
+if __name__ == "__main__":
+    main()

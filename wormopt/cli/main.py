@@ -1,0 +1,98 @@
+"""The ``wormopt`` command line. Commands parse their arguments and delegate; heavy imports stay inside them."""
+
+from __future__ import annotations
+
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Iterator, List, Optional
+
+import typer
+
+from wormopt.cli.overrides_help import reference
+from wormopt.errors import WormoptError
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
+                  help="Reproducible design studies of actuator configurations for a segmented earthworm robot.")
+config_app = typer.Typer(no_args_is_help=True, help="Inspect the composed configuration.")
+mcap_app = typer.Typer(no_args_is_help=True, help="MCAP log utilities.")
+app.add_typer(config_app, name="config")
+app.add_typer(mcap_app, name="mcap")
+
+OVERRIDES = typer.Argument(None, metavar="[OVERRIDES]...", help="Hydra overrides KEY=VALUE, see below.",
+                           show_default=False)
+PASSTHROUGH = {"allow_extra_args": False, "ignore_unknown_options": True}
+
+
+@contextmanager
+def user_errors() -> Iterator[None]:
+    """Bad input: one line on stderr, exit code 2, no traceback."""
+    try:
+        yield
+    except WormoptError as exc:
+        typer.echo(f"wormopt: error: {exc}", err=True)
+        raise typer.Exit(2) from None
+
+
+@app.command(context_settings=PASSTHROUGH, epilog=reference([
+    "wormopt oracle                  # all 2^N configurations, best per budget",
+    "wormopt oracle budget=3         # the C(N,3) configurations with 3 actuators",
+    "wormopt oracle mask=center5 dynamics.inactive=passive"]))
+def oracle(overrides: Optional[List[str]] = OVERRIDES) -> None:
+    """Simulate every configuration the constraint allows; write oracle.csv and print the best per budget."""
+    with user_errors():
+        from wormopt.cli import render
+        from wormopt.runs import launcher, oracle_task
+
+        render.oracle(launcher.launch("oracle", oracle_task.run, overrides or [], check=_check_problem))
+
+
+@app.command(context_settings=PASSTHROUGH, epilog=reference([
+    "wormopt simulate config=XXXXXXXXXXX",
+    "wormopt simulate config=....XXXXX.. sim.trajectory_hz=200 hydra.run.dir=runs/mine"]))
+def simulate(overrides: Optional[List[str]] = OVERRIDES) -> None:
+    """Steady-state velocity of one configuration; its trajectory goes to trajectory.mcap (Foxglove)."""
+    with user_errors():
+        from wormopt.cli import render
+        from wormopt.runs import launcher, simulate_task
+
+        render.simulate(launcher.launch("simulate", simulate_task.run, overrides or [], check=simulate_task.check))
+
+
+@config_app.command("show", context_settings=PASSTHROUGH, epilog=reference(["wormopt config show mask=center3 budget=2"]))
+def config_show(overrides: Optional[List[str]] = OVERRIDES) -> None:
+    """Print the composed configuration as YAML."""
+    with user_errors():
+        from omegaconf import OmegaConf
+
+        from wormopt.config.compose import compose
+
+        cfg = compose(overrides or [])
+        _check_problem(cfg)
+        typer.echo(OmegaConf.to_yaml(cfg), nl=False)
+
+
+@mcap_app.command("recover")
+def mcap_recover(file: Path = typer.Argument(..., help="A truncated .mcap or a .mcap.part left by a killed run."),
+                 out: Optional[Path] = typer.Option(None, "--out", "-o", help="Where to write (default: beside it).")) -> None:
+    """Rewrite the complete records of a truncated MCAP file as a valid one."""
+    with user_errors():
+        from wormopt.runs.mcap_log import recover
+
+        if not file.is_file():
+            raise WormoptError(f"{file}: no such file")
+        try:
+            report = recover(file, out)
+        except ValueError as exc:
+            raise WormoptError(str(exc)) from None
+        typer.echo(f"recovered {report.messages} messages into {report.path}"
+                   + (" (input was truncated)" if report.truncated else ""))
+
+
+def _check_problem(cfg) -> None:
+    from wormopt.config.problem import Problem
+
+    Problem.from_cfg(cfg)
+
+
+def main() -> None:
+    app(prog_name="wormopt")
