@@ -6,6 +6,9 @@ defaults:
   - gait: one_wave
   - sim: default
   - mask: none
+  - env: study
+  - reward: study
+  - ppo: paper
   - _self_
 
 seed: 0

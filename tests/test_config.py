@@ -6,6 +6,7 @@ import pytest
 from omegaconf import OmegaConf
 
 from wormopt.config.compose import CONF_DIR, compose
+from wormopt.config.schema import EnvConf, PPOConf, RewardConf
 from wormopt.config.problem import Problem
 from wormopt.errors import ConfigError, PhysicsError
 from wormopt.model.params import Dynamics, Gait, SimSettings, WormModel
@@ -25,6 +26,9 @@ def test_yaml_defaults_equal_schema_defaults():
     assert OmegaConf.to_container(cfg.dynamics) == asdict(Dynamics())
     assert OmegaConf.to_container(cfg.gait) == asdict(Gait())
     assert OmegaConf.to_container(cfg.sim) == asdict(SimSettings())
+    assert OmegaConf.to_container(cfg.env) == asdict(EnvConf())
+    assert OmegaConf.to_container(cfg.reward) == asdict(RewardConf())
+    assert OmegaConf.to_container(cfg.ppo) == asdict(PPOConf())
     assert WormModel.from_cfg(cfg) == WormModel()
 
 

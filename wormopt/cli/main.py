@@ -58,6 +58,24 @@ def simulate(overrides: Optional[List[str]] = OVERRIDES) -> None:
         render.simulate(launcher.launch("simulate", simulate_task.run, overrides or [], check=simulate_task.check))
 
 
+@app.command(context_settings=PASSTHROUGH, epilog=reference([
+    "wormopt train                                  # full actuation (paper env)",
+    "wormopt train mask=center5                     # segments 4..8 unavailable",
+    "wormopt train budget=5 seed=2 ppo.total_timesteps=30000   # exactly 5 actuators (placement env)",
+    "wormopt train resume=runs/train/RUN            # continue an interrupted run exactly",
+    "Also: env.{kind,horizon,control_period_cycles,n_envs,vectorized}, reward.{alpha,beta},",
+    "ppo.{learning_rate,critic_learning_rate,gamma,gae_lambda,clip_range,n_steps,batch_size,n_epochs,",
+    "ent_coef,total_timesteps,...}; see conf/ppo/paper.yaml"]))
+def train(overrides: Optional[List[str]] = OVERRIDES) -> None:
+    """One MaskablePPO run under a constraint; reports the learned configuration and its optimality gap."""
+    with user_errors():
+        from wormopt.cli import render
+        from wormopt.runs import launcher, train_task
+
+        args = train_task.resume_overrides(overrides or [])
+        render.train(launcher.launch("train", train_task.run, args, check=train_task.check))
+
+
 @config_app.command("show", context_settings=PASSTHROUGH, epilog=reference(["wormopt config show mask=center3 budget=2"]))
 def config_show(overrides: Optional[List[str]] = OVERRIDES) -> None:
     """Print the composed configuration as YAML."""

@@ -24,3 +24,16 @@ def simulate(result: dict) -> None:
     console.print(f"{result['config']}  velocity {result['velocity_mps']:.4f} m/s  drift {result['drift']:.1e} m/s  "
                   f"({result['pattern']})")
     console.print(f"trajectory: {result['run_dir']}/{result['trajectory']} ({result['trajectory_messages']} messages)")
+
+
+def train(result: dict) -> None:
+    if result["status"] != "done":
+        console.print(f"{result['status']} at {result['timesteps']} timesteps; continue with: "
+                      f"wormopt train resume={result['run_dir']}")
+        return
+    mark = "reached" if result["reached_optimum"] else "MISSED"
+    gap = "n/a" if result["gap"] is None else f"{result['gap']:.2%}"
+    console.print(f"{result['constraint']}: learned {result['config']} {result['velocity_mps']:.4f} m/s; "
+                  f"oracle {result['oracle_config']} {result['oracle_velocity_mps']:.4f} m/s; "
+                  f"gap {gap} ({mark}) after {result['timesteps']} timesteps, {result['wall_s']:.1f} s")
+    console.print(f"run: {result['run_dir']}")

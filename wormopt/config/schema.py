@@ -19,6 +19,45 @@ class MaskConf:
 
 
 @dataclass
+class EnvConf:
+    """MODEL.md 5 and 6. kind: auto (placement when a budget is set, else paper), paper, placement."""
+
+    kind: str = "auto"
+    horizon: int = 20  # control periods per paper episode
+    control_period_cycles: float = 1.0  # gait periods per control period (paper)
+    n_envs: int = 32  # copies stepped together in one simulator call
+    vectorized: bool = True  # false: a DummyVecEnv of single envs (same transitions, slower)
+
+
+@dataclass
+class RewardConf:
+    alpha: float = 10.0  # weight of the velocity [s/m]
+    beta: float = 0.33  # weight of the number of active actuators (the study's sign)
+
+
+@dataclass
+class PPOConf:
+    """MaskablePPO settings; conf/ppo/paper.yaml documents each choice."""
+
+    learning_rate: float = 1e-3  # actor
+    critic_learning_rate: float = 1e-2
+    gamma: float = 0.98
+    gae_lambda: float = 0.95
+    clip_range: float = 0.2
+    n_steps: int = 20
+    batch_size: int = 128
+    n_epochs: int = 10
+    ent_coef: float = 0.01
+    vf_coef: float = 0.5
+    max_grad_norm: float = 0.5
+    shared_layers: List[int] = field(default_factory=lambda: [64])
+    actor_layers: List[int] = field(default_factory=lambda: [64])
+    critic_layers: List[int] = field(default_factory=lambda: [64])
+    total_timesteps: int = 20000
+    torch_threads: int = 1
+
+
+@dataclass
 class WormoptConf:
     dynamics: Dynamics = field(default_factory=Dynamics)
     gait: Gait = field(default_factory=Gait)
@@ -27,6 +66,10 @@ class WormoptConf:
     budget: Optional[int] = None  # exactly this many active actuators; null = any number
     seed: int = 0
     config: Optional[str] = None  # one configuration, head first, e.g. ....XXXXX.. (simulate)
+    env: EnvConf = field(default_factory=EnvConf)
+    reward: RewardConf = field(default_factory=RewardConf)
+    ppo: PPOConf = field(default_factory=PPOConf)
+    resume: Optional[str] = None  # train: a run directory to continue
 
 
 def register() -> None:

@@ -349,11 +349,11 @@ def scene_update(log_time_ns: int, x: list[float], length: list[float], active: 
     return {"deletions": [], "entities": [entity]}
 
 
-def write_trajectory(log: McapLog, traj: Trajectory, L0: float) -> int:
+def write_trajectory(log: McapLog, traj: Trajectory, L0: float, offset_ns: int = 0) -> int:
     """Register the four ``/worm/*`` topics and log every row of ``traj``; returns messages written.
 
-    Row r is logged at ``round(traj.time[r] * 1e9)`` ns. ``L0`` is the segment rest length [m]
-    that sizes the scene's cubes.
+    Row r is logged at ``offset_ns + round(traj.time[r] * 1e9)`` ns (``t`` in the messages stays the
+    simulated time). ``L0`` is the segment rest length [m] that sizes the scene's cubes.
     """
     for topic, (name, schema) in TOPICS.items():
         log.register(topic, name, schema)
@@ -361,7 +361,7 @@ def write_trajectory(log: McapLog, traj: Trajectory, L0: float) -> int:
     count = 0
     for r in range(traj.time.shape[0]):
         t = float(traj.time[r])
-        ns = round(t * 1e9)
+        ns = offset_ns + round(t * 1e9)
         x, v, length = traj.x[r].tolist(), traj.v[r].tolist(), traj.length[r].tolist()
         log.write("/worm/state", ns, {"t": t, "x": x, "v": v, "centroid_x": float(traj.x[r].mean()),
                                       "centroid_v": float(traj.v[r].mean())})

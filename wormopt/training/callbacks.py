@@ -1,0 +1,112 @@
+"""Training callbacks: resume points, MCAP metrics, and the progress display.
+
+Training-topic log times are ``timesteps x 1 ms`` (:data:`NS_PER_TIMESTEP`), so Foxglove plots
+against timesteps, and a resumed run continues the same clock.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+from stable_baselines3.common.callbacks import BaseCallback
+
+from wormopt.runs.mcap_log import McapLog
+from wormopt.training import checkpoint
+
+NS_PER_TIMESTEP = 1_000_000
+
+UPDATE_SCHEMA = {"type": "object", "title": "wormopt.Update",
+                 "properties": {"timesteps": {"type": "integer"}, "update": {"type": "integer"},
+                                "metrics": {"type": "object", "additionalProperties": {"type": "number"}}},
+                 "required": ["timesteps", "metrics"]}
+EPISODE_SCHEMA = {"type": "object", "title": "wormopt.Episode",
+                  "properties": {"timesteps": {"type": "integer"}, "return": {"type": "number"},
+                                 "length": {"type": "integer"}, "configuration": {"type": "string"},
+                                 "velocity_mps": {"type": ["number", "null"]}},
+                  "required": ["timesteps", "return", "length", "configuration"]}
+TOPICS = {"/train/update": ("wormopt.Update", UPDATE_SCHEMA), "/train/episode": ("wormopt.Episode", EPISODE_SCHEMA)}
+
+
+class ResumePoint(BaseCallback):
+    """Saves ``checkpoint.pt`` before every rollout; the run can be resumed from the last one."""
+
+    def __init__(self, run_dir: Path) -> None:
+        super().__init__()
+        self.run_dir = run_dir
+
+    def _on_rollout_start(self) -> None:
+        checkpoint.save(self.run_dir, checkpoint.capture(self.model))
+
+    def _on_step(self) -> bool:
+        return True
+
+
+class McapMetrics(BaseCallback):
+    """Writes ``/train/update`` (SB3's train/* metrics of each update) and ``/train/episode``
+    (return, length and configuration of every finished episode); tracks the best episode."""
+
+    def __init__(self, log: McapLog) -> None:
+        super().__init__()
+        self.log = log
+        self.best: tuple[float, str] | None = None
+        for topic, (name, schema) in TOPICS.items():
+            log.register(topic, name, schema)
+
+    def _write_update(self) -> None:
+        # explained_variance is NaN when every return is equal (one actuator: nothing moves); drop such values
+        metrics = {k: float(v) for k, v in self.model.logger.name_to_value.items()
+                   if k.startswith("train/") and math.isfinite(v)}
+        if metrics:
+            self.log.write("/train/update", self.num_timesteps * NS_PER_TIMESTEP,
+                           {"timesteps": self.num_timesteps, "update": self.model._n_updates, "metrics": metrics})
+
+    def _on_rollout_start(self) -> None:
+        self._write_update()
+
+    def _on_training_end(self) -> None:
+        self._write_update()
+
+    def _on_step(self) -> bool:
+        for info in self.locals["infos"]:
+            episode = info.get("episode")
+            if episode is None:
+                continue
+            ret, config = float(episode["r"]), info["configuration"]
+            self.log.write("/train/episode", self.num_timesteps * NS_PER_TIMESTEP, {
+                "timesteps": self.num_timesteps, "return": ret, "length": int(episode["l"]),
+                "configuration": config, "velocity_mps": info.get("velocity")})
+            if self.best is None or ret > self.best[0]:
+                self.best = (ret, config)
+        return True
+
+
+class Progress(BaseCallback):
+    """A rich progress bar with the best episode so far (its return and configuration)."""
+
+    def __init__(self, metrics: McapMetrics, total: int, label: str) -> None:
+        super().__init__()
+        self.metrics, self.total, self.label = metrics, total, label
+        self.bar: Any = None
+
+    def _on_training_start(self) -> None:
+        from rich.console import Console
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress as Bar, TextColumn, TimeElapsedColumn
+
+        self.bar = Bar(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                       console=Console(stderr=True), transient=False)
+        self.bar.start()
+        self.task = self.bar.add_task(self._describe(), total=self.total, completed=self.num_timesteps)
+
+    def _describe(self) -> str:
+        best = self.metrics.best
+        return f"{self.label}  best " + ("-" if best is None else f"{best[1]} return {best[0]:.3f}")
+
+    def _on_step(self) -> bool:
+        self.bar.update(self.task, completed=self.num_timesteps, description=self._describe())
+        return True
+
+    def _on_training_end(self) -> None:
+        if self.bar is not None:
+            self.bar.stop()
