@@ -114,3 +114,7 @@ def _check_problem(cfg) -> None:
 
 def main() -> None:
     app(prog_name="wormopt")
+
+
+if __name__ == "__main__":
+    main()

@@ -49,10 +49,9 @@ class BatchedVecEnv(VecEnv):
         truncated = (self.episode_length >= self.time_limit) & ~result.terminated
         done = result.terminated | truncated
         obs = self.core.observe()
-        infos = [step_info(result, b) for b in range(self.num_envs)]
+        infos = [{**step_info(result, b), "TimeLimit.truncated": bool(truncated[b])} for b in range(self.num_envs)]
         for b in np.flatnonzero(done):
             infos[b]["terminal_observation"] = obs[b]
-            infos[b]["TimeLimit.truncated"] = bool(truncated[b])
             infos[b]["episode"] = {"r": round(float(self.episode_return[b]), 6), "l": int(self.episode_length[b]),
                                    "t": round(time.time() - self.t_start, 6)}
         if done.any():

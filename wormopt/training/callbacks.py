@@ -73,13 +73,16 @@ class McapMetrics(BaseCallback):
             episode = info.get("episode")
             if episode is None:
                 continue
-            ret, config = float(episode["r"]), info["configuration"]
-            self.log.write("/train/episode", self.num_timesteps * NS_PER_TIMESTEP, {
-                "timesteps": self.num_timesteps, "return": ret, "length": int(episode["l"]),
-                "configuration": config, "velocity_mps": info.get("velocity")})
-            if self.best is None or ret > self.best[0]:
-                self.best = (ret, config)
+            self.episode(self.num_timesteps * NS_PER_TIMESTEP, {
+                "timesteps": self.num_timesteps, "return": float(episode["r"]), "length": int(episode["l"]),
+                "configuration": info["configuration"], "velocity_mps": info.get("velocity")})
         return True
+
+    def episode(self, log_time_ns: int, message: dict) -> None:
+        """Log one finished episode (also used to carry earlier ones over on resume)."""
+        self.log.write("/train/episode", log_time_ns, message)
+        if self.best is None or message["return"] > self.best[0]:
+            self.best = (message["return"], message["configuration"])
 
 
 class Progress(BaseCallback):

@@ -55,11 +55,15 @@ def _single_core(cfg: Any, problem: Problem) -> PaperCore | PlacementCore:
     return PlacementCore(problem.model, problem.constraint, reward, 1)
 
 
-def _carry_over(old: Path, log: McapLog, up_to: int) -> None:
+def _carry_over(old: Path, metrics: McapMetrics, up_to: int) -> None:
     """On resume, copy the earlier training messages up to the resume point into the new log."""
     for topic, ns, message in read_messages(old):
-        if topic in TOPICS and ns <= up_to * NS_PER_TIMESTEP:
-            log.write(topic, ns, message)
+        if topic not in TOPICS or ns > up_to * NS_PER_TIMESTEP:
+            continue
+        if topic == "/train/episode":
+            metrics.episode(ns, message)
+        else:
+            metrics.log.write(topic, ns, message)
 
 
 def evaluate(cfg: Any, problem: Problem, algorithm: Any) -> dict:
@@ -102,7 +106,7 @@ def train(cfg: Any, run_dir: Path, callbacks: Sequence[BaseCallback] = (), progr
     with McapLog(run_dir / "training.mcap.new" if resumed else old_log, **mcap_header(cfg)) as log:
         metrics = McapMetrics(log)
         if resumed and old_log.exists():
-            _carry_over(old_log, log, algorithm.num_timesteps)
+            _carry_over(old_log, metrics, algorithm.num_timesteps)
         bar = Progress(metrics, total, problem.constraint.label)
         chain = [ResumePoint(run_dir), metrics, *([bar] if progress else []), *callbacks]
         try:

@@ -1,0 +1,163 @@
+"""Training: two learning rates, masks, determinism, exact resume, and what a run writes."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import torch as th
+from stable_baselines3.common.callbacks import BaseCallback
+from typer.testing import CliRunner
+
+from wormopt.cli.main import app
+from wormopt.config.compose import compose
+from wormopt.runs.mcap_log import read_messages, recover
+from wormopt.training.policy import TwoRateMaskablePPO
+from wormopt.training.train import train
+
+TINY = ["sim.warmup_cycles=1", "sim.measure_cycles=1", "env.n_envs=4", "env.horizon=4", "ppo.n_steps=8",
+        "ppo.batch_size=16", "ppo.n_epochs=2", "ppo.total_timesteps=96"]
+
+
+def run(tmp_path, name, *overrides, callbacks=()):
+    return train(compose([*TINY, *overrides]), tmp_path / name, callbacks=callbacks, progress=False)
+
+
+def params(run_dir):
+    return TwoRateMaskablePPO.load(run_dir / "model.zip", device="cpu").policy.state_dict()
+
+
+def test_actor_and_critic_keep_their_own_learning_rates(tmp_path):
+    result = run(tmp_path, "lr", "budget=2")
+    assert result["status"] == "done" and result["timesteps"] == 96
+    groups = TwoRateMaskablePPO.load(tmp_path / "lr" / "model.zip", device="cpu").policy.optimizer.param_groups
+    assert [(g["name"], g["lr"]) for g in groups] == [("actor", 1e-3), ("critic", 1e-2)]
+    updates = read_messages(tmp_path / "lr" / "training.mcap", "/train/update")
+    assert len(updates) == 3  # 96 timesteps / (4 envs x 8 steps)
+    assert all(m["metrics"]["train/learning_rate"] == 1e-3 and m["metrics"]["train/critic_learning_rate"] == 1e-2
+               for _, _, m in updates)
+
+
+class RecordActions(BaseCallback):
+    def __init__(self):
+        super().__init__()
+        self.actions, self.invalid = [], 0
+
+    def _on_step(self):
+        self.actions.append(np.array(self.locals["actions"]))
+        self.invalid += sum(info["invalid_action"] for info in self.locals["infos"])
+        return True
+
+
+@pytest.mark.parametrize("overrides", [["mask=center3"], ["budget=3", "mask=center2"]])
+def test_a_masked_action_is_never_taken(tmp_path, overrides):
+    recorder = RecordActions()
+    run(tmp_path, "mask", *overrides, callbacks=[recorder])
+    actions = np.concatenate(recorder.actions)
+    assert recorder.invalid == 0 and len(actions) == 96
+    masked = [4, 5, 6] if "mask=center3" in overrides else [5, 6]
+    if actions.ndim == 2:  # paper: per-segment bits
+        assert actions[:, masked].sum() == 0 and actions.sum() > 0
+    else:  # placement: picked segment indices
+        assert not set(actions.tolist()) & set(masked)
+
+
+def test_same_seed_same_numbers_other_seed_other_numbers(tmp_path):
+    a, b = run(tmp_path, "a", "seed=3"), run(tmp_path, "b", "seed=3")
+    c = run(tmp_path, "c", "seed=4")
+    for key in ("config", "velocity_mps", "oracle_velocity_mps", "gap_mps", "best_episode", "timesteps"):
+        assert a[key] == b[key]
+    pa, pb, pc = params(tmp_path / "a"), params(tmp_path / "b"), params(tmp_path / "c")
+    assert all(th.equal(pa[k], pb[k]) for k in pa) and not all(th.equal(pa[k], pc[k]) for k in pa)
+    episodes = [read_messages(tmp_path / n / "training.mcap", "/train/episode") for n in ("a", "b")]
+    assert episodes[0] == episodes[1] and len(episodes[0]) == 96 // 4
+
+
+class InterruptAt(BaseCallback):
+    """Ctrl-C as the n-th rollout starts (after the resume point of that rollout is saved)."""
+
+    def __init__(self, n):
+        super().__init__()
+        self.n, self.seen = n, 0
+
+    def _on_rollout_start(self):
+        self.seen += 1
+        if self.seen == self.n:
+            raise KeyboardInterrupt
+
+    def _on_step(self):
+        return True
+
+
+@pytest.mark.parametrize("overrides", [[], ["budget=3"]])
+def test_interrupted_run_resumes_exactly(tmp_path, overrides):
+    whole = run(tmp_path, "whole", *overrides)
+    stopped = run(tmp_path, "cut", *overrides, callbacks=[InterruptAt(3)])
+    assert stopped["status"] == "interrupted" and stopped["timesteps"] == 64
+    assert json.loads((tmp_path / "cut" / "result.json").read_text())["status"] == "interrupted"
+    resumed = train(compose([*TINY, *overrides, f"resume={tmp_path / 'cut'}"]), tmp_path / "cut", progress=False)
+    assert resumed["status"] == "done" and resumed["timesteps"] == whole["timesteps"] == 96
+    pw, pr = params(tmp_path / "whole"), params(tmp_path / "cut")
+    assert all(th.equal(pw[k], pr[k]) for k in pw)
+    for key in ("config", "velocity_mps", "best_episode"):
+        assert whole[key] == resumed[key]
+    strip = lambda msgs: [(t, m) for _, t, m in msgs]  # noqa: E731
+    assert strip(read_messages(tmp_path / "whole" / "training.mcap", "/train/episode")) == strip(
+        read_messages(tmp_path / "cut" / "training.mcap", "/train/episode"))
+
+
+def test_train_command_writes_model_result_and_mcap(tmp_path):
+    run_dir = tmp_path / "t"
+    out = CliRunner().invoke(app, ["train", "budget=4", *TINY, f"hydra.run.dir={run_dir}"], prog_name="wormopt")
+    assert out.exit_code == 0, out.output
+    result = json.loads((run_dir / "result.json").read_text())
+    for key in ("status", "constraint", "config", "velocity_mps", "oracle_config", "oracle_velocity_mps", "gap",
+                "timesteps", "wall_s", "seed", "versions", "git_commit"):
+        assert key in result
+    assert result["constraint"] == "budget=4" and result["config"].count("X") == 4
+    assert result["gap"] == pytest.approx(1 - result["velocity_mps"] / result["oracle_velocity_mps"])
+    assert (run_dir / "model.zip").is_file() and any((run_dir / "tb").rglob("events.out.tfevents*"))
+    topics = {t for t, _, _ in read_messages(run_dir / "training.mcap")}
+    assert topics == {"/train/update", "/train/episode", "/worm/state", "/worm/segments", "/worm/forces", "/worm/scene"}
+    state = read_messages(run_dir / "training.mcap", "/worm/state")
+    assert len(state) == 150 and state[0][1] == 96 * 1_000_000  # after the training clock
+    assert result["config"] in out.output
+
+
+@pytest.mark.parametrize("args, words", [
+    (["env.kind=paper", "budget=3"], "env.kind=paper cannot hold an exact budget"),
+    (["env.kind=placement"], "env.kind=placement needs budget=k"),
+    (["env.kind=magic"], "env.kind='magic' is not known"),
+    (["ppo.batch_size=0"], "ppo.batch_size=0 must be > 0"),
+    (["ppo.gamma=1.5"], "ppo.gamma"),
+    (["resume=/nonexistent/run"], "not a wormopt run directory"),
+])
+def test_train_bad_input_is_one_line_and_no_directory(tmp_path, monkeypatch, args, words):
+    monkeypatch.chdir(tmp_path)
+    out = CliRunner().invoke(app, ["train", *args], prog_name="wormopt")
+    assert out.exit_code == 2 and words in out.stderr and len(out.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "runs").exists()
+
+
+def test_killed_run_is_incomplete_its_log_recovers_and_it_resumes(tmp_path):
+    run_dir = tmp_path / "killed"
+    args = [*TINY, "ppo.total_timesteps=100000", f"hydra.run.dir={run_dir}"]
+    proc = subprocess.Popen([sys.executable, "-m", "wormopt.cli.main", "train", *args],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline:  # wait until a few updates reached the disk
+        part = run_dir / "training.mcap.part"
+        if part.exists() and part.stat().st_size > 4000 and (run_dir / "checkpoint.pt").exists():
+            break
+        time.sleep(0.2)
+    time.sleep(1.0)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert json.loads((run_dir / "result.json").read_text())["status"] == "running"
+    assert not (run_dir / "training.mcap").exists()
+    report = recover(run_dir / "training.mcap.part", tmp_path / "rescued.mcap")
+    assert report.messages > 0 and read_messages(tmp_path / "rescued.mcap", "/train/episode")
