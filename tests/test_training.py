@@ -105,9 +105,10 @@ def test_interrupted_run_resumes_exactly(tmp_path, overrides):
     assert all(th.equal(pw[k], pr[k]) for k in pw)
     for key in ("config", "velocity_mps", "best_episode"):
         assert whole[key] == resumed[key]
-    strip = lambda msgs: [(t, m) for _, t, m in msgs]  # noqa: E731
-    assert strip(read_messages(tmp_path / "whole" / "training.mcap", "/train/episode")) == strip(
-        read_messages(tmp_path / "cut" / "training.mcap", "/train/episode"))
+    assert whole["timesteps_to_optimum"] == resumed["timesteps_to_optimum"]
+    for topic in ("/train/episode", "/train/eval"):
+        assert read_messages(tmp_path / "whole" / "training.mcap", topic) == read_messages(
+            tmp_path / "cut" / "training.mcap", topic)
 
 
 def test_train_command_writes_model_result_and_mcap(tmp_path):
@@ -122,7 +123,13 @@ def test_train_command_writes_model_result_and_mcap(tmp_path):
     assert result["gap"] == pytest.approx(1 - result["velocity_mps"] / result["oracle_velocity_mps"])
     assert (run_dir / "model.zip").is_file() and any((run_dir / "tb").rglob("events.out.tfevents*"))
     topics = {t for t, _, _ in read_messages(run_dir / "training.mcap")}
-    assert topics == {"/train/update", "/train/episode", "/worm/state", "/worm/segments", "/worm/forces", "/worm/scene"}
+    assert topics == {"/train/update", "/train/episode", "/train/eval", "/worm/state", "/worm/segments", "/worm/forces",
+                      "/worm/scene"}
+    evals = read_messages(run_dir / "training.mcap", "/train/eval")
+    assert [m["timesteps"] for _, _, m in evals] == [32, 64, 96]
+    assert evals[-1][2]["configuration"] == result["config"] and evals[-1][2]["velocity_mps"] == result["velocity_mps"]
+    reached = [m["timesteps"] for _, _, m in evals if m["reached_optimum"]]
+    assert result["timesteps_to_optimum"] == (reached[0] if reached else None)
     state = read_messages(run_dir / "training.mcap", "/worm/state")
     assert len(state) == 150 and state[0][1] == 96 * 1_000_000  # after the training clock
     assert result["config"] in out.output

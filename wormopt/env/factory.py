@@ -46,21 +46,31 @@ def time_limit(cfg: Any, problem: Problem) -> int:
     return cfg.env.horizon if env_kind(cfg) == "paper" else problem.model.n
 
 
+def _reward(cfg: Any) -> Reward:
+    return Reward(cfg.reward.alpha, cfg.reward.beta)
+
+
+def _raw_env(cfg: Any, problem: Problem, cache: VelocityCache | None) -> gym.Env:
+    if env_kind(cfg) == "paper":
+        return EarthwormEnv(problem.model, problem.constraint, _reward(cfg), cfg.env.control_period_cycles)
+    return PlacementEnv(problem.model, problem.constraint, _reward(cfg), cache)
+
+
+def make_single_env(cfg: Any, problem: Problem, cache: VelocityCache | None = None) -> gym.Env:
+    """One env with its time limit and SB3's Monitor, as ``gym.make`` of the registered id would give."""
+    return Monitor(gym.wrappers.TimeLimit(_raw_env(cfg, problem, cache), time_limit(cfg, problem)))
+
+
 def make_vec_env(cfg: Any, problem: Problem) -> VecEnv:
     """``env.n_envs`` copies: one :class:`BatchedVecEnv` (one simulator call per step), or with
     ``env.vectorized=false`` a DummyVecEnv of single envs with the same transitions."""
-    kind, n = env_kind(cfg), cfg.env.n_envs
-    reward = Reward(cfg.reward.alpha, cfg.reward.beta)
-    model, constraint = problem.model, problem.constraint
-    limit = time_limit(cfg, problem)
-    if kind == "paper":
-        single = lambda: EarthwormEnv(model, constraint, reward, cfg.env.control_period_cycles)  # noqa: E731
-        core = lambda: PaperCore(model, constraint, reward, n, cfg.env.control_period_cycles)  # noqa: E731
-    else:
-        cache = VelocityCache(Simulator(model, constraint.mask_vector()))
-        single = lambda: PlacementEnv(model, constraint, reward, cache)  # noqa: E731
-        core = lambda: PlacementCore(model, constraint, reward, n, cache)  # noqa: E731
+    n, model, constraint = cfg.env.n_envs, problem.model, problem.constraint
+    cache = None if env_kind(cfg) == "paper" else VelocityCache(Simulator(model, constraint.mask_vector()))
     if not cfg.env.vectorized:
-        return DummyVecEnv([lambda: Monitor(gym.wrappers.TimeLimit(single(), limit))] * n)
-    probe = single()
-    return BatchedVecEnv(core(), probe.observation_space, probe.action_space, limit)
+        return DummyVecEnv([lambda: make_single_env(cfg, problem, cache)] * n)
+    if env_kind(cfg) == "paper":
+        core: PaperCore | PlacementCore = PaperCore(model, constraint, _reward(cfg), n, cfg.env.control_period_cycles)
+    else:
+        core = PlacementCore(model, constraint, _reward(cfg), n, cache)
+    probe = _raw_env(cfg, problem, cache)
+    return BatchedVecEnv(core, probe.observation_space, probe.action_space, time_limit(cfg, problem))

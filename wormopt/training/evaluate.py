@@ -1,31 +1,81 @@
-"""The learned configuration: the deterministic masked policy's choice (MODEL.md 7)."""
+"""The learned configuration (MODEL.md 7) by sb3-contrib's masked evaluation, and a callback that
+watches when training first reaches the oracle's optimum."""
 
 from __future__ import annotations
 
 from collections import Counter
 from typing import Any
 
-import numpy as np
+import gymnasium as gym
+from sb3_contrib.common.maskable.evaluation import evaluate_policy
+from stable_baselines3.common.callbacks import BaseCallback
 
-from wormopt.env.paper import PaperCore
-from wormopt.env.placement import PlacementCore
-from wormopt.model import configuration
+NEAR_ZERO_MPS = 0.0005  # where the optimum is near zero, "reached" means within this of it
 
 
-def learned_configuration(model: Any, core: PaperCore | PlacementCore, horizon: int) -> str:
-    """Roll the deterministic policy once on a fresh single copy (``core.n == 1``).
+def learned_configuration(model: Any, env: gym.Env) -> tuple[str, float]:
+    """The deterministic masked policy's configuration and episode return on one episode of ``env``.
 
-    placement: the k segments it picks. paper: the configuration it applies most often over an
-    episode of ``horizon`` periods (ties: the later one), which is the one it settles on.
+    paper: the configuration it applies most often over the episode (ties: the later one), the one it
+    settles on. placement: the k segments it picks.
     """
-    core.reset(np.array([0]))
     applied: list[str] = []
-    for _ in range(horizon):
-        action, _ = model.predict(core.observe(), deterministic=True, action_masks=core.action_masks())
-        result = core.step(action)
-        applied.append(configuration.format(result.active[0]))
-        if result.terminated[0]:
-            return applied[-1]
+
+    def record(local: dict[str, Any], _: dict[str, Any]) -> None:
+        applied.append(local["info"]["configuration"])
+
+    returns, _ = evaluate_policy(model, env, n_eval_episodes=1, deterministic=True, use_masking=True,
+                                 callback=record, return_episode_rewards=True, warn=False)
+    # placement passes through each partial set once and ends on the full one, so the rule holds there too
     counts = Counter(applied)
     top = max(counts.values())
-    return next(c for c in reversed(applied) if counts[c] == top)
+    return next(c for c in reversed(applied) if counts[c] == top), float(returns[0])
+
+
+def gap(velocity: float, optimum: float) -> dict[str, Any]:
+    """Optimality gap ``1 - v/v_opt`` (None where v_opt <= 0), in m/s, and whether it counts as reached:
+    within 1 %, or within 0.0005 m/s where the optimum is near zero (one actuator)."""
+    gap_mps = optimum - velocity
+    near_zero = abs(optimum) < 10 * NEAR_ZERO_MPS
+    relative = 1.0 - velocity / optimum if optimum > 0 else None
+    reached = gap_mps <= NEAR_ZERO_MPS if near_zero else relative <= 0.01
+    return {"gap": relative, "gap_mps": gap_mps, "reached_optimum": bool(reached)}
+
+
+class OptimumWatch(BaseCallback):
+    """After every update, the deterministic policy's configuration, looked up in the oracle's table
+    (exact: the same simulator), logged as ``/train/eval``; remembers the first timestep that reached it."""
+
+    def __init__(self, env: gym.Env, velocities: dict[str, float], optimum: float, log: Any) -> None:
+        super().__init__()
+        self.env, self.velocities, self.optimum, self.log = env, velocities, optimum, log
+        self.first_reached: int | None = None
+        self.last_checked = -1  # a resumed run has checked its resume point already
+        log.register("/train/eval", "wormopt.Eval", EVAL_SCHEMA)
+
+    def check(self, timesteps: int) -> None:
+        if timesteps == self.last_checked:
+            return
+        self.last_checked = timesteps
+        config, ret = learned_configuration(self.model, self.env)
+        velocity = self.velocities[config]
+        verdict = gap(velocity, self.optimum)
+        if verdict["reached_optimum"] and self.first_reached is None:
+            self.first_reached = timesteps
+        self.log.write("/train/eval", timesteps * 1_000_000, {
+            "timesteps": timesteps, "configuration": config, "return": ret, "velocity_mps": velocity, **verdict})
+
+    def _on_rollout_start(self) -> None:
+        if self.model._n_updates > 0:
+            self.check(self.num_timesteps)
+
+    def _on_step(self) -> bool:
+        return True
+
+
+EVAL_SCHEMA = {"type": "object", "title": "wormopt.Eval",
+               "properties": {"timesteps": {"type": "integer"}, "configuration": {"type": "string"},
+                              "return": {"type": "number"}, "velocity_mps": {"type": "number"},
+                              "gap": {"type": ["number", "null"]}, "gap_mps": {"type": "number"},
+                              "reached_optimum": {"type": "boolean"}},
+               "required": ["timesteps", "configuration", "velocity_mps", "reached_optimum"]}

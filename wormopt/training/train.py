@@ -15,9 +15,7 @@ import torch as th
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
 from wormopt.config.problem import Problem
-from wormopt.env.factory import env_kind, make_vec_env
-from wormopt.env.paper import PaperCore, Reward
-from wormopt.env.placement import PlacementCore
+from wormopt.env.factory import env_kind, make_single_env, make_vec_env
 from wormopt.model import configuration
 from wormopt.runs.files import provenance, write_json
 from wormopt.runs.mcap_log import McapLog, read_messages, write_trajectory
@@ -25,11 +23,9 @@ from wormopt.runs.simulate_task import mcap_header
 from wormopt.simulator import oracle
 from wormopt.simulator.engine import Simulator
 from wormopt.training import checkpoint
-from wormopt.training.callbacks import NS_PER_TIMESTEP, TOPICS, McapMetrics, Progress, ResumePoint
-from wormopt.training.evaluate import learned_configuration
+from wormopt.training.callbacks import NS_PER_TIMESTEP, McapMetrics, Progress, ResumePoint
+from wormopt.training.evaluate import OptimumWatch, gap, learned_configuration
 from wormopt.training.policy import SharedLayers, TwoRateMaskablePPO, TwoRatePolicy
-
-NEAR_ZERO_MPS = 0.0005  # where the optimum is near zero, "reached" means within this of it
 
 
 def build_algorithm(cfg: Any, env: Any, run_dir: Path) -> TwoRateMaskablePPO:
@@ -48,37 +44,29 @@ def build_algorithm(cfg: Any, env: Any, run_dir: Path) -> TwoRateMaskablePPO:
         })
 
 
-def _single_core(cfg: Any, problem: Problem) -> PaperCore | PlacementCore:
-    reward = Reward(cfg.reward.alpha, cfg.reward.beta)
-    if env_kind(cfg) == "paper":
-        return PaperCore(problem.model, problem.constraint, reward, 1, cfg.env.control_period_cycles)
-    return PlacementCore(problem.model, problem.constraint, reward, 1)
-
-
-def _carry_over(old: Path, metrics: McapMetrics, up_to: int) -> None:
+def _carry_over(old: Path, metrics: McapMetrics, watch: OptimumWatch, up_to: int) -> None:
     """On resume, copy the earlier training messages up to the resume point into the new log."""
     for topic, ns, message in read_messages(old):
-        if topic not in TOPICS or ns > up_to * NS_PER_TIMESTEP:
+        if ns > up_to * NS_PER_TIMESTEP or not topic.startswith("/train/"):
             continue
         if topic == "/train/episode":
             metrics.episode(ns, message)
         else:
             metrics.log.write(topic, ns, message)
+        if topic == "/train/eval":
+            watch.last_checked = message["timesteps"]
+            if message["reached_optimum"] and watch.first_reached is None:
+                watch.first_reached = message["timesteps"]
 
 
-def evaluate(cfg: Any, problem: Problem, algorithm: Any) -> dict:
-    """Learned configuration, its MODEL.md 4 velocity, the oracle optimum and the gap."""
-    learned = learned_configuration(algorithm, _single_core(cfg, problem), cfg.env.horizon)
-    sim = Simulator(problem.model, problem.constraint.mask_vector())
-    velocity = float(sim.steady_state(configuration.parse(learned, problem.model.n)[None]).velocity[0])
-    best_config, best_velocity = oracle.optimum(oracle.enumerate_velocities(problem.model, problem.constraint))
-    gap_mps = best_velocity - velocity
-    near_zero = abs(best_velocity) < 10 * NEAR_ZERO_MPS  # a relative gap means nothing there
-    gap = 1.0 - velocity / best_velocity if best_velocity > 0 else None
-    return {"config": learned, "pattern": configuration.pattern(configuration.parse(learned, problem.model.n)).words(),
-            "velocity_mps": velocity, "oracle_config": best_config, "oracle_velocity_mps": best_velocity,
-            "gap": gap, "gap_mps": gap_mps,
-            "reached_optimum": bool(gap_mps <= NEAR_ZERO_MPS if near_zero else gap <= 0.01)}
+def evaluate(cfg: Any, problem: Problem, algorithm: Any, table: Any) -> dict:
+    """Learned configuration, its velocity by MODEL.md 4, the oracle optimum and the gap."""
+    learned, _ = learned_configuration(algorithm, make_single_env(cfg, problem))
+    active = configuration.parse(learned, problem.model.n)
+    velocity = float(Simulator(problem.model, problem.constraint.mask_vector()).steady_state(active[None]).velocity[0])
+    best_config, best_velocity = oracle.optimum(table)
+    return {"config": learned, "pattern": configuration.pattern(active).words(), "velocity_mps": velocity,
+            "oracle_config": best_config, "oracle_velocity_mps": best_velocity, **gap(velocity, best_velocity)}
 
 
 def train(cfg: Any, run_dir: Path, callbacks: Sequence[BaseCallback] = (), progress: bool = True) -> dict:
@@ -88,6 +76,7 @@ def train(cfg: Any, run_dir: Path, callbacks: Sequence[BaseCallback] = (), progr
     problem = Problem.from_cfg(cfg)
     th.set_num_threads(cfg.ppo.torch_threads)
     start = time.perf_counter()
+    table = oracle.enumerate_velocities(problem.model, problem.constraint)  # the answer key
     env = make_vec_env(cfg, problem)
     algorithm = build_algorithm(cfg, env, run_dir)
     resumed = cfg.resume is not None
@@ -105,10 +94,12 @@ def train(cfg: Any, run_dir: Path, callbacks: Sequence[BaseCallback] = (), progr
     status = "done"
     with McapLog(run_dir / "training.mcap.new" if resumed else old_log, **mcap_header(cfg)) as log:
         metrics = McapMetrics(log)
+        watch = OptimumWatch(make_single_env(cfg, problem), dict(zip(table["config"], table["velocity_mps"])),
+                             oracle.optimum(table)[1], log)
         if resumed and old_log.exists():
-            _carry_over(old_log, metrics, algorithm.num_timesteps)
+            _carry_over(old_log, metrics, watch, algorithm.num_timesteps)
         bar = Progress(metrics, total, problem.constraint.label)
-        chain = [ResumePoint(run_dir), metrics, *([bar] if progress else []), *callbacks]
+        chain = [ResumePoint(run_dir), metrics, watch, *([bar] if progress else []), *callbacks]
         try:
             algorithm.learn(max(total - algorithm.num_timesteps, 0), callback=CallbackList(chain),
                             reset_num_timesteps=not resumed, tb_log_name="ppo")
@@ -121,7 +112,8 @@ def train(cfg: Any, run_dir: Path, callbacks: Sequence[BaseCallback] = (), progr
                   "total_timesteps": total, "best_episode": metrics.best and {"return": metrics.best[0], "configuration": metrics.best[1]}}
         if status == "done":
             algorithm.save(run_dir / "model.zip")
-            result.update(evaluate(cfg, problem, algorithm))
+            watch.check(algorithm.num_timesteps)
+            result.update(evaluate(cfg, problem, algorithm, table), timesteps_to_optimum=watch.first_reached)
             active = configuration.parse(result["config"], problem.model.n)
             traj, _ = Simulator(problem.model, problem.constraint.mask_vector()).trajectory(active)
             write_trajectory(log, traj, problem.model.dynamics.L0, offset_ns=algorithm.num_timesteps * NS_PER_TIMESTEP)
