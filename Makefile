@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test test-slow demo bench clean
+.PHONY: install test test-slow demo reproduce bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -29,8 +29,15 @@ demo: $(STAMP)
 	$(BIN)/wormopt oracle mask=center5 hydra.run.dir=runs/demo/oracle-center5
 	$(BIN)/wormopt simulate config=XXXXXXXXXXX hydra.run.dir=runs/demo/full-activation
 
+# The study's Tables 3 and 4 with RL, 3 seeds each, checked against the oracle; done jobs are skipped
+reproduce: $(STAMP)
+	$(BIN)/wormopt sweep budget=1..10 seed=0..2 hydra.sweep.dir=runs/reproduce/table3
+	$(BIN)/wormopt sweep mask=none,center2,center3,center5 seed=0..2 hydra.sweep.dir=runs/reproduce/table4
+	$(BIN)/wormopt report runs/reproduce --out reports
+
 bench: $(STAMP)
 	$(BIN)/python bench/bench_oracle.py
+	$(BIN)/python bench/bench_training.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache

@@ -76,6 +76,35 @@ def train(overrides: Optional[List[str]] = OVERRIDES) -> None:
         render.train(launcher.launch("train", train_task.run, args, check=train_task.check))
 
 
+@app.command(context_settings=PASSTHROUGH, epilog=reference([
+    "wormopt sweep budget=1..10                       # ten runs, two at a time on a 2-core machine",
+    "wormopt sweep mask=none,center2,center3,center5 seed=0..2",
+    "wormopt sweep budget=3,5 hydra/launcher=submitit_slurm hydra.launcher.partition=cpu   # a cluster",
+    "a..b is an inclusive integer range; Hydra's range(), choice() and comma lists work too."]))
+def sweep(overrides: Optional[List[str]] = OVERRIDES,
+          force: bool = typer.Option(False, "--force", help="Re-run jobs that already have a done run.")) -> None:
+    """A Hydra multirun of training runs; jobs already done are skipped; a summary table at the end."""
+    with user_errors():
+        from wormopt.cli import render
+        from wormopt.runs import sweep as sweeps
+
+        the_plan, rows = sweeps.run(overrides or [], force=force)
+        render.sweep(the_plan.sweep_dir, rows)
+        if any(r["status"] not in ("done", "skipped") for r in rows):
+            raise typer.Exit(1)
+
+
+@app.command()
+def report(run_dirs: Optional[List[Path]] = typer.Argument(None, help="Run or sweep directories (default: runs/)."),
+           out: Path = typer.Option(Path("reports"), "--out", "-o", help="Where the tables and figures go.")) -> None:
+    """Tables 3 and 4 (CSV and Markdown) and figures from finished training runs, beside the study's numbers."""
+    with user_errors():
+        from wormopt.cli import render
+        from wormopt.report.build import build_report
+
+        render.report(build_report(run_dirs or [Path("runs")], out))
+
+
 @config_app.command("show", context_settings=PASSTHROUGH, epilog=reference(["wormopt config show mask=center3 budget=2"]))
 def config_show(overrides: Optional[List[str]] = OVERRIDES) -> None:
     """Print the composed configuration as YAML."""

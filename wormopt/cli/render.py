@@ -37,3 +37,25 @@ def train(result: dict) -> None:
                   f"oracle {result['oracle_config']} {result['oracle_velocity_mps']:.4f} m/s; "
                   f"gap {gap} ({mark}) after {result['timesteps']} timesteps, {result['wall_s']:.1f} s")
     console.print(f"run: {result['run_dir']}")
+
+
+def sweep(sweep_dir, rows: list[dict]) -> None:
+    table = Table(title=f"sweep {sweep_dir}")
+    for col in ("job", "overrides", "status", "configuration", "gap", "run directory"):
+        table.add_column(col)
+    for r in rows:
+        gap = "" if r["gap"] is None else f"{r['gap']:.2%}"
+        detail = r["config"] or r["error"] or ""
+        table.add_row(str(r["job"]), r["overrides"], r["status"], detail, gap, r["run_dir"])
+    console.print(table)
+    counts = {s: sum(r["status"] == s for r in rows) for s in ("done", "skipped", "failed")}
+    other = len(rows) - sum(counts.values())
+    console.print(", ".join(f"{n} {s}" for s, n in counts.items()) + (f", {other} incomplete" if other else ""))
+
+
+def report(result: dict) -> None:
+    for ex in result["excluded"]:
+        console.print(f"left out {ex.run_dir}: {ex.reason}")
+    console.print(f"{result['runs']} runs, {result['constraints']} constraints")
+    for path in result["written"]:
+        console.print(f"wrote {path}")

@@ -70,6 +70,7 @@ class WormoptConf:
     reward: RewardConf = field(default_factory=RewardConf)
     ppo: PPOConf = field(default_factory=PPOConf)
     resume: Optional[str] = None  # train: a run directory to continue
+    force: bool = False  # sweep: run a job even if a done run with the same configuration exists
 
 
 def register() -> None:

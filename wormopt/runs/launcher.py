@@ -24,12 +24,18 @@ def _fresh(run_dir: Path) -> bool:
     return all(p.name == ".hydra" or p.suffix == ".log" for p in run_dir.iterdir())
 
 
-def launch(command: str, task: Task, overrides: Sequence[str], check: Check | None = None) -> dict:
+def launch(command: str, task: Task, overrides: Sequence[str], check: Check | None = None,
+           multirun: bool = False) -> dict:
     """Compose, validate with ``check``, run ``task`` in a new run directory; returns its result
-    with ``run_dir`` added. Raises :class:`WormoptError` (one line) for bad input or bad physics."""
-    cfg = compose(overrides, with_hydra=True)
-    if check is not None:
-        check(cfg)
+    with ``run_dir`` added. Raises :class:`WormoptError` (one line) for bad input or bad physics.
+
+    ``multirun``: a Hydra sweep through the configured launcher; the caller has validated every job,
+    each job writes its own result, and the return value is empty.
+    """
+    if not multirun:
+        cfg = compose(overrides, with_hydra=True)
+        if check is not None:
+            check(cfg)
     import hydra
     from hydra.core.hydra_config import HydraConfig
 
@@ -48,7 +54,7 @@ def launch(command: str, task: Task, overrides: Sequence[str], check: Check | No
     setup()
     app = hydra.main(config_path=str(CONF_DIR), config_name=PRIMARY, version_base="1.3")(job)
     argv = sys.argv
-    sys.argv = [command, *overrides, f"hydra.job.name={command}"]
+    sys.argv = [command, *(["--multirun"] if multirun else []), *overrides, f"hydra.job.name={command}"]
     try:
         app()
     finally:
@@ -57,4 +63,4 @@ def launch(command: str, task: Task, overrides: Sequence[str], check: Check | No
         shutil.rmtree(outcome["remove"], ignore_errors=True)
     if "error" in outcome:
         raise outcome["error"]
-    return outcome["result"]
+    return outcome.get("result", {})

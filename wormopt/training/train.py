@@ -18,6 +18,7 @@ from wormopt.config.problem import Problem
 from wormopt.env.factory import env_kind, make_single_env, make_vec_env
 from wormopt.model import configuration
 from wormopt.runs.files import provenance, write_json
+from wormopt.runs.index import config_key
 from wormopt.runs.mcap_log import McapLog, read_messages, write_trajectory
 from wormopt.runs.simulate_task import mcap_header
 from wormopt.simulator import oracle
@@ -83,6 +84,8 @@ def train(cfg: Any, run_dir: Path, callbacks: Sequence[BaseCallback] = (), progr
     if resumed:
         checkpoint.restore(algorithm, checkpoint.load(run_dir))
     base = {"command": "train", "constraint": problem.constraint.label, "env": env_kind(cfg), "seed": cfg.seed,
+            "budget": cfg.budget, "masked": sorted(problem.constraint.masked), "config_key": config_key(cfg),
+            "setting_key": config_key(cfg, without=("seed", "budget", "mask", "env")),
             "run_dir": str(run_dir), **provenance()}
     write_json(run_dir / "result.json", {**base, "status": "running", "timesteps": algorithm.num_timesteps})
     old_log = run_dir / "training.mcap"
