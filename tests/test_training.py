@@ -168,3 +168,10 @@ def test_killed_run_is_incomplete_its_log_recovers_and_it_resumes(tmp_path):
     assert not (run_dir / "training.mcap").exists()
     report = recover(run_dir / "training.mcap.part", tmp_path / "rescued.mcap")
     assert report.messages > 0 and read_messages(tmp_path / "rescued.mcap", "/train/episode")
+
+
+def test_entropy_schedule_anneals_linearly(tmp_path):
+    run(tmp_path, "ent", "budget=2", "ppo.ent_coef=0.1", "ppo.ent_coef_final=0.0")
+    updates = read_messages(tmp_path / "ent" / "training.mcap", "/train/update")
+    seen = [(m["timesteps"], m["metrics"]["train/ent_coef"]) for _, _, m in updates]
+    assert seen == [(ts, pytest.approx(0.1 * (1 - ts / 96))) for ts in (32, 64, 96)]

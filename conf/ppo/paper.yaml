@@ -8,6 +8,7 @@ n_steps: 20                    # per env and update: one paper episode (H = 20) 
 batch_size: 128                # 32 envs x 20 steps = 640 transitions -> 5 minibatches
 n_epochs: 10                   # SB3's default
 ent_coef: 0.01                 # a little entropy keeps every segment explored early on
+ent_coef_final: null           # null: constant; else linear to this value at the end of the run
 vf_coef: 0.5                   # SB3's default
 max_grad_norm: 0.5             # SB3's default
 shared_layers: [64]            # the study's "shared feature extraction layers" (tanh)

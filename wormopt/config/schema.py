@@ -48,6 +48,7 @@ class PPOConf:
     batch_size: int = 128
     n_epochs: int = 10
     ent_coef: float = 0.01
+    ent_coef_final: Optional[float] = None  # linear schedule to this value; null = constant
     vf_coef: float = 0.5
     max_grad_norm: float = 0.5
     shared_layers: List[int] = field(default_factory=lambda: [64])

@@ -59,6 +59,7 @@ class McapMetrics(BaseCallback):
         metrics = {k: float(v) for k, v in self.model.logger.name_to_value.items()
                    if k.startswith("train/") and math.isfinite(v)}
         if metrics:
+            metrics["train/ent_coef"] = float(self.model.ent_coef)  # the value this update used
             self.log.write("/train/update", self.num_timesteps * NS_PER_TIMESTEP,
                            {"timesteps": self.num_timesteps, "update": self.model._n_updates, "metrics": metrics})
 
@@ -113,3 +114,19 @@ class Progress(BaseCallback):
     def _on_training_end(self) -> None:
         if self.bar is not None:
             self.bar.stop()
+
+
+class EntropySchedule(BaseCallback):
+    """Linear entropy coefficient from ``start`` to ``end`` over the run (PPO reads ``ent_coef`` at
+    every update): wide exploration early, a sharp policy at the end."""
+
+    def __init__(self, start: float, end: float, total: int) -> None:
+        super().__init__()
+        self.start, self.end, self.total = start, end, total
+
+    def _on_rollout_end(self) -> None:
+        done = min(self.num_timesteps / self.total, 1.0)
+        self.model.ent_coef = self.start + (self.end - self.start) * done
+
+    def _on_step(self) -> bool:
+        return True

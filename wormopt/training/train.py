@@ -24,7 +24,7 @@ from wormopt.runs.simulate_task import mcap_header
 from wormopt.simulator import oracle
 from wormopt.simulator.engine import Simulator
 from wormopt.training import checkpoint
-from wormopt.training.callbacks import NS_PER_TIMESTEP, McapMetrics, Progress, ResumePoint
+from wormopt.training.callbacks import NS_PER_TIMESTEP, EntropySchedule, McapMetrics, Progress, ResumePoint
 from wormopt.training.evaluate import OptimumWatch, gap, learned_configuration
 from wormopt.training.policy import SharedLayers, TwoRateMaskablePPO, TwoRatePolicy
 
@@ -102,7 +102,9 @@ def train(cfg: Any, run_dir: Path, callbacks: Sequence[BaseCallback] = (), progr
         if resumed and old_log.exists():
             _carry_over(old_log, metrics, watch, algorithm.num_timesteps)
         bar = Progress(metrics, total, problem.constraint.label)
-        chain = [ResumePoint(run_dir), metrics, watch, *([bar] if progress else []), *callbacks]
+        schedule = [] if cfg.ppo.ent_coef_final is None else [
+            EntropySchedule(cfg.ppo.ent_coef, cfg.ppo.ent_coef_final, total)]
+        chain = [ResumePoint(run_dir), metrics, watch, *schedule, *([bar] if progress else []), *callbacks]
         try:
             algorithm.learn(max(total - algorithm.num_timesteps, 0), callback=CallbackList(chain),
                             reset_num_timesteps=not resumed, tb_log_name="ppo")
