@@ -11,6 +11,8 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+from omegaconf import OmegaConf
+
 PACKAGES = ("wormopt", "numpy", "scipy", "numba", "hydra-core", "omegaconf", "gymnasium",
             "stable-baselines3", "sb3-contrib", "torch", "pandas", "mcap")
 REPO = Path(__file__).resolve().parents[2]
@@ -64,3 +66,23 @@ def git_commit() -> str:
 
 def provenance() -> dict[str, Any]:
     return {"versions": versions(), "git_commit": git_commit()}
+
+
+def mcap_header(cfg: Any) -> dict:
+    """Metadata and attachments every MCAP file of a run carries."""
+    prov = provenance()
+    meta = {f"version.{k}": v for k, v in prov["versions"].items()}
+    meta["git_commit"] = prov["git_commit"]
+    flat = OmegaConf.to_container(cfg, resolve=True)
+    meta.update({f"param.{k}": str(v) for k, v in _flatten(flat).items()})
+    return {"metadata": meta, "attachments": {"config.yaml": OmegaConf.to_yaml(cfg)}}
+
+
+def _flatten(tree: dict, prefix: str = "") -> dict:
+    out = {}
+    for key, value in tree.items():
+        if isinstance(value, dict):
+            out.update(_flatten(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out

@@ -5,12 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from omegaconf import OmegaConf
-
 from wormopt.config.problem import Problem
 from wormopt.errors import ConfigError
 from wormopt.model import configuration
-from wormopt.runs.files import provenance, write_json
+from wormopt.runs.files import mcap_header, provenance, write_json
 from wormopt.runs.mcap_log import McapLog, write_trajectory
 from wormopt.simulator.engine import Simulator
 
@@ -20,26 +18,6 @@ def check(cfg: Any) -> None:
     if cfg.config is None:
         raise ConfigError("simulate needs config=..., e.g. config=....XXXXX.. (X active, head first)")
     Problem.from_cfg(cfg).parse_config(cfg.config)
-
-
-def mcap_header(cfg: Any) -> dict:
-    """Metadata and attachments every MCAP file of a run carries."""
-    prov = provenance()
-    meta = {f"version.{k}": v for k, v in prov["versions"].items()}
-    meta["git_commit"] = prov["git_commit"]
-    flat = OmegaConf.to_container(cfg, resolve=True)
-    meta.update({f"param.{k}": str(v) for k, v in _flatten(flat).items()})
-    return {"metadata": meta, "attachments": {"config.yaml": OmegaConf.to_yaml(cfg)}}
-
-
-def _flatten(tree: dict, prefix: str = "") -> dict:
-    out = {}
-    for key, value in tree.items():
-        if isinstance(value, dict):
-            out.update(_flatten(value, f"{prefix}{key}."))
-        else:
-            out[f"{prefix}{key}"] = value
-    return out
 
 
 def run(cfg: Any, run_dir: Path) -> dict:

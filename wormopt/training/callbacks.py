@@ -35,9 +35,14 @@ class ResumePoint(BaseCallback):
     def __init__(self, run_dir: Path) -> None:
         super().__init__()
         self.run_dir = run_dir
+        self.saved_at = 0  # timesteps of the last resume point
+
+    def _on_training_start(self) -> None:
+        self.saved_at = self.num_timesteps
 
     def _on_rollout_start(self) -> None:
         checkpoint.save(self.run_dir, checkpoint.capture(self.model))
+        self.saved_at = self.num_timesteps
 
     def _on_step(self) -> bool:
         return True

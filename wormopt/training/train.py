@@ -17,10 +17,9 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from wormopt.config.problem import Problem
 from wormopt.env.factory import env_kind, make_single_env, make_vec_env
 from wormopt.model import configuration
-from wormopt.runs.files import provenance, write_json
+from wormopt.runs.files import mcap_header, provenance, write_json
 from wormopt.runs.index import config_key
 from wormopt.runs.mcap_log import McapLog, read_messages, write_trajectory
-from wormopt.runs.simulate_task import mcap_header
 from wormopt.simulator import oracle
 from wormopt.simulator.engine import Simulator
 from wormopt.training import checkpoint
@@ -104,7 +103,8 @@ def train(cfg: Any, run_dir: Path, callbacks: Sequence[BaseCallback] = (), progr
         bar = Progress(metrics, total, problem.constraint.label)
         schedule = [] if cfg.ppo.ent_coef_final is None else [
             EntropySchedule(cfg.ppo.ent_coef, cfg.ppo.ent_coef_final, total)]
-        chain = [ResumePoint(run_dir), metrics, watch, *schedule, *([bar] if progress else []), *callbacks]
+        resume_point = ResumePoint(run_dir)
+        chain = [resume_point, metrics, watch, *schedule, *([bar] if progress else []), *callbacks]
         try:
             algorithm.learn(max(total - algorithm.num_timesteps, 0), callback=CallbackList(chain),
                             reset_num_timesteps=not resumed, tb_log_name="ppo")
@@ -113,7 +113,9 @@ def train(cfg: Any, run_dir: Path, callbacks: Sequence[BaseCallback] = (), progr
         finally:
             if bar.bar is not None:
                 bar.bar.stop()
-        result = {**base, "status": status, "timesteps": int(algorithm.num_timesteps),
+        # an interrupted run continues from its last resume point, so that is its timestep count
+        timesteps = algorithm.num_timesteps if status == "done" else resume_point.saved_at
+        result = {**base, "status": status, "timesteps": int(timesteps),
                   "total_timesteps": total, "best_episode": metrics.best and {"return": metrics.best[0], "configuration": metrics.best[1]}}
         if status == "done":
             algorithm.save(run_dir / "model.zip")
