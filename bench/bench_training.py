@@ -6,7 +6,8 @@
    default settings, two runs at a time (one core each): learned vs oracle, gap, timesteps at which the
    deterministic policy first reached the optimum, wall time.
 
-Usage: python bench/bench_training.py [--seeds 3] [--jobs 2] [--out bench/training.csv]
+Usage: python bench/bench_training.py [--seeds 3] [--jobs 2] [--only budget=6,budget=8] [OVERRIDES...]
+e.g.   python bench/bench_training.py --only budget=6,budget=8 ppo.ent_coef=0.2 ppo.ent_coef_final=0 ppo.total_timesteps=100000
 """
 
 from __future__ import annotations
@@ -81,11 +82,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--out", type=Path, default=Path("bench/training.csv"))
+    parser.add_argument("--out", type=Path, default=Path("runs/bench_training.csv"))
+    parser.add_argument("--only", default=None, help="comma-separated constraints, e.g. budget=6,mask=center2")
+    parser.add_argument("overrides", nargs="*", help="extra overrides for every run")
     args = parser.parse_args()
-    print("step rates, one core:")
-    step_rates()
-    jobs = [[*c, f"seed={s}"] for c in CONSTRAINTS for s in range(args.seeds)]
+    constraints = CONSTRAINTS if args.only is None else [[c] for c in args.only.split(",")]
+    if args.only is None and not args.overrides:
+        print("step rates, one core:")
+        step_rates()
+    jobs = [[*c, f"seed={s}", *args.overrides] for c in constraints for s in range(args.seeds)]
     start = time.perf_counter()
     # spawn, not fork: numba's OpenMP threading layer does not survive a fork
     with ProcessPoolExecutor(args.jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
