@@ -52,11 +52,11 @@ def main() -> None:
 
     sample = configs[np.random.default_rng(0).choice(len(configs), args.sample, replace=False)]
     x0, v0 = sim.initial_state(1)
-    sim._reference(x0[0].copy(), v0[0].copy(), sample[0], 0, 10)  # compile
+    sim.reference(x0[0].copy(), v0[0].copy(), sample[0], 0, 10)  # compile
 
     def reference_loop() -> None:
         for active in sample:
-            sim._reference(x0[0].copy(), v0[0].copy(), active, 0, n_steps)
+            sim.reference(x0[0].copy(), v0[0].copy(), active, 0, n_steps)
 
     ref = timed(reference_loop, 1)[0]
     ref_per_config = ref / len(sample)

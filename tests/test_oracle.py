@@ -12,38 +12,40 @@ from wormopt.simulator import oracle
 
 @pytest.mark.parametrize("k", [1, 3, 10])
 def test_budget_gives_n_choose_k_rows(short_model, k):
-    table = oracle.enumerate_velocities(short_model, Constraint(11, budget=k))
+    table = oracle.enumerate_velocities(short_model, Constraint(11, budget=k)).to_frame()
     assert len(table) == comb(11, k) and set(table["n_active"]) == {k}
     assert table["config"].is_unique and np.isfinite(table["velocity_mps"]).all()
     assert list(table.columns) == ["config", "n_active", "velocity_mps", "drift"]
 
 
 def test_mask_is_honoured_and_counts_are_powers_of_two(short_model):
-    table = oracle.enumerate_velocities(short_model, Constraint(11, masked=frozenset({4, 5, 6, 7, 8})))
+    table = oracle.enumerate_velocities(short_model, Constraint(11, masked=frozenset({4, 5, 6, 7, 8}))).to_frame()
     assert len(table) == 2**6
     assert all(c[3:8] == "....." for c in table["config"])
-    both = oracle.enumerate_velocities(short_model, Constraint(11, budget=2, masked=frozenset({6, 7})))
+    both = oracle.enumerate_velocities(short_model, Constraint(11, budget=2, masked=frozenset({6, 7}))).to_frame()
     assert len(both) == comb(9, 2) and all(c[5:7] == ".." for c in both["config"])
 
 
 def test_unconstrained_oracle_has_every_configuration(short_model):
     m = short_model.with_(dynamics={"n_segments": 5})
     table = oracle.enumerate_velocities(m, Constraint(5))
-    assert len(table) == 32 and table["config"].is_unique
-    best = oracle.best_per_budget(table)
-    assert list(best["n_active"]) == list(range(6))
-    assert best.loc[5, "config"] == "XXXXX"
+    assert len(table) == 32 and len(set(table.config)) == 32
+    best = table.best_per_budget()
+    assert [b["n_active"] for b in best] == list(range(6))
+    assert best[5]["config"] == "XXXXX"
 
 
 def test_full_oracle_best_is_full_activation(model):
     table = oracle.enumerate_velocities(model, Constraint(11))
     assert len(table) == 2048
-    config, velocity = oracle.optimum(table)
+    config, velocity = table.optimum()
     assert config == "X" * 11 and velocity == pytest.approx(0.1214, rel=0.005)
-    best = oracle.best_per_budget(table)
-    assert best["velocity_mps"][1:].is_monotonic_increasing  # more actuators never hurt the best
-    assert abs(best.loc[1, "velocity_mps"]) < 1e-6  # one actuator alone cannot crawl
-    assert (table["drift"] < 1e-4).all()  # every configuration reached its steady state
+    best = [b["velocity_mps"] for b in table.best_per_budget()]
+    assert best[1:] == sorted(best[1:])  # more actuators never hurt the best
+    assert abs(best[1]) < 1e-6  # one actuator alone cannot crawl
+    assert (table.drift < 1e-4).all()  # every configuration reached its steady state
+    frame = table.to_frame()
+    assert list(frame.columns) == ["config", "n_active", "velocity_mps", "drift"] and len(frame) == 2048
 
 
 def test_configuration_strings_round_trip_and_reject_bad_text():

@@ -6,6 +6,7 @@ import shutil
 import numpy as np
 import pandas as pd
 import pytest
+from omegaconf import OmegaConf
 from scipy import stats
 from typer.testing import CliRunner
 
@@ -29,7 +30,7 @@ def runs_root(tmp_path_factory):
             # the report reads the composed config of a run, as Hydra leaves it
             (root / f"{i}-{seed}" / ".hydra").mkdir()
             (root / f"{i}-{seed}" / ".hydra" / "config.yaml").write_text(
-                __import__("omegaconf").OmegaConf.to_yaml(compose([*TINY, *constraint, f"seed={seed}"])))
+                OmegaConf.to_yaml(compose([*TINY, *constraint, f"seed={seed}"])))
     return root
 
 

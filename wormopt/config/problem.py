@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from wormopt.errors import ConfigError
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
 from wormopt.model.params import WormModel
@@ -29,7 +30,5 @@ class Problem:
         """A configuration string checked against the constraint, as booleans (N,)."""
         active = configuration.parse(text, self.model.n)
         if not self.constraint.allows(active):
-            from wormopt.errors import ConfigError
-
             raise ConfigError(f"config={text} violates the constraint {self.constraint.label}")
         return active

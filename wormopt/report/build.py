@@ -27,7 +27,7 @@ def _fill_oracle(table: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
         label = table.at[i, "constraint"]
         budget = int(label.split("=")[1]) if label.startswith("budget=") else None
         masked = frozenset(int(s) for s in label.split("=")[1].split(",")) if label.startswith("mask=") else frozenset()
-        config, velocity = oracle.optimum(oracle.enumerate_velocities(model, Constraint(model.n, budget, masked)))
+        config, velocity = oracle.enumerate_velocities(model, Constraint(model.n, budget, masked)).optimum()
         table.at[i, "oracle_config"], table.at[i, "oracle_velocity_mps"] = config, velocity
     return table
 

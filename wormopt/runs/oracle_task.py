@@ -18,9 +18,8 @@ def run(cfg: Any, run_dir: Path) -> dict:
     start = time.perf_counter()
     table = oracle.enumerate_velocities(problem.model, problem.constraint)
     wall = time.perf_counter() - start
-    write_atomic(run_dir / "oracle.csv", table.to_csv(index=False, float_format="%.9g"))
-    best = oracle.best_per_budget(table)
-    config, velocity = oracle.optimum(table)
+    write_atomic(run_dir / "oracle.csv", table.to_csv())
+    config, velocity = table.optimum()
     result = {
         "status": "done",
         "command": "oracle",
@@ -28,7 +27,7 @@ def run(cfg: Any, run_dir: Path) -> dict:
         "n_configs": len(table),
         "oracle_config": config,
         "oracle_velocity_mps": velocity,
-        "best_per_budget": best.to_dict(orient="records"),
+        "best_per_budget": table.best_per_budget(),
         "wall_s": wall,
         **provenance(),
     }

@@ -121,7 +121,7 @@ class Simulator:
         return xc
 
     def _explain_failure(self, x, v, active, step0, n_steps) -> None:
-        status, segment, step, _, _ = self._reference(x.copy(), v.copy(), active, step0, n_steps)
+        status, segment, step, _, _ = self.reference(x.copy(), v.copy(), active, step0, n_steps)
         d, sim = self.model.dynamics, self.model.sim
         what = configuration.format(active)
         if status == kernels.COLLAPSED:
@@ -132,7 +132,7 @@ class Simulator:
             )
         raise PhysicsError(f"the state diverged in configuration {what}: sim.dt={sim.dt:g} is too large for these gains")
 
-    def _reference(self, x, v, active, step0, n_steps, marks=None, stride=1, n_rec=0):
+    def reference(self, x, v, active, step0, n_steps, marks=None, stride=1, n_rec=0):
         """Run :func:`kernels.reference_run`; returns (status, segment, step, centroid at marks, recordings)."""
         d, g, sim = self.model.dynamics, self.model.gait, self.model.sim
         n, M = self.model.n, self.model.n + 1
@@ -186,7 +186,7 @@ class Simulator:
         stride = max(1, int(round(1.0 / (sim.trajectory_hz * sim.dt))))
         n_rec = -(-end // stride)
         x, v = self.initial_state(1)
-        status, _, _, xc, rec = self._reference(x[0], v[0], active, 0, end, self._marks(), stride, n_rec)
+        status, _, _, xc, rec = self.reference(x[0], v[0], active, 0, end, self._marks(), stride, n_rec)
         if status != kernels.OK or not np.isfinite(x).all():
             x0, v0 = self.initial_state(1)
             self._explain_failure(x0[0], v0[0], active, 0, end)

@@ -1,9 +1,14 @@
-"""The exhaustive oracle: every configuration a constraint allows, simulated, ranked."""
+"""The exhaustive oracle: every configuration a constraint allows, simulated, ranked.
+
+Plain numpy, no pandas: ``wormopt oracle`` stays quick to start (``OracleTable.to_frame()`` for pandas).
+"""
 
 from __future__ import annotations
 
+import io
+from dataclasses import dataclass
+
 import numpy as np
-import pandas as pd
 
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
@@ -13,28 +18,54 @@ from wormopt.simulator.engine import Simulator
 COLUMNS = ["config", "n_active", "velocity_mps", "drift"]
 
 
-def enumerate_velocities(model: WormModel, constraint: Constraint) -> pd.DataFrame:
-    """One row per allowed configuration: ``config, n_active, velocity_mps, drift`` (m/s)."""
+@dataclass(frozen=True)
+class OracleTable:
+    """One row per allowed configuration, in enumeration order; velocities and drifts in m/s, (R,)."""
+
+    config: list[str]
+    n_active: np.ndarray
+    velocity_mps: np.ndarray
+    drift: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.config)
+
+    def optimum(self) -> tuple[str, float]:
+        """The single best configuration and its velocity (ties: first in enumeration order)."""
+        i = int(np.argmax(self.velocity_mps))
+        return self.config[i], float(self.velocity_mps[i])
+
+    def velocities(self) -> dict[str, float]:
+        return dict(zip(self.config, self.velocity_mps.tolist()))
+
+    def best_per_budget(self) -> list[dict]:
+        """The fastest configuration per number of active segments, with pattern words, by n_active."""
+        rows = []
+        for k in np.unique(self.n_active):
+            idx = np.flatnonzero(self.n_active == k)
+            i = int(idx[np.argmax(self.velocity_mps[idx])])
+            words = configuration.pattern(configuration.parse(self.config[i], len(self.config[i]))).words()
+            rows.append({"n_active": int(k), "config": self.config[i], "velocity_mps": float(self.velocity_mps[i]),
+                         "drift": float(self.drift[i]), "pattern": words})
+        return rows
+
+    def to_csv(self) -> str:
+        out = io.StringIO()
+        out.write(",".join(COLUMNS) + "\n")
+        for c, k, v, d in zip(self.config, self.n_active.tolist(), self.velocity_mps.tolist(), self.drift.tolist()):
+            out.write(f"{c},{k},{v:.9g},{d:.9g}\n")
+        return out.getvalue()
+
+    def to_frame(self):  # -> pandas.DataFrame
+        import pandas as pd
+
+        return pd.DataFrame({"config": self.config, "n_active": self.n_active, "velocity_mps": self.velocity_mps,
+                             "drift": self.drift}, columns=COLUMNS)
+
+
+def enumerate_velocities(model: WormModel, constraint: Constraint) -> OracleTable:
+    """Simulate every configuration ``constraint`` allows (MODEL.md 4)."""
     active = constraint.configurations()
     steady = Simulator(model, constraint.mask_vector()).steady_state(active)
-    return pd.DataFrame({
-        "config": [configuration.format(row) for row in active],
-        "n_active": active.sum(axis=1).astype(int),
-        "velocity_mps": steady.velocity,
-        "drift": steady.drift,
-    }, columns=COLUMNS)
-
-
-def best_per_budget(table: pd.DataFrame) -> pd.DataFrame:
-    """The fastest configuration for each number of active segments (ties: first in enumeration order),
-    with pattern words, sorted by ``n_active``."""
-    best = table.loc[table.groupby("n_active", sort=True)["velocity_mps"].idxmax()].reset_index(drop=True)
-    patterns = [configuration.pattern(configuration.parse(c, len(c))) for c in best["config"]]
-    best["pattern"] = [p.words() for p in patterns]
-    return best
-
-
-def optimum(table: pd.DataFrame) -> tuple[str, float]:
-    """The single best configuration and its velocity [m/s]."""
-    row = table.loc[table["velocity_mps"].idxmax()]
-    return str(row["config"]), float(row["velocity_mps"])
+    return OracleTable([configuration.format(row) for row in active], active.sum(axis=1).astype(int),
+                       steady.velocity, steady.drift)

@@ -64,7 +64,7 @@ def evaluate(cfg: Any, problem: Problem, algorithm: Any, table: Any) -> dict:
     learned, _ = learned_configuration(algorithm, make_single_env(cfg, problem))
     active = configuration.parse(learned, problem.model.n)
     velocity = float(Simulator(problem.model, problem.constraint.mask_vector()).steady_state(active[None]).velocity[0])
-    best_config, best_velocity = oracle.optimum(table)
+    best_config, best_velocity = table.optimum()
     return {"config": learned, "pattern": configuration.pattern(active).words(), "velocity_mps": velocity,
             "oracle_config": best_config, "oracle_velocity_mps": best_velocity, **gap(velocity, best_velocity)}
 
@@ -96,8 +96,7 @@ def train(cfg: Any, run_dir: Path, callbacks: Sequence[BaseCallback] = (), progr
     status = "done"
     with McapLog(run_dir / "training.mcap.new" if resumed else old_log, **mcap_header(cfg)) as log:
         metrics = McapMetrics(log)
-        watch = OptimumWatch(make_single_env(cfg, problem), dict(zip(table["config"], table["velocity_mps"])),
-                             oracle.optimum(table)[1], log)
+        watch = OptimumWatch(make_single_env(cfg, problem), table.velocities(), table.optimum()[1], log)
         if resumed and old_log.exists():
             _carry_over(old_log, metrics, watch, algorithm.num_timesteps)
         bar = Progress(metrics, total, problem.constraint.label)
