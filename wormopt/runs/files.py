@@ -6,6 +6,7 @@ import json
 import os
 import subprocess
 import tempfile
+import threading
 from functools import lru_cache
 from importlib import metadata
 from pathlib import Path
@@ -66,6 +67,12 @@ def git_commit() -> str:
 
 def provenance() -> dict[str, Any]:
     return {"versions": versions(), "git_commit": git_commit()}
+
+
+def start_provenance() -> None:
+    """Ask git in the background (about 0.1 s of subprocesses) so that ``provenance()`` is ready when
+    a run writes its result; the answer is cached either way."""
+    threading.Thread(target=git_commit, daemon=True).start()
 
 
 def mcap_header(cfg: Any) -> dict:

@@ -14,6 +14,7 @@ from typing import Any, Callable, Sequence
 
 from wormopt.config.compose import CONF_DIR, PRIMARY, compose, setup
 from wormopt.errors import WormoptError
+from wormopt.runs.files import start_provenance
 
 Task = Callable[[Any, Path], dict]
 Check = Callable[[Any], None]
@@ -32,6 +33,7 @@ def launch(command: str, task: Task, overrides: Sequence[str], check: Check | No
     ``multirun``: a Hydra sweep through the configured launcher; the caller has validated every job,
     each job writes its own result, and the return value is empty.
     """
+    start_provenance()
     if not multirun:
         cfg = compose(overrides, with_hydra=True)
         if check is not None:
