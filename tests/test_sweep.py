@@ -64,3 +64,30 @@ def test_submitit_local_launcher_runs_the_same_job(tmp_path, monkeypatch):
     out = invoke("sweep", "budget=2", *TINY, "hydra/launcher=submitit_local", "hydra.sweep.dir=runs/sub")
     assert out.exit_code == 0, out.output
     assert json.loads((tmp_path / "runs/sub/0/result.json").read_text())["status"] == "done"
+
+
+def test_an_interrupted_run_is_resumed_by_the_next_sweep(tmp_path, monkeypatch):
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from wormopt.config.compose import compose
+    from wormopt.training.train import train
+
+    class CtrlC(BaseCallback):
+        def _on_rollout_start(self):
+            if self.model._n_updates:
+                raise KeyboardInterrupt
+
+        def _on_step(self):
+            return True
+
+    monkeypatch.chdir(tmp_path)
+    overrides = [*sweep.ONE_CORE, *TINY, "ppo.total_timesteps=64", "budget=2"]
+    old = tmp_path / "runs" / "old"
+    assert train(compose(overrides), old, callbacks=[CtrlC()], progress=False)["status"] == "interrupted"
+    out = invoke("sweep", "budget=2", *TINY, "ppo.total_timesteps=64", "hydra.sweep.dir=runs/s")
+    assert out.exit_code == 0, out.output
+    assert "1 resumed" in out.output
+    resumed = json.loads((old / "result.json").read_text())
+    assert resumed["status"] == "done" and resumed["timesteps"] == 64
+    marker = json.loads((tmp_path / "runs/s/0/result.json").read_text())
+    assert marker["status"] == "resumed" and marker["existing_run"] == str(old)

@@ -90,7 +90,7 @@ def sweep(overrides: Optional[List[str]] = OVERRIDES,
 
         the_plan, rows = sweeps.run(overrides or [], force=force)
         render.sweep(the_plan.sweep_dir, rows)
-        if any(r["status"] not in ("done", "skipped") for r in rows):
+        if any(r["status"] not in ("done", "skipped", "resumed") for r in rows):
             raise typer.Exit(1)
 
 

@@ -49,6 +49,9 @@ def sweep(sweep_dir, rows: list[dict]) -> None:
         table.add_row(str(r["job"]), r["overrides"], r["status"], detail, gap, r["run_dir"])
     console.print(table)
     counts = {s: sum(r["status"] == s for r in rows) for s in ("done", "skipped", "failed")}
+    resumed = sum(r["status"] == "resumed" for r in rows)
+    if resumed:
+        counts["resumed"] = resumed
     other = len(rows) - sum(counts.values())
     console.print(", ".join(f"{n} {s}" for s, n in counts.items()) + (f", {other} incomplete" if other else ""))
 

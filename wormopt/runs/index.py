@@ -29,13 +29,13 @@ def read_result(run_dir: Path) -> dict | None:
         return None
 
 
-def find_done(key: str, roots: Iterable[Path], command: str = "train") -> Path | None:
-    """A run directory under ``roots`` whose ``command`` run is done with configuration ``key``."""
+def find_run(key: str, roots: Iterable[Path], status: str = "done", command: str = "train") -> Path | None:
+    """A run directory under ``roots`` whose ``command`` run has ``status`` and configuration ``key``."""
     for root in roots:
         if not Path(root).is_dir():
             continue
         for path in sorted(Path(root).rglob("result.json")):
             result = read_result(path.parent)
-            if result and (result.get("command"), result.get("status"), result.get("config_key")) == (command, "done", key):
+            if result and (result.get("command"), result.get("status"), result.get("config_key")) == (command, status, key):
                 return path.parent
     return None

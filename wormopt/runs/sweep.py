@@ -24,7 +24,7 @@ from wormopt.runs.files import write_json
 
 RANGE = re.compile(r"^([\w./@-]+)=(-?\d+)\.\.(-?\d+)$")
 ONE_CORE = ["sim.threads=1", "ppo.torch_threads=1"]  # a job per core; a later override wins
-FINAL = ("done", "failed", "skipped", "interrupted")
+FINAL = ("done", "failed", "skipped", "resumed", "interrupted")
 
 
 def expand_ranges(overrides: Sequence[str]) -> list[str]:
@@ -82,21 +82,33 @@ def plan(overrides: Sequence[str], force: bool = False) -> Plan:
 
 
 def job(cfg: Any, run_dir: Path, roots: Sequence[Path] = ()) -> dict:
-    """One sweep job (in a launcher's worker): skip, train, or record the failure; never raise.
-    ``roots``: where earlier runs are looked for (absolute)."""
+    """One sweep job (in a launcher's worker): skip what is done, resume what was interrupted, else
+    train; a failure is recorded, never raised. ``roots``: where earlier runs are looked for (absolute)."""
+    from omegaconf import open_dict
+
     from wormopt.training.train import train
 
     key = index.config_key(cfg)
+    target = run_dir
     if not cfg.force:
-        existing = index.find_done(key, roots)
-        if existing is not None and existing.resolve() != run_dir.resolve():
-            return _record(run_dir, {"command": "sweep-job", "status": "skipped", "config_key": key,
-                                     "existing_run": str(existing)})
         mine = index.read_result(run_dir)
         if mine and mine.get("status") == "done" and mine.get("config_key") == key:
             return mine
+        existing = index.find_run(key, roots, "done")
+        if existing is not None:
+            return _record(run_dir, {"command": "sweep-job", "status": "skipped", "config_key": key,
+                                     "existing_run": str(existing)})
+        interrupted = index.find_run(key, [run_dir, *roots], "interrupted")
+        if interrupted is not None and (interrupted / "checkpoint.pt").is_file():
+            target = interrupted  # continue it where it stopped, in its own directory
+            with open_dict(cfg):
+                cfg.resume = str(interrupted)
     try:
-        return train(cfg, run_dir, progress=False)
+        result = train(cfg, target, progress=False)
+        if target != run_dir:
+            _record(run_dir, {"command": "sweep-job", "status": "resumed", "config_key": key,
+                              "existing_run": str(target)})
+        return result
     except KeyboardInterrupt:
         raise
     except Exception as exc:  # noqa: BLE001 - one failing job must not stop the sweep
@@ -116,7 +128,7 @@ def summary(sweep_dir: Path) -> list[dict]:
     rows = []
     for job_dir in sorted((p for p in Path(sweep_dir).iterdir() if p.is_dir() and p.name.isdigit()), key=lambda p: int(p.name)):
         result = index.read_result(job_dir) or {"status": "incomplete"}
-        if result.get("status") == "skipped":  # show the earlier run's answer
+        if result.get("status") in ("skipped", "resumed"):  # show the earlier run's answer
             earlier = index.read_result(Path(result["existing_run"])) or {}
             result = {**earlier, **result}
         saved = job_dir / ".hydra" / "overrides.yaml"
