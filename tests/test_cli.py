@@ -135,3 +135,16 @@ def test_runs_in_the_same_second_get_their_own_directories(tmp_path, monkeypatch
         assert invoke("oracle", "budget=1", *SHORT).exit_code == 0
     dirs = sorted((tmp_path / "runs" / "oracle").iterdir())
     assert len(dirs) == 2 and all((d / "oracle.csv").is_file() for d in dirs)
+
+
+def test_the_installed_command_keeps_exit_codes_and_output(tmp_path):
+    """``main()`` skips interpreter teardown for quick commands: codes, output and files must survive."""
+    import subprocess
+    import sys
+
+    cmd = [sys.executable, "-m", "wormopt.cli.main", "oracle", "budget=1", *SHORT, f"hydra.run.dir={tmp_path / 'r'}"]
+    ok = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert ok.returncode == 0 and "optimum" in ok.stdout
+    assert len((tmp_path / "r" / "oracle.csv").read_text().splitlines()) == 1 + 11
+    bad = subprocess.run([*cmd[:4], "budget=99"], capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and bad.stderr.strip() == "wormopt: error: budget=99 is out of range: allowed 1..11 or null"

@@ -141,8 +141,28 @@ def _check_problem(cfg) -> None:
     Problem.from_cfg(cfg)
 
 
+# Commands that leave no writer behind may skip interpreter teardown (about 0.2 s, mostly LLVM's
+# static destructors after numba); train and sweep keep it for TensorBoard's and joblib's atexit work.
+FAST_EXIT = {"oracle", "simulate", "config", "mcap", "report"}
+
+
 def main() -> None:
-    app(prog_name="wormopt")
+    import sys
+
+    code: int | str | None = 0
+    try:
+        app(prog_name="wormopt")
+    except SystemExit as exc:
+        code = exc.code
+    if len(sys.argv) > 1 and sys.argv[1] in FAST_EXIT and isinstance(code, (int, type(None))):
+        import logging
+        import os
+
+        sys.stdout.flush()
+        sys.stderr.flush()
+        logging.shutdown()
+        os._exit(code or 0)
+    raise SystemExit(code)
 
 
 if __name__ == "__main__":
