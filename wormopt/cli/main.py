@@ -73,7 +73,10 @@ def train(overrides: Optional[List[str]] = OVERRIDES) -> None:
         from wormopt.runs import launcher, train_task
 
         args = train_task.resume_overrides(overrides or [])
-        render.train(launcher.launch("train", train_task.run, args, check=train_task.check))
+        result = launcher.launch("train", train_task.run, args, check=train_task.check)
+        render.train(result)
+        if result["status"] == "interrupted":
+            raise typer.Exit(130)  # the shell's code for Ctrl-C; the run can be resumed
 
 
 @app.command(context_settings=PASSTHROUGH, epilog=reference([
