@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from wormopt.model.configuration import enumerate_configs
-from wormopt.model.params import WormModel
 from wormopt.simulator import kernels
 from wormopt.simulator.engine import Simulator
 

@@ -68,7 +68,7 @@ def test_a_masked_action_is_never_taken(tmp_path, overrides):
 
 def test_same_seed_same_numbers_other_seed_other_numbers(tmp_path):
     a, b = run(tmp_path, "a", "seed=3"), run(tmp_path, "b", "seed=3")
-    c = run(tmp_path, "c", "seed=4")
+    run(tmp_path, "c", "seed=4")
     for key in ("config", "velocity_mps", "oracle_velocity_mps", "gap_mps", "best_episode", "timesteps"):
         assert a[key] == b[key]
     pa, pb, pc = params(tmp_path / "a"), params(tmp_path / "b"), params(tmp_path / "c")
