@@ -64,10 +64,12 @@ def test_placement_env_masks_and_terminal_reward(short_model):
 
 @pytest.mark.parametrize("overrides", [["mask=center2"], ["budget=3", "mask=center3"]])
 def test_batched_vecenv_gives_the_same_transitions_as_dummy_vecenv(overrides):
-    cfg = compose([*overrides, *SHORT, "env.n_envs=5", "env.horizon=4"])
+    # exploring starts draw from different generators in the two; everything else must agree
+    same = [*overrides, *SHORT, "env.n_envs=5", "env.horizon=4", "env.exploring_starts=0"]
+    cfg = compose(same)
     problem = Problem.from_cfg(cfg)
     batched = make_vec_env(cfg, problem)
-    dummy = make_vec_env(compose([*overrides, *SHORT, "env.n_envs=5", "env.horizon=4", "env.vectorized=false"]), problem)
+    dummy = make_vec_env(compose([*same, "env.vectorized=false"]), problem)
     rng = np.random.default_rng(1)
     np.testing.assert_array_equal(batched.reset(), dummy.reset())
     for _ in range(13):  # crosses several episode ends
@@ -89,3 +91,27 @@ def test_batched_vecenv_gives_the_same_transitions_as_dummy_vecenv(overrides):
                     np.testing.assert_array_equal(info_a[key], info_b[key])
             if "episode" in info_a:
                 assert info_a["episode"]["r"] == info_b["episode"]["r"] and info_a["episode"]["l"] == info_b["episode"]["l"]
+
+
+def test_exploring_starts_begin_with_one_allowed_pick_and_are_seeded(short_model):
+    from wormopt.env.placement import PlacementCore
+
+    def starts(seed, budget=4, p=0.5):
+        core = PlacementCore(short_model, Constraint(11, budget=budget, masked=frozenset({6, 7})), Reward(), 400,
+                             exploring_starts=p, seed=seed)
+        allowed_first = core.action_masks()[0].copy()
+        core.reset(np.arange(400))
+        return core, allowed_first
+
+    core, allowed = starts(0)
+    picked = core.chosen.sum(axis=1)
+    assert set(picked) == {0, 1} and 160 < picked.sum() < 240  # about half, one pick each
+    rows = np.flatnonzero(picked)
+    assert allowed[core.last[rows]].all() and (core.remaining[rows] == 3).all()
+    assert not core.chosen[:, [5, 6]].any()  # never a masked segment
+    np.testing.assert_array_equal(core.chosen, starts(0)[0].chosen)  # same seed, same starts
+    assert not np.array_equal(core.chosen, starts(1)[0].chosen)
+    assert starts(0, budget=1)[0].chosen.sum() == 0  # one pick would end the episode: no exploring start
+    env = PlacementEnv(short_model, Constraint(11, budget=3))  # evaluation env: the true start
+    env.reset(seed=0)
+    assert env.core.chosen.sum() == 0

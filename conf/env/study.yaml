@@ -4,3 +4,5 @@ horizon: 20                 # control periods per paper episode (then truncation
 control_period_cycles: 1.0  # gait periods per control period
 n_envs: 32                  # copies stepped together in one simulator call
 vectorized: true            # false: DummyVecEnv of single envs (same transitions, slower)
+exploring_starts: 0.5       # placement, training only: half the episodes start with one random allowed pick
+                            # (exploring starts; budget 6 needs it, see README "Known limits")

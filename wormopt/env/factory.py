@@ -40,6 +40,8 @@ def check_env_cfg(cfg: Any) -> None:
             raise ConfigError(f"env.{key}={cfg.env[key]} must be >= {low}")
     if cfg.env.control_period_cycles <= 0:
         raise ConfigError(f"env.control_period_cycles={cfg.env.control_period_cycles} must be > 0")
+    if not 0 <= cfg.env.exploring_starts < 1:
+        raise ConfigError(f"env.exploring_starts={cfg.env.exploring_starts} must be in [0, 1)")
 
 
 def time_limit(cfg: Any, problem: Problem) -> int:
@@ -50,15 +52,17 @@ def _reward(cfg: Any) -> Reward:
     return Reward(cfg.reward.alpha, cfg.reward.beta)
 
 
-def _raw_env(cfg: Any, problem: Problem, cache: VelocityCache | None) -> gym.Env:
+def _raw_env(cfg: Any, problem: Problem, cache: VelocityCache | None, training: bool) -> gym.Env:
     if env_kind(cfg) == "paper":
         return EarthwormEnv(problem.model, problem.constraint, _reward(cfg), cfg.env.control_period_cycles)
-    return PlacementEnv(problem.model, problem.constraint, _reward(cfg), cache)
+    return PlacementEnv(problem.model, problem.constraint, _reward(cfg), cache,
+                        cfg.env.exploring_starts if training else 0.0)
 
 
-def make_single_env(cfg: Any, problem: Problem, cache: VelocityCache | None = None) -> gym.Env:
-    """One env with its time limit and SB3's Monitor, as ``gym.make`` of the registered id would give."""
-    return Monitor(gym.wrappers.TimeLimit(_raw_env(cfg, problem, cache), time_limit(cfg, problem)))
+def make_single_env(cfg: Any, problem: Problem, cache: VelocityCache | None = None, training: bool = False) -> gym.Env:
+    """One env with its time limit and SB3's Monitor, as ``gym.make`` of the registered id would give;
+    ``training`` turns on placement's exploring starts (evaluation always starts at the true start)."""
+    return Monitor(gym.wrappers.TimeLimit(_raw_env(cfg, problem, cache, training), time_limit(cfg, problem)))
 
 
 def make_vec_env(cfg: Any, problem: Problem) -> VecEnv:
@@ -67,10 +71,10 @@ def make_vec_env(cfg: Any, problem: Problem) -> VecEnv:
     n, model, constraint = cfg.env.n_envs, problem.model, problem.constraint
     cache = None if env_kind(cfg) == "paper" else VelocityCache(Simulator(model, constraint.mask_vector()))
     if not cfg.env.vectorized:
-        return DummyVecEnv([lambda: make_single_env(cfg, problem, cache)] * n)
+        return DummyVecEnv([lambda: make_single_env(cfg, problem, cache, training=True)] * n)
     if env_kind(cfg) == "paper":
         core: PaperCore | PlacementCore = PaperCore(model, constraint, _reward(cfg), n, cfg.env.control_period_cycles)
     else:
-        core = PlacementCore(model, constraint, _reward(cfg), n, cache)
-    probe = _raw_env(cfg, problem, cache)
+        core = PlacementCore(model, constraint, _reward(cfg), n, cache, cfg.env.exploring_starts, cfg.seed)
+    probe = _raw_env(cfg, problem, cache, training=False)
     return BatchedVecEnv(core, probe.observation_space, probe.action_space, time_limit(cfg, problem))

@@ -16,14 +16,24 @@ from wormopt.simulator.engine import Simulator
 
 
 class PlacementCore:
-    """B copies of the placement MDP. Segments are picked in increasing order (one ordering per set)."""
+    """B copies of the placement MDP. Segments are picked in increasing order (one ordering per set).
 
-    STATE = ("chosen", "last", "remaining")  # what a checkpoint saves
+    ``exploring_starts``: the probability that a training episode begins with one random allowed pick
+    already made (Monte Carlo exploring starts, budgets >= 2 only). Every state stays one of the MDP's;
+    only the start distribution widens, so continuations after rarely chosen first picks get trained.
+    Evaluation uses 0: the true start.
+    """
+
+    STATE = ("chosen", "last", "remaining")  # arrays a checkpoint saves, with the random state
 
     def __init__(self, model: WormModel, constraint: Constraint, reward: Reward, n: int,
-                 cache: VelocityCache | None = None) -> None:
+                 cache: VelocityCache | None = None, exploring_starts: float = 0.0, seed: int | None = None) -> None:
         if constraint.budget is None:
             raise ValueError("the placement env needs budget=k")
+        if not 0.0 <= exploring_starts < 1.0:
+            raise ValueError(f"env.exploring_starts must be in [0, 1), got {exploring_starts}")
+        self.exploring_starts = exploring_starts
+        self.rng = np.random.default_rng(seed)
         self.model, self.constraint, self.reward, self.n = model, constraint, reward, n
         self.masked = constraint.mask_vector()
         self.cache = cache or VelocityCache(Simulator(model, self.masked))
@@ -38,8 +48,18 @@ class PlacementCore:
     def obs_size(self) -> int:
         return 2 * self.model.n + 1
 
-    def reset(self, index: np.ndarray) -> None:
+    def reset(self, index: np.ndarray, rng: np.random.Generator | None = None) -> None:
         self.chosen[index], self.last[index], self.remaining[index] = False, -1, self.constraint.budget
+        if self.exploring_starts == 0.0 or self.constraint.budget < 2:
+            return
+        rng = self.rng if rng is None else rng
+        for b in np.atleast_1d(index):
+            if rng.random() < self.exploring_starts:
+                j = int(rng.choice(np.flatnonzero(self.action_masks()[b])))
+                self.chosen[b, j], self.last[b], self.remaining[b] = True, j, self.remaining[b] - 1
+
+    def seed(self, seed: int | None) -> None:
+        self.rng = np.random.default_rng(seed)
 
     def observe(self) -> np.ndarray:
         """(B, 2N+1) float32: chosen bitmap, masked bitmap, remaining budget / N."""
@@ -85,23 +105,24 @@ class PlacementEnv(gym.Env):
     ## Reward: 0 until the k-th pick, then ``alpha v + beta k`` with v the steady-state velocity
     (MODEL.md 4) of the chosen configuration, cached per configuration.
 
-    ## Start: nothing chosen, k remaining. ## Episode end: terminated at the k-th pick; registration
-    adds a time limit of N steps.
+    ## Start: nothing chosen, k remaining (with probability ``exploring_starts``, for training, one
+    random allowed pick already made, drawn from ``self.np_random``). ## Episode end: terminated at the
+    k-th pick; registration adds a time limit of N steps.
     """
 
     metadata = {"render_modes": []}
 
     def __init__(self, model: WormModel | None = None, constraint: Constraint | None = None,
-                 reward: Reward | None = None, cache: VelocityCache | None = None) -> None:
+                 reward: Reward | None = None, cache: VelocityCache | None = None, exploring_starts: float = 0.0) -> None:
         model = model or WormModel()
         constraint = constraint or Constraint(model.n, budget=model.n // 2)
-        self.core = PlacementCore(model, constraint, reward or Reward(), 1, cache)
+        self.core = PlacementCore(model, constraint, reward or Reward(), 1, cache, exploring_starts)
         self.observation_space = gym.spaces.Box(0.0, 1.0, (self.core.obs_size,), np.float32)
         self.action_space = gym.spaces.Discrete(model.n)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
         super().reset(seed=seed)
-        self.core.reset(np.array([0]))
+        self.core.reset(np.array([0]), self.np_random)
         return self.core.observe()[0], {}
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:

@@ -64,15 +64,19 @@ class BatchedVecEnv(VecEnv):
     def action_masks(self) -> np.ndarray:
         return self.core.action_masks()
 
-    def get_state(self) -> dict[str, np.ndarray]:
+    def get_state(self) -> dict[str, Any]:
         """Everything that determines the next transitions (for exact resume)."""
         state = {name: getattr(self.core, name).copy() for name in self.core.STATE}
-        return {**state, "episode_return": self.episode_return.copy(), "episode_length": self.episode_length.copy()}
+        rng = getattr(self.core, "rng", None)
+        return {**state, "episode_return": self.episode_return.copy(), "episode_length": self.episode_length.copy(),
+                "rng": None if rng is None else rng.bit_generator.state}
 
-    def set_state(self, state: dict[str, np.ndarray]) -> None:
+    def set_state(self, state: dict[str, Any]) -> None:
         for name in self.core.STATE:
             getattr(self.core, name)[...] = state[name]
         self.episode_return[...], self.episode_length[...] = state["episode_return"], state["episode_length"]
+        if state.get("rng") is not None:
+            self.core.rng.bit_generator.state = state["rng"]
 
     # -- VecEnv plumbing -------------------------------------------------------------------
     def close(self) -> None:
@@ -94,8 +98,9 @@ class BatchedVecEnv(VecEnv):
         return [False] * len(self._get_indices(indices))
 
     def seed(self, seed: int | None = None) -> Sequence[None]:
-        # the MDPs have no randomness of their own; spaces are seeded for sampling
         self.action_space.seed(seed)
+        if hasattr(self.core, "seed"):  # placement's exploring starts
+            self.core.seed(seed)
         return [None] * self.num_envs
 
     def get_images(self) -> Sequence[np.ndarray | None]:
