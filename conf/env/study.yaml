@@ -4,5 +4,5 @@ horizon: 20                 # control periods per paper episode (then truncation
 control_period_cycles: 1.0  # gait periods per control period
 n_envs: 32                  # copies stepped together in one simulator call
 vectorized: true            # false: DummyVecEnv of single envs (same transitions, slower)
-exploring_starts: 0.5       # placement, training only: half the episodes start with one random allowed pick
-                            # (exploring starts; budget 6 needs it, see README "Known limits")
+exploring_starts: 0.8       # placement, training only: 80 % of episodes start with one random allowed pick
+                            # (exploring starts; budget 6 needs it: 0.3 -> 1/3 seeds, 0.5 -> 2/3, 0.8 -> 3/3)

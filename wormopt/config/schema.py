@@ -27,7 +27,7 @@ class EnvConf:
     control_period_cycles: float = 1.0  # gait periods per control period (paper)
     n_envs: int = 32  # copies stepped together in one simulator call
     vectorized: bool = True  # false: a DummyVecEnv of single envs (same transitions, slower)
-    exploring_starts: float = 0.5  # placement, training only: chance an episode starts with one random pick
+    exploring_starts: float = 0.8  # placement, training only: chance an episode starts with one random pick
 
 
 @dataclass
