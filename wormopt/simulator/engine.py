@@ -121,7 +121,11 @@ class Simulator:
         return xc
 
     def _explain_failure(self, x, v, active, step0, n_steps) -> None:
+        """Re-run one failed configuration with the reference kernel to say where and when it failed."""
         status, segment, step, _, _ = self.reference(x.copy(), v.copy(), active, step0, n_steps)
+        self._raise(status, segment, step, active)
+
+    def _raise(self, status: int, segment: int, step: int, active: np.ndarray) -> None:
         d, sim = self.model.dynamics, self.model.sim
         what = configuration.format(active)
         if status == kernels.COLLAPSED:
@@ -186,10 +190,9 @@ class Simulator:
         stride = max(1, int(round(1.0 / (sim.trajectory_hz * sim.dt))))
         n_rec = -(-end // stride)
         x, v = self.initial_state(1)
-        status, _, _, xc, rec = self.reference(x[0], v[0], active, 0, end, self._marks(), stride, n_rec)
+        status, segment, step, xc, rec = self.reference(x[0], v[0], active, 0, end, self._marks(), stride, n_rec)
         if status != kernels.OK or not np.isfinite(x).all():
-            x0, v0 = self.initial_state(1)
-            self._explain_failure(x0[0], v0[0], active, 0, end)
+            self._raise(status, segment, step, active)
         steady = self._window(xc[None, :])
         traj = Trajectory(active=active, time=np.arange(n_rec) * stride * sim.dt, **rec)
         return traj, steady
