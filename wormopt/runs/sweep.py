@@ -27,6 +27,11 @@ ONE_CORE = ["sim.threads=1", "ppo.torch_threads=1"]  # a job per core; a later o
 FINAL = ("done", "failed", "skipped", "resumed", "interrupted")
 
 
+def _user_overrides(job: Sequence[str]) -> list[str]:
+    """A job's overrides as the user wrote them: without the per-core threads, Hydra's keys and force."""
+    return [o for o in job if o not in ONE_CORE and not o.startswith(("hydra.", "force="))]
+
+
 def expand_ranges(overrides: Sequence[str]) -> list[str]:
     """``budget=1..3`` -> ``budget=1,2,3``; everything else is passed to Hydra unchanged."""
     out = []
@@ -77,7 +82,7 @@ def plan(overrides: Sequence[str], force: bool = False) -> Plan:
         try:
             check(compose(job))
         except ConfigError as exc:
-            raise ConfigError(f"job {' '.join(o for o in job if o not in ONE_CORE and not o.startswith('hydra.'))}: {exc}") from None
+            raise ConfigError(f"job {' '.join(_user_overrides(job))}: {exc}") from None
     return Plan(args, jobs, sweep_dir)
 
 
@@ -91,10 +96,9 @@ def job(cfg: Any, run_dir: Path, roots: Sequence[Path] = ()) -> dict:
     key = index.config_key(cfg)
     target = run_dir
     if not cfg.force:
-        mine = index.read_result(run_dir)
-        if mine and mine.get("status") == "done" and mine.get("config_key") == key:
-            return mine
-        existing = index.find_run(key, roots, "done")
+        existing = index.find_run(key, [run_dir, *roots], "done")
+        if existing == run_dir:  # this very job ran before (a sweep re-run in the same directory)
+            return index.read_result(run_dir)
         if existing is not None:
             return _record(run_dir, {"command": "sweep-job", "status": "skipped", "config_key": key,
                                      "existing_run": str(existing)})
@@ -133,8 +137,7 @@ def summary(sweep_dir: Path) -> list[dict]:
             result = {**earlier, **result}
         saved = job_dir / ".hydra" / "overrides.yaml"
         overrides = yaml.safe_load(saved.read_text()) if saved.is_file() else []
-        shown = [o for o in overrides if o not in ONE_CORE and not o.startswith(("hydra.", "force="))]
-        rows.append({"job": int(job_dir.name), "overrides": shown, "status": result.get("status"),
+        rows.append({"job": int(job_dir.name), "overrides": _user_overrides(overrides), "status": result.get("status"),
                      "run_dir": result.get("existing_run", str(job_dir)), "config": result.get("config"),
                      "gap": result.get("gap"), "reached": result.get("reached_optimum"), "error": result.get("error")})
     # show what varies between jobs; what they share is the same for all
