@@ -51,6 +51,7 @@ class OptimumWatch(BaseCallback):
         self.env, self.velocities, self.optimum, self.log = env, velocities, optimum, log
         self.first_reached: int | None = None
         self.last_checked = -1  # a resumed run has checked its resume point already
+        self.last_config: str | None = None  # the deterministic policy's configuration at last_checked
         log.register("/train/eval", "wormopt.Eval", EVAL_SCHEMA)
 
     def check(self, timesteps: int) -> None:
@@ -58,6 +59,7 @@ class OptimumWatch(BaseCallback):
             return
         self.last_checked = timesteps
         config, ret = learned_configuration(self.model, self.env)
+        self.last_config = config
         velocity = self.velocities[config]
         verdict = gap(velocity, self.optimum)
         if verdict["reached_optimum"] and self.first_reached is None:

@@ -24,7 +24,7 @@ from wormopt.simulator import oracle
 from wormopt.simulator.engine import Simulator
 from wormopt.training import checkpoint
 from wormopt.training.callbacks import NS_PER_TIMESTEP, EntropySchedule, McapMetrics, Progress, ResumePoint
-from wormopt.training.evaluate import OptimumWatch, gap, learned_configuration
+from wormopt.training.evaluate import OptimumWatch, gap
 from wormopt.training.policy import SharedLayers, TwoRateMaskablePPO, TwoRatePolicy
 
 
@@ -54,14 +54,13 @@ def _carry_over(old: Path, metrics: McapMetrics, watch: OptimumWatch, up_to: int
         else:
             metrics.log.write(topic, ns, message)
         if topic == "/train/eval":
-            watch.last_checked = message["timesteps"]
+            watch.last_checked, watch.last_config = message["timesteps"], message["configuration"]
             if message["reached_optimum"] and watch.first_reached is None:
                 watch.first_reached = message["timesteps"]
 
 
-def evaluate(cfg: Any, problem: Problem, algorithm: Any, table: Any) -> dict:
-    """Learned configuration, its velocity by MODEL.md 4, the oracle optimum and the gap."""
-    learned, _ = learned_configuration(algorithm, make_single_env(cfg, problem))
+def evaluate(problem: Problem, learned: str, table: Any) -> dict:
+    """The learned configuration, its velocity by MODEL.md 4, the oracle optimum and the gap."""
     active = configuration.parse(learned, problem.model.n)
     velocity = float(Simulator(problem.model, problem.constraint.mask_vector()).steady_state(active[None]).velocity[0])
     best_config, best_velocity = table.optimum()
@@ -118,8 +117,8 @@ def train(cfg: Any, run_dir: Path, callbacks: Sequence[BaseCallback] = (), progr
                   "total_timesteps": total, "best_episode": metrics.best and {"return": metrics.best[0], "configuration": metrics.best[1]}}
         if status == "done":
             algorithm.save(run_dir / "model.zip")
-            watch.check(algorithm.num_timesteps)
-            result.update(evaluate(cfg, problem, algorithm, table), timesteps_to_optimum=watch.first_reached)
+            watch.check(algorithm.num_timesteps)  # the deterministic policy's final choice
+            result.update(evaluate(problem, watch.last_config, table), timesteps_to_optimum=watch.first_reached)
             active = configuration.parse(result["config"], problem.model.n)
             traj, _ = Simulator(problem.model, problem.constraint.mask_vector()).trajectory(active)
             write_trajectory(log, traj, problem.model.dynamics.L0, offset_ns=algorithm.num_timesteps * NS_PER_TIMESTEP)
