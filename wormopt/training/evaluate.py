@@ -10,6 +10,8 @@ import gymnasium as gym
 from sb3_contrib.common.maskable.evaluation import evaluate_policy
 from stable_baselines3.common.callbacks import BaseCallback
 
+from wormopt.training.callbacks import NS_PER_TIMESTEP
+
 NEAR_ZERO_MPS = 0.0005  # where the optimum is near zero, "reached" means within this of it
 
 
@@ -64,7 +66,7 @@ class OptimumWatch(BaseCallback):
         verdict = gap(velocity, self.optimum)
         if verdict["reached_optimum"] and self.first_reached is None:
             self.first_reached = timesteps
-        self.log.write("/train/eval", timesteps * 1_000_000, {
+        self.log.write("/train/eval", timesteps * NS_PER_TIMESTEP, {
             "timesteps": timesteps, "configuration": config, "return": ret, "velocity_mps": velocity, **verdict})
 
     def _on_rollout_start(self) -> None:
