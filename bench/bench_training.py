@@ -7,7 +7,7 @@
    deterministic policy first reached the optimum, wall time.
 
 Usage: python bench/bench_training.py [--seeds 3] [--jobs 2] [--only budget=6,budget=8] [OVERRIDES...]
-e.g.   python bench/bench_training.py --only budget=6,budget=8 ppo.ent_coef=0.2 ppo.ent_coef_final=0 ppo.total_timesteps=100000
+e.g.   python bench/bench_training.py --seeds 10 --only budget=8 ppo.regularizer=entropy
 """
 
 from __future__ import annotations

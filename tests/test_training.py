@@ -141,6 +141,7 @@ def test_train_command_writes_model_result_and_mcap(tmp_path):
     (["env.kind=magic"], "env.kind='magic' is not known"),
     (["ppo.batch_size=0"], "ppo.batch_size=0 must be > 0"),
     (["ppo.gamma=1.5"], "ppo.gamma"),
+    (["ppo.regularizer=magic"], "expected one of [entropy, log_barrier]"),
     (["resume=/nonexistent/run"], "not a wormopt run directory"),
 ])
 def test_train_bad_input_is_one_line_and_no_directory(tmp_path, monkeypatch, args, words):
@@ -170,7 +171,7 @@ def test_killed_run_is_incomplete_its_log_recovers_and_it_resumes(tmp_path):
     assert report.messages > 0 and read_messages(tmp_path / "rescued.mcap", "/train/episode")
 
 
-def test_entropy_schedule_anneals_linearly(tmp_path):
+def test_regularizer_weight_anneals_linearly(tmp_path):
     run(tmp_path, "ent", "budget=2", "ppo.ent_coef=0.1", "ppo.ent_coef_final=0.0")
     updates = read_messages(tmp_path / "ent" / "training.mcap", "/train/update")
     seen = [(m["timesteps"], m["metrics"]["train/ent_coef"]) for _, _, m in updates]

@@ -5,4 +5,4 @@ control_period_cycles: 1.0  # gait periods per control period
 n_envs: 32                  # copies stepped together in one simulator call
 vectorized: true            # false: DummyVecEnv of single envs (same transitions, slower)
 exploring_starts: 0.8       # placement, training only: 80 % of episodes start with one random allowed pick
-                            # (exploring starts; budget 6 needs it: 0.3 -> 1/3 seeds, 0.5 -> 2/3, 0.8 -> 3/3)
+                            # (exploring starts; budget 8 needs them: with 0 it misses its optimum in 3 of 3 seeds)

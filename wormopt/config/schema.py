@@ -6,6 +6,7 @@ The physical sections reuse the model's own dataclasses, so MODEL.md's defaults 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import Enum
 from typing import List, Optional
 
 from wormopt.model.params import Dynamics, Gait, SimSettings
@@ -36,6 +37,13 @@ class RewardConf:
     beta: float = 0.33  # weight of the number of active actuators (the study's sign)
 
 
+class Regularizer(str, Enum):
+    """What PPO's ``ent_coef`` term maximises (wormopt/training/regularizer.py)."""
+
+    entropy = "entropy"
+    log_barrier = "log_barrier"
+
+
 @dataclass
 class PPOConf:
     """MaskablePPO settings; conf/ppo/paper.yaml documents each choice."""
@@ -48,14 +56,15 @@ class PPOConf:
     n_steps: int = 20
     batch_size: int = 128
     n_epochs: int = 10
-    ent_coef: float = 0.01
-    ent_coef_final: Optional[float] = None  # linear schedule to this value; null = constant
+    regularizer: Regularizer = Regularizer.log_barrier  # what ent_coef weights
+    ent_coef: float = 0.03
+    ent_coef_final: Optional[float] = 0.0  # linear schedule to this value; null = constant
     vf_coef: float = 0.5
     max_grad_norm: float = 0.5
     shared_layers: List[int] = field(default_factory=lambda: [64])
     actor_layers: List[int] = field(default_factory=lambda: [64])
     critic_layers: List[int] = field(default_factory=lambda: [64])
-    total_timesteps: int = 20000
+    total_timesteps: int = 40000
     torch_threads: int = 1
 
 

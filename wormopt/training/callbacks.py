@@ -121,9 +121,9 @@ class Progress(BaseCallback):
             self.bar.stop()
 
 
-class EntropySchedule(BaseCallback):
-    """Linear entropy coefficient from ``start`` to ``end`` over the run (PPO reads ``ent_coef`` at
-    every update): wide exploration early, a sharp policy at the end."""
+class RegularizerSchedule(BaseCallback):
+    """Linear ``ent_coef`` (the regulariser's weight) from ``start`` to ``end`` over the run (PPO reads
+    it at every update): wide exploration early, a greedy policy at the end."""
 
     def __init__(self, start: float, end: float, total: int) -> None:
         super().__init__()

@@ -17,6 +17,9 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from stable_baselines3.common.type_aliases import Schedule
 from torch import nn
 
+from wormopt.config.schema import Regularizer
+from wormopt.training.regularizer import regularized
+
 
 class SharedLayers(BaseFeaturesExtractor):
     """The layers actor and critic share: flat observation (B, obs) -> features (B, layers[-1]), tanh."""
@@ -34,15 +37,18 @@ class SharedLayers(BaseFeaturesExtractor):
 
 class TwoRatePolicy(MaskableActorCriticPolicy):
     """Optimizer groups: ``actor`` (shared layers, actor head, action net) at the schedule's rate,
-    ``critic`` (critic head, value net) at ``critic_lr_ratio`` times it."""
+    ``critic`` (critic head, value net) at ``critic_lr_ratio`` times it. ``regularizer``: what PPO's
+    ``ent_coef`` term maximises (:mod:`wormopt.training.regularizer`)."""
 
-    def __init__(self, *args: Any, critic_lr_ratio: float = 10.0, **kwargs: Any) -> None:
+    def __init__(self, *args: Any, critic_lr_ratio: float = 10.0, regularizer: str = "entropy", **kwargs: Any) -> None:
         if critic_lr_ratio <= 0:
             raise ValueError(f"critic_lr_ratio must be > 0, got {critic_lr_ratio}")
-        self.critic_lr_ratio = critic_lr_ratio  # read by _build, which the parent __init__ calls
+        # both read by _build, which the parent __init__ calls
+        self.critic_lr_ratio, self.regularizer = critic_lr_ratio, Regularizer(regularizer).value
         super().__init__(*args, **kwargs)
 
     def _build(self, lr_schedule: Schedule) -> None:
+        self.action_dist = regularized(self.action_dist, self.regularizer)  # before the action net is made
         super()._build(lr_schedule)
         critic = [*self.mlp_extractor.value_net.parameters(), *self.value_net.parameters()]
         critic_ids = {id(p) for p in critic}
@@ -54,7 +60,8 @@ class TwoRatePolicy(MaskableActorCriticPolicy):
         ], lr=lr, **self.optimizer_kwargs)
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
-        return {**super()._get_constructor_parameters(), "critic_lr_ratio": self.critic_lr_ratio}
+        return {**super()._get_constructor_parameters(), "critic_lr_ratio": self.critic_lr_ratio,
+                "regularizer": self.regularizer}
 
 
 class TwoRateMaskablePPO(MaskablePPO):

@@ -15,6 +15,7 @@ import torch as th
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
 from wormopt.config.problem import Problem
+from wormopt.config.schema import Regularizer
 from wormopt.env.factory import env_kind, make_single_env, make_vec_env
 from wormopt.model import configuration
 from wormopt.runs.files import mcap_header, provenance, write_json
@@ -23,7 +24,7 @@ from wormopt.runs.mcap_log import McapLog, read_messages, write_trajectory
 from wormopt.simulator import oracle
 from wormopt.simulator.engine import Simulator
 from wormopt.training import checkpoint
-from wormopt.training.callbacks import NS_PER_TIMESTEP, EntropySchedule, McapMetrics, Progress, ResumePoint
+from wormopt.training.callbacks import NS_PER_TIMESTEP, RegularizerSchedule, McapMetrics, Progress, ResumePoint
 from wormopt.training.evaluate import OptimumWatch, gap
 from wormopt.training.policy import SharedLayers, TwoRateMaskablePPO, TwoRatePolicy
 
@@ -37,6 +38,7 @@ def build_algorithm(cfg: Any, env: Any, run_dir: Path) -> TwoRateMaskablePPO:
         tensorboard_log=str(run_dir / "tb"), verbose=0,
         policy_kwargs={
             "critic_lr_ratio": p.critic_learning_rate / p.learning_rate,
+            "regularizer": Regularizer(p.regularizer).value,
             "features_extractor_class": SharedLayers,
             "features_extractor_kwargs": {"layers": list(p.shared_layers)},
             "net_arch": {"pi": list(p.actor_layers), "vf": list(p.critic_layers)},
@@ -100,7 +102,7 @@ def train(cfg: Any, run_dir: Path, callbacks: Sequence[BaseCallback] = (), progr
             _carry_over(old_log, metrics, watch, algorithm.num_timesteps)
         bar = Progress(metrics, total, problem.constraint.label)
         schedule = [] if cfg.ppo.ent_coef_final is None else [
-            EntropySchedule(cfg.ppo.ent_coef, cfg.ppo.ent_coef_final, total)]
+            RegularizerSchedule(cfg.ppo.ent_coef, cfg.ppo.ent_coef_final, total)]
         resume_point = ResumePoint(run_dir)
         chain = [resume_point, metrics, watch, *schedule, *([bar] if progress else []), *callbacks]
         try:
