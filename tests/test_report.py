@@ -13,6 +13,7 @@ from typer.testing import CliRunner
 from wormopt.cli.main import app
 from wormopt.config.compose import compose
 from wormopt.report import aggregate
+from wormopt.report.markdown import percent
 from wormopt.report.build import build_report
 from wormopt.training.train import train
 
@@ -44,6 +45,10 @@ def test_mode_and_confidence_interval():
     assert row["rl_velocity_mps"] == pytest.approx(0.2)
     assert row["rl_velocity_ci95_mps"] == pytest.approx(stats.t.ppf(0.975, 2) * 0.1 / np.sqrt(3))
     assert row["gap"] == pytest.approx(0.5)
+
+
+def test_gaps_print_as_percent_without_a_negative_zero():
+    assert [percent(g) for g in (0.0163, 0.00068, -1.1e-16, float("nan"))] == ["1.6%", "0.1%", "0.0%", ""]
 
 
 def test_tables_read_back_to_the_runs(runs_root, tmp_path):

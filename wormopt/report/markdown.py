@@ -11,6 +11,11 @@ def _num(value: float, digits: int = 4) -> str:
     return "" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.{digits}f}"
 
 
+def percent(fraction: float) -> str:
+    """One decimal; a mean a rounding error above the optimum (gap -1e-16) shows as 0.0%, not -0.0%."""
+    return "" if math.isnan(fraction) else f"{round(fraction * 100, 1) + 0.0:.1f}%"
+
+
 def _rl(row: pd.Series) -> tuple[str, str, str, str]:
     if not isinstance(row["learned_config"], str):
         return "not run", "", "", ""
@@ -27,7 +32,7 @@ def render(table: pd.DataFrame, first: str, title: str) -> str:
     for _, row in table.iterrows():
         learned, words, v, seeds = _rl(row)
         oracle = f"`{row['oracle_config']}`" if isinstance(row["oracle_config"], str) else ""
-        gap = "" if math.isnan(row["gap"]) else f"{row['gap']:.1%}"
+        gap = percent(row["gap"])
         cells = [str(row[first]), learned, words, v, seeds, oracle, _num(row["oracle_velocity_mps"]), gap,
                  row["study_pattern"] or "", _num(row["study_velocity_mps"], 3), _num(row["rl_minus_study_mps"])]
         lines.append("| " + " | ".join(cells) + " |")
