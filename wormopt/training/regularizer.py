@@ -9,7 +9,8 @@ were learned. The log barrier, the mean log-probability of the allowed actions (
 "On the theory of policy gradient methods", 2021: log-barrier regularised softmax policy gradient
 converges to the global optimum), pulls every logit up by ``1/n - p_a``, so no allowed action's
 probability collapses while there is a bonus; annealed to 0 (``ppo.ent_coef_final``) the policy ends
-greedy. The distributions below only change what ``entropy()`` returns.
+greedy. The distributions below only change what ``entropy()`` returns, so SB3's
+``train/entropy_loss`` is minus the mean barrier when this regulariser is on.
 """
 
 from __future__ import annotations
