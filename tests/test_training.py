@@ -15,7 +15,10 @@ from typer.testing import CliRunner
 
 from wormopt.cli.main import app
 from wormopt.config.compose import compose
+from wormopt.config.problem import Problem
+from wormopt.model import configuration
 from wormopt.runs.mcap_log import read_messages, recover
+from wormopt.simulator.engine import Simulator
 from wormopt.training.policy import TwoRateMaskablePPO
 from wormopt.training.train import train
 
@@ -121,6 +124,8 @@ def test_train_command_writes_model_result_and_mcap(tmp_path):
         assert key in result
     assert result["constraint"] == "budget=4" and result["config"].count("X") == 4
     assert result["gap"] == pytest.approx(1 - result["velocity_mps"] / result["oracle_velocity_mps"])
+    fresh = Simulator(Problem.from_cfg(compose(TINY)).model).steady_state(configuration.parse(result["config"], 11)[None])
+    assert result["velocity_mps"] == float(fresh.velocity[0])  # MODEL.md 4, simulated again
     assert (run_dir / "model.zip").is_file() and any((run_dir / "tb").rglob("events.out.tfevents*"))
     topics = {t for t, _, _ in read_messages(run_dir / "training.mcap")}
     assert topics == {"/train/update", "/train/episode", "/train/eval", "/worm/state", "/worm/segments", "/worm/forces",

@@ -62,9 +62,11 @@ def _carry_over(old: Path, metrics: McapMetrics, watch: OptimumWatch, up_to: int
 
 
 def evaluate(problem: Problem, learned: str, table: Any) -> dict:
-    """The learned configuration, its velocity by MODEL.md 4, the oracle optimum and the gap."""
+    """The learned configuration, its velocity by MODEL.md 4, the oracle optimum and the gap. The
+    velocity is the oracle table's: the same steady-state simulation, already run for every allowed
+    configuration (a test holds it equal to a fresh one)."""
     active = configuration.parse(learned, problem.model.n)
-    velocity = float(Simulator(problem.model, problem.constraint.mask_vector()).steady_state(active[None]).velocity[0])
+    velocity = table.velocities()[learned]
     best_config, best_velocity = table.optimum()
     return {"config": learned, "pattern": configuration.pattern(active).words(), "velocity_mps": velocity,
             "oracle_config": best_config, "oracle_velocity_mps": best_velocity, **gap(velocity, best_velocity)}
