@@ -53,9 +53,10 @@ class PlacementCore:
         if self.exploring_starts == 0.0 or self.constraint.budget < 2:
             return
         rng = self.rng if rng is None else rng
+        allowed = self.action_masks()  # rows are independent: one copy's pick leaves the others' rows as they are
         for b in np.atleast_1d(index):
             if rng.random() < self.exploring_starts:
-                j = int(rng.choice(np.flatnonzero(self.action_masks()[b])))
+                j = int(rng.choice(np.flatnonzero(allowed[b])))
                 self.chosen[b, j], self.last[b], self.remaining[b] = True, j, self.remaining[b] - 1
 
     def seed(self, seed: int | None) -> None:
