@@ -65,7 +65,7 @@ def simulate(overrides: Optional[List[str]] = OVERRIDES) -> None:
     "wormopt train resume=runs/train/RUN            # continue an interrupted run exactly",
     "Also: env.{kind,horizon,control_period_cycles,n_envs,vectorized}, reward.{alpha,beta},",
     "ppo.{learning_rate,critic_learning_rate,gamma,gae_lambda,clip_range,n_steps,batch_size,n_epochs,",
-    "ent_coef,total_timesteps,...}; see conf/ppo/paper.yaml"]))
+    "regularizer,ent_coef,ent_coef_final,total_timesteps,...}; see conf/ppo/paper.yaml"]))
 def train(overrides: Optional[List[str]] = OVERRIDES) -> None:
     """One MaskablePPO run under a constraint; reports the learned configuration and its optimality gap."""
     with user_errors():
