@@ -36,11 +36,11 @@ def learned_configuration(model: Any, env: gym.Env) -> tuple[str, float]:
 
 def gap(velocity: float, optimum: float) -> dict[str, Any]:
     """Optimality gap ``1 - v/v_opt`` (None where v_opt <= 0), in m/s, and whether it counts as reached:
-    within 1 %, or within 0.0005 m/s where the optimum is near zero (one actuator)."""
+    within 1 %, or within 0.0005 m/s where the optimum is near zero (one actuator) or negative (a
+    reversed gait), where a relative gap means nothing."""
     gap_mps = optimum - velocity
-    near_zero = abs(optimum) < 10 * NEAR_ZERO_MPS
     relative = 1.0 - velocity / optimum if optimum > 0 else None
-    reached = gap_mps <= NEAR_ZERO_MPS if near_zero else relative <= 0.01
+    reached = relative <= 0.01 if optimum >= 10 * NEAR_ZERO_MPS else gap_mps <= NEAR_ZERO_MPS
     return {"gap": relative, "gap_mps": gap_mps, "reached_optimum": bool(reached)}
 
 
