@@ -1,6 +1,7 @@
 """The report: aggregation numbers, Tables 3 and 4 read back, figures, and bad or partial run trees."""
 
 import json
+import os
 import shutil
 
 import numpy as np
@@ -74,6 +75,17 @@ def test_tables_read_back_to_the_runs(runs_root, tmp_path):
     for png in ("velocity_vs_budget.png", "budget_map.png", "training_curves.png"):
         data = (tmp_path / "rep" / png).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
+
+
+def test_report_does_not_depend_on_the_order_runs_finished_in(runs_root, tmp_path):
+    build_report([runs_root], tmp_path / "first")
+    reordered = tmp_path / "reordered"
+    shutil.copytree(runs_root, reordered)
+    for i, result in enumerate(sorted(reordered.glob("*/result.json"), reverse=True)):  # reverse finish order
+        os.utime(result, (1e9 + i, 1e9 + i))
+    build_report([reordered], tmp_path / "second")
+    for name in ("table3.csv", "table4.csv", "training_curves.png", "budget_map.png", "velocity_vs_budget.png"):
+        assert (tmp_path / "first" / name).read_bytes() == (tmp_path / "second" / name).read_bytes(), name
 
 
 def test_incomplete_interrupted_and_corrupt_runs_are_listed_not_fatal(runs_root, tmp_path):

@@ -57,13 +57,17 @@ def budget_map(runs: pd.DataFrame, n_segments: int, path: Path) -> Path:
 
 
 def training_curves(runs: pd.DataFrame, path: Path) -> Path:
-    """Per constraint: the deterministic policy's velocity after each update, one line per seed."""
-    labels = list(dict.fromkeys(runs["constraint"]))
+    """Per constraint: the deterministic policy's velocity after each update, one line per seed.
+    Panels go budgets first, then masks, and lines by seed, so the figure does not depend on which
+    parallel job finished first."""
+    firsts = runs.drop_duplicates("constraint").itertuples()
+    labels = [r.constraint for r in sorted(firsts, key=lambda r: (pd.isna(r.budget), 0 if pd.isna(r.budget) else
+                                                                    int(r.budget), len(r.masked), r.masked))]
     cols = min(4, len(labels))
     rows = -(-len(labels) // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.4 * rows), squeeze=False, sharex=True)
     for ax, label in zip(axes.flat, labels):
-        group = runs[runs["constraint"] == label]
+        group = runs[runs["constraint"] == label].sort_values("seed")
         for _, run in group.iterrows():
             log = Path(run["run_dir"]) / "training.mcap"
             evals = read_messages(log, "/train/eval") if log.is_file() else []
