@@ -67,13 +67,19 @@ def main() -> None:
         command = timed(lambda: subprocess.run(cmd, check=True, capture_output=True), 3)
 
     print(f"oracle N={model.n}: {len(configs)} configurations x {n_steps} steps x {model.n + 1} masses")
-    print(f"  batched kernel      median {fast_med:.3f} s of {args.repeat} (min {min(fast):.3f}, max {max(fast):.3f})"
-          f"  {len(configs) / fast_med:,.0f} configurations/s  {mass_steps / fast_med:.3g} mass-steps/s")
-    print(f"  reference loop      {ref_per_config * 1e3:.1f} ms/configuration over {len(sample)} "
-          f"({1 / ref_per_config:,.1f} configurations/s; full oracle would take {ref_per_config * len(configs):.0f} s)")
+    print(
+        f"  batched kernel      median {fast_med:.3f} s of {args.repeat} (min {min(fast):.3f}, max {max(fast):.3f})"
+        f"  {len(configs) / fast_med:,.0f} configurations/s  {mass_steps / fast_med:.3g} mass-steps/s"
+    )
+    print(
+        f"  reference loop      {ref_per_config * 1e3:.1f} ms/configuration over {len(sample)} "
+        f"({1 / ref_per_config:,.1f} configurations/s; full oracle would take {ref_per_config * len(configs):.0f} s)"
+    )
     print(f"  speed-up            {ref_per_config * len(configs) / fast_med:.1f}x")
-    print(f"  wormopt oracle      median {statistics.median(command):.2f} s wall of 3 "
-          f"(min {min(command):.2f}, max {max(command):.2f}), warm numba cache")
+    print(
+        f"  wormopt oracle      median {statistics.median(command):.2f} s wall of 3 "
+        f"(min {min(command):.2f}, max {max(command):.2f}), warm numba cache"
+    )
 
 
 if __name__ == "__main__":

@@ -25,8 +25,13 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-CONSTRAINTS = [["mask=none"], ["mask=center2"], ["mask=center3"], ["mask=center5"],
-               *[[f"budget={k}"] for k in range(1, 11)]]
+CONSTRAINTS = [
+    ["mask=none"],
+    ["mask=center2"],
+    ["mask=center3"],
+    ["mask=center5"],
+    *[[f"budget={k}"] for k in range(1, 11)],
+]
 ONE_CORE = ["sim.threads=1", "ppo.torch_threads=1"]
 
 
@@ -36,11 +41,21 @@ def one_run(overrides: list[str]) -> dict:
 
     with tempfile.TemporaryDirectory() as tmp:
         r = train(compose([*overrides, *ONE_CORE]), Path(tmp), progress=False)
-    return {"overrides": " ".join(overrides), "constraint": r["constraint"], "seed": r["seed"], "config": r["config"],
-            "velocity_mps": r["velocity_mps"], "oracle_config": r["oracle_config"],
-            "oracle_velocity_mps": r["oracle_velocity_mps"], "gap": r["gap"], "gap_mps": r["gap_mps"],
-            "reached": r["reached_optimum"], "timesteps_to_optimum": r["timesteps_to_optimum"],
-            "timesteps": r["timesteps"], "wall_s": r["wall_s"]}
+    return {
+        "overrides": " ".join(overrides),
+        "constraint": r["constraint"],
+        "seed": r["seed"],
+        "config": r["config"],
+        "velocity_mps": r["velocity_mps"],
+        "oracle_config": r["oracle_config"],
+        "oracle_velocity_mps": r["oracle_velocity_mps"],
+        "gap": r["gap"],
+        "gap_mps": r["gap_mps"],
+        "reached": r["reached_optimum"],
+        "timesteps_to_optimum": r["timesteps_to_optimum"],
+        "timesteps": r["timesteps"],
+        "wall_s": r["wall_s"],
+    }
 
 
 def rate(fn, n: int) -> float:
@@ -61,7 +76,7 @@ def step_rates() -> None:
         env.reset(seed=0)
         rng = np.random.default_rng(0)
 
-        def steps(n: int) -> None:
+        def steps(n: int, env=env, rng=rng) -> None:
             for _ in range(n):
                 mask = env.unwrapped.action_masks()
                 a = rng.choice(np.flatnonzero(mask)) if mask.size == 11 else mask.reshape(11, 2)[:, 1] * 1
@@ -75,7 +90,8 @@ def step_rates() -> None:
     vec.reset()
     ones = np.ones((vec.num_envs, 11), int)
     vec.step(ones)
-    print(f"  paper VecEnv ({vec.num_envs} copies)      {rate(lambda n: [vec.step(ones) for _ in range(n)], 40) * vec.num_envs:10,.0f} steps/s")
+    vec_rate = rate(lambda n: [vec.step(ones) for _ in range(n)], 40) * vec.num_envs
+    print(f"  paper VecEnv ({vec.num_envs} copies)      {vec_rate:10,.0f} steps/s")
 
 
 def main() -> None:
@@ -101,11 +117,26 @@ def main() -> None:
     table.to_csv(args.out, index=False)
     table["timesteps_per_s"] = table["timesteps"] / table["wall_s"]
     print(f"  PPO training (default run)   {table['timesteps_per_s'].median():10,.0f} timesteps/s (median over runs)")
-    print(table[["constraint", "seed", "config", "velocity_mps", "oracle_velocity_mps", "gap_mps", "reached",
-                 "timesteps_to_optimum", "wall_s"]].to_string(index=False, float_format=lambda v: f"{v:.4f}"))
-    print(f"reached the optimum: {int(table['reached'].sum())} of {len(table)} runs; "
-          f"wall per run median {table['wall_s'].median():.1f} s, max {table['wall_s'].max():.1f} s; "
-          f"{len(table)} runs in {wall:.0f} s on {args.jobs} cores")
+    print(
+        table[
+            [
+                "constraint",
+                "seed",
+                "config",
+                "velocity_mps",
+                "oracle_velocity_mps",
+                "gap_mps",
+                "reached",
+                "timesteps_to_optimum",
+                "wall_s",
+            ]
+        ].to_string(index=False, float_format=lambda v: f"{v:.4f}")
+    )
+    print(
+        f"reached the optimum: {int(table['reached'].sum())} of {len(table)} runs; "
+        f"wall per run median {table['wall_s'].median():.1f} s, max {table['wall_s'].max():.1f} s; "
+        f"{len(table)} runs in {wall:.0f} s on {args.jobs} cores"
+    )
 
 
 if __name__ == "__main__":

@@ -45,21 +45,24 @@ def test_config_show_prints_composed_yaml():
     assert "segments:\n  - 5\n  - 6\n  - 7" in result.output and "k: 300.0" in result.output
 
 
-@pytest.mark.parametrize("args, words", [
-    (["oracle", "dynamics.k=abc"], "dynamics.k=abc"),
-    (["oracle", "dynamics.nope=3"], "nope"),
-    (["oracle", "mask=center9"], "unknown mask 'center9'"),
-    (["oracle", "mask.segments=[13]"], "numbered 1..11"),
-    (["oracle", "budget=12"], "out of range"),
-    (["oracle", "budget=7", "mask=center5"], "infeasible"),
-    (["oracle", "gait.a=1.2"], "gait.a"),
-    (["oracle", "notakey"], "notakey"),
-    (["simulate"], "simulate needs config="),
-    (["simulate", "config=XXX"], "is not a configuration"),
-    (["simulate", "config=....X......", "mask=center2"], None),
-    (["simulate", "config=.....XX....", "mask=center2"], "violates the constraint mask=6,7"),
-    (["config", "show", "sim.dt=1"], "sim.dt"),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["oracle", "dynamics.k=abc"], "dynamics.k=abc"),
+        (["oracle", "dynamics.nope=3"], "nope"),
+        (["oracle", "mask=center9"], "unknown mask 'center9'"),
+        (["oracle", "mask.segments=[13]"], "numbered 1..11"),
+        (["oracle", "budget=12"], "out of range"),
+        (["oracle", "budget=7", "mask=center5"], "infeasible"),
+        (["oracle", "gait.a=1.2"], "gait.a"),
+        (["oracle", "notakey"], "notakey"),
+        (["simulate"], "simulate needs config="),
+        (["simulate", "config=XXX"], "is not a configuration"),
+        (["simulate", "config=....X......", "mask=center2"], None),
+        (["simulate", "config=.....XX....", "mask=center2"], "violates the constraint mask=6,7"),
+        (["config", "show", "sim.dt=1"], "sim.dt"),
+    ],
+)
 def test_bad_input_is_one_line_exit_2_and_no_run_dir(tmp_path, monkeypatch, args, words):
     monkeypatch.chdir(tmp_path)
     result = invoke(*args, *SHORT) if args[0] != "config" else invoke(*args)
@@ -76,8 +79,9 @@ def test_bad_input_is_one_line_exit_2_and_no_run_dir(tmp_path, monkeypatch, args
 def test_physics_failure_during_a_run_leaves_no_directory(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     # a deep, fast gait on soft segments passes validation but collapses a segment
-    result = invoke("simulate", "config=XXXXXXXXXXX", "gait.a=0.97", "dynamics.Kp=20", "dynamics.Kd=1",
-                    "dynamics.k=5", *SHORT)
+    result = invoke(
+        "simulate", "config=XXXXXXXXXXX", "gait.a=0.97", "dynamics.Kp=20", "dynamics.Kd=1", "dynamics.k=5", *SHORT
+    )
     assert result.exit_code == 2, result.output
     assert "collapsed" in result.stderr and "segment" in result.stderr
     assert not any((tmp_path / "runs").rglob("*.json"))
@@ -103,7 +107,11 @@ def test_simulate_writes_an_mcap_that_reads_back_to_the_simulated_numbers(tmp_pa
     assert t_ns == round(traj.time[42] * 1e9)
     np.testing.assert_array_equal(msg["x"], traj.x[42])
     assert {topic for topic, _, _ in read_messages(run_dir / "trajectory.mcap")} == {
-        "/worm/state", "/worm/segments", "/worm/forces", "/worm/scene"}
+        "/worm/state",
+        "/worm/segments",
+        "/worm/forces",
+        "/worm/scene",
+    }
     assert "measure_cycles: 1" in read_attachments(run_dir / "trajectory.mcap")["config.yaml"]
     meta = read_metadata(run_dir / "trajectory.mcap")
     assert meta["param.config"] == "....XXXXX.." and "version.numba" in meta and "git_commit" in meta
@@ -147,4 +155,6 @@ def test_the_installed_command_keeps_exit_codes_and_output(tmp_path):
     assert ok.returncode == 0 and "optimum" in ok.stdout
     assert len((tmp_path / "r" / "oracle.csv").read_text().splitlines()) == 1 + 11
     bad = subprocess.run([*cmd[:4], "budget=99"], capture_output=True, text=True, timeout=120)
-    assert bad.returncode == 2 and bad.stderr.strip() == "wormopt: error: budget=99 is out of range: allowed 1..11 or null"
+    assert (
+        bad.returncode == 2 and bad.stderr.strip() == "wormopt: error: budget=99 is out of range: allowed 1..11 or null"
+    )

@@ -6,8 +6,8 @@ import pytest
 from omegaconf import OmegaConf
 
 from wormopt.config.compose import CONF_DIR, compose
-from wormopt.config.schema import EnvConf, PPOConf, RewardConf
 from wormopt.config.problem import Problem
+from wormopt.config.schema import EnvConf, PPOConf, RewardConf
 from wormopt.errors import ConfigError, PhysicsError
 from wormopt.model.params import Dynamics, Gait, SimSettings, WormModel
 
@@ -34,47 +34,60 @@ def test_yaml_defaults_equal_schema_defaults():
 
 def test_mask_presets_hold_the_study_segments():
     assert [list(compose([f"mask={m}"]).mask.segments) for m in ("none", "center2", "center3", "center5")] == [
-        [], [6, 7], [5, 6, 7], [4, 5, 6, 7, 8]]
+        [],
+        [6, 7],
+        [5, 6, 7],
+        [4, 5, 6, 7, 8],
+    ]
     assert Problem.from_cfg(compose(["mask.segments=[2,9]"])).constraint.label == "mask=2,9"
 
 
-@pytest.mark.parametrize("override, words", [
-    (["dynamics.k=abc"], "dynamics.k=abc"),
-    (["dynamics.nope=1"], "nope"),
-    (["mask=center4"], "unknown mask 'center4': choose one of center2, center3, center5, none"),
-    (["budget=two"], "budget=two"),
-    (["sim.threads=1.5"], "sim.threads"),
-])
+@pytest.mark.parametrize(
+    "override, words",
+    [
+        (["dynamics.k=abc"], "dynamics.k=abc"),
+        (["dynamics.nope=1"], "nope"),
+        (["mask=center4"], "unknown mask 'center4': choose one of center2, center3, center5, none"),
+        (["budget=two"], "budget=two"),
+        (["sim.threads=1.5"], "sim.threads"),
+    ],
+)
 def test_bad_overrides_are_one_line(override, words):
     with pytest.raises(ConfigError) as err:
         compose(override)
     assert words in str(err.value) and "\n" not in str(err.value)
 
 
-@pytest.mark.parametrize("override, words", [
-    ("dynamics.m=0", "dynamics.m=0.0 is not physical: allowed finite and > 0"),
-    ("dynamics.L0=-1", "dynamics.L0"),
-    ("dynamics.mu=-0.1", "dynamics.mu"),
-    ("gait.a=1.0", "gait.a=1.0 is not physical: allowed 0 <= a < 1"),
-    ("gait.f=0", "gait.f"),
-    ("dynamics.n_segments=1", "dynamics.n_segments=1 is not physical: allowed an integer >= 2"),
-    ("dynamics.inactive=floppy", "dynamics.inactive='floppy'"),
-    ("sim.dt=3e-4", "sim.dt=0.0003 is unstable"),
-    ("sim.measure_cycles=0", "sim.measure_cycles"),
-])
+@pytest.mark.parametrize(
+    "override, words",
+    [
+        ("dynamics.m=0", "dynamics.m=0.0 is not physical: allowed finite and > 0"),
+        ("dynamics.L0=-1", "dynamics.L0"),
+        ("dynamics.mu=-0.1", "dynamics.mu"),
+        ("gait.a=1.0", "gait.a=1.0 is not physical: allowed 0 <= a < 1"),
+        ("gait.f=0", "gait.f"),
+        ("dynamics.n_segments=1", "dynamics.n_segments=1 is not physical: allowed an integer >= 2"),
+        ("dynamics.inactive=floppy", "dynamics.inactive='floppy'"),
+        ("sim.dt=3e-4", "sim.dt=0.0003 is unstable"),
+        ("sim.measure_cycles=0", "sim.measure_cycles"),
+    ],
+)
 def test_non_physical_parameters_name_the_parameter_and_range(override, words):
     with pytest.raises(PhysicsError) as err:
         Problem.from_cfg(compose([override]))
     assert words in str(err.value) and "\n" not in str(err.value)
 
 
-@pytest.mark.parametrize("overrides, words", [
-    (["budget=0"], "budget=0 is out of range: allowed 1..11"),
-    (["budget=12"], "budget=12 is out of range"),
-    (["mask.segments=[0,3]"], "mask.segments has [0]: segments are numbered 1..11"),
-    (["mask.segments=[12]"], "mask.segments has [12]"),
-    (["mask=center5", "budget=7"], "budget=7 is infeasible with mask.segments=[4, 5, 6, 7, 8]: only 6"),
-])
+@pytest.mark.parametrize(
+    "overrides, words",
+    [
+        (["budget=0"], "budget=0 is out of range: allowed 1..11"),
+        (["budget=12"], "budget=12 is out of range"),
+        (["mask.segments=[0,3]"], "mask.segments has [0]: segments are numbered 1..11"),
+        (["mask.segments=[12]"], "mask.segments has [12]"),
+        (["mask=center5", "budget=7"], "budget=7 is infeasible with mask.segments=[4, 5, 6, 7, 8]: only 6"),
+    ],
+)
 def test_bad_constraints_are_one_line(overrides, words):
     with pytest.raises(ConfigError) as err:
         Problem.from_cfg(compose(overrides))

@@ -90,15 +90,24 @@ def test_batched_vecenv_gives_the_same_transitions_as_dummy_vecenv(overrides):
                 if key in info_a:
                     np.testing.assert_array_equal(info_a[key], info_b[key])
             if "episode" in info_a:
-                assert info_a["episode"]["r"] == info_b["episode"]["r"] and info_a["episode"]["l"] == info_b["episode"]["l"]
+                assert (
+                    info_a["episode"]["r"] == info_b["episode"]["r"]
+                    and info_a["episode"]["l"] == info_b["episode"]["l"]
+                )
 
 
 def test_exploring_starts_begin_with_one_allowed_pick_and_are_seeded(short_model):
     from wormopt.env.placement import PlacementCore
 
     def starts(seed, budget=4, p=0.5):
-        core = PlacementCore(short_model, Constraint(11, budget=budget, masked=frozenset({6, 7})), Reward(), 400,
-                             exploring_starts=p, seed=seed)
+        core = PlacementCore(
+            short_model,
+            Constraint(11, budget=budget, masked=frozenset({6, 7})),
+            Reward(),
+            400,
+            exploring_starts=p,
+            seed=seed,
+        )
         allowed_first = core.action_masks()[0].copy()
         core.reset(np.arange(400))
         return core, allowed_first

@@ -133,8 +133,11 @@ def test_schemas_are_valid_and_every_message_validates(logged: tuple[Path, int])
             jsonschema.Draft7Validator(body).validate(json.loads(message.data))
             counts[channel.topic] += 1
     assert {t: name for t, (name, _) in schemas.items()} == {
-        "/worm/state": "wormopt.State", "/worm/segments": "wormopt.Segments",
-        "/worm/forces": "wormopt.Forces", "/worm/scene": "foxglove.SceneUpdate"}
+        "/worm/state": "wormopt.State",
+        "/worm/segments": "wormopt.Segments",
+        "/worm/forces": "wormopt.Forces",
+        "/worm/scene": "foxglove.SceneUpdate",
+    }
     assert counts == {topic: 150 for topic in TOPICS}
     for _, body in schemas.values():
         jsonschema.Draft7Validator.check_schema(body)
@@ -146,11 +149,15 @@ def test_schemas_are_valid_and_every_message_validates(logged: tuple[Path, int])
     assert set(cube["properties"]["pose"]["properties"]) == {"position", "orientation"}
     assert set(scene["required"]) == {"deletions", "entities"}
     # the schemas reject what they should
-    bad_cube = {"pose": {"position": {"x": 0, "y": 0, "z": 0}}, "size": {"x": 1, "y": 1, "z": 1},
-                "color": {"r": 1, "g": 1, "b": 1, "a": 1}}
+    bad_cube = {
+        "pose": {"position": {"x": 0, "y": 0, "z": 0}},
+        "size": {"x": 1, "y": 1, "z": 1},
+        "color": {"r": 1, "g": 1, "b": 1, "a": 1},
+    }
     assert not jsonschema.Draft7Validator(cube).is_valid(bad_cube)
-    assert not jsonschema.Draft7Validator(ml.STATE_SCHEMA).is_valid({"t": 0.0, "x": ["a"], "v": [],
-                                                                     "centroid_x": 0.0, "centroid_v": 0.0})
+    assert not jsonschema.Draft7Validator(ml.STATE_SCHEMA).is_valid(
+        {"t": 0.0, "x": ["a"], "v": [], "centroid_x": 0.0, "centroid_v": 0.0}
+    )
     assert not jsonschema.Draft7Validator(ml.FORCES_SCHEMA).is_valid({"t": 0.0, "actuator": [], "friction": []})
 
 
@@ -168,7 +175,8 @@ def test_bad_messages_and_topics_are_refused(tmp_path: Path) -> None:
             log.write("/worm/state", -1, {})
         log.write("/worm/state", np.int64(5), {"t": 5e-9, "x": [1.0], "v": [0.0], "centroid_x": 1.0, "centroid_v": 0.0})
     assert ml.read_messages(tmp_path / "bad.mcap") == [
-        ("/worm/state", 5, {"t": 5e-9, "x": [1.0], "v": [0.0], "centroid_x": 1.0, "centroid_v": 0.0})]
+        ("/worm/state", 5, {"t": 5e-9, "x": [1.0], "v": [0.0], "centroid_x": 1.0, "centroid_v": 0.0})
+    ]
     with pytest.raises(ValueError, match="closed"):
         log.write("/worm/state", 6, {})
 
@@ -177,8 +185,13 @@ def _write_rows(log: ml.McapLog, n: int) -> list[tuple[str, int, dict]]:
     log.register("/worm/state", "wormopt.State", ml.STATE_SCHEMA)
     written = []
     for i in range(n):
-        msg = {"t": i * 0.01, "x": [i * 1e-3, -0.0385 + i * 1e-3], "v": [0.1, 0.2],
-               "centroid_x": 0.0, "centroid_v": 0.15}
+        msg = {
+            "t": i * 0.01,
+            "x": [i * 1e-3, -0.0385 + i * 1e-3],
+            "v": [0.1, 0.2],
+            "centroid_x": 0.0,
+            "centroid_v": 0.15,
+        }
         log.write("/worm/state", i * 10_000_000, msg)
         written.append(("/worm/state", i * 10_000_000, msg))
     return written
@@ -197,7 +210,7 @@ def test_exception_leaves_part_that_recovers(tmp_path: Path) -> None:
     report = ml.recover(log.part_path)
     assert report.path == path and report.truncated
     assert report.messages == (120 if WRITER_FLUSHES else 100)
-    assert ml.read_messages(path) == written[:report.messages]
+    assert ml.read_messages(path) == written[: report.messages]
     assert ml.read_metadata(path) == METADATA and ml.read_attachments(path) == ATTACHMENTS
     with open(path, "rb") as f:
         assert make_reader(f).get_summary().statistics.message_count == report.messages
@@ -269,7 +282,7 @@ def test_every_cut_offset_recovers_whole_chunks(tmp_path: Path) -> None:
         report = ml.recover(cut_path, tmp_path / "out.mcap")
         assert report.truncated == (cut < len(data))
         assert report.messages % 5 == 0 or report.messages == 23
-        assert ml.read_messages(report.path) == written[:report.messages]
+        assert ml.read_messages(report.path) == written[: report.messages]
         counts.append(report.messages)
     assert counts == sorted(counts) and counts[0] == 0 and counts[-2:] == [23, 23]
     assert set(counts) == {0, 5, 10, 15, 20, 23}

@@ -54,9 +54,37 @@ def _two_mass_run(k, m, stretch, n_steps, dt):
     rec = {name: np.zeros((n_steps, 2)) for name in ("x", "v", "ff", "stick")}
     seg = {name: np.zeros((n_steps, 1)) for name in ("len", "target", "S", "fd")}
     status, _, _ = kernels.reference_run(
-        x, v, np.zeros(1, np.bool_), np.ones(1, np.bool_), 0.0385, 5.0, m, 9.8, k, 0.0, 0.0, 0.0, 0.0, 0.3,
-        1.0, 0.0, dt, 0, n_steps, np.zeros(0, np.int64), np.zeros(0), 1, rec["x"], rec["v"], seg["len"],
-        seg["target"], seg["S"], seg["fd"], rec["ff"], rec["stick"].astype(np.bool_))
+        x,
+        v,
+        np.zeros(1, np.bool_),
+        np.ones(1, np.bool_),
+        0.0385,
+        5.0,
+        m,
+        9.8,
+        k,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.3,
+        1.0,
+        0.0,
+        dt,
+        0,
+        n_steps,
+        np.zeros(0, np.int64),
+        np.zeros(0),
+        1,
+        rec["x"],
+        rec["v"],
+        seg["len"],
+        seg["target"],
+        seg["S"],
+        seg["fd"],
+        rec["ff"],
+        rec["stick"].astype(np.bool_),
+    )
     assert status == kernels.OK
     return rec["x"], rec["v"], seg["len"][:, 0]
 
@@ -147,7 +175,9 @@ def test_masked_passive_segment_differs_from_locked(short_model):
     masked[[5, 6]] = True
     config = ~masked
     locked = Simulator(short_model, masked).steady_state(config[None]).velocity[0]
-    failed = Simulator(short_model.with_(dynamics={"masked_as": "passive"}), masked).steady_state(config[None]).velocity[0]
+    failed = (
+        Simulator(short_model.with_(dynamics={"masked_as": "passive"}), masked).steady_state(config[None]).velocity[0]
+    )
     assert locked != failed and locked > 0 and failed > 0
 
 

@@ -9,11 +9,10 @@ from sb3_contrib.common.maskable.distributions import (
     MaskableCategorical,
     MaskableCategoricalDistribution,
 )
+from test_training import run
 
 from wormopt.training.policy import TwoRateMaskablePPO
 from wormopt.training.regularizer import LogBarrierCategorical, LogBarrierMultiCategorical, log_barrier, regularized
-
-from test_training import run
 
 
 def test_log_barrier_is_the_mean_log_probability_of_the_allowed_actions():
@@ -25,11 +24,12 @@ def test_log_barrier_is_the_mean_log_probability_of_the_allowed_actions():
 
 
 def test_its_pull_on_an_unlikely_action_does_not_vanish_unlike_entropy():
-    # n = 4 allowed, one action at p ~ 1.4e-4: d(barrier)/d logit_j = 1/n - p_j, d(entropy)/d logit_j = -p_j (log p_j + H)
+    # n = 4 allowed, one action at p ~ 1.4e-4:
+    # d(barrier)/d logit_j = 1/n - p_j, d(entropy)/d logit_j = -p_j (log p_j + H)
     logits = th.tensor([[0.0, 9.0, 9.0, 9.0]], dtype=th.float64, requires_grad=True)
     masks = th.ones(1, 4, dtype=th.bool)
-    barrier_grad, = th.autograd.grad(log_barrier(MaskableCategorical(logits=logits, masks=masks)).sum(), logits)
-    entropy_grad, = th.autograd.grad(MaskableCategorical(logits=logits, masks=masks).entropy().sum(), logits)
+    (barrier_grad,) = th.autograd.grad(log_barrier(MaskableCategorical(logits=logits, masks=masks)).sum(), logits)
+    (entropy_grad,) = th.autograd.grad(MaskableCategorical(logits=logits, masks=masks).entropy().sum(), logits)
     p = th.softmax(logits.detach(), -1)[0]
     h = -(p * p.log()).sum()
     assert barrier_grad[0].tolist() == pytest.approx((0.25 - p).tolist(), rel=1e-9)
@@ -38,7 +38,9 @@ def test_its_pull_on_an_unlikely_action_does_not_vanish_unlike_entropy():
 
 
 def test_multi_discrete_sums_each_segments_barrier():
-    dist = LogBarrierMultiCategorical([2, 2, 2]).proba_distribution(th.tensor([[0.0, math.log(3.0), 0.0, 4.0, 2.0, 2.0]]))
+    dist = LogBarrierMultiCategorical([2, 2, 2]).proba_distribution(
+        th.tensor([[0.0, math.log(3.0), 0.0, 4.0, 2.0, 2.0]])
+    )
     dist.apply_masking(th.tensor([[True, True, True, False, True, True]]))  # segment 1 may only take 0
     assert dist.entropy().item() == pytest.approx(0.5 * (math.log(0.25) + math.log(0.75)) + 0.0 + math.log(0.5))
 
@@ -53,8 +55,9 @@ def test_regularized_swaps_only_what_entropy_returns():
         regularized(MaskableBernoulliDistribution(3), "log_barrier")
 
 
-@pytest.mark.parametrize("regularizer, kind", [("log_barrier", LogBarrierCategorical),
-                                               ("entropy", MaskableCategoricalDistribution)])
+@pytest.mark.parametrize(
+    "regularizer, kind", [("log_barrier", LogBarrierCategorical), ("entropy", MaskableCategoricalDistribution)]
+)
 def test_a_trained_and_reloaded_policy_keeps_its_regularizer(tmp_path, regularizer, kind):
     run(tmp_path, regularizer, "budget=2", f"ppo.regularizer={regularizer}")
     policy = TwoRateMaskablePPO.load(tmp_path / regularizer / "model.zip", device="cpu").policy

@@ -14,12 +14,20 @@ from typer.testing import CliRunner
 from wormopt.cli.main import app
 from wormopt.config.compose import compose
 from wormopt.report import aggregate
-from wormopt.report.markdown import percent
 from wormopt.report.build import build_report
+from wormopt.report.markdown import percent
 from wormopt.training.train import train
 
-TINY = ["sim.warmup_cycles=1", "sim.measure_cycles=1", "env.n_envs=4", "env.horizon=4", "ppo.n_steps=8",
-        "ppo.batch_size=16", "ppo.n_epochs=2", "ppo.total_timesteps=32"]
+TINY = [
+    "sim.warmup_cycles=1",
+    "sim.measure_cycles=1",
+    "env.n_envs=4",
+    "env.horizon=4",
+    "ppo.n_steps=8",
+    "ppo.batch_size=16",
+    "ppo.n_epochs=2",
+    "ppo.total_timesteps=32",
+]
 CONSTRAINTS = [["budget=1"], ["budget=3"], ["mask=none"], ["mask=center2"]]
 
 
@@ -32,15 +40,25 @@ def runs_root(tmp_path_factory):
             # the report reads the composed config of a run, as Hydra leaves it
             (root / f"{i}-{seed}" / ".hydra").mkdir()
             (root / f"{i}-{seed}" / ".hydra" / "config.yaml").write_text(
-                OmegaConf.to_yaml(compose([*TINY, *constraint, f"seed={seed}"])))
+                OmegaConf.to_yaml(compose([*TINY, *constraint, f"seed={seed}"]))
+            )
     return root
 
 
 def test_mode_and_confidence_interval():
-    runs = pd.DataFrame({"constraint": ["budget=2"] * 3, "setting_key": ["s"] * 3, "budget": [2] * 3,
-                         "masked": [()] * 3, "config": ["XX.........", ".X.X.......", "XX........."],
-                         "velocity_mps": [0.1, 0.2, 0.3], "oracle_velocity_mps": [0.4] * 3,
-                         "oracle_config": [".X.X......."] * 3, "reached_optimum": [False, True, False]})
+    runs = pd.DataFrame(
+        {
+            "constraint": ["budget=2"] * 3,
+            "setting_key": ["s"] * 3,
+            "budget": [2] * 3,
+            "masked": [()] * 3,
+            "config": ["XX.........", ".X.X.......", "XX........."],
+            "velocity_mps": [0.1, 0.2, 0.3],
+            "oracle_velocity_mps": [0.4] * 3,
+            "oracle_config": [".X.X......."] * 3,
+            "reached_optimum": [False, True, False],
+        }
+    )
     row = aggregate.per_constraint(runs).iloc[0]
     assert row["learned_config"] == "XX........." and row["seeds_at_optimum"] == 1 and row["n_seeds"] == 3
     assert row["rl_velocity_mps"] == pytest.approx(0.2)

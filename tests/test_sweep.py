@@ -9,8 +9,16 @@ from wormopt.cli.main import app
 from wormopt.errors import ConfigError
 from wormopt.runs import sweep
 
-TINY = ["sim.warmup_cycles=1", "sim.measure_cycles=1", "env.n_envs=4", "env.horizon=4", "ppo.n_steps=8",
-        "ppo.batch_size=16", "ppo.n_epochs=2", "ppo.total_timesteps=32"]
+TINY = [
+    "sim.warmup_cycles=1",
+    "sim.measure_cycles=1",
+    "env.n_envs=4",
+    "env.horizon=4",
+    "ppo.n_steps=8",
+    "ppo.batch_size=16",
+    "ppo.n_epochs=2",
+    "ppo.total_timesteps=32",
+]
 
 
 def invoke(*args):
@@ -18,7 +26,11 @@ def invoke(*args):
 
 
 def test_ranges_expand_inclusively_and_jobs_multiply():
-    assert sweep.expand_ranges(["budget=1..3", "seed=0..0", "mask=center2"]) == ["budget=1,2,3", "seed=0", "mask=center2"]
+    assert sweep.expand_ranges(["budget=1..3", "seed=0..0", "mask=center2"]) == [
+        "budget=1,2,3",
+        "seed=0",
+        "mask=center2",
+    ]
     assert len(sweep.job_overrides(sweep.expand_ranges(["budget=1..10", "seed=0..2"]))) == 30
     assert len(sweep.job_overrides(["seed=range(0,4)", "mask=choice(none,center5)"])) == 8
     with pytest.raises(ConfigError, match="needs a <= b"):
@@ -37,7 +49,10 @@ def test_sweep_runs_skips_what_is_done_and_forces_on_request(tmp_path, monkeypat
     first = invoke("sweep", "budget=2,3", *TINY, "hydra.sweep.dir=runs/s1")
     assert first.exit_code == 0, first.output
     results = [json.loads((tmp_path / "runs/s1" / str(i) / "result.json").read_text()) for i in (0, 1)]
-    assert [r["status"] for r in results] == ["done", "done"] and [r["constraint"] for r in results] == ["budget=2", "budget=3"]
+    assert [r["status"] for r in results] == ["done", "done"] and [r["constraint"] for r in results] == [
+        "budget=2",
+        "budget=3",
+    ]
     assert "2 done, 0 skipped, 0 failed" in first.output
     again = invoke("sweep", "budget=2,3", *TINY, "hydra.sweep.dir=runs/s2")
     assert again.exit_code == 0 and "0 done, 2 skipped" in again.output
@@ -50,8 +65,9 @@ def test_sweep_runs_skips_what_is_done_and_forces_on_request(tmp_path, monkeypat
 def test_a_failing_job_is_recorded_and_the_others_finish(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     # soft segments: the deep gait collapses a segment at run time, the shallow one does not
-    out = invoke("sweep", "gait.a=0.2,0.97", "dynamics.Kp=20", "dynamics.Kd=1", "dynamics.k=5", *TINY,
-                 "hydra.sweep.dir=runs/f")
+    out = invoke(
+        "sweep", "gait.a=0.2,0.97", "dynamics.Kp=20", "dynamics.Kd=1", "dynamics.k=5", *TINY, "hydra.sweep.dir=runs/f"
+    )
     assert out.exit_code == 1, out.output
     statuses = [json.loads((tmp_path / "runs/f" / str(i) / "result.json").read_text()) for i in (0, 1)]
     assert statuses[0]["status"] == "done"

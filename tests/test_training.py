@@ -23,8 +23,16 @@ from wormopt.training.evaluate import gap
 from wormopt.training.policy import TwoRateMaskablePPO
 from wormopt.training.train import train
 
-TINY = ["sim.warmup_cycles=1", "sim.measure_cycles=1", "env.n_envs=4", "env.horizon=4", "ppo.n_steps=8",
-        "ppo.batch_size=16", "ppo.n_epochs=2", "ppo.total_timesteps=96"]
+TINY = [
+    "sim.warmup_cycles=1",
+    "sim.measure_cycles=1",
+    "env.n_envs=4",
+    "env.horizon=4",
+    "ppo.n_steps=8",
+    "ppo.batch_size=16",
+    "ppo.n_epochs=2",
+    "ppo.total_timesteps=96",
+]
 
 
 def run(tmp_path, name, *overrides, callbacks=()):
@@ -36,8 +44,11 @@ def params(run_dir):
 
 
 def test_gap_is_relative_for_a_moving_optimum_and_absolute_near_zero_or_below():
-    assert gap(0.1069, 0.1087) == {"gap": pytest.approx(0.01656, abs=1e-5), "gap_mps": pytest.approx(0.0018),
-                                   "reached_optimum": False}
+    assert gap(0.1069, 0.1087) == {
+        "gap": pytest.approx(0.01656, abs=1e-5),
+        "gap_mps": pytest.approx(0.0018),
+        "reached_optimum": False,
+    }
     assert gap(0.0975, 0.0978)["reached_optimum"] and gap(-1e-7, 1e-7)["reached_optimum"]
     assert not gap(0.0, 0.001)["reached_optimum"]  # 0.001 m/s short where the optimum is near zero
     assert gap(-0.1205, -0.1204) == {"gap": None, "gap_mps": pytest.approx(1e-4), "reached_optimum": True}
@@ -51,8 +62,10 @@ def test_actor_and_critic_keep_their_own_learning_rates(tmp_path):
     assert [(g["name"], g["lr"]) for g in groups] == [("actor", 1e-3), ("critic", 1e-2)]
     updates = read_messages(tmp_path / "lr" / "training.mcap", "/train/update")
     assert len(updates) == 3  # 96 timesteps / (4 envs x 8 steps)
-    assert all(m["metrics"]["train/learning_rate"] == 1e-3 and m["metrics"]["train/critic_learning_rate"] == 1e-2
-               for _, _, m in updates)
+    assert all(
+        m["metrics"]["train/learning_rate"] == 1e-3 and m["metrics"]["train/critic_learning_rate"] == 1e-2
+        for _, _, m in updates
+    )
 
 
 class RecordActions(BaseCallback):
@@ -121,7 +134,8 @@ def test_interrupted_run_resumes_exactly(tmp_path, overrides):
     assert whole["timesteps_to_optimum"] == resumed["timesteps_to_optimum"]
     for topic in ("/train/episode", "/train/eval"):
         assert read_messages(tmp_path / "whole" / "training.mcap", topic) == read_messages(
-            tmp_path / "cut" / "training.mcap", topic)
+            tmp_path / "cut" / "training.mcap", topic
+        )
 
 
 def test_train_command_writes_model_result_and_mcap(tmp_path):
@@ -129,17 +143,38 @@ def test_train_command_writes_model_result_and_mcap(tmp_path):
     out = CliRunner().invoke(app, ["train", "budget=4", *TINY, f"hydra.run.dir={run_dir}"], prog_name="wormopt")
     assert out.exit_code == 0, out.output
     result = json.loads((run_dir / "result.json").read_text())
-    for key in ("status", "constraint", "config", "velocity_mps", "oracle_config", "oracle_velocity_mps", "gap",
-                "timesteps", "wall_s", "seed", "versions", "git_commit"):
+    for key in (
+        "status",
+        "constraint",
+        "config",
+        "velocity_mps",
+        "oracle_config",
+        "oracle_velocity_mps",
+        "gap",
+        "timesteps",
+        "wall_s",
+        "seed",
+        "versions",
+        "git_commit",
+    ):
         assert key in result
     assert result["constraint"] == "budget=4" and result["config"].count("X") == 4
     assert result["gap"] == pytest.approx(1 - result["velocity_mps"] / result["oracle_velocity_mps"])
-    fresh = Simulator(Problem.from_cfg(compose(TINY)).model).steady_state(configuration.parse(result["config"], 11)[None])
+    fresh = Simulator(Problem.from_cfg(compose(TINY)).model).steady_state(
+        configuration.parse(result["config"], 11)[None]
+    )
     assert result["velocity_mps"] == float(fresh.velocity[0])  # MODEL.md 4, simulated again
     assert (run_dir / "model.zip").is_file() and any((run_dir / "tb").rglob("events.out.tfevents*"))
     topics = {t for t, _, _ in read_messages(run_dir / "training.mcap")}
-    assert topics == {"/train/update", "/train/episode", "/train/eval", "/worm/state", "/worm/segments", "/worm/forces",
-                      "/worm/scene"}
+    assert topics == {
+        "/train/update",
+        "/train/episode",
+        "/train/eval",
+        "/worm/state",
+        "/worm/segments",
+        "/worm/forces",
+        "/worm/scene",
+    }
     evals = read_messages(run_dir / "training.mcap", "/train/eval")
     assert [m["timesteps"] for _, _, m in evals] == [32, 64, 96]
     assert evals[-1][2]["configuration"] == result["config"] and evals[-1][2]["velocity_mps"] == result["velocity_mps"]
@@ -150,15 +185,18 @@ def test_train_command_writes_model_result_and_mcap(tmp_path):
     assert result["config"] in out.output
 
 
-@pytest.mark.parametrize("args, words", [
-    (["env.kind=paper", "budget=3"], "env.kind=paper cannot hold an exact budget"),
-    (["env.kind=placement"], "env.kind=placement needs budget=k"),
-    (["env.kind=magic"], "env.kind='magic' is not known"),
-    (["ppo.batch_size=0"], "ppo.batch_size=0 must be > 0"),
-    (["ppo.gamma=1.5"], "ppo.gamma"),
-    (["ppo.regularizer=magic"], "expected one of [entropy, log_barrier]"),
-    (["resume=/nonexistent/run"], "not a wormopt run directory"),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["env.kind=paper", "budget=3"], "env.kind=paper cannot hold an exact budget"),
+        (["env.kind=placement"], "env.kind=placement needs budget=k"),
+        (["env.kind=magic"], "env.kind='magic' is not known"),
+        (["ppo.batch_size=0"], "ppo.batch_size=0 must be > 0"),
+        (["ppo.gamma=1.5"], "ppo.gamma"),
+        (["ppo.regularizer=magic"], "expected one of [entropy, log_barrier]"),
+        (["resume=/nonexistent/run"], "not a wormopt run directory"),
+    ],
+)
 def test_train_bad_input_is_one_line_and_no_directory(tmp_path, monkeypatch, args, words):
     monkeypatch.chdir(tmp_path)
     out = CliRunner().invoke(app, ["train", *args], prog_name="wormopt")
@@ -169,8 +207,9 @@ def test_train_bad_input_is_one_line_and_no_directory(tmp_path, monkeypatch, arg
 def test_killed_run_is_incomplete_its_log_recovers_and_it_resumes(tmp_path):
     run_dir = tmp_path / "killed"
     args = [*TINY, "ppo.total_timesteps=100000", f"hydra.run.dir={run_dir}"]
-    proc = subprocess.Popen([sys.executable, "-m", "wormopt.cli.main", "train", *args],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "wormopt.cli.main", "train", *args], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
     deadline = time.time() + 120
     while time.time() < deadline:  # wait until a few updates reached the disk
         part = run_dir / "training.mcap.part"

@@ -11,15 +11,20 @@ import typer
 from wormopt.cli.overrides_help import reference
 from wormopt.errors import WormoptError
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
-                  help="Reproducible design studies of actuator configurations for a segmented earthworm robot.")
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    rich_markup_mode=None,
+    help="Reproducible design studies of actuator configurations for a segmented earthworm robot.",
+)
 config_app = typer.Typer(no_args_is_help=True, help="Inspect the composed configuration.")
 mcap_app = typer.Typer(no_args_is_help=True, help="MCAP log utilities.")
 app.add_typer(config_app, name="config")
 app.add_typer(mcap_app, name="mcap")
 
-OVERRIDES = typer.Argument(None, metavar="[OVERRIDES]...", help="Hydra overrides KEY=VALUE, see below.",
-                           show_default=False)
+OVERRIDES = typer.Argument(
+    None, metavar="[OVERRIDES]...", help="Hydra overrides KEY=VALUE, see below.", show_default=False
+)
 PASSTHROUGH = {"allow_extra_args": False, "ignore_unknown_options": True}
 
 
@@ -33,10 +38,16 @@ def user_errors() -> Iterator[None]:
         raise typer.Exit(2) from None
 
 
-@app.command(context_settings=PASSTHROUGH, epilog=reference([
-    "wormopt oracle                  # all 2^N configurations, best per budget",
-    "wormopt oracle budget=3         # the C(N,3) configurations with 3 actuators",
-    "wormopt oracle mask=center5 dynamics.inactive=passive"]))
+@app.command(
+    context_settings=PASSTHROUGH,
+    epilog=reference(
+        [
+            "wormopt oracle                  # all 2^N configurations, best per budget",
+            "wormopt oracle budget=3         # the C(N,3) configurations with 3 actuators",
+            "wormopt oracle mask=center5 dynamics.inactive=passive",
+        ]
+    ),
+)
 def oracle(overrides: Optional[List[str]] = OVERRIDES) -> None:
     """Simulate every configuration the constraint allows; write oracle.csv and print the best per budget."""
     with user_errors():
@@ -46,9 +57,15 @@ def oracle(overrides: Optional[List[str]] = OVERRIDES) -> None:
         render.oracle(launcher.launch("oracle", oracle_task.run, overrides or [], check=_check_problem))
 
 
-@app.command(context_settings=PASSTHROUGH, epilog=reference([
-    "wormopt simulate config=XXXXXXXXXXX",
-    "wormopt simulate config=....XXXXX.. sim.trajectory_hz=200 hydra.run.dir=runs/mine"]))
+@app.command(
+    context_settings=PASSTHROUGH,
+    epilog=reference(
+        [
+            "wormopt simulate config=XXXXXXXXXXX",
+            "wormopt simulate config=....XXXXX.. sim.trajectory_hz=200 hydra.run.dir=runs/mine",
+        ]
+    ),
+)
 def simulate(overrides: Optional[List[str]] = OVERRIDES) -> None:
     """Steady-state velocity of one configuration; its trajectory goes to trajectory.mcap (Foxglove)."""
     with user_errors():
@@ -58,14 +75,20 @@ def simulate(overrides: Optional[List[str]] = OVERRIDES) -> None:
         render.simulate(launcher.launch("simulate", simulate_task.run, overrides or [], check=simulate_task.check))
 
 
-@app.command(context_settings=PASSTHROUGH, epilog=reference([
-    "wormopt train                                  # full actuation (paper env)",
-    "wormopt train mask=center5                     # segments 4..8 unavailable",
-    "wormopt train budget=5 seed=2 ppo.total_timesteps=30000   # exactly 5 actuators (placement env)",
-    "wormopt train resume=runs/train/RUN            # continue an interrupted run exactly",
-    "Also: env.{kind,horizon,control_period_cycles,n_envs,vectorized}, reward.{alpha,beta},",
-    "ppo.{learning_rate,critic_learning_rate,gamma,gae_lambda,clip_range,n_steps,batch_size,n_epochs,",
-    "regularizer,ent_coef,ent_coef_final,total_timesteps,...}; see conf/ppo/paper.yaml"]))
+@app.command(
+    context_settings=PASSTHROUGH,
+    epilog=reference(
+        [
+            "wormopt train                                  # full actuation (paper env)",
+            "wormopt train mask=center5                     # segments 4..8 unavailable",
+            "wormopt train budget=5 seed=2 ppo.total_timesteps=30000   # exactly 5 actuators (placement env)",
+            "wormopt train resume=runs/train/RUN            # continue an interrupted run exactly",
+            "Also: env.{kind,horizon,control_period_cycles,n_envs,vectorized}, reward.{alpha,beta},",
+            "ppo.{learning_rate,critic_learning_rate,gamma,gae_lambda,clip_range,n_steps,batch_size,n_epochs,",
+            "regularizer,ent_coef,ent_coef_final,total_timesteps,...}; see conf/ppo/paper.yaml",
+        ]
+    ),
+)
 def train(overrides: Optional[List[str]] = OVERRIDES) -> None:
     """One MaskablePPO run under a constraint; reports the learned configuration and its optimality gap."""
     with user_errors():
@@ -79,13 +102,21 @@ def train(overrides: Optional[List[str]] = OVERRIDES) -> None:
             raise typer.Exit(130)  # the shell's code for Ctrl-C; the run can be resumed
 
 
-@app.command(context_settings=PASSTHROUGH, epilog=reference([
-    "wormopt sweep budget=1..10                       # ten runs, two at a time on a 2-core machine",
-    "wormopt sweep mask=none,center2,center3,center5 seed=0..2",
-    "wormopt sweep budget=3,5 hydra/launcher=submitit_slurm hydra.launcher.partition=cpu   # a cluster",
-    "a..b is an inclusive integer range; Hydra's range(), choice() and comma lists work too."]))
-def sweep(overrides: Optional[List[str]] = OVERRIDES,
-          force: bool = typer.Option(False, "--force", help="Re-run jobs that already have a done run.")) -> None:
+@app.command(
+    context_settings=PASSTHROUGH,
+    epilog=reference(
+        [
+            "wormopt sweep budget=1..10                       # ten runs, two at a time on a 2-core machine",
+            "wormopt sweep mask=none,center2,center3,center5 seed=0..2",
+            "wormopt sweep budget=3,5 hydra/launcher=submitit_slurm hydra.launcher.partition=cpu   # a cluster",
+            "a..b is an inclusive integer range; Hydra's range(), choice() and comma lists work too.",
+        ]
+    ),
+)
+def sweep(
+    overrides: Optional[List[str]] = OVERRIDES,
+    force: bool = typer.Option(False, "--force", help="Re-run jobs that already have a done run."),
+) -> None:
     """A Hydra multirun of training runs; jobs already done are skipped; a summary table at the end."""
     with user_errors():
         from wormopt.cli import render
@@ -98,8 +129,10 @@ def sweep(overrides: Optional[List[str]] = OVERRIDES,
 
 
 @app.command()
-def report(run_dirs: Optional[List[Path]] = typer.Argument(None, help="Run or sweep directories (default: runs/)."),
-           out: Path = typer.Option(Path("reports"), "--out", "-o", help="Where the tables and figures go.")) -> None:
+def report(
+    run_dirs: Optional[List[Path]] = typer.Argument(None, help="Run or sweep directories (default: runs/)."),
+    out: Path = typer.Option(Path("reports"), "--out", "-o", help="Where the tables and figures go."),
+) -> None:
     """Tables 3 and 4 (CSV and Markdown) and figures from finished training runs, beside the study's numbers."""
     with user_errors():
         from wormopt.cli import render
@@ -108,7 +141,9 @@ def report(run_dirs: Optional[List[Path]] = typer.Argument(None, help="Run or sw
         render.report(build_report(run_dirs or [Path("runs")], out))
 
 
-@config_app.command("show", context_settings=PASSTHROUGH, epilog=reference(["wormopt config show mask=center3 budget=2"]))
+@config_app.command(
+    "show", context_settings=PASSTHROUGH, epilog=reference(["wormopt config show mask=center3 budget=2"])
+)
 def config_show(overrides: Optional[List[str]] = OVERRIDES) -> None:
     """Print the composed configuration as YAML."""
     with user_errors():
@@ -122,8 +157,10 @@ def config_show(overrides: Optional[List[str]] = OVERRIDES) -> None:
 
 
 @mcap_app.command("recover")
-def mcap_recover(file: Path = typer.Argument(..., help="A truncated .mcap or a .mcap.part left by a killed run."),
-                 out: Optional[Path] = typer.Option(None, "--out", "-o", help="Where to write (default: beside it).")) -> None:
+def mcap_recover(
+    file: Path = typer.Argument(..., help="A truncated .mcap or a .mcap.part left by a killed run."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Where to write (default: beside it)."),
+) -> None:
     """Rewrite the complete records of a truncated MCAP file as a valid one."""
     with user_errors():
         from wormopt.runs.mcap_log import recover
@@ -134,8 +171,10 @@ def mcap_recover(file: Path = typer.Argument(..., help="A truncated .mcap or a .
             report = recover(file, out)
         except ValueError as exc:
             raise WormoptError(str(exc)) from None
-        typer.echo(f"recovered {report.messages} messages into {report.path}"
-                   + (" (input was truncated)" if report.truncated else ""))
+        typer.echo(
+            f"recovered {report.messages} messages into {report.path}"
+            + (" (input was truncated)" if report.truncated else "")
+        )
 
 
 def _check_problem(cfg) -> None:

@@ -9,33 +9,45 @@ console = Console()
 
 
 def oracle(result: dict) -> None:
-    table = Table(title=f"Oracle, {result['constraint']}: best configuration per number of actuators "
-                        f"({result['n_configs']} configurations, {result['wall_s']:.2f} s)")
+    table = Table(
+        title=f"Oracle, {result['constraint']}: best configuration per number of actuators "
+        f"({result['n_configs']} configurations, {result['wall_s']:.2f} s)"
+    )
     for col in ("actuators", "configuration", "velocity (m/s)", "drift (m/s)", "pattern"):
         table.add_column(col, justify="right" if col != "pattern" else "left")
     for row in result["best_per_budget"]:
-        table.add_row(str(row["n_active"]), row["config"], f"{row['velocity_mps']:.4f}", f"{row['drift']:.1e}", row["pattern"])
+        table.add_row(
+            str(row["n_active"]), row["config"], f"{row['velocity_mps']:.4f}", f"{row['drift']:.1e}", row["pattern"]
+        )
     console.print(table)
-    console.print(f"optimum {result['oracle_config']} at {result['oracle_velocity_mps']:.4f} m/s; "
-                  f"all rows in {result['run_dir']}/oracle.csv")
+    console.print(
+        f"optimum {result['oracle_config']} at {result['oracle_velocity_mps']:.4f} m/s; "
+        f"all rows in {result['run_dir']}/oracle.csv"
+    )
 
 
 def simulate(result: dict) -> None:
-    console.print(f"{result['config']}  velocity {result['velocity_mps']:.4f} m/s  drift {result['drift']:.1e} m/s  "
-                  f"({result['pattern']})")
+    console.print(
+        f"{result['config']}  velocity {result['velocity_mps']:.4f} m/s  drift {result['drift']:.1e} m/s  "
+        f"({result['pattern']})"
+    )
     console.print(f"trajectory: {result['run_dir']}/{result['trajectory']} ({result['trajectory_messages']} messages)")
 
 
 def train(result: dict) -> None:
     if result["status"] != "done":
-        console.print(f"{result['status']} at {result['timesteps']} timesteps; continue with: "
-                      f"wormopt train resume={result['run_dir']}")
+        console.print(
+            f"{result['status']} at {result['timesteps']} timesteps; continue with: "
+            f"wormopt train resume={result['run_dir']}"
+        )
         return
     mark = "reached" if result["reached_optimum"] else "MISSED"
     gap = "n/a" if result["gap"] is None else f"{result['gap']:.2%}"
-    console.print(f"{result['constraint']}: learned {result['config']} {result['velocity_mps']:.4f} m/s; "
-                  f"oracle {result['oracle_config']} {result['oracle_velocity_mps']:.4f} m/s; "
-                  f"gap {gap} ({mark}) after {result['timesteps']} timesteps, {result['wall_s']:.1f} s")
+    console.print(
+        f"{result['constraint']}: learned {result['config']} {result['velocity_mps']:.4f} m/s; "
+        f"oracle {result['oracle_config']} {result['oracle_velocity_mps']:.4f} m/s; "
+        f"gap {gap} ({mark}) after {result['timesteps']} timesteps, {result['wall_s']:.1f} s"
+    )
     console.print(f"run: {result['run_dir']}")
 
 

@@ -9,7 +9,7 @@ from typing import Any, Sequence
 
 from wormopt.errors import ConfigError
 
-CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
+CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
 PRIMARY = "wormopt"
 
 

@@ -19,11 +19,13 @@ class Problem:
     constraint: Constraint
 
     @classmethod
-    def from_cfg(cls, cfg: Any) -> "Problem":
+    def from_cfg(cls, cfg: Any) -> Problem:
         """Validate physics and constraint; raises a WormoptError subclass with one line."""
         model = WormModel.from_cfg(cfg)
         budget = cfg["budget"]
-        constraint = Constraint(model.n, None if budget is None else int(budget), frozenset(int(s) for s in cfg["mask"]["segments"]))
+        constraint = Constraint(
+            model.n, None if budget is None else int(budget), frozenset(int(s) for s in cfg["mask"]["segments"])
+        )
         return cls(model, constraint)
 
     def parse_config(self, text: str) -> np.ndarray:

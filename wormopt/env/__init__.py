@@ -9,5 +9,6 @@ N_SEGMENTS = 11
 if "wormopt/Earthworm-v0" not in gym.registry:
     gym.register("wormopt/Earthworm-v0", entry_point="wormopt.env.paper:EarthwormEnv", max_episode_steps=HORIZON)
     # k picks end an episode; N steps is a bound no valid episode reaches
-    gym.register("wormopt/EarthwormPlacement-v0", entry_point="wormopt.env.placement:PlacementEnv",
-                 max_episode_steps=N_SEGMENTS)
+    gym.register(
+        "wormopt/EarthwormPlacement-v0", entry_point="wormopt.env.placement:PlacementEnv", max_episode_steps=N_SEGMENTS
+    )

@@ -25,8 +25,10 @@ class StepResult:
 
 
 def step_info(result: StepResult, b: int) -> dict[str, Any]:
-    info: dict[str, Any] = {"invalid_action": bool(result.invalid[b]),
-                            "configuration": configuration.format(result.active[b])}
+    info: dict[str, Any] = {
+        "invalid_action": bool(result.invalid[b]),
+        "configuration": configuration.format(result.active[b]),
+    }
     if np.isfinite(result.velocity[b]):
         info["velocity"] = float(result.velocity[b])
     return info

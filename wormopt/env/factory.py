@@ -55,8 +55,9 @@ def _reward(cfg: Any) -> Reward:
 def _raw_env(cfg: Any, problem: Problem, cache: VelocityCache | None, training: bool) -> gym.Env:
     if env_kind(cfg) == "paper":
         return EarthwormEnv(problem.model, problem.constraint, _reward(cfg), cfg.env.control_period_cycles)
-    return PlacementEnv(problem.model, problem.constraint, _reward(cfg), cache,
-                        cfg.env.exploring_starts if training else 0.0)
+    return PlacementEnv(
+        problem.model, problem.constraint, _reward(cfg), cache, cfg.env.exploring_starts if training else 0.0
+    )
 
 
 def make_single_env(cfg: Any, problem: Problem, cache: VelocityCache | None = None, training: bool = False) -> gym.Env:

@@ -31,8 +31,9 @@ class PaperCore:
 
     STATE = ("x", "v", "step_count")  # what a checkpoint saves
 
-    def __init__(self, model: WormModel, constraint: Constraint, reward: Reward, n: int,
-                 control_period_cycles: float = 1.0) -> None:
+    def __init__(
+        self, model: WormModel, constraint: Constraint, reward: Reward, n: int, control_period_cycles: float = 1.0
+    ) -> None:
         if control_period_cycles <= 0:
             raise ValueError(f"env.control_period_cycles must be > 0, got {control_period_cycles}")
         self.model, self.constraint, self.reward, self.n = model, constraint, reward, n
@@ -76,8 +77,9 @@ class PaperCore:
             idx = np.flatnonzero(self.step_count == step)
             x, v = self.x[idx], self.v[idx]
             xc0 = x.mean(axis=1)
-            xc = self.sim.advance(x, v, active[idx], int(step) * self.period_steps, self.period_steps,
-                                  np.array([self.period_steps]))
+            xc = self.sim.advance(
+                x, v, active[idx], int(step) * self.period_steps, self.period_steps, np.array([self.period_steps])
+            )
             self.x[idx], self.v[idx] = x, v
             velocity[idx] = (xc[:, 0] - xc0) / self.period
         self.step_count += 1
@@ -109,8 +111,13 @@ class EarthwormEnv(gym.Env):
 
     metadata = {"render_modes": []}
 
-    def __init__(self, model: WormModel | None = None, constraint: Constraint | None = None,
-                 reward: Reward | None = None, control_period_cycles: float = 1.0) -> None:
+    def __init__(
+        self,
+        model: WormModel | None = None,
+        constraint: Constraint | None = None,
+        reward: Reward | None = None,
+        control_period_cycles: float = 1.0,
+    ) -> None:
         model = model or WormModel()
         self.core = PaperCore(model, constraint or Constraint(model.n), reward or Reward(), 1, control_period_cycles)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (self.core.obs_size,), np.float32)

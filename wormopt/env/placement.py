@@ -26,8 +26,16 @@ class PlacementCore:
 
     STATE = ("chosen", "last", "remaining")  # arrays a checkpoint saves, with the random state
 
-    def __init__(self, model: WormModel, constraint: Constraint, reward: Reward, n: int,
-                 cache: VelocityCache | None = None, exploring_starts: float = 0.0, seed: int | None = None) -> None:
+    def __init__(
+        self,
+        model: WormModel,
+        constraint: Constraint,
+        reward: Reward,
+        n: int,
+        cache: VelocityCache | None = None,
+        exploring_starts: float = 0.0,
+        seed: int | None = None,
+    ) -> None:
         if constraint.budget is None:
             raise ValueError("the placement env needs budget=k")
         if not 0.0 <= exploring_starts < 1.0:
@@ -39,7 +47,7 @@ class PlacementCore:
         self.cache = cache or VelocityCache(Simulator(model, self.masked))
         N = model.n
         # free_after[j]: unmasked segments after j (0-based), to know whether a pick can still complete k
-        self.free_after = np.array([np.count_nonzero(~self.masked[j + 1:]) for j in range(N)])
+        self.free_after = np.array([np.count_nonzero(~self.masked[j + 1 :]) for j in range(N)])
         self.chosen = np.zeros((n, N), dtype=bool)
         self.last = np.full(n, -1)
         self.remaining = np.full(n, constraint.budget)
@@ -71,8 +79,12 @@ class PlacementCore:
     def action_masks(self) -> np.ndarray:
         """(B, N): segment j may be picked if unmasked, after the last pick, and k can still be completed."""
         j = np.arange(self.model.n)
-        return ((~self.masked)[None] & (j[None] > self.last[:, None])
-                & (self.free_after[None] >= self.remaining[:, None] - 1) & (self.remaining[:, None] > 0))
+        return (
+            (~self.masked)[None]
+            & (j[None] > self.last[:, None])
+            & (self.free_after[None] >= self.remaining[:, None] - 1)
+            & (self.remaining[:, None] > 0)
+        )
 
     def step(self, actions: np.ndarray) -> StepResult:
         """actions (B,) segment indices. velocity is NaN until the k-th pick; invalid: the pick was not
@@ -113,8 +125,14 @@ class PlacementEnv(gym.Env):
 
     metadata = {"render_modes": []}
 
-    def __init__(self, model: WormModel | None = None, constraint: Constraint | None = None,
-                 reward: Reward | None = None, cache: VelocityCache | None = None, exploring_starts: float = 0.0) -> None:
+    def __init__(
+        self,
+        model: WormModel | None = None,
+        constraint: Constraint | None = None,
+        reward: Reward | None = None,
+        cache: VelocityCache | None = None,
+        exploring_starts: float = 0.0,
+    ) -> None:
         model = model or WormModel()
         constraint = constraint or Constraint(model.n, budget=model.n // 2)
         self.core = PlacementCore(model, constraint, reward or Reward(), 1, cache, exploring_starts)

@@ -52,8 +52,11 @@ class BatchedVecEnv(VecEnv):
         infos = [{**step_info(result, b), "TimeLimit.truncated": bool(truncated[b])} for b in range(self.num_envs)]
         for b in np.flatnonzero(done):
             infos[b]["terminal_observation"] = obs[b]
-            infos[b]["episode"] = {"r": round(float(self.episode_return[b]), 6), "l": int(self.episode_length[b]),
-                                   "t": round(time.time() - self.t_start, 6)}
+            infos[b]["episode"] = {
+                "r": round(float(self.episode_return[b]), 6),
+                "l": int(self.episode_length[b]),
+                "t": round(time.time() - self.t_start, 6),
+            }
         if done.any():
             finished = np.flatnonzero(done)
             self.core.reset(finished)
@@ -68,8 +71,12 @@ class BatchedVecEnv(VecEnv):
         """Everything that determines the next transitions (for exact resume)."""
         state = {name: getattr(self.core, name).copy() for name in self.core.STATE}
         rng = getattr(self.core, "rng", None)
-        return {**state, "episode_return": self.episode_return.copy(), "episode_length": self.episode_length.copy(),
-                "rng": None if rng is None else rng.bit_generator.state}
+        return {
+            **state,
+            "episode_return": self.episode_return.copy(),
+            "episode_length": self.episode_length.copy(),
+            "rng": None if rng is None else rng.bit_generator.state,
+        }
 
     def set_state(self, state: dict[str, Any]) -> None:
         for name in self.core.STATE:

@@ -21,9 +21,10 @@ def parse(text: str, n_segments: int) -> np.ndarray:
     """``'..XX'`` -> ``array([False, False, True, True])``; one-line error if malformed."""
     text = str(text).strip()
     if len(text) != n_segments or set(text) - {ACTIVE, INACTIVE}:
+        example = INACTIVE * (n_segments // 2) + ACTIVE * (n_segments - n_segments // 2)
         raise ConfigError(
             f"config={text!r} is not a configuration: expected {n_segments} characters of "
-            f"'{ACTIVE}' (active) and '{INACTIVE}' (not), head first, e.g. {'.' * (n_segments // 2)}{'X' * (n_segments - n_segments // 2)}"
+            f"'{ACTIVE}' (active) and '{INACTIVE}' (not), head first, e.g. {example}"
         )
     return np.array([ch == ACTIVE for ch in text], dtype=bool)
 

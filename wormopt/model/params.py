@@ -82,13 +82,13 @@ class WormModel:
         """Number of time steps closest to ``cycles`` gait periods."""
         return int(round(cycles * self.period / self.sim.dt))
 
-    def with_(self, **sections: Any) -> "WormModel":
+    def with_(self, **sections: Any) -> WormModel:
         """Copy with fields replaced per section: ``model.with_(gait={'dphi': -0.5})``."""
         parts = {name: replace(getattr(self, name), **fields) for name, fields in sections.items()}
         return replace(self, **parts)
 
     @classmethod
-    def from_cfg(cls, cfg: Any) -> "WormModel":
+    def from_cfg(cls, cfg: Any) -> WormModel:
         """Build from a composed config (a mapping with dynamics, gait and sim sections)."""
         return cls(
             Dynamics(**{k: cfg["dynamics"][k] for k in Dynamics.__dataclass_fields__}),
@@ -124,7 +124,9 @@ def critical_dt(model: WormModel) -> float:
 def validate(model: WormModel) -> None:
     """Raise :class:`PhysicsError` naming the first parameter outside its physical range."""
     d, g, s = model.dynamics, model.gait, model.sim
-    _require(isinstance(d.n_segments, int) and d.n_segments >= 2, "dynamics.n_segments", "an integer >= 2", d.n_segments)
+    _require(
+        isinstance(d.n_segments, int) and d.n_segments >= 2, "dynamics.n_segments", "an integer >= 2", d.n_segments
+    )
     for name, allowed, ok in (
         ("L0", "> 0", d.L0 > 0),
         ("m", "> 0", d.m > 0),

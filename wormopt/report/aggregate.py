@@ -11,9 +11,23 @@ from scipy import stats
 from wormopt.model import configuration
 from wormopt.report import study
 
-COLUMNS = ["constraint", "n_seeds", "seeds_at_optimum", "learned_config", "posterior_bias", "clusters", "symmetry",
-           "rl_velocity_mps", "rl_velocity_ci95_mps", "oracle_config", "oracle_velocity_mps", "gap",
-           "study_pattern", "study_velocity_mps", "rl_minus_study_mps"]
+COLUMNS = [
+    "constraint",
+    "n_seeds",
+    "seeds_at_optimum",
+    "learned_config",
+    "posterior_bias",
+    "clusters",
+    "symmetry",
+    "rl_velocity_mps",
+    "rl_velocity_ci95_mps",
+    "oracle_config",
+    "oracle_velocity_mps",
+    "gap",
+    "study_pattern",
+    "study_velocity_mps",
+    "rl_minus_study_mps",
+]
 
 
 def _mode(configs: list[str], velocities: list[float]) -> str:
@@ -40,15 +54,25 @@ def per_constraint(runs: pd.DataFrame) -> pd.DataFrame:
         v = group["velocity_mps"].to_numpy(float)
         oracle_v = float(group["oracle_velocity_mps"].iloc[0])
         first = group.iloc[0]
-        rows.append({
-            "constraint": label, "budget": first["budget"], "masked": first["masked"],
-            "n_seeds": len(group), "seeds_at_optimum": int(group["reached_optimum"].sum()),
-            "learned_config": learned, "posterior_bias": words.posterior_bias, "clusters": words.clusters,
-            "symmetry": words.symmetry, "pattern": words.words(),
-            "rl_velocity_mps": float(v.mean()), "rl_velocity_ci95_mps": _ci95(v),
-            "oracle_config": first["oracle_config"], "oracle_velocity_mps": oracle_v,
-            "gap": 1 - v.mean() / oracle_v if oracle_v > 0 else float("nan"),
-        })
+        rows.append(
+            {
+                "constraint": label,
+                "budget": first["budget"],
+                "masked": first["masked"],
+                "n_seeds": len(group),
+                "seeds_at_optimum": int(group["reached_optimum"].sum()),
+                "learned_config": learned,
+                "posterior_bias": words.posterior_bias,
+                "clusters": words.clusters,
+                "symmetry": words.symmetry,
+                "pattern": words.words(),
+                "rl_velocity_mps": float(v.mean()),
+                "rl_velocity_ci95_mps": _ci95(v),
+                "oracle_config": first["oracle_config"],
+                "oracle_velocity_mps": oracle_v,
+                "gap": 1 - v.mean() / oracle_v if oracle_v > 0 else float("nan"),
+            }
+        )
     return pd.DataFrame(rows)
 
 
@@ -66,10 +90,15 @@ def table3(summary: pd.DataFrame, n_segments: int = 11) -> pd.DataFrame:
     rows = budgets.set_index("actuators")
     wanted = sorted(set(rows.index) | set(study.TABLE3))
     out = rows.reindex(wanted).reset_index().rename(columns={"index": "actuators"})
-    out["constraint"] = [c if isinstance(c, str) else ("full" if k == n_segments else f"budget={k}")
-                         for c, k in zip(out["constraint"], out["actuators"])]
-    out = _with_study(out, [study.TABLE3.get(k, ("", np.nan))[0] for k in out["actuators"]],
-                      [study.TABLE3.get(k, ("", np.nan))[1] for k in out["actuators"]])
+    out["constraint"] = [
+        c if isinstance(c, str) else ("full" if k == n_segments else f"budget={k}")
+        for c, k in zip(out["constraint"], out["actuators"])
+    ]
+    out = _with_study(
+        out,
+        [study.TABLE3.get(k, ("", np.nan))[0] for k in out["actuators"]],
+        [study.TABLE3.get(k, ("", np.nan))[1] for k in out["actuators"]],
+    )
     return out[["actuators", *COLUMNS]]
 
 
@@ -80,8 +109,13 @@ def table4(summary: pd.DataFrame) -> pd.DataFrame:
     rows = masks.set_index("masked").reindex(wanted).reset_index()
     rows["masked_segments"] = [", ".join(map(str, m)) or "none" for m in rows["masked"]]
     rows["preset"] = [study.TABLE4.get(m, ("custom",))[0] for m in rows["masked"]]
-    rows["constraint"] = [c if isinstance(c, str) else ("full" if not m else "mask=" + ",".join(map(str, m)))
-                          for c, m in zip(rows["constraint"], rows["masked"])]
-    rows = _with_study(rows, [study.TABLE4.get(m, ("", "", np.nan))[1] for m in rows["masked"]],
-                       [study.TABLE4.get(m, ("", "", np.nan))[2] for m in rows["masked"]])
+    rows["constraint"] = [
+        c if isinstance(c, str) else ("full" if not m else "mask=" + ",".join(map(str, m)))
+        for c, m in zip(rows["constraint"], rows["masked"])
+    ]
+    rows = _with_study(
+        rows,
+        [study.TABLE4.get(m, ("", "", np.nan))[1] for m in rows["masked"]],
+        [study.TABLE4.get(m, ("", "", np.nan))[2] for m in rows["masked"]],
+    )
     return rows[["masked_segments", "preset", *COLUMNS]]

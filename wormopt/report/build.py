@@ -42,12 +42,23 @@ def build_report(roots: Iterable[Path], out: Path) -> dict:
     out = Path(out)
     written = [
         write_atomic(out / "table3.csv", t3.to_csv(index=False)),
-        write_atomic(out / "table3.md", markdown.render(t3, "actuators", "Table 3: best configuration per number of actuators")),
+        write_atomic(
+            out / "table3.md", markdown.render(t3, "actuators", "Table 3: best configuration per number of actuators")
+        ),
         write_atomic(out / "table4.csv", t4.to_csv(index=False)),
-        write_atomic(out / "table4.md", markdown.render(t4, "masked_segments", "Table 4: best configuration with masked segments")),
+        write_atomic(
+            out / "table4.md",
+            markdown.render(t4, "masked_segments", "Table 4: best configuration with masked segments"),
+        ),
         figures.velocity_vs_budget(t3, out / "velocity_vs_budget.png"),
         figures.budget_map(runs, n, out / "budget_map.png"),
         figures.training_curves(runs, out / "training_curves.png"),
     ]
-    return {"runs": len(runs), "constraints": len(summary), "excluded": excluded, "written": written,
-            "table3": t3, "table4": t4}
+    return {
+        "runs": len(runs),
+        "constraints": len(summary),
+        "excluded": excluded,
+        "written": written,
+        "table3": t3,
+        "table4": t4,
+    }

@@ -11,8 +11,17 @@ import pandas as pd
 
 from wormopt.errors import WormoptError
 
-REQUIRED = ("constraint", "seed", "config", "velocity_mps", "oracle_config", "oracle_velocity_mps",
-            "reached_optimum", "timesteps", "masked")
+REQUIRED = (
+    "constraint",
+    "seed",
+    "config",
+    "velocity_mps",
+    "oracle_config",
+    "oracle_velocity_mps",
+    "reached_optimum",
+    "timesteps",
+    "masked",
+)
 
 
 @dataclass(frozen=True)
@@ -53,8 +62,11 @@ def collect(roots: Iterable[Path]) -> tuple[pd.DataFrame, list[Excluded]]:
             continue  # oracle, simulate, skipped sweep jobs: not training results
         status = result.get("status")
         if status != "done":
-            why = {"running": "incomplete: still running, or killed", "interrupted": "interrupted (resume it)",
-                   "failed": f"failed: {result.get('error', '')}"}.get(status, f"status {status!r}")
+            why = {
+                "running": "incomplete: still running, or killed",
+                "interrupted": "interrupted (resume it)",
+                "failed": f"failed: {result.get('error', '')}",
+            }.get(status, f"status {status!r}")
             excluded.append(Excluded(run_dir, why))
             continue
         missing = [k for k in REQUIRED if k not in result]

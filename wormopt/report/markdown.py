@@ -26,16 +26,42 @@ def _rl(row: pd.Series) -> tuple[str, str, str, str]:
 
 
 def render(table: pd.DataFrame, first: str, title: str) -> str:
-    head = [first, "learned (RL)", "pattern", "RL v (m/s), 95 %", "seeds at optimum", "oracle", "oracle v (m/s)",
-            "gap", "study", "study v (m/s)", "RL - study (m/s)"]
+    head = [
+        first,
+        "learned (RL)",
+        "pattern",
+        "RL v (m/s), 95 %",
+        "seeds at optimum",
+        "oracle",
+        "oracle v (m/s)",
+        "gap",
+        "study",
+        "study v (m/s)",
+        "RL - study (m/s)",
+    ]
     lines = [f"### {title}", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for _, row in table.iterrows():
         learned, words, v, seeds = _rl(row)
         oracle = f"`{row['oracle_config']}`" if isinstance(row["oracle_config"], str) else ""
         gap = percent(row["gap"])
-        cells = [str(row[first]), learned, words, v, seeds, oracle, _num(row["oracle_velocity_mps"]), gap,
-                 row["study_pattern"] or "", _num(row["study_velocity_mps"], 3), _num(row["rl_minus_study_mps"])]
+        cells = [
+            str(row[first]),
+            learned,
+            words,
+            v,
+            seeds,
+            oracle,
+            _num(row["oracle_velocity_mps"]),
+            gap,
+            row["study_pattern"] or "",
+            _num(row["study_velocity_mps"], 3),
+            _num(row["rl_minus_study_mps"]),
+        ]
         lines.append("| " + " | ".join(cells) + " |")
-    lines += ["", "Pattern: posterior bias (mean active segment relative to the middle, -1 head .. +1 tail), "
-              "contiguous clusters, symmetry about the middle (1 = mirror-symmetric). Gap = 1 - v_RL / v_oracle.", ""]
+    lines += [
+        "",
+        "Pattern: posterior bias (mean active segment relative to the middle, -1 head .. +1 tail), "
+        "contiguous clusters, symmetry about the middle (1 = mirror-symmetric). Gap = 1 - v_RL / v_oracle.",
+        "",
+    ]
     return "\n".join(lines)

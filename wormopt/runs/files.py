@@ -14,8 +14,20 @@ from typing import Any
 
 from omegaconf import OmegaConf
 
-PACKAGES = ("wormopt", "numpy", "scipy", "numba", "hydra-core", "omegaconf", "gymnasium",
-            "stable-baselines3", "sb3-contrib", "torch", "pandas", "mcap")
+PACKAGES = (
+    "wormopt",
+    "numpy",
+    "scipy",
+    "numba",
+    "hydra-core",
+    "omegaconf",
+    "gymnasium",
+    "stable-baselines3",
+    "sb3-contrib",
+    "torch",
+    "pandas",
+    "mcap",
+)
 REPO = Path(__file__).resolve().parents[2]
 
 
@@ -58,8 +70,13 @@ def git_commit() -> str:
         head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True, text=True, timeout=5)
         if head.returncode != 0:
             return "unknown"
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=REPO,
-                               capture_output=True, text=True, timeout=5).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=REPO,
+            capture_output=True,
+            text=True,
+            timeout=5,
+        ).stdout.strip()
         return head.stdout.strip() + ("-dirty" if dirty else "")
     except (OSError, subprocess.SubprocessError):
         return "unknown"

@@ -36,6 +36,10 @@ def find_run(key: str, roots: Iterable[Path], status: str = "done", command: str
             continue
         for path in sorted(Path(root).rglob("result.json")):
             result = read_result(path.parent)
-            if result and (result.get("command"), result.get("status"), result.get("config_key")) == (command, status, key):
+            if result and (result.get("command"), result.get("status"), result.get("config_key")) == (
+                command,
+                status,
+                key,
+            ):
                 return path.parent
     return None

@@ -25,8 +25,9 @@ def _fresh(run_dir: Path) -> bool:
     return all(p.name == ".hydra" or p.suffix == ".log" for p in run_dir.iterdir())
 
 
-def launch(command: str, task: Task, overrides: Sequence[str], check: Check | None = None,
-           multirun: bool = False) -> dict:
+def launch(
+    command: str, task: Task, overrides: Sequence[str], check: Check | None = None, multirun: bool = False
+) -> dict:
     """Compose, validate with ``check``, run ``task`` in a new run directory; returns its result
     with ``run_dir`` added. Raises :class:`WormoptError` (one line) for bad input or bad physics.
 

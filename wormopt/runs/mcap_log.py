@@ -87,8 +87,14 @@ class McapLog:
     :attr:`path`; on an exception the ``.part`` is flushed, closed and left for :func:`recover`.
     """
 
-    def __init__(self, path: Path, *, metadata: dict[str, str] | None = None,
-                 attachments: dict[str, str] | None = None, flush_every: int = 256) -> None:
+    def __init__(
+        self,
+        path: Path,
+        *,
+        metadata: dict[str, str] | None = None,
+        attachments: dict[str, str] | None = None,
+        flush_every: int = 256,
+    ) -> None:
         if flush_every < 1:
             raise ValueError(f"flush_every must be >= 1, got {flush_every}")
         self._path = Path(path)
@@ -103,8 +109,9 @@ class McapLog:
             if metadata is not None:
                 self._writer.add_metadata(METADATA_NAME, dict(metadata))
             for name, text in (attachments or {}).items():
-                self._writer.add_attachment(create_time=0, log_time=0, name=name,
-                                            media_type=_media_type(name), data=text.encode("utf-8"))
+                self._writer.add_attachment(
+                    create_time=0, log_time=0, name=name, media_type=_media_type(name), data=text.encode("utf-8")
+                )
             self._file.flush()  # header, metadata and attachments are on disk before any message
         except BaseException:
             self._file.close()
@@ -125,10 +132,10 @@ class McapLog:
         self._check_open()
         if topic in self._channels:
             raise ValueError(f"topic {topic!r} is already registered")
-        schema_id = self._writer.register_schema(name=schema_name, encoding="jsonschema",
-                                                 data=json.dumps(schema).encode("utf-8"))
-        self._channels[topic] = self._writer.register_channel(topic=topic, message_encoding="json",
-                                                              schema_id=schema_id)
+        schema_id = self._writer.register_schema(
+            name=schema_name, encoding="jsonschema", data=json.dumps(schema).encode("utf-8")
+        )
+        self._channels[topic] = self._writer.register_channel(topic=topic, message_encoding="json", schema_id=schema_id)
 
     def write(self, topic: str, log_time_ns: int, message: dict[str, Any]) -> None:
         """Add ``message`` to ``topic`` at ``log_time_ns`` [ns]; NaN and infinity are refused."""
@@ -142,8 +149,9 @@ class McapLog:
         try:
             data = json.dumps(message, allow_nan=False, separators=(",", ":")).encode("utf-8")
         except (TypeError, ValueError) as e:
-            raise type(e)(f"message on {topic!r} at {log_time} ns is not JSON "
-                          f"(NaN and infinity are not allowed): {e}") from e
+            raise type(e)(
+                f"message on {topic!r} at {log_time} ns is not JSON (NaN and infinity are not allowed): {e}"
+            ) from e
         self._writer.add_message(channel_id=channel_id, log_time=log_time, data=data, publish_time=log_time)
         self._unflushed += 1
         if self._unflushed >= self._flush_every:
@@ -183,8 +191,9 @@ class McapLog:
     def __enter__(self) -> McapLog:
         return self
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
         if exc is None:
             self.close()
             return
@@ -197,6 +206,7 @@ class McapLog:
 
 # -- schemas ---------------------------------------------------------------------------------
 
+
 def _number(description: str) -> dict[str, Any]:
     return {"type": "number", "description": description}
 
@@ -206,68 +216,103 @@ def _array(items: dict[str, Any], description: str) -> dict[str, Any]:
 
 
 def _object(title: str, description: str, properties: dict[str, Any]) -> dict[str, Any]:
-    return {"title": title, "description": description, "type": "object",
-            "properties": properties, "required": list(properties)}
+    return {
+        "title": title,
+        "description": description,
+        "type": "object",
+        "properties": properties,
+        "required": list(properties),
+    }
 
 
 _FLOATS = {"type": "number"}
 _BOOLS = {"type": "boolean"}
 _T = _number("Simulation time [s]")
 
-STATE_SCHEMA: dict[str, Any] = _object("wormopt.State", "The M = N + 1 masses, head first", {
-    "t": _T,
-    "x": _array(_FLOATS, "Mass positions [m]"),
-    "v": _array(_FLOATS, "Mass velocities [m/s]"),
-    "centroid_x": _number("Mean of the mass positions [m]"),
-    "centroid_v": _number("Mean of the mass velocities [m/s]"),
-})
+STATE_SCHEMA: dict[str, Any] = _object(
+    "wormopt.State",
+    "The M = N + 1 masses, head first",
+    {
+        "t": _T,
+        "x": _array(_FLOATS, "Mass positions [m]"),
+        "v": _array(_FLOATS, "Mass velocities [m/s]"),
+        "centroid_x": _number("Mean of the mass positions [m]"),
+        "centroid_v": _number("Mean of the mass velocities [m/s]"),
+    },
+)
 
-SEGMENTS_SCHEMA: dict[str, Any] = _object("wormopt.Segments", "The N segments, head first", {
-    "t": _T,
-    "length": _array(_FLOATS, "Segment lengths [m]"),
-    "target": _array(_FLOATS, "Target lengths of the contraction wave [m]"),
-    "active": _array(_BOOLS, "Whether each segment's actuator follows the wave"),
-    "S": _array(_FLOATS, "Radial factor L0 / length [-]"),
-})
+SEGMENTS_SCHEMA: dict[str, Any] = _object(
+    "wormopt.Segments",
+    "The N segments, head first",
+    {
+        "t": _T,
+        "length": _array(_FLOATS, "Segment lengths [m]"),
+        "target": _array(_FLOATS, "Target lengths of the contraction wave [m]"),
+        "active": _array(_BOOLS, "Whether each segment's actuator follows the wave"),
+        "S": _array(_FLOATS, "Radial factor L0 / length [-]"),
+    },
+)
 
-FORCES_SCHEMA: dict[str, Any] = _object("wormopt.Forces", "Actuator and friction forces", {
-    "t": _T,
-    "actuator": _array(_FLOATS, "Actuator force of each segment [N]"),
-    "friction": _array(_FLOATS, "Friction on each mass [N], positive opposes +x motion"),
-    "stick": _array(_BOOLS, "Whether each mass is at rest after the step"),
-})
+FORCES_SCHEMA: dict[str, Any] = _object(
+    "wormopt.Forces",
+    "Actuator and friction forces",
+    {
+        "t": _T,
+        "actuator": _array(_FLOATS, "Actuator force of each segment [N]"),
+        "friction": _array(_FLOATS, "Friction on each mass [N], positive opposes +x motion"),
+        "stick": _array(_BOOLS, "Whether each mass is at rest after the step"),
+    },
+)
 
 
 def _vector3(description: str) -> dict[str, Any]:
-    return _object("foxglove.Vector3", description, {
-        axis: _number(f"{axis} coordinate length") for axis in "xyz"})
+    return _object("foxglove.Vector3", description, {axis: _number(f"{axis} coordinate length") for axis in "xyz"})
 
 
 def _pose(description: str) -> dict[str, Any]:
-    quaternion = _object("foxglove.Quaternion", "Quaternion denoting orientation in 3D space", {
-        axis: _number(f"{axis} value") for axis in "xyzw"})
-    return _object("foxglove.Pose", description, {
-        "position": _vector3("Point denoting position in 3D space"), "orientation": quaternion})
+    quaternion = _object(
+        "foxglove.Quaternion",
+        "Quaternion denoting orientation in 3D space",
+        {axis: _number(f"{axis} value") for axis in "xyzw"},
+    )
+    return _object(
+        "foxglove.Pose",
+        description,
+        {"position": _vector3("Point denoting position in 3D space"), "orientation": quaternion},
+    )
 
 
 def _color(description: str) -> dict[str, Any]:
-    return _object("foxglove.Color", description, {
-        name: _number(f"{word} value between 0 and 1")
-        for name, word in (("r", "Red"), ("g", "Green"), ("b", "Blue"), ("a", "Alpha"))})
+    return _object(
+        "foxglove.Color",
+        description,
+        {
+            name: _number(f"{word} value between 0 and 1")
+            for name, word in (("r", "Red"), ("g", "Green"), ("b", "Blue"), ("a", "Alpha"))
+        },
+    )
 
 
 def _time(title: str, description: str, signed: bool = False) -> dict[str, Any]:
     sec = {"type": "integer"} if signed else {"type": "integer", "minimum": 0}
-    return {"type": "object", "title": title, "description": description,
-            "properties": {"sec": sec, "nsec": {"type": "integer", "minimum": 0, "maximum": 999_999_999}}}
+    return {
+        "type": "object",
+        "title": title,
+        "description": description,
+        "properties": {"sec": sec, "nsec": {"type": "integer", "minimum": 0, "maximum": 999_999_999}},
+    }
 
 
 def _box_primitive(title: str, what: str) -> dict[str, Any]:
-    return _object(title, f"A primitive representing a {what}", {
-        "pose": _pose(f"Position of the center of the {what} and orientation of the {what}"),
-        "size": _vector3(f"Size of the {what} along each axis"),
-        "color": _color(f"Color of the {what}"),
-    })
+    return _object(
+        title,
+        f"A primitive representing a {what}",
+        {
+            "pose": _pose(f"Position of the center of the {what} and orientation of the {what}"),
+            "size": _vector3(f"Size of the {what} along each axis"),
+            "color": _color(f"Color of the {what}"),
+        },
+    )
 
 
 def _unused(kind: str) -> dict[str, Any]:
@@ -278,38 +323,71 @@ def _string(description: str) -> dict[str, Any]:
     return {"type": "string", "description": description}
 
 
-_DELETION_TYPE = {"title": "foxglove.SceneEntityDeletionType", "description": "What to delete", "oneOf": [
-    {"title": "MATCHING_ID", "const": 0, "description": "The entity on this topic with the given id"},
-    {"title": "ALL", "const": 1, "description": "Every entity on this topic"},
-]}
+_DELETION_TYPE = {
+    "title": "foxglove.SceneEntityDeletionType",
+    "description": "What to delete",
+    "oneOf": [
+        {"title": "MATCHING_ID", "const": 0, "description": "The entity on this topic with the given id"},
+        {"title": "ALL", "const": 1, "description": "Every entity on this topic"},
+    ],
+}
 
 # Foxglove's published jsonschema for foxglove.SceneUpdate (foxglove-sdk schemas/jsonschema/SceneUpdate.json):
 # the same structure, titles, types and required fields; the item schemas of primitive kinds wormopt
 # never sends are reduced to plain objects, and the optional newer message_id/lineage fields are left out.
-SCENE_SCHEMA: dict[str, Any] = _object("foxglove.SceneUpdate", "Entities to add to or remove from a 3D scene", {
-    "deletions": _array(_object("foxglove.SceneEntityDeletion", "Removes previously published entities", {
-        "timestamp": _time("time", "Only matching entities older than this are deleted"),
-        "type": _DELETION_TYPE,
-        "id": _string("Entity id to match when type is MATCHING_ID"),
-    }), "Entities to delete"),
-    "entities": _array(_object("foxglove.SceneEntity", "A visual element made of primitives in one frame", {
-        "timestamp": _time("time", "Timestamp of the entity"),
-        "frame_id": _string("Frame of reference"),
-        "id": _string("Entity id; replaces an earlier entity with the same id on the same topic"),
-        "lifetime": _time("duration", "How long after timestamp the entity is removed; zero keeps it", signed=True),
-        "frame_locked": {"type": "boolean", "description": "Follow frame_id as it moves (true) or stay put"},
-        "metadata": _array(_object("foxglove.KeyValuePair", "A key and its value", {
-            "key": _string("Key"), "value": _string("Value")}), "User metadata of the entity; keys are unique"),
-        "arrows": _unused("Arrow"),
-        "cubes": _array(_box_primitive("foxglove.CubePrimitive", "cube"), "Cube primitives"),
-        "spheres": _array(_box_primitive("foxglove.SpherePrimitive", "sphere"), "Sphere primitives"),
-        "cylinders": _unused("Cylinder"),
-        "lines": _unused("Line"),
-        "triangles": _unused("TriangleList"),
-        "texts": _unused("Text"),
-        "models": _unused("Model"),
-    }), "Entities to add or replace"),
-})
+SCENE_SCHEMA: dict[str, Any] = _object(
+    "foxglove.SceneUpdate",
+    "Entities to add to or remove from a 3D scene",
+    {
+        "deletions": _array(
+            _object(
+                "foxglove.SceneEntityDeletion",
+                "Removes previously published entities",
+                {
+                    "timestamp": _time("time", "Only matching entities older than this are deleted"),
+                    "type": _DELETION_TYPE,
+                    "id": _string("Entity id to match when type is MATCHING_ID"),
+                },
+            ),
+            "Entities to delete",
+        ),
+        "entities": _array(
+            _object(
+                "foxglove.SceneEntity",
+                "A visual element made of primitives in one frame",
+                {
+                    "timestamp": _time("time", "Timestamp of the entity"),
+                    "frame_id": _string("Frame of reference"),
+                    "id": _string("Entity id; replaces an earlier entity with the same id on the same topic"),
+                    "lifetime": _time(
+                        "duration", "How long after timestamp the entity is removed; zero keeps it", signed=True
+                    ),
+                    "frame_locked": {
+                        "type": "boolean",
+                        "description": "Follow frame_id as it moves (true) or stay put",
+                    },
+                    "metadata": _array(
+                        _object(
+                            "foxglove.KeyValuePair",
+                            "A key and its value",
+                            {"key": _string("Key"), "value": _string("Value")},
+                        ),
+                        "User metadata of the entity; keys are unique",
+                    ),
+                    "arrows": _unused("Arrow"),
+                    "cubes": _array(_box_primitive("foxglove.CubePrimitive", "cube"), "Cube primitives"),
+                    "spheres": _array(_box_primitive("foxglove.SpherePrimitive", "sphere"), "Sphere primitives"),
+                    "cylinders": _unused("Cylinder"),
+                    "lines": _unused("Line"),
+                    "triangles": _unused("TriangleList"),
+                    "texts": _unused("Text"),
+                    "models": _unused("Model"),
+                },
+            ),
+            "Entities to add or replace",
+        ),
+    },
+)
 
 # topic -> (schema name, schema)
 TOPICS: dict[str, tuple[str, dict[str, Any]]] = {
@@ -325,8 +403,9 @@ INACTIVE_COLOR = {"r": 0.6, "g": 0.6, "b": 0.6, "a": 1.0}  # grey
 _IDENTITY = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
 
 
-def scene_update(log_time_ns: int, x: list[float], length: list[float], active: list[bool],
-                 L0: float) -> dict[str, Any]:
+def scene_update(
+    log_time_ns: int, x: list[float], length: list[float], active: list[bool], L0: float
+) -> dict[str, Any]:
     """A foxglove.SceneUpdate with one cube per segment, in frame ``world``.
 
     Segment j spans masses j and j + 1: its cube is centred at their midpoint on the x axis, is
@@ -337,15 +416,32 @@ def scene_update(log_time_ns: int, x: list[float], length: list[float], active: 
     cubes = []
     for j, (l, on) in enumerate(zip(length, active)):
         width = REST_WIDTH * L0 / l
-        cubes.append({
-            "pose": {"position": {"x": 0.5 * (x[j] + x[j + 1]), "y": 0.0, "z": 0.0}, "orientation": dict(_IDENTITY)},
-            "size": {"x": l, "y": width, "z": width},
-            "color": dict(ACTIVE_COLOR if on else INACTIVE_COLOR),
-        })
-    entity = {"timestamp": {"sec": sec, "nsec": nsec}, "frame_id": "world", "id": "worm",
-              "lifetime": {"sec": 0, "nsec": 0}, "frame_locked": False, "metadata": [],
-              "arrows": [], "cubes": cubes, "spheres": [], "cylinders": [], "lines": [],
-              "triangles": [], "texts": [], "models": []}
+        cubes.append(
+            {
+                "pose": {
+                    "position": {"x": 0.5 * (x[j] + x[j + 1]), "y": 0.0, "z": 0.0},
+                    "orientation": dict(_IDENTITY),
+                },
+                "size": {"x": l, "y": width, "z": width},
+                "color": dict(ACTIVE_COLOR if on else INACTIVE_COLOR),
+            }
+        )
+    entity = {
+        "timestamp": {"sec": sec, "nsec": nsec},
+        "frame_id": "world",
+        "id": "worm",
+        "lifetime": {"sec": 0, "nsec": 0},
+        "frame_locked": False,
+        "metadata": [],
+        "arrows": [],
+        "cubes": cubes,
+        "spheres": [],
+        "cylinders": [],
+        "lines": [],
+        "triangles": [],
+        "texts": [],
+        "models": [],
+    }
     return {"deletions": [], "entities": [entity]}
 
 
@@ -363,18 +459,33 @@ def write_trajectory(log: McapLog, traj: Trajectory, L0: float, offset_ns: int =
         t = float(traj.time[r])
         ns = offset_ns + round(t * 1e9)
         x, v, length = traj.x[r].tolist(), traj.v[r].tolist(), traj.length[r].tolist()
-        log.write("/worm/state", ns, {"t": t, "x": x, "v": v, "centroid_x": float(traj.x[r].mean()),
-                                      "centroid_v": float(traj.v[r].mean())})
-        log.write("/worm/segments", ns, {"t": t, "length": length, "target": traj.target[r].tolist(),
-                                         "active": active, "S": traj.S[r].tolist()})
-        log.write("/worm/forces", ns, {"t": t, "actuator": traj.actuator[r].tolist(),
-                                       "friction": traj.friction[r].tolist(), "stick": traj.stick[r].tolist()})
+        log.write(
+            "/worm/state",
+            ns,
+            {"t": t, "x": x, "v": v, "centroid_x": float(traj.x[r].mean()), "centroid_v": float(traj.v[r].mean())},
+        )
+        log.write(
+            "/worm/segments",
+            ns,
+            {"t": t, "length": length, "target": traj.target[r].tolist(), "active": active, "S": traj.S[r].tolist()},
+        )
+        log.write(
+            "/worm/forces",
+            ns,
+            {
+                "t": t,
+                "actuator": traj.actuator[r].tolist(),
+                "friction": traj.friction[r].tolist(),
+                "stick": traj.stick[r].tolist(),
+            },
+        )
         log.write("/worm/scene", ns, scene_update(ns, x, length, active, L0))
         count += 4
     return count
 
 
 # -- reading ---------------------------------------------------------------------------------
+
 
 def read_messages(path: Path, topic: str | None = None) -> list[tuple[str, int, dict[str, Any]]]:
     """(topic, log time [ns], decoded message) of a finished file, in log-time order."""
@@ -404,6 +515,7 @@ def read_attachments(path: Path) -> dict[str, str]:
 
 
 # -- recovery --------------------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class RecoveryReport:
@@ -461,15 +573,18 @@ def recover(path: Path, out: Path | None = None) -> RecoveryReport:
                 if isinstance(record, Schema) and record.id not in schemas:
                     schemas[record.id] = writer.register_schema(record.name, record.encoding, record.data)
                 elif isinstance(record, Channel) and record.id not in channels and record.schema_id in schemas:
-                    channels[record.id] = writer.register_channel(record.topic, record.message_encoding,
-                                                                  schemas[record.schema_id], record.metadata)
+                    channels[record.id] = writer.register_channel(
+                        record.topic, record.message_encoding, schemas[record.schema_id], record.metadata
+                    )
                 elif isinstance(record, Message) and record.channel_id in channels:
-                    writer.add_message(channels[record.channel_id], record.log_time, record.data,
-                                       record.publish_time, record.sequence)
+                    writer.add_message(
+                        channels[record.channel_id], record.log_time, record.data, record.publish_time, record.sequence
+                    )
                     messages += 1
                 elif isinstance(record, Attachment):
-                    writer.add_attachment(record.create_time, record.log_time, record.name,
-                                          record.media_type, record.data)
+                    writer.add_attachment(
+                        record.create_time, record.log_time, record.name, record.media_type, record.data
+                    )
                 elif isinstance(record, Metadata):
                     writer.add_metadata(record.name, record.metadata)
             writer.finish()

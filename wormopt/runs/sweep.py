@@ -74,8 +74,11 @@ def plan(overrides: Sequence[str], force: bool = False) -> Plan:
     args = [*ONE_CORE, *expand_ranges(overrides), *(["force=true"] if force else [])]
     user_dir = next((a.split("=", 1)[1] for a in args if a.startswith("hydra.sweep.dir=")), None)
     # absolute: launcher workers may live on with another working directory
-    sweep_dir = (Path(user_dir) if user_dir else Path("runs") / "sweep" / (
-        datetime.now().strftime("%Y%m%d-%H%M%S") + "-" + secrets.token_hex(3))).resolve()
+    sweep_dir = (
+        Path(user_dir)
+        if user_dir
+        else Path("runs") / "sweep" / (datetime.now().strftime("%Y%m%d-%H%M%S") + "-" + secrets.token_hex(3))
+    ).resolve()
     args = [a for a in args if not a.startswith("hydra.sweep.dir=")] + [f"hydra.sweep.dir={sweep_dir}"]
     jobs = job_overrides(args)
     for job in jobs:
@@ -100,8 +103,9 @@ def job(cfg: Any, run_dir: Path, roots: Sequence[Path] = ()) -> dict:
         if existing == run_dir:  # this very job ran before (a sweep re-run in the same directory)
             return index.read_result(run_dir)
         if existing is not None:
-            return _record(run_dir, {"command": "sweep-job", "status": "skipped", "config_key": key,
-                                     "existing_run": str(existing)})
+            return _record(
+                run_dir, {"command": "sweep-job", "status": "skipped", "config_key": key, "existing_run": str(existing)}
+            )
         interrupted = index.find_run(key, [run_dir, *roots], "interrupted")
         if interrupted is not None and (interrupted / "checkpoint.pt").is_file():
             target = interrupted  # continue it where it stopped, in its own directory
@@ -110,14 +114,22 @@ def job(cfg: Any, run_dir: Path, roots: Sequence[Path] = ()) -> dict:
     try:
         result = train(cfg, target, progress=False)
         if target != run_dir:
-            _record(run_dir, {"command": "sweep-job", "status": "resumed", "config_key": key,
-                              "existing_run": str(target)})
+            _record(
+                run_dir, {"command": "sweep-job", "status": "resumed", "config_key": key, "existing_run": str(target)}
+            )
         return result
     except KeyboardInterrupt:
         raise
     except Exception as exc:  # noqa: BLE001 - one failing job must not stop the sweep
-        return _record(run_dir, {"command": "train", "status": "failed", "config_key": key,
-                                 "error": f"{type(exc).__name__}: {exc}".splitlines()[0]})
+        return _record(
+            run_dir,
+            {
+                "command": "train",
+                "status": "failed",
+                "config_key": key,
+                "error": f"{type(exc).__name__}: {exc}".splitlines()[0],
+            },
+        )
 
 
 def _record(run_dir: Path, result: dict) -> dict:
@@ -130,16 +142,27 @@ def summary(sweep_dir: Path) -> list[dict]:
     import yaml
 
     rows = []
-    for job_dir in sorted((p for p in Path(sweep_dir).iterdir() if p.is_dir() and p.name.isdigit()), key=lambda p: int(p.name)):
+    for job_dir in sorted(
+        (p for p in Path(sweep_dir).iterdir() if p.is_dir() and p.name.isdigit()), key=lambda p: int(p.name)
+    ):
         result = index.read_result(job_dir) or {"status": "incomplete"}
         if result.get("status") in ("skipped", "resumed"):  # show the earlier run's answer
             earlier = index.read_result(Path(result["existing_run"])) or {}
             result = {**earlier, **result}
         saved = job_dir / ".hydra" / "overrides.yaml"
         overrides = yaml.safe_load(saved.read_text()) if saved.is_file() else []
-        rows.append({"job": int(job_dir.name), "overrides": _user_overrides(overrides), "status": result.get("status"),
-                     "run_dir": result.get("existing_run", str(job_dir)), "config": result.get("config"),
-                     "gap": result.get("gap"), "reached": result.get("reached_optimum"), "error": result.get("error")})
+        rows.append(
+            {
+                "job": int(job_dir.name),
+                "overrides": _user_overrides(overrides),
+                "status": result.get("status"),
+                "run_dir": result.get("existing_run", str(job_dir)),
+                "config": result.get("config"),
+                "gap": result.get("gap"),
+                "reached": result.get("reached_optimum"),
+                "error": result.get("error"),
+            }
+        )
     # show what varies between jobs; what they share is the same for all
     shared = set.intersection(*(set(r["overrides"]) for r in rows)) if len(rows) > 1 else set()
     for r in rows:
@@ -164,8 +187,9 @@ class Watcher(threading.Thread):
         from rich.console import Console
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-        with Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                      console=Console(stderr=True)) as bar:
+        with Progress(
+            TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=Console(stderr=True)
+        ) as bar:
             task = bar.add_task("jobs", total=self.total)
             while not self.stopped.wait(0.5):
                 bar.update(task, completed=self.finished())

@@ -19,7 +19,15 @@ def check(cfg: Any) -> None:
     Problem.from_cfg(cfg)
     check_env_cfg(cfg)
     p = cfg.ppo
-    for key in ("learning_rate", "critic_learning_rate", "total_timesteps", "n_steps", "batch_size", "n_epochs", "torch_threads"):
+    for key in (
+        "learning_rate",
+        "critic_learning_rate",
+        "total_timesteps",
+        "n_steps",
+        "batch_size",
+        "n_epochs",
+        "torch_threads",
+    ):
         if p[key] <= 0:
             raise ConfigError(f"ppo.{key}={p[key]} must be > 0")
     if not (0 < p.gamma <= 1 and 0 <= p.gae_lambda <= 1 and p.clip_range > 0):
@@ -50,8 +58,9 @@ def resume_overrides(overrides: Sequence[str]) -> list[str]:
     saved_file = Path(target) / ".hydra" / "overrides.yaml"
     if not saved_file.is_file():
         raise ConfigError(f"resume={target}: not a wormopt run directory (no .hydra/overrides.yaml)")
-    saved = [o for o in yaml.safe_load(saved_file.read_text()) or []
-             if not o.startswith(("resume=", "hydra.", "hydra/"))]
+    saved = [
+        o for o in yaml.safe_load(saved_file.read_text()) or [] if not o.startswith(("resume=", "hydra.", "hydra/"))
+    ]
     extra = [o for o in overrides if not o.startswith("resume=")]
     return [*saved, *extra, f"resume={target}", f"hydra.run.dir={target}"]
 

@@ -95,8 +95,15 @@ class Simulator:
         x0 = -np.arange(self.model.n + 1) * self.model.dynamics.L0
         return np.tile(x0, (batch, 1)), np.zeros((batch, self.model.n + 1))
 
-    def advance(self, x: np.ndarray, v: np.ndarray, active: np.ndarray, step0: int, n_steps: int,
-                marks: np.ndarray | None = None) -> np.ndarray:
+    def advance(
+        self,
+        x: np.ndarray,
+        v: np.ndarray,
+        active: np.ndarray,
+        step0: int,
+        n_steps: int,
+        marks: np.ndarray | None = None,
+    ) -> np.ndarray:
         """Advance (B, M) states in place by ``n_steps`` from global step ``step0``.
 
         Returns the centroid [m] after each step count in ``marks`` (1..n_steps), (B, len(marks)).
@@ -109,11 +116,31 @@ class Simulator:
         lmin = np.full(active.shape[0], np.inf)
         K, C, G = self.gains(active)
         x0, v0 = x.copy(), v.copy()
-        threads = numba.config.NUMBA_NUM_THREADS if sim.threads is None else min(sim.threads, numba.config.NUMBA_NUM_THREADS)
+        threads = (
+            numba.config.NUMBA_NUM_THREADS if sim.threads is None else min(sim.threads, numba.config.NUMBA_NUM_THREADS)
+        )
         numba.set_num_threads(threads)
-        kernels.advance_batch(x, v, K, C, G, self.drive_sin, self.drive_cos, d.L0, sim.dt, sim.dt / d.m,
-                              sim.dt * d.mu * d.g, self.w, float(d.beta), self.beta_int, int(step0),
-                              int(n_steps), marks, xc, lmin)
+        kernels.advance_batch(
+            x,
+            v,
+            K,
+            C,
+            G,
+            self.drive_sin,
+            self.drive_cos,
+            d.L0,
+            sim.dt,
+            sim.dt / d.m,
+            sim.dt * d.mu * d.g,
+            self.w,
+            float(d.beta),
+            self.beta_int,
+            int(step0),
+            int(n_steps),
+            marks,
+            xc,
+            lmin,
+        )
         bad = (lmin <= kernels.COLLAPSE_FRACTION * d.L0) | ~np.isfinite(x).all(axis=1) | ~np.isfinite(v).all(axis=1)
         if bad.any():
             b = int(np.flatnonzero(bad)[0])
@@ -134,7 +161,9 @@ class Simulator:
                 f"in configuration {what}: L0={d.L0:g} k={d.k:g} Kp={d.Kp:g} Kd={d.Kd:g} mu={d.mu:g} "
                 f"beta={d.beta:g} a={self.model.gait.a:g} f={self.model.gait.f:g}; use gentler gait or stiffer segments"
             )
-        raise PhysicsError(f"the state diverged in configuration {what}: sim.dt={sim.dt:g} is too large for these gains")
+        raise PhysicsError(
+            f"the state diverged in configuration {what}: sim.dt={sim.dt:g} is too large for these gains"
+        )
 
     def reference(self, x, v, active, step0, n_steps, marks=None, stride=1, n_rec=0):
         """Run :func:`kernels.reference_run`; returns (status, segment, step, centroid at marks, recordings)."""
@@ -142,14 +171,48 @@ class Simulator:
         n, M = self.model.n, self.model.n + 1
         marks = np.zeros(0, dtype=np.int64) if marks is None else np.asarray(marks, dtype=np.int64)
         xc = np.zeros(marks.size)
-        rec = dict(x=np.zeros((n_rec, M)), v=np.zeros((n_rec, M)), length=np.zeros((n_rec, n)),
-                   target=np.zeros((n_rec, n)), S=np.zeros((n_rec, n)), actuator=np.zeros((n_rec, n)),
-                   friction=np.zeros((n_rec, M)), stick=np.zeros((n_rec, M), dtype=np.bool_))
+        rec = dict(
+            x=np.zeros((n_rec, M)),
+            v=np.zeros((n_rec, M)),
+            length=np.zeros((n_rec, n)),
+            target=np.zeros((n_rec, n)),
+            S=np.zeros((n_rec, n)),
+            actuator=np.zeros((n_rec, n)),
+            friction=np.zeros((n_rec, M)),
+            stick=np.zeros((n_rec, M), dtype=np.bool_),
+        )
         status, segment, step = kernels.reference_run(
-            x, v, np.asarray(active, dtype=np.bool_), self.passive, d.L0, float(d.beta), d.m, d.g, d.k, d.c,
-            d.mu, d.Kp, d.Kd, g.a, self.w, self.dphi, sim.dt, int(step0), int(n_steps), marks, xc,
-            int(stride), rec["x"], rec["v"], rec["length"], rec["target"], rec["S"], rec["actuator"],
-            rec["friction"], rec["stick"])
+            x,
+            v,
+            np.asarray(active, dtype=np.bool_),
+            self.passive,
+            d.L0,
+            float(d.beta),
+            d.m,
+            d.g,
+            d.k,
+            d.c,
+            d.mu,
+            d.Kp,
+            d.Kd,
+            g.a,
+            self.w,
+            self.dphi,
+            sim.dt,
+            int(step0),
+            int(n_steps),
+            marks,
+            xc,
+            int(stride),
+            rec["x"],
+            rec["v"],
+            rec["length"],
+            rec["target"],
+            rec["S"],
+            rec["actuator"],
+            rec["friction"],
+            rec["stick"],
+        )
         return status, segment, step, xc, rec
 
     # -- what users call -------------------------------------------------------------------

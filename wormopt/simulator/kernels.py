@@ -52,8 +52,9 @@ def _project(vs: float, p: float) -> float:
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _advance_chunk(x, v, K, C, G, drive_sin, drive_cos, L0, dt, dt_m, pf, w, beta, beta_int,
-                   step0, n_steps, marks, xc_out, lmin_out):
+def _advance_chunk(
+    x, v, K, C, G, drive_sin, drive_cos, L0, dt, dt_m, pf, w, beta, beta_int, step0, n_steps, marks, xc_out, lmin_out
+):
     nb_, M = x.shape
     N = M - 1
     X = np.ascontiguousarray(x.T)  # (M, nb)
@@ -105,8 +106,9 @@ def _advance_chunk(x, v, K, C, G, drive_sin, drive_cos, L0, dt, dt_m, pf, w, bet
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
-def advance_batch(x, v, K, C, G, drive_sin, drive_cos, L0, dt, dt_m, pf, w, beta, beta_int,
-                  step0, n_steps, marks, xc_out, lmin_out):
+def advance_batch(
+    x, v, K, C, G, drive_sin, drive_cos, L0, dt, dt_m, pf, w, beta, beta_int, step0, n_steps, marks, xc_out, lmin_out
+):
     """Advance B configurations by ``n_steps`` steps from global step ``step0``, in place.
 
     x, v: (B, N+1) positions [m] and velocities [m/s], head first.
@@ -122,15 +124,62 @@ def advance_batch(x, v, K, C, G, drive_sin, drive_cos, L0, dt, dt_m, pf, w, beta
     for ci in nb.prange(n_chunks):
         lo = ci * CHUNK
         hi = min(B, lo + CHUNK)
-        _advance_chunk(x[lo:hi], v[lo:hi], K[lo:hi], C[lo:hi], G[lo:hi], drive_sin, drive_cos,
-                       L0, dt, dt_m, pf, w, beta, beta_int, step0, n_steps, marks,
-                       xc_out[lo:hi], lmin_out[lo:hi])
+        _advance_chunk(
+            x[lo:hi],
+            v[lo:hi],
+            K[lo:hi],
+            C[lo:hi],
+            G[lo:hi],
+            drive_sin,
+            drive_cos,
+            L0,
+            dt,
+            dt_m,
+            pf,
+            w,
+            beta,
+            beta_int,
+            step0,
+            n_steps,
+            marks,
+            xc_out[lo:hi],
+            lmin_out[lo:hi],
+        )
 
 
 @nb.njit(cache=True)
-def reference_run(x, v, active, passive, L0, beta, m, g, k, c, mu, Kp, Kd, a, w, dphi, dt,
-                  step0, n_steps, marks, xc_out, stride, rec_x, rec_v, rec_len, rec_target,
-                  rec_S, rec_fd, rec_ff, rec_stick):
+def reference_run(
+    x,
+    v,
+    active,
+    passive,
+    L0,
+    beta,
+    m,
+    g,
+    k,
+    c,
+    mu,
+    Kp,
+    Kd,
+    a,
+    w,
+    dphi,
+    dt,
+    step0,
+    n_steps,
+    marks,
+    xc_out,
+    stride,
+    rec_x,
+    rec_v,
+    rec_len,
+    rec_target,
+    rec_S,
+    rec_fd,
+    rec_ff,
+    rec_stick,
+):
     """One configuration, MODEL.md's formulas to the letter, in place on x, v (N+1,).
 
     active, passive: (N,) booleans; a passive segment has no actuator force (Fd = 0), an inactive

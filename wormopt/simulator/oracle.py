@@ -45,8 +45,15 @@ class OracleTable:
             idx = np.flatnonzero(self.n_active == k)
             i = int(idx[np.argmax(self.velocity_mps[idx])])
             words = configuration.pattern(configuration.parse(self.config[i], len(self.config[i]))).words()
-            rows.append({"n_active": int(k), "config": self.config[i], "velocity_mps": float(self.velocity_mps[i]),
-                         "drift": float(self.drift[i]), "pattern": words})
+            rows.append(
+                {
+                    "n_active": int(k),
+                    "config": self.config[i],
+                    "velocity_mps": float(self.velocity_mps[i]),
+                    "drift": float(self.drift[i]),
+                    "pattern": words,
+                }
+            )
         return rows
 
     def to_csv(self) -> str:
@@ -59,13 +66,16 @@ class OracleTable:
     def to_frame(self):  # -> pandas.DataFrame
         import pandas as pd
 
-        return pd.DataFrame({"config": self.config, "n_active": self.n_active, "velocity_mps": self.velocity_mps,
-                             "drift": self.drift}, columns=COLUMNS)
+        return pd.DataFrame(
+            {"config": self.config, "n_active": self.n_active, "velocity_mps": self.velocity_mps, "drift": self.drift},
+            columns=COLUMNS,
+        )
 
 
 def enumerate_velocities(model: WormModel, constraint: Constraint) -> OracleTable:
     """Simulate every configuration ``constraint`` allows (MODEL.md 4)."""
     active = constraint.configurations()
     steady = Simulator(model, constraint.mask_vector()).steady_state(active)
-    return OracleTable([configuration.format(row) for row in active], active.sum(axis=1).astype(int),
-                       steady.velocity, steady.drift)
+    return OracleTable(
+        [configuration.format(row) for row in active], active.sum(axis=1).astype(int), steady.velocity, steady.drift
+    )

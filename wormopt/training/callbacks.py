@@ -17,15 +17,28 @@ from wormopt.training import checkpoint
 
 NS_PER_TIMESTEP = 1_000_000
 
-UPDATE_SCHEMA = {"type": "object", "title": "wormopt.Update",
-                 "properties": {"timesteps": {"type": "integer"}, "update": {"type": "integer"},
-                                "metrics": {"type": "object", "additionalProperties": {"type": "number"}}},
-                 "required": ["timesteps", "metrics"]}
-EPISODE_SCHEMA = {"type": "object", "title": "wormopt.Episode",
-                  "properties": {"timesteps": {"type": "integer"}, "return": {"type": "number"},
-                                 "length": {"type": "integer"}, "configuration": {"type": "string"},
-                                 "velocity_mps": {"type": ["number", "null"]}},
-                  "required": ["timesteps", "return", "length", "configuration"]}
+UPDATE_SCHEMA = {
+    "type": "object",
+    "title": "wormopt.Update",
+    "properties": {
+        "timesteps": {"type": "integer"},
+        "update": {"type": "integer"},
+        "metrics": {"type": "object", "additionalProperties": {"type": "number"}},
+    },
+    "required": ["timesteps", "metrics"],
+}
+EPISODE_SCHEMA = {
+    "type": "object",
+    "title": "wormopt.Episode",
+    "properties": {
+        "timesteps": {"type": "integer"},
+        "return": {"type": "number"},
+        "length": {"type": "integer"},
+        "configuration": {"type": "string"},
+        "velocity_mps": {"type": ["number", "null"]},
+    },
+    "required": ["timesteps", "return", "length", "configuration"],
+}
 TOPICS = {"/train/update": ("wormopt.Update", UPDATE_SCHEMA), "/train/episode": ("wormopt.Episode", EPISODE_SCHEMA)}
 
 
@@ -61,12 +74,18 @@ class McapMetrics(BaseCallback):
 
     def _write_update(self) -> None:
         # explained_variance is NaN when every return is equal (one actuator: nothing moves); drop such values
-        metrics = {k: float(v) for k, v in self.model.logger.name_to_value.items()
-                   if k.startswith("train/") and math.isfinite(v)}
+        metrics = {
+            k: float(v)
+            for k, v in self.model.logger.name_to_value.items()
+            if k.startswith("train/") and math.isfinite(v)
+        }
         if metrics:
             metrics["train/ent_coef"] = float(self.model.ent_coef)  # the value this update used
-            self.log.write("/train/update", self.num_timesteps * NS_PER_TIMESTEP,
-                           {"timesteps": self.num_timesteps, "update": self.model._n_updates, "metrics": metrics})
+            self.log.write(
+                "/train/update",
+                self.num_timesteps * NS_PER_TIMESTEP,
+                {"timesteps": self.num_timesteps, "update": self.model._n_updates, "metrics": metrics},
+            )
 
     def _on_rollout_start(self) -> None:
         self._write_update()
@@ -79,9 +98,16 @@ class McapMetrics(BaseCallback):
             episode = info.get("episode")
             if episode is None:
                 continue
-            self.episode(self.num_timesteps * NS_PER_TIMESTEP, {
-                "timesteps": self.num_timesteps, "return": float(episode["r"]), "length": int(episode["l"]),
-                "configuration": info["configuration"], "velocity_mps": info.get("velocity")})
+            self.episode(
+                self.num_timesteps * NS_PER_TIMESTEP,
+                {
+                    "timesteps": self.num_timesteps,
+                    "return": float(episode["r"]),
+                    "length": int(episode["l"]),
+                    "configuration": info["configuration"],
+                    "velocity_mps": info.get("velocity"),
+                },
+            )
         return True
 
     def episode(self, log_time_ns: int, message: dict) -> None:
@@ -101,10 +127,17 @@ class Progress(BaseCallback):
 
     def _on_training_start(self) -> None:
         from rich.console import Console
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress as Bar, TextColumn, TimeElapsedColumn
+        from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn
+        from rich.progress import Progress as Bar
 
-        self.bar = Bar(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                       console=Console(stderr=True), transient=False)
+        self.bar = Bar(
+            TextColumn("{task.description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TimeElapsedColumn(),
+            console=Console(stderr=True),
+            transient=False,
+        )
         self.bar.start()
         self.task = self.bar.add_task(self._describe(), total=self.total, completed=self.num_timesteps)
 

@@ -26,8 +26,16 @@ def learned_configuration(model: Any, env: gym.Env) -> tuple[str, float]:
     def record(local: dict[str, Any], _: dict[str, Any]) -> None:
         applied.append(local["info"]["configuration"])
 
-    returns, _ = evaluate_policy(model, env, n_eval_episodes=1, deterministic=True, use_masking=True,
-                                 callback=record, return_episode_rewards=True, warn=False)
+    returns, _ = evaluate_policy(
+        model,
+        env,
+        n_eval_episodes=1,
+        deterministic=True,
+        use_masking=True,
+        callback=record,
+        return_episode_rewards=True,
+        warn=False,
+    )
     # placement passes through each partial set once and ends on the full one, so the rule holds there too
     counts = Counter(applied)
     top = max(counts.values())
@@ -66,8 +74,11 @@ class OptimumWatch(BaseCallback):
         verdict = gap(velocity, self.optimum)
         if verdict["reached_optimum"] and self.first_reached is None:
             self.first_reached = timesteps
-        self.log.write("/train/eval", timesteps * NS_PER_TIMESTEP, {
-            "timesteps": timesteps, "configuration": config, "return": ret, "velocity_mps": velocity, **verdict})
+        self.log.write(
+            "/train/eval",
+            timesteps * NS_PER_TIMESTEP,
+            {"timesteps": timesteps, "configuration": config, "return": ret, "velocity_mps": velocity, **verdict},
+        )
 
     def _on_rollout_start(self) -> None:
         if self.model._n_updates > 0:
@@ -77,9 +88,17 @@ class OptimumWatch(BaseCallback):
         return True
 
 
-EVAL_SCHEMA = {"type": "object", "title": "wormopt.Eval",
-               "properties": {"timesteps": {"type": "integer"}, "configuration": {"type": "string"},
-                              "return": {"type": "number"}, "velocity_mps": {"type": "number"},
-                              "gap": {"type": ["number", "null"]}, "gap_mps": {"type": "number"},
-                              "reached_optimum": {"type": "boolean"}},
-               "required": ["timesteps", "configuration", "velocity_mps", "reached_optimum"]}
+EVAL_SCHEMA = {
+    "type": "object",
+    "title": "wormopt.Eval",
+    "properties": {
+        "timesteps": {"type": "integer"},
+        "configuration": {"type": "string"},
+        "return": {"type": "number"},
+        "velocity_mps": {"type": "number"},
+        "gap": {"type": ["number", "null"]},
+        "gap_mps": {"type": "number"},
+        "reached_optimum": {"type": "boolean"},
+    },
+    "required": ["timesteps", "configuration", "velocity_mps", "reached_optimum"],
+}

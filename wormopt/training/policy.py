@@ -54,14 +54,21 @@ class TwoRatePolicy(MaskableActorCriticPolicy):
         critic_ids = {id(p) for p in critic}
         actor = [p for p in self.parameters() if id(p) not in critic_ids]
         lr = lr_schedule(1)
-        self.optimizer = self.optimizer_class([
-            {"params": actor, "name": "actor", "lr_ratio": 1.0, "lr": lr},
-            {"params": critic, "name": "critic", "lr_ratio": self.critic_lr_ratio, "lr": lr * self.critic_lr_ratio},
-        ], lr=lr, **self.optimizer_kwargs)
+        self.optimizer = self.optimizer_class(
+            [
+                {"params": actor, "name": "actor", "lr_ratio": 1.0, "lr": lr},
+                {"params": critic, "name": "critic", "lr_ratio": self.critic_lr_ratio, "lr": lr * self.critic_lr_ratio},
+            ],
+            lr=lr,
+            **self.optimizer_kwargs,
+        )
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
-        return {**super()._get_constructor_parameters(), "critic_lr_ratio": self.critic_lr_ratio,
-                "regularizer": self.regularizer}
+        return {
+            **super()._get_constructor_parameters(),
+            "critic_lr_ratio": self.critic_lr_ratio,
+            "regularizer": self.regularizer,
+        }
 
 
 class TwoRateMaskablePPO(MaskablePPO):

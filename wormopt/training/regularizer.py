@@ -56,5 +56,7 @@ def regularized(distribution: MaskableDistribution, regularizer: Regularizer | s
         return LogBarrierMultiCategorical(list(distribution.action_dims))
     if type(distribution) is MaskableCategoricalDistribution:
         return LogBarrierCategorical(distribution.action_dim)
-    raise ValueError(f"the log barrier needs a categorical or multi-categorical action distribution, "
-                     f"not {type(distribution).__name__}")
+    raise ValueError(
+        f"the log barrier needs a categorical or multi-categorical action distribution, "
+        f"not {type(distribution).__name__}"
+    )

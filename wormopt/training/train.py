@@ -24,7 +24,7 @@ from wormopt.runs.mcap_log import McapLog, read_messages, write_trajectory
 from wormopt.simulator import oracle
 from wormopt.simulator.engine import Simulator
 from wormopt.training import checkpoint
-from wormopt.training.callbacks import NS_PER_TIMESTEP, RegularizerSchedule, McapMetrics, Progress, ResumePoint
+from wormopt.training.callbacks import NS_PER_TIMESTEP, McapMetrics, Progress, RegularizerSchedule, ResumePoint
 from wormopt.training.evaluate import OptimumWatch, gap
 from wormopt.training.policy import SharedLayers, TwoRateMaskablePPO, TwoRatePolicy
 
@@ -32,10 +32,22 @@ from wormopt.training.policy import SharedLayers, TwoRateMaskablePPO, TwoRatePol
 def build_algorithm(cfg: Any, env: Any, run_dir: Path) -> TwoRateMaskablePPO:
     p = cfg.ppo
     return TwoRateMaskablePPO(
-        TwoRatePolicy, env, learning_rate=p.learning_rate, n_steps=p.n_steps, batch_size=p.batch_size,
-        n_epochs=p.n_epochs, gamma=p.gamma, gae_lambda=p.gae_lambda, clip_range=p.clip_range,
-        ent_coef=p.ent_coef, vf_coef=p.vf_coef, max_grad_norm=p.max_grad_norm, seed=cfg.seed, device="cpu",
-        tensorboard_log=str(run_dir / "tb"), verbose=0,
+        TwoRatePolicy,
+        env,
+        learning_rate=p.learning_rate,
+        n_steps=p.n_steps,
+        batch_size=p.batch_size,
+        n_epochs=p.n_epochs,
+        gamma=p.gamma,
+        gae_lambda=p.gae_lambda,
+        clip_range=p.clip_range,
+        ent_coef=p.ent_coef,
+        vf_coef=p.vf_coef,
+        max_grad_norm=p.max_grad_norm,
+        seed=cfg.seed,
+        device="cpu",
+        tensorboard_log=str(run_dir / "tb"),
+        verbose=0,
         policy_kwargs={
             "critic_lr_ratio": p.critic_learning_rate / p.learning_rate,
             "regularizer": Regularizer(p.regularizer).value,
@@ -43,7 +55,8 @@ def build_algorithm(cfg: Any, env: Any, run_dir: Path) -> TwoRateMaskablePPO:
             "features_extractor_kwargs": {"layers": list(p.shared_layers)},
             "net_arch": {"pi": list(p.actor_layers), "vf": list(p.critic_layers)},
             "activation_fn": th.nn.Tanh,
-        })
+        },
+    )
 
 
 def _carry_over(old: Path, metrics: McapMetrics, watch: OptimumWatch, up_to: int) -> None:
@@ -68,8 +81,14 @@ def evaluate(problem: Problem, learned: str, table: Any) -> dict:
     active = configuration.parse(learned, problem.model.n)
     velocity = table.velocities()[learned]
     best_config, best_velocity = table.optimum()
-    return {"config": learned, "pattern": configuration.pattern(active).words(), "velocity_mps": velocity,
-            "oracle_config": best_config, "oracle_velocity_mps": best_velocity, **gap(velocity, best_velocity)}
+    return {
+        "config": learned,
+        "pattern": configuration.pattern(active).words(),
+        "velocity_mps": velocity,
+        "oracle_config": best_config,
+        "oracle_velocity_mps": best_velocity,
+        **gap(velocity, best_velocity),
+    }
 
 
 def train(cfg: Any, run_dir: Path, callbacks: Sequence[BaseCallback] = (), progress: bool = True) -> dict:
@@ -85,10 +104,18 @@ def train(cfg: Any, run_dir: Path, callbacks: Sequence[BaseCallback] = (), progr
     resumed = cfg.resume is not None
     if resumed:
         checkpoint.restore(algorithm, checkpoint.load(run_dir))
-    base = {"command": "train", "constraint": problem.constraint.label, "env": env_kind(cfg), "seed": cfg.seed,
-            "budget": cfg.budget, "masked": sorted(problem.constraint.masked), "config_key": config_key(cfg),
-            "setting_key": config_key(cfg, without=("seed", "budget", "mask", "env")),
-            "run_dir": str(run_dir), **provenance()}
+    base = {
+        "command": "train",
+        "constraint": problem.constraint.label,
+        "env": env_kind(cfg),
+        "seed": cfg.seed,
+        "budget": cfg.budget,
+        "masked": sorted(problem.constraint.masked),
+        "config_key": config_key(cfg),
+        "setting_key": config_key(cfg, without=("seed", "budget", "mask", "env")),
+        "run_dir": str(run_dir),
+        **provenance(),
+    }
     write_json(run_dir / "result.json", {**base, "status": "running", "timesteps": algorithm.num_timesteps})
     old_log = run_dir / "training.mcap"
     if resumed and not old_log.exists() and (run_dir / "training.mcap.part").exists():
@@ -103,13 +130,20 @@ def train(cfg: Any, run_dir: Path, callbacks: Sequence[BaseCallback] = (), progr
         if resumed and old_log.exists():
             _carry_over(old_log, metrics, watch, algorithm.num_timesteps)
         bar = Progress(metrics, total, problem.constraint.label)
-        schedule = [] if cfg.ppo.ent_coef_final is None else [
-            RegularizerSchedule(cfg.ppo.ent_coef, cfg.ppo.ent_coef_final, total)]
+        schedule = (
+            []
+            if cfg.ppo.ent_coef_final is None
+            else [RegularizerSchedule(cfg.ppo.ent_coef, cfg.ppo.ent_coef_final, total)]
+        )
         resume_point = ResumePoint(run_dir)
         chain = [resume_point, metrics, watch, *schedule, *([bar] if progress else []), *callbacks]
         try:
-            algorithm.learn(max(total - algorithm.num_timesteps, 0), callback=CallbackList(chain),
-                            reset_num_timesteps=not resumed, tb_log_name="ppo")
+            algorithm.learn(
+                max(total - algorithm.num_timesteps, 0),
+                callback=CallbackList(chain),
+                reset_num_timesteps=not resumed,
+                tb_log_name="ppo",
+            )
         except KeyboardInterrupt:
             status = "interrupted"
         finally:
@@ -117,8 +151,13 @@ def train(cfg: Any, run_dir: Path, callbacks: Sequence[BaseCallback] = (), progr
                 bar.bar.stop()
         # an interrupted run continues from its last resume point, so that is its timestep count
         timesteps = algorithm.num_timesteps if status == "done" else resume_point.saved_at
-        result = {**base, "status": status, "timesteps": int(timesteps),
-                  "total_timesteps": total, "best_episode": metrics.best and {"return": metrics.best[0], "configuration": metrics.best[1]}}
+        result = {
+            **base,
+            "status": status,
+            "timesteps": int(timesteps),
+            "total_timesteps": total,
+            "best_episode": metrics.best and {"return": metrics.best[0], "configuration": metrics.best[1]},
+        }
         if status == "done":
             algorithm.save(run_dir / "model.zip")
             watch.check(algorithm.num_timesteps)  # the deterministic policy's final choice
