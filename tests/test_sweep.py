@@ -96,10 +96,13 @@ def test_an_interrupted_run_is_resumed_by_the_next_sweep(tmp_path, monkeypatch):
         def _on_step(self):
             return True
 
+    from wormopt.record.index import RunIndex
+
     monkeypatch.chdir(tmp_path)
     overrides = [*sweep.ONE_CORE, *TINY, "ppo.total_timesteps=64", "budget=2"]
     old = tmp_path / "runs" / "old"
-    assert train(compose(overrides), old, callbacks=[CtrlC()], progress=False)["status"] == "interrupted"
+    index = RunIndex(tmp_path / "runs")  # as `wormopt train` registers its runs
+    assert train(compose(overrides), old, callbacks=[CtrlC()], progress=False, index=index)["status"] == "interrupted"
     out = invoke("sweep", "budget=2", *TINY, "ppo.total_timesteps=64", "hydra.sweep.dir=runs/s")
     assert out.exit_code == 0, out.output
     assert "1 resumed" in out.output

@@ -36,6 +36,9 @@ def user_errors() -> Iterator[None]:
     except WormoptError as exc:
         typer.echo(f"wormopt: error: {exc}", err=True)
         raise typer.Exit(2) from None
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM outside a run's own handling: its record says interrupted
+        typer.echo("wormopt: interrupted; run the same command again to resume", err=True)
+        raise typer.Exit(130) from None
 
 
 @app.command(

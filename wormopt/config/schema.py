@@ -82,6 +82,7 @@ class WormoptConf:
     ppo: PPOConf = field(default_factory=PPOConf)
     resume: Optional[str] = None  # train: a run directory to continue
     force: bool = False  # sweep: run a job even if a done run with the same configuration exists
+    runs_root: str = "runs"  # where the index of runs lives (runs_root/index.jsonl); sweeps look for earlier runs there
 
 
 def register() -> None:

@@ -23,6 +23,8 @@ class Constraint:
         bad = sorted(s for s in self.masked if not 1 <= s <= n)
         if bad:
             raise ConfigError(f"mask.segments has {bad}: segments are numbered 1..{n}")
+        if len(self.masked) == n:
+            raise ConfigError(f"mask.segments masks all {n} segments: at least one must stay free to carry an actuator")
         if self.budget is not None:
             if not 1 <= self.budget <= n:
                 raise ConfigError(f"budget={self.budget} is out of range: allowed 1..{n} or null")

@@ -12,7 +12,7 @@ from wormopt.config.problem import Problem
 from wormopt.model.constraint import Constraint
 from wormopt.report import aggregate, figures, markdown
 from wormopt.report.collect import collect
-from wormopt.runs.files import write_atomic
+from wormopt.record.files import write_atomic
 from wormopt.simulator import oracle
 
 

@@ -1,13 +1,16 @@
-"""``wormopt sweep``: many training runs as one Hydra multirun.
+"""``wormopt sweep``: many training runs as one Hydra multirun that survives preemption.
 
 ``a..b`` is an inclusive integer range; Hydra's own ``range()``, ``choice()`` and comma lists work
-too. Every job is composed and validated before anything starts. A job whose configuration already
-has a done run is skipped (unless ``--force``); a failing job is recorded and the others go on.
+too. Every job is composed and validated before anything starts. Each job first claims its own
+directory (a lock held for its life), so two sweeps on one directory never run a job twice; then:
+a done run of its configuration (in its own directory or in the runs index) is reused or skipped
+(unless ``--force``); an interrupted or dead run of it (killed, preempted, timed out) is resumed from
+its checkpoint; otherwise it trains. A failing job is recorded and the others go on. Earlier runs are
+looked for only in the sweep's own job directories and the runs index, never in the folders around.
 """
 
 from __future__ import annotations
 
-import functools
 import re
 import secrets
 import threading
@@ -19,17 +22,20 @@ from typing import Any, Sequence
 
 from wormopt.config.compose import compose
 from wormopt.errors import ConfigError
-from wormopt.runs import index
-from wormopt.runs.files import write_json
+from wormopt.record import record as records
+from wormopt.record import settings
+from wormopt.record.index import RunIndex, find
+from wormopt.record.life import RunBusy, claim, is_alive, sigterm_as_interrupt
+from wormopt.record.record import Marker, RunRecord, Status, try_read
 
 RANGE = re.compile(r"^([\w./@-]+)=(-?\d+)\.\.(-?\d+)$")
 ONE_CORE = ["sim.threads=1", "ppo.torch_threads=1"]  # a job per core; a later override wins
-FINAL = ("done", "failed", "skipped", "resumed", "interrupted")
+FINAL = ("done", "failed", "skipped", "resumed", "interrupted")  # a job directory that says one of these is over
 
 
 def _user_overrides(job: Sequence[str]) -> list[str]:
     """A job's overrides as the user wrote them: without the per-core threads, Hydra's keys and force."""
-    return [o for o in job if o not in ONE_CORE and not o.startswith(("hydra.", "force="))]
+    return [o for o in job if o not in ONE_CORE and not o.startswith(("hydra.", "force=", "runs_root="))]
 
 
 def expand_ranges(overrides: Sequence[str]) -> list[str]:
@@ -68,7 +74,11 @@ class Plan:
 
 
 def plan(overrides: Sequence[str], force: bool = False) -> Plan:
-    """Expand, validate every job, and fix the sweep directory; raises ConfigError (one line)."""
+    """Expand, validate every job, and fix the sweep directory; raises ConfigError (one line).
+
+    A sweep directory may be used again by the same sweep (to finish or resume it), never by another:
+    a job directory whose run has another configuration stops the sweep before anything runs."""
+    from wormopt.runs.launcher import make_dir
     from wormopt.runs.train_task import check
 
     args = [*ONE_CORE, *expand_ranges(overrides), *(["force=true"] if force else [])]
@@ -78,63 +88,93 @@ def plan(overrides: Sequence[str], force: bool = False) -> Plan:
         Path(user_dir)
         if user_dir
         else Path("runs") / "sweep" / (datetime.now().strftime("%Y%m%d-%H%M%S") + "-" + secrets.token_hex(3))
-    ).resolve()
+    ).absolute()
     args = [a for a in args if not a.startswith("hydra.sweep.dir=")] + [f"hydra.sweep.dir={sweep_dir}"]
     jobs = job_overrides(args)
-    for job in jobs:
+    cfgs = []
+    for job_args in jobs:
         try:
-            check(compose(job))
+            cfg = compose(job_args)
+            check(cfg)
         except ConfigError as exc:
-            raise ConfigError(f"job {' '.join(_user_overrides(job))}: {exc}") from None
-    return Plan(args, jobs, sweep_dir)
+            raise ConfigError(f"job {' '.join(_user_overrides(job_args))}: {exc}") from None
+        cfgs.append(cfg)
+    for number, cfg in enumerate(cfgs):
+        earlier = try_read(sweep_dir / str(number))
+        if earlier is not None and earlier.config_key not in (None, settings.config_key(cfg)):
+            raise ConfigError(
+                f"hydra.sweep.dir={sweep_dir} holds another sweep (job {number} there has another configuration): "
+                "choose a new directory"
+            )
+    runs_root = Path(str(cfgs[0].runs_root)).absolute()  # one index for the sweep and its workers
+    make_dir(sweep_dir, "hydra.sweep.dir")
+    return Plan([*args, f"runs_root={runs_root}"], jobs, sweep_dir)
 
 
-def job(cfg: Any, run_dir: Path, roots: Sequence[Path] = ()) -> dict:
-    """One sweep job (in a launcher's worker): skip what is done, resume what was interrupted, else
-    train; a failure is recorded, never raised. ``roots``: where earlier runs are looked for (absolute)."""
+def _resumable(run_dir: Path, key: str, index: RunIndex) -> Path | None:
+    """A run of configuration ``key`` to continue: interrupted, or running with no live owner (killed,
+    preempted, timed out), with a checkpoint. This job's own directory first (its lock is ours)."""
+    from wormopt.training.checkpoint import FILE
+
+    for candidate in [run_dir, *index.run_dirs()]:
+        rec = try_read(candidate)
+        if rec is None or rec.command != "train" or rec.config_key != key:
+            continue
+        if rec.status not in (Status.interrupted, Status.running) or not (candidate / FILE).is_file():
+            continue
+        if candidate == run_dir or not is_alive(candidate):
+            return candidate
+    return None
+
+
+def _mark(run_dir: Path, marker: Marker, key: str, existing: Path) -> dict:
+    rec = RunRecord(
+        command="sweep-job", status=marker, run_dir=str(run_dir), config_key=key, existing_run=str(existing)
+    )
+    records.write(rec)
+    return rec.to_json()
+
+
+def job(cfg: Any, run_dir: Path, index: RunIndex) -> dict:
+    """One sweep job (in a launcher's worker); a failure is recorded, never raised."""
     from omegaconf import open_dict
 
     from wormopt.training.train import train
 
-    key = index.config_key(cfg)
-    target = run_dir
-    if not cfg.force:
-        existing = index.find_run(key, [run_dir, *roots], "done")
-        if existing == run_dir:  # this very job ran before (a sweep re-run in the same directory)
-            return index.read_result(run_dir)
-        if existing is not None:
-            return _record(
-                run_dir, {"command": "sweep-job", "status": "skipped", "config_key": key, "existing_run": str(existing)}
-            )
-        interrupted = index.find_run(key, [run_dir, *roots], "interrupted")
-        if interrupted is not None and (interrupted / "checkpoint.pt").is_file():
-            target = interrupted  # continue it where it stopped, in its own directory
+    run_dir = Path(run_dir).absolute()
+    key = settings.config_key(cfg)
+    busy = {"command": "sweep-job", "status": Marker.busy.value, "run_dir": str(run_dir)}
+    with claim(run_dir) as held:
+        if not held:  # another sweep runs this very job now: leave its record alone
+            return busy
+        own = try_read(run_dir)
+        if not cfg.force:
+            if own is not None and own.command == "train" and own.status is Status.done:
+                return own.to_json()  # this very job ran before (the same sweep again)
+            done = find(index.run_dirs(), key, [Status.done])
+            if done is not None and done.path.absolute() != run_dir:
+                return _mark(run_dir, Marker.skipped, key, done.path)
+        target = _resumable(run_dir, key, index)
+        if target is not None:
             with open_dict(cfg):
-                cfg.resume = str(interrupted)
-    try:
-        result = train(cfg, target, progress=False)
-        if target != run_dir:
-            _record(
-                run_dir, {"command": "sweep-job", "status": "resumed", "config_key": key, "existing_run": str(target)}
-            )
+                cfg.resume = str(target)
+        try:
+            result = train(cfg, target or run_dir, progress=False, index=index)
+        except RunBusy:
+            return busy
+        except KeyboardInterrupt:
+            raise
+        except Exception as exc:  # noqa: BLE001 - one failing job must not stop the sweep
+            written = try_read(target or run_dir)
+            if written is not None and written.status is Status.failed:
+                return written.to_json()  # the run's life recorded it
+            failed = records.for_run("train", cfg, run_dir)
+            failed.status, failed.error = Status.failed, f"{type(exc).__name__}: {exc}".splitlines()[0]
+            records.write(failed)
+            return failed.to_json()
+        if target is not None and target != run_dir:
+            _mark(run_dir, Marker.resumed, key, target)
         return result
-    except KeyboardInterrupt:
-        raise
-    except Exception as exc:  # noqa: BLE001 - one failing job must not stop the sweep
-        return _record(
-            run_dir,
-            {
-                "command": "train",
-                "status": "failed",
-                "config_key": key,
-                "error": f"{type(exc).__name__}: {exc}".splitlines()[0],
-            },
-        )
-
-
-def _record(run_dir: Path, result: dict) -> dict:
-    write_json(run_dir / "result.json", {**result, "run_dir": str(run_dir)})
-    return result
 
 
 def summary(sweep_dir: Path) -> list[dict]:
@@ -145,10 +185,13 @@ def summary(sweep_dir: Path) -> list[dict]:
     for job_dir in sorted(
         (p for p in Path(sweep_dir).iterdir() if p.is_dir() and p.name.isdigit()), key=lambda p: int(p.name)
     ):
-        result = index.read_result(job_dir) or {"status": "incomplete"}
-        if result.get("status") in ("skipped", "resumed"):  # show the earlier run's answer
-            earlier = index.read_result(Path(result["existing_run"])) or {}
-            result = {**earlier, **result}
+        rec = try_read(job_dir)
+        result = {"status": "incomplete"} if rec is None else rec.to_json()
+        if rec is not None and rec.status is Status.running and not is_alive(job_dir):
+            result["status"] = "dead"  # killed: the next run of the sweep resumes it
+        if rec is not None and rec.existing_run:  # show the earlier run's answer
+            earlier = try_read(Path(rec.existing_run))
+            result = {**(earlier.to_json() if earlier else {}), **result}
         saved = job_dir / ".hydra" / "overrides.yaml"
         overrides = yaml.safe_load(saved.read_text()) if saved.is_file() else []
         rows.append(
@@ -181,7 +224,10 @@ class Watcher(threading.Thread):
     def finished(self) -> int:
         if not self.sweep_dir.is_dir():
             return 0
-        return sum((index.read_result(d) or {}).get("status") in FINAL for d in self.sweep_dir.iterdir() if d.is_dir())
+        return sum(
+            rec is not None and rec.status.value in FINAL
+            for rec in (try_read(d) for d in self.sweep_dir.iterdir() if d.is_dir())
+        )
 
     def run(self) -> None:
         from rich.console import Console
@@ -201,7 +247,8 @@ class Watcher(threading.Thread):
 
 
 def run(overrides: Sequence[str], force: bool = False, progress: bool = True) -> tuple[Plan, list[dict]]:
-    """Plan, launch through Hydra (joblib by default), and summarise."""
+    """Plan, launch through Hydra (joblib by default), and summarise. SIGTERM stops the sweep like
+    Ctrl-C (each job's run is left interrupted and resumable); run the same sweep again to go on."""
     from wormopt.runs.launcher import launch
 
     the_plan = plan(overrides, force)
@@ -209,8 +256,8 @@ def run(overrides: Sequence[str], force: bool = False, progress: bool = True) ->
     if watcher is not None:
         watcher.start()
     try:
-        roots = sorted({the_plan.sweep_dir.parent, (Path.cwd() / "runs").resolve()})
-        launch("train", functools.partial(job, roots=roots), the_plan.overrides, multirun=True)
+        with sigterm_as_interrupt():
+            launch("train", job, the_plan.overrides, multirun=True)
     finally:
         if watcher is not None:
             watcher.stop()

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 from stable_baselines3.common.callbacks import BaseCallback
 
@@ -43,11 +43,13 @@ TOPICS = {"/train/update": ("wormopt.Update", UPDATE_SCHEMA), "/train/episode": 
 
 
 class ResumePoint(BaseCallback):
-    """Saves ``checkpoint.pt`` before every rollout; the run can be resumed from the last one."""
+    """Saves ``checkpoint.pt`` before every rollout; the run can be resumed from the last one.
+    ``on_saved(timesteps)`` is told of each (the run record keeps the last)."""
 
-    def __init__(self, run_dir: Path) -> None:
+    def __init__(self, run_dir: Path, on_saved: Callable[[int], None] | None = None) -> None:
         super().__init__()
         self.run_dir = run_dir
+        self.on_saved = on_saved
         self.saved_at = 0  # timesteps of the last resume point
 
     def _on_training_start(self) -> None:
@@ -56,6 +58,8 @@ class ResumePoint(BaseCallback):
     def _on_rollout_start(self) -> None:
         checkpoint.save(self.run_dir, checkpoint.capture(self.model))
         self.saved_at = self.num_timesteps
+        if self.on_saved is not None:
+            self.on_saved(self.saved_at)
 
     def _on_step(self) -> bool:
         return True
@@ -111,8 +115,12 @@ class McapMetrics(BaseCallback):
         return True
 
     def episode(self, log_time_ns: int, message: dict) -> None:
-        """Log one finished episode (also used to carry earlier ones over on resume)."""
+        """Log one finished episode."""
         self.log.write("/train/episode", log_time_ns, message)
+        self.track(message)
+
+    def track(self, message: dict) -> None:
+        """Remember the best episode (also fed the earlier lives' episodes on resume)."""
         if self.best is None or message["return"] > self.best[0]:
             self.best = (message["return"], message["configuration"])
 

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import torch as th
 
-from wormopt.runs.files import write_atomic
+from wormopt.record.files import write_atomic
 
 FILE = "checkpoint.pt"
 

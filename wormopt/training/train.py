@@ -15,15 +15,18 @@ import torch as th
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
 from wormopt.config.problem import Problem
-from wormopt.config.schema import Regularizer
+from wormopt.config.schema import Regularizer, WormoptConf
 from wormopt.env.factory import env_kind, make_single_env, make_vec_env
 from wormopt.model import configuration
-from wormopt.runs.files import mcap_header, provenance, write_json
-from wormopt.runs.index import config_key
-from wormopt.runs.mcap_log import McapLog, read_messages, write_trajectory
+from wormopt.record import record as records
+from wormopt.record.files import mcap_header
+from wormopt.record.index import RunIndex
+from wormopt.record.life import RunLife
+from wormopt.record.record import Status
+from wormopt.runs.mcap_log import McapLog, write_trajectory
 from wormopt.simulator import oracle
 from wormopt.simulator.engine import Simulator
-from wormopt.training import checkpoint
+from wormopt.training import checkpoint, logs
 from wormopt.training.callbacks import NS_PER_TIMESTEP, McapMetrics, Progress, RegularizerSchedule, ResumePoint
 from wormopt.training.evaluate import OptimumWatch, gap
 from wormopt.training.policy import SharedLayers, TwoRateMaskablePPO, TwoRatePolicy
@@ -59,16 +62,13 @@ def build_algorithm(cfg: Any, env: Any, run_dir: Path) -> TwoRateMaskablePPO:
     )
 
 
-def _carry_over(old: Path, metrics: McapMetrics, watch: OptimumWatch, up_to: int) -> None:
-    """On resume, copy the earlier training messages up to the resume point into the new log."""
-    for topic, ns, message in read_messages(old):
-        if ns > up_to * NS_PER_TIMESTEP or not topic.startswith("/train/"):
-            continue
+def _replay(earlier: list, metrics: McapMetrics, watch: OptimumWatch) -> None:
+    """On resume, feed the earlier lives' messages up to the resume point to the best-episode tracker and
+    the optimum watch (the messages stay in their own segments; ``logs.merge`` joins them at the end)."""
+    for topic, _, message in earlier:
         if topic == "/train/episode":
-            metrics.episode(ns, message)
-        else:
-            metrics.log.write(topic, ns, message)
-        if topic == "/train/eval":
+            metrics.track(message)
+        elif topic == "/train/eval":
             watch.last_checked, watch.last_config = message["timesteps"], message["configuration"]
             if message["reached_optimum"] and watch.first_reached is None:
                 watch.first_reached = message["timesteps"]
@@ -91,82 +91,72 @@ def evaluate(problem: Problem, learned: str, table: Any) -> dict:
     }
 
 
-def train(cfg: Any, run_dir: Path, callbacks: Sequence[BaseCallback] = (), progress: bool = True) -> dict:
-    """Train under ``cfg`` in ``run_dir``; returns (and writes) the result. ``cfg.resume`` continues
-    from the run directory's checkpoint. Ctrl-C leaves a checkpoint and ``status: interrupted``."""
+def train(
+    cfg: WormoptConf,
+    run_dir: Path,
+    callbacks: Sequence[BaseCallback] = (),
+    progress: bool = True,
+    index: RunIndex | None = None,
+) -> dict:
+    """Train under ``cfg`` in ``run_dir``; returns (and writes) the record. ``cfg.resume`` continues from the
+    run directory's checkpoint. Ctrl-C or SIGTERM leave a checkpoint and ``status: interrupted``; a killed
+    run leaves ``status: running`` with no live owner, resumed the same way."""
     run_dir = Path(run_dir)
     problem = Problem.from_cfg(cfg)
     th.set_num_threads(cfg.ppo.torch_threads)
     start = time.perf_counter()
-    table = oracle.enumerate_velocities(problem.model, problem.constraint)  # the answer key
-    env = make_vec_env(cfg, problem)
-    algorithm = build_algorithm(cfg, env, run_dir)
-    resumed = cfg.resume is not None
-    if resumed:
-        checkpoint.restore(algorithm, checkpoint.load(run_dir))
-    base = {
-        "command": "train",
-        "constraint": problem.constraint.label,
-        "env": env_kind(cfg),
-        "seed": cfg.seed,
-        "budget": cfg.budget,
-        "masked": sorted(problem.constraint.masked),
-        "config_key": config_key(cfg),
-        "setting_key": config_key(cfg, without=("seed", "budget", "mask", "env")),
-        "run_dir": str(run_dir),
-        **provenance(),
-    }
-    write_json(run_dir / "result.json", {**base, "status": "running", "timesteps": algorithm.num_timesteps})
-    old_log = run_dir / "training.mcap"
-    if resumed and not old_log.exists() and (run_dir / "training.mcap.part").exists():
-        from wormopt.runs.mcap_log import recover
-
-        recover(run_dir / "training.mcap.part", old_log)
-    total = cfg.ppo.total_timesteps
-    status = "done"
-    with McapLog(run_dir / "training.mcap.new" if resumed else old_log, **mcap_header(cfg)) as log:
-        metrics = McapMetrics(log)
-        watch = OptimumWatch(make_single_env(cfg, problem), table.velocities(), table.optimum()[1], log)
-        if resumed and old_log.exists():
-            _carry_over(old_log, metrics, watch, algorithm.num_timesteps)
-        bar = Progress(metrics, total, problem.constraint.label)
-        schedule = (
-            []
-            if cfg.ppo.ent_coef_final is None
-            else [RegularizerSchedule(cfg.ppo.ent_coef, cfg.ppo.ent_coef_final, total)]
-        )
-        resume_point = ResumePoint(run_dir)
-        chain = [resume_point, metrics, watch, *schedule, *([bar] if progress else []), *callbacks]
-        try:
-            algorithm.learn(
-                max(total - algorithm.num_timesteps, 0),
-                callback=CallbackList(chain),
-                reset_num_timesteps=not resumed,
-                tb_log_name="ppo",
+    with RunLife(records.for_run("train", cfg, run_dir, problem.constraint), index) as life:
+        table = oracle.enumerate_velocities(problem.model, problem.constraint)  # the answer key
+        env = make_vec_env(cfg, problem)
+        algorithm = build_algorithm(cfg, env, run_dir)
+        resume_at = None
+        if cfg.resume is not None:
+            checkpoint.restore(algorithm, checkpoint.load(run_dir))
+            resume_at = algorithm.num_timesteps
+        total = cfg.ppo.total_timesteps
+        life.update(env=env_kind(cfg), timesteps=algorithm.num_timesteps, total_timesteps=total)
+        if resume_at is None:
+            logs.clear(run_dir)
+        earlier = [] if resume_at is None else logs.earlier_messages(run_dir, resume_at)
+        status = Status.done
+        with McapLog(logs.segment_path(run_dir, resume_at), **mcap_header(cfg)) as log:
+            metrics = McapMetrics(log)
+            watch = OptimumWatch(make_single_env(cfg, problem), table.velocities(), table.optimum()[1], log)
+            _replay(earlier, metrics, watch)
+            bar = Progress(metrics, total, problem.constraint.label)
+            schedule = (
+                []
+                if cfg.ppo.ent_coef_final is None
+                else [RegularizerSchedule(cfg.ppo.ent_coef, cfg.ppo.ent_coef_final, total)]
             )
-        except KeyboardInterrupt:
-            status = "interrupted"
-        finally:
-            if bar.bar is not None:
-                bar.bar.stop()
-        # an interrupted run continues from its last resume point, so that is its timestep count
-        timesteps = algorithm.num_timesteps if status == "done" else resume_point.saved_at
-        result = {
-            **base,
-            "status": status,
-            "timesteps": int(timesteps),
-            "total_timesteps": total,
-            "best_episode": metrics.best and {"return": metrics.best[0], "configuration": metrics.best[1]},
-        }
-        if status == "done":
-            algorithm.save(run_dir / "model.zip")
-            watch.check(algorithm.num_timesteps)  # the deterministic policy's final choice
-            result.update(evaluate(problem, watch.last_config, table), timesteps_to_optimum=watch.first_reached)
-            active = configuration.parse(result["config"], problem.model.n)
-            traj, _ = Simulator(problem.model, problem.constraint.mask_vector()).trajectory(active)
-            write_trajectory(log, traj, problem.model.dynamics.L0, offset_ns=algorithm.num_timesteps * NS_PER_TIMESTEP)
-    if resumed:
-        (run_dir / "training.mcap.new").replace(old_log)
-    result["wall_s"] = time.perf_counter() - start
-    write_json(run_dir / "result.json", result)
-    return result
+            resume_point = ResumePoint(run_dir, on_saved=lambda ts: life.update(timesteps=ts))
+            chain = [resume_point, metrics, watch, *schedule, *([bar] if progress else []), *callbacks]
+            try:
+                algorithm.learn(
+                    max(total - algorithm.num_timesteps, 0),
+                    callback=CallbackList(chain),
+                    reset_num_timesteps=resume_at is None,
+                    tb_log_name="ppo",
+                )
+            except KeyboardInterrupt:  # Ctrl-C, or SIGTERM (record.life.Preempted)
+                status = Status.interrupted
+            finally:
+                if bar.bar is not None:
+                    bar.bar.stop()
+            # an interrupted run continues from its last resume point, so that is its timestep count
+            timesteps = algorithm.num_timesteps if status is Status.done else resume_point.saved_at
+            best = metrics.best and {"return": metrics.best[0], "configuration": metrics.best[1]}
+            result: dict = {"timesteps": int(timesteps), "total_timesteps": total, "best_episode": best}
+            if status is Status.done:
+                algorithm.save(run_dir / "model.zip")
+                watch.check(algorithm.num_timesteps)  # the deterministic policy's final choice
+                assert watch.last_config is not None
+                result.update(evaluate(problem, watch.last_config, table), timesteps_to_optimum=watch.first_reached)
+                active = configuration.parse(result["config"], problem.model.n)
+                traj, _ = Simulator(problem.model, problem.constraint.mask_vector()).trajectory(active)
+                L0 = problem.model.dynamics.L0
+                write_trajectory(log, traj, L0, offset_ns=algorithm.num_timesteps * NS_PER_TIMESTEP)
+        if status is Status.done:
+            logs.merge(run_dir)
+        result["wall_s"] = time.perf_counter() - start
+        return life.finish(status, **result).to_json()

@@ -1,9 +1,10 @@
-"""Run-directory files: atomic writes and provenance (package versions, git commit)."""
+"""Atomic run files with ordinary permissions, and provenance (package versions, git commit, host)."""
 
 from __future__ import annotations
 
 import json
 import os
+import socket
 import subprocess
 import tempfile
 import threading
@@ -11,8 +12,6 @@ from functools import lru_cache
 from importlib import metadata
 from pathlib import Path
 from typing import Any
-
-from omegaconf import OmegaConf
 
 PACKAGES = (
     "wormopt",
@@ -28,7 +27,19 @@ PACKAGES = (
     "pandas",
     "mcap",
 )
-REPO = Path(__file__).resolve().parents[2]
+SOURCE = Path(__file__).resolve().parents[2]  # the checkout, for an editable install; site-packages for a wheel
+
+
+@lru_cache(maxsize=1)
+def file_mode() -> int:
+    """0666 less the process umask: what ``open()`` would give (mkstemp alone gives 0600, unreadable to a group)."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return 0o666 & ~int(line.split()[1], 8)
+    except OSError:
+        pass
+    return 0o644
 
 
 def write_atomic(path: Path, data: str | bytes) -> Path:
@@ -37,6 +48,7 @@ def write_atomic(path: Path, data: str | bytes) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        os.fchmod(fd, file_mode())
         with os.fdopen(fd, "wb") as f:
             f.write(data.encode() if isinstance(data, str) else data)
             f.flush()
@@ -66,13 +78,15 @@ def versions() -> dict[str, str]:
 @lru_cache(maxsize=1)
 def git_commit() -> str:
     """HEAD of the source checkout, with ``-dirty`` if it has uncommitted changes; ``unknown`` outside git."""
+    if not (SOURCE / ".git").exists():
+        return "unknown"
     try:
-        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True, text=True, timeout=5)
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=SOURCE, capture_output=True, text=True, timeout=5)
         if head.returncode != 0:
             return "unknown"
         dirty = subprocess.run(
             ["git", "status", "--porcelain", "--untracked-files=no"],
-            cwd=REPO,
+            cwd=SOURCE,
             capture_output=True,
             text=True,
             timeout=5,
@@ -83,30 +97,25 @@ def git_commit() -> str:
 
 
 def provenance() -> dict[str, Any]:
-    return {"versions": versions(), "git_commit": git_commit()}
+    return {"versions": versions(), "git_commit": git_commit(), "host": socket.gethostname()}
 
 
 def start_provenance() -> None:
     """Ask git in the background (about 0.1 s of subprocesses) so that ``provenance()`` is ready when
-    a run writes its result; the answer is cached either way."""
+    a run writes its record; the answer is cached either way."""
     threading.Thread(target=git_commit, daemon=True).start()
 
 
-def mcap_header(cfg: Any) -> dict:
-    """Metadata and attachments every MCAP file of a run carries."""
+def mcap_header(cfg: Any) -> dict[str, Any]:
+    """Metadata and attachments every MCAP file of a run carries: versions, commit, every parameter, the config."""
+    from omegaconf import OmegaConf
+
+    from wormopt.record.settings import flatten
+
     prov = provenance()
     meta = {f"version.{k}": v for k, v in prov["versions"].items()}
     meta["git_commit"] = prov["git_commit"]
-    flat = OmegaConf.to_container(cfg, resolve=True)
-    meta.update({f"param.{k}": str(v) for k, v in _flatten(flat).items()})
+    tree = OmegaConf.to_container(cfg, resolve=True)
+    assert isinstance(tree, dict)
+    meta.update({f"param.{k}": str(v) for k, v in flatten(tree).items()})
     return {"metadata": meta, "attachments": {"config.yaml": OmegaConf.to_yaml(cfg)}}
-
-
-def _flatten(tree: dict, prefix: str = "") -> dict:
-    out = {}
-    for key, value in tree.items():
-        if isinstance(value, dict):
-            out.update(_flatten(value, f"{prefix}{key}."))
-        else:
-            out[f"{prefix}{key}"] = value
-    return out
