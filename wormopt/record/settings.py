@@ -29,14 +29,20 @@ def flatten(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
+def _plain(node: Any) -> Any:
+    return OmegaConf.to_container(node, resolve=True, enum_to_str=True) if OmegaConf.is_config(node) else node
+
+
 def _dropped(key: str, names: tuple[str, ...]) -> bool:
     return any(key == name or key.startswith(name + ".") for name in names)
 
 
 def configuration(cfg: DictConfig | dict[str, Any]) -> dict[str, Any]:
     """The dotted keys and values that fix what the run computes (enums as their values)."""
-    tree = OmegaConf.to_container(cfg, resolve=True, enum_to_str=True) if isinstance(cfg, DictConfig) else cfg
-    assert isinstance(tree, dict)
+    if isinstance(cfg, DictConfig):  # Hydra's node is left unresolved: outside a job it cannot be
+        tree = {str(k): _plain(cfg[k]) for k in cfg if k != "hydra"}
+    else:
+        tree = dict(cfg)
     return {k: v for k, v in sorted(flatten(tree).items()) if not _dropped(k, HOW_KEYS)}
 
 

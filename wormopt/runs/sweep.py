@@ -199,7 +199,7 @@ def summary(sweep_dir: Path) -> list[dict]:
                 "job": int(job_dir.name),
                 "overrides": _user_overrides(overrides),
                 "status": result.get("status"),
-                "run_dir": result.get("existing_run", str(job_dir)),
+                "run_dir": result.get("existing_run") or str(job_dir),
                 "config": result.get("config"),
                 "gap": result.get("gap"),
                 "reached": result.get("reached_optimum"),

@@ -44,19 +44,30 @@ TOPICS = {"/train/update": ("wormopt.Update", UPDATE_SCHEMA), "/train/episode": 
 
 class ResumePoint(BaseCallback):
     """Saves ``checkpoint.pt`` before every rollout; the run can be resumed from the last one.
-    ``on_saved(timesteps)`` is told of each (the run record keeps the last)."""
 
-    def __init__(self, run_dir: Path, on_saved: Callable[[int], None] | None = None) -> None:
+    ``before_save`` runs first (the training log's flush: every message up to the resume point is on disk
+    before the resume point is, so a life killed at any moment loses nothing a resumed life will not redo);
+    ``on_saved(timesteps)`` is told of each resume point (the run record keeps the last)."""
+
+    def __init__(
+        self,
+        run_dir: Path,
+        before_save: Callable[[], None] | None = None,
+        on_saved: Callable[[int], None] | None = None,
+    ) -> None:
         super().__init__()
         self.run_dir = run_dir
-        self.on_saved = on_saved
+        self.before_save, self.on_saved = before_save, on_saved
         self.saved_at = 0  # timesteps of the last resume point
 
     def _on_training_start(self) -> None:
         self.saved_at = self.num_timesteps
 
     def _on_rollout_start(self) -> None:
-        checkpoint.save(self.run_dir, checkpoint.capture(self.model))
+        state = checkpoint.capture(self.model)
+        if self.before_save is not None:
+            self.before_save()
+        checkpoint.save(self.run_dir, state)
         self.saved_at = self.num_timesteps
         if self.on_saved is not None:
             self.on_saved(self.saved_at)

@@ -129,8 +129,9 @@ def train(
                 if cfg.ppo.ent_coef_final is None
                 else [RegularizerSchedule(cfg.ppo.ent_coef, cfg.ppo.ent_coef_final, total)]
             )
-            resume_point = ResumePoint(run_dir, on_saved=lambda ts: life.update(timesteps=ts))
-            chain = [resume_point, metrics, watch, *schedule, *([bar] if progress else []), *callbacks]
+            resume_point = ResumePoint(run_dir, before_save=log.flush, on_saved=lambda ts: life.update(timesteps=ts))
+            # the resume point after the messages it must cover (the update and evaluation logged at its timestep)
+            chain = [metrics, watch, resume_point, *schedule, *([bar] if progress else []), *callbacks]
             try:
                 algorithm.learn(
                     max(total - algorithm.num_timesteps, 0),

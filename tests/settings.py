@@ -1,0 +1,5 @@
+"""Settings the tests share: a tiny training run (a few updates of a small problem, seconds on one core)."""
+
+SHORT = ["sim.warmup_cycles=1", "sim.measure_cycles=1"]  # two gait cycles per configuration
+TINY = [*SHORT, "env.n_envs=4", "env.horizon=4", "ppo.n_steps=8", "ppo.batch_size=16", "ppo.n_epochs=2",
+        "ppo.total_timesteps=96"]  # 3 updates of 4 envs x 8 steps

@@ -1,0 +1,161 @@
+"""Runs survive clusters: SIGTERM is an interrupt, a killed run resumes exactly, sweeps killed at random
+moments and restarted give the uninterrupted results, two sweeps never run one job twice."""
+
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import torch as th
+from typer.testing import CliRunner
+
+from wormopt.cli.main import app
+from wormopt.record.life import is_alive
+from wormopt.training.policy import TwoRateMaskablePPO
+from wormopt.training.logs import segments
+
+from settings import TINY
+
+LONG = [*TINY, "ppo.total_timesteps=960"]  # 30 rollouts: long enough to be killed in the middle
+SWEEP = ["budget=2,3", *LONG]
+COMPARED = ("status", "config", "velocity_mps", "timesteps", "timesteps_to_optimum", "best_episode", "gap_mps")
+
+
+def wormopt(*args, cwd):
+    """The installed command in its own session (a cluster kills a job's whole process group)."""
+    return subprocess.Popen([sys.executable, "-m", "wormopt.cli.main", *args], cwd=cwd, start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+
+def wait_for(path_glob, root, timeout=300.0):
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        if list(Path(root).glob(path_glob)):
+            return True
+        time.sleep(0.1)
+    return False
+
+
+def outcome(run_dir):
+    result = json.loads((Path(run_dir) / "result.json").read_text())
+    params = TwoRateMaskablePPO.load(Path(run_dir) / "model.zip", device="cpu").policy.state_dict()
+    return {k: result.get(k) for k in COMPARED}, params
+
+
+def same_outcome(a, b):
+    (ra, pa), (rb, pb) = outcome(a), outcome(b)
+    assert ra == rb
+    assert pa.keys() == pb.keys() and all(th.equal(pa[k], pb[k]) for k in pa)
+
+
+def log_messages(run_dir, topic):
+    from wormopt.runs.mcap_log import read_messages
+
+    return read_messages(Path(run_dir) / "training.mcap", topic)
+
+
+def test_sigterm_ends_a_run_as_interrupted_with_a_resume_point_and_exit_130(tmp_path):
+    run_dir = tmp_path / "term"
+    proc = wormopt("train", *LONG, "budget=3", f"hydra.run.dir={run_dir}", cwd=tmp_path)
+    assert wait_for("checkpoint.pt", run_dir)
+    time.sleep(0.5)
+    os.killpg(proc.pid, signal.SIGTERM)
+    assert proc.wait(timeout=60) == 130
+    record = json.loads((run_dir / "result.json").read_text())
+    assert record["status"] == "interrupted" and 0 <= record["timesteps"] < 960
+    assert not is_alive(run_dir) and (run_dir / "checkpoint.pt").is_file()
+
+
+def test_a_killed_run_resumes_through_the_cli_to_the_uninterrupted_numbers(tmp_path):
+    whole, cut = tmp_path / "whole", tmp_path / "cut"
+    runner = CliRunner()
+    assert runner.invoke(app, ["train", *LONG, "budget=3", f"hydra.run.dir={whole}"]).exit_code == 0
+    proc = wormopt("train", *LONG, "budget=3", f"hydra.run.dir={cut}", cwd=tmp_path)
+    assert wait_for("checkpoint.pt", cut)
+    time.sleep(1.0)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=60)
+    killed = json.loads((cut / "result.json").read_text())
+    assert killed["status"] == "running" and not is_alive(cut)  # a dead run: nobody holds its lock
+    assert (cut / "training.mcap.part").is_file()
+    resumed = runner.invoke(app, ["train", f"resume={cut}"])
+    assert resumed.exit_code == 0, resumed.output
+    same_outcome(whole, cut)
+    for topic in ("/train/episode", "/train/eval", "/train/update"):
+        assert log_messages(whole, topic) == log_messages(cut, topic)
+    assert [s.path.name for s in segments(cut)] == ["training.mcap"]  # the lives' segments merged into one
+
+
+def test_resume_refuses_overrides_that_change_the_run_and_allows_longer_training(tmp_path):
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from wormopt.config.compose import compose
+    from wormopt.training.train import train
+
+    class CtrlC(BaseCallback):
+        def _on_rollout_start(self):
+            if self.model._n_updates == 2:
+                raise KeyboardInterrupt
+
+        def _on_step(self):
+            return True
+
+    run_dir = tmp_path / "r"
+    (run_dir / ".hydra").mkdir(parents=True)
+    overrides = [*TINY, "budget=3"]
+    (run_dir / ".hydra" / "overrides.yaml").write_text("".join(f"- {o}\n" for o in overrides))
+    from omegaconf import OmegaConf
+
+    (run_dir / ".hydra" / "config.yaml").write_text(OmegaConf.to_yaml(compose(overrides)))
+    assert train(compose(overrides), run_dir, callbacks=[CtrlC()], progress=False)["status"] == "interrupted"
+    runner = CliRunner()
+    for bad, words in ((["budget=5"], "budget=5 would change the run (it has budget=3)"),
+                       (["ppo.gamma=0.9"], "ppo.gamma=0.9 would change the run"),
+                       (["ppo.total_timesteps=16"], "ppo.total_timesteps=16 is below the 32 timesteps")):
+        out = runner.invoke(app, ["train", f"resume={run_dir}", *bad])
+        assert out.exit_code == 2 and words in out.stderr and len(out.stderr.strip().splitlines()) == 1, out.output
+    longer = runner.invoke(app, ["train", f"resume={run_dir}", "ppo.total_timesteps=160"])
+    assert longer.exit_code == 0, longer.output
+    assert json.loads((run_dir / "result.json").read_text())["timesteps"] == 160
+
+
+def test_a_sweep_killed_at_random_moments_and_restarted_gives_the_uninterrupted_results(tmp_path):
+    (tmp_path / "calm").mkdir()
+    (tmp_path / "chaos").mkdir()
+    calm = wormopt("sweep", *SWEEP, "hydra.sweep.dir=runs/s", cwd=tmp_path / "calm")
+    assert calm.wait(timeout=600) == 0, calm.stderr.read()
+    chaos_dir = tmp_path / "chaos" / "runs" / "s"
+    rng = random.Random(7)
+    kills = [signal.SIGKILL, signal.SIGTERM, signal.SIGKILL]
+    restarts = 0
+    for sig in kills:
+        proc = wormopt("sweep", *SWEEP, "hydra.sweep.dir=runs/s", cwd=tmp_path / "chaos")
+        wait_for("*/checkpoint.pt", chaos_dir)
+        time.sleep(rng.uniform(0.0, 2.0))
+        os.killpg(proc.pid, sig)
+        proc.wait(timeout=120)
+        restarts += 1
+    while True:  # restarted until done, as a requeueing scheduler does
+        proc = wormopt("sweep", *SWEEP, "hydra.sweep.dir=runs/s", cwd=tmp_path / "chaos")
+        if proc.wait(timeout=600) == 0:
+            break
+        restarts += 1
+        assert restarts < 8, proc.stderr.read()
+    for job in ("0", "1"):
+        same_outcome(tmp_path / "calm" / "runs" / "s" / job, chaos_dir / job)
+        for topic in ("/train/eval", "/train/episode"):
+            assert log_messages(tmp_path / "calm" / "runs" / "s" / job, topic) == log_messages(chaos_dir / job, topic)
+
+
+def test_two_sweeps_on_one_directory_never_run_a_job_twice(tmp_path):
+    procs = [wormopt("sweep", *SWEEP, "hydra.sweep.dir=runs/s", cwd=tmp_path) for _ in range(2)]
+    codes = [p.wait(timeout=600) for p in procs]
+    assert 0 in codes  # the other may end while its twin still holds a job (it reports it, exit 1)
+    starts = [json.loads(line)["run_dir"] for line in (tmp_path / "runs" / "index.jsonl").read_text().splitlines()]
+    assert sorted(starts) == sorted(str(tmp_path / "runs" / "s" / j) for j in ("0", "1"))  # each job started once
+    for job in ("0", "1"):
+        assert json.loads((tmp_path / "runs" / "s" / job / "result.json").read_text())["status"] == "done"
