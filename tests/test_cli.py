@@ -91,7 +91,7 @@ def test_physics_failure_during_a_run_leaves_no_directory(tmp_path, monkeypatch)
 def test_simulate_writes_an_mcap_that_reads_back_to_the_simulated_numbers(tmp_path, short_model):
     import numpy as np
 
-    from wormopt.runs.mcap_log import read_attachments, read_messages, read_metadata
+    from wormopt.mcap import read_attachments, read_messages, read_metadata
     from wormopt.simulator.engine import Simulator
 
     run_dir = tmp_path / "s"
@@ -118,7 +118,7 @@ def test_simulate_writes_an_mcap_that_reads_back_to_the_simulated_numbers(tmp_pa
 
 
 def test_mcap_recover_command_rescues_a_truncated_file(tmp_path):
-    from wormopt.runs.mcap_log import read_messages
+    from wormopt.mcap import read_messages
 
     run_dir = tmp_path / "s"
     assert invoke("simulate", "config=XXXXXXXXXXX", *SHORT, f"hydra.run.dir={run_dir}").exit_code == 0

@@ -1,4 +1,5 @@
-"""MCAP logs: round trip of a real trajectory, schemas, NaN refusal, crash and truncation recovery."""
+"""MCAP logs: round trip of a real trajectory, Foxglove's protobuf scene, schemas, NaN refusal, crash and
+truncation recovery."""
 
 from __future__ import annotations
 
@@ -10,18 +11,25 @@ from pathlib import Path
 import jsonschema
 import numpy as np
 import pytest
+from foxglove_schemas_protobuf.SceneEntity_pb2 import SceneEntity
+from foxglove_schemas_protobuf.SceneEntityDeletion_pb2 import SceneEntityDeletion
+from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+from google.protobuf import unknown_fields
+from google.protobuf.descriptor_pb2 import FileDescriptorSet
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.writer import Writer
 
+import wormopt.mcap as ml
+from wormopt.mcap.reader import protobuf_type
+from wormopt.mcap.schemas import FORCES_SCHEMA, STATE_SCHEMA
+from wormopt.mcap.trajectory import ACTIVE_COLOR, INACTIVE_COLOR
 from wormopt.model.params import WormModel
-from wormopt.runs import mcap_log as ml
 from wormopt.simulator.engine import Simulator, Trajectory
 
 TOPICS = ("/worm/state", "/worm/segments", "/worm/forces", "/worm/scene")
 METADATA = {"seed": "0", "config": "all-active"}
 ATTACHMENTS = {"config.yaml": "dynamics:\n  k: 205.0\n", "notes.txt": "short run\n"}
-WRITER_FLUSHES = hasattr(Writer, "flush")  # can this mcap write the open chunk on demand?
 
 
 @pytest.fixture(scope="module")
@@ -85,52 +93,111 @@ def test_round_trip_equals_trajectory(logged: tuple[Path, int], traj: Trajectory
     assert len(ml.read_messages(path, "/worm/forces")) == rows
 
 
-def test_scene_cubes_follow_segments(logged: tuple[Path, int], traj: Trajectory, short_model: WormModel) -> None:
+def _summary(path: Path) -> tuple[dict, dict]:
+    """Channels by topic and schemas by id of a finished file."""
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None
+    return {c.topic: c for c in summary.channels.values()}, summary.schemas
+
+
+def test_scene_is_foxglove_protobuf_and_its_cubes_follow_segments(
+    logged: tuple[Path, int], traj: Trajectory, short_model: WormModel
+) -> None:
     path, _ = logged
+    channels, schemas = _summary(path)
+    channel = channels["/worm/scene"]
+    schema = schemas[channel.schema_id]
+    assert (schema.name, schema.encoding, channel.message_encoding) == ("foxglove.SceneUpdate", "protobuf", "protobuf")
+    files = FileDescriptorSet.FromString(schema.data)
+    names = [file.name for file in files.file]
+    assert len(set(names)) == len(names) and names[-1] == "foxglove/SceneUpdate.proto"
+    assert (files.file[-1].package, [m.name for m in files.file[-1].message_type]) == ("foxglove", ["SceneUpdate"])
+    assert {"foxglove/CubePrimitive.proto", "google/protobuf/timestamp.proto"} <= set(names)
+    assert all(set(file.dependency) <= set(names[:i]) for i, file in enumerate(files.file))  # imports come first
+
     L0 = short_model.dynamics.L0
     r = 100
     t, scene = ml.read_messages(path, "/worm/scene")[r][1:]
     assert t == 1_000_000_000
     (entity,) = scene["entities"]
     assert (entity["id"], entity["frame_id"], entity["timestamp"]) == ("worm", "world", {"sec": 1, "nsec": 0})
+    assert (entity["lifetime"], entity["frame_locked"], scene["deletions"]) == ({"sec": 0, "nsec": 0}, False, [])
+    assert entity["spheres"] == entity["lines"] == entity["metadata"] == []
     cubes = entity["cubes"]
     assert len(cubes) == short_model.n
     x, length = traj.x[r], traj.length[r]
     np.testing.assert_allclose([c["pose"]["position"]["x"] for c in cubes], (x[:-1] + x[1:]) / 2, rtol=1e-12)
     assert all(c["pose"]["position"]["y"] == c["pose"]["position"]["z"] == 0.0 for c in cubes)
+    assert all(c["pose"]["orientation"] == {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0} for c in cubes)
     np.testing.assert_array_equal([c["size"]["x"] for c in cubes], length)
     np.testing.assert_allclose([c["size"]["y"] for c in cubes], 0.02 * L0 / length, rtol=1e-12)
     assert [c["size"]["z"] for c in cubes] == [c["size"]["y"] for c in cubes]
     # a contracted segment is thicker than an extended one
     short, long_ = int(np.argmin(length)), int(np.argmax(length))
     assert cubes[short]["size"]["y"] > 0.02 > cubes[long_]["size"]["y"]
-    assert all(c["color"] == ml.ACTIVE_COLOR for c in cubes)
+    assert all(c["color"] == ACTIVE_COLOR for c in cubes)
+    # what the file holds is exactly the message scene_update builds for that row
+    built = ml.scene_update(t, x.tolist(), length.tolist(), [True] * 11, L0)
+    assert ml.message_to_dict(built) == scene
 
     mixed = ml.scene_update(1_500_000_001, [0.0, -0.04, -0.07], [0.04, 0.03], [True, False], L0)
-    a, b = mixed["entities"][0]["cubes"]
-    assert mixed["entities"][0]["timestamp"] == {"sec": 1, "nsec": 500_000_001}
-    assert (a["color"], b["color"]) == ({"r": 1.0, "g": 0.5, "b": 0.1, "a": 1.0}, ml.INACTIVE_COLOR)
+    assert isinstance(mixed, SceneUpdate) and SceneUpdate.FromString(mixed.SerializeToString()) == mixed
+    as_dict = ml.message_to_dict(mixed)
+    a, b = as_dict["entities"][0]["cubes"]
+    assert as_dict["entities"][0]["timestamp"] == {"sec": 1, "nsec": 500_000_001}
+    assert (a["color"], b["color"]) == ({"r": 1.0, "g": 0.5, "b": 0.1, "a": 1.0}, INACTIVE_COLOR)
     assert b["color"]["r"] == b["color"]["g"] == b["color"]["b"] < 1
     assert (a["pose"]["position"]["x"], b["pose"]["position"]["x"]) == pytest.approx((-0.02, -0.055))
     assert b["size"]["y"] == pytest.approx(0.02 * L0 / 0.03)
-    jsonschema.Draft7Validator(ml.SCENE_SCHEMA).validate(mixed)
+
+
+def test_message_to_dict_gives_every_field_enums_lists_and_times() -> None:
+    update = SceneUpdate()
+    deletion = update.deletions.add(type=SceneEntityDeletion.ALL, id="worm")
+    deletion.timestamp.FromNanoseconds(2_000_000_003)
+    entity = update.entities.add(id="e", frame_id="world")
+    entity.lifetime.FromNanoseconds(1_500_000_000)
+    entity.lines.add(indices=[0, 2, 1], thickness=0.5)
+    out = ml.message_to_dict(update)
+    assert out["deletions"] == [{"timestamp": {"sec": 2, "nsec": 3}, "type": 1, "id": "worm"}]
+    (e,) = out["entities"]
+    assert (e["id"], e["frame_id"], e["lifetime"], e["timestamp"]) == (
+        "e",
+        "world",
+        {"sec": 1, "nsec": 500_000_000},
+        {"sec": 0, "nsec": 0},
+    )
+    (line,) = e["lines"]
+    assert (line["indices"], line["thickness"], line["type"], line["points"]) == ([0, 2, 1], 0.5, 0, [])
+    assert line["color"] == {"r": 0.0, "g": 0.0, "b": 0.0, "a": 0.0} and e["cubes"] == [] and e["frame_locked"] is False
+    assert set(e) == {f.name for f in SceneEntity.DESCRIPTOR.fields}
 
 
 def test_schemas_are_valid_and_every_message_validates(logged: tuple[Path, int]) -> None:
     path, _ = logged
-    schemas: dict[str, tuple[str, dict]] = {}
+    schemas: dict[str, tuple[str, object]] = {}
     counts: Counter[str] = Counter()
     with open(path, "rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()
         assert summary is not None and summary.statistics.message_count == 600
         for schema, channel, message in reader.iter_messages():
-            assert schema is not None and schema.encoding == "jsonschema"
-            assert channel.message_encoding == "json"
+            assert schema is not None
             if channel.topic not in schemas:
-                schemas[channel.topic] = (schema.name, json.loads(schema.data))
+                if schema.encoding == "protobuf":  # decoded by the file's own FileDescriptorSet
+                    schemas[channel.topic] = (schema.name, protobuf_type(schema))
+                else:
+                    assert (schema.encoding, channel.message_encoding) == ("jsonschema", "json")
+                    schemas[channel.topic] = (schema.name, json.loads(schema.data))
             name, body = schemas[channel.topic]
-            jsonschema.Draft7Validator(body).validate(json.loads(message.data))
+            if isinstance(body, dict):
+                jsonschema.Draft7Validator(body).validate(json.loads(message.data))
+            else:
+                decoded = body.FromString(message.data)
+                assert len(unknown_fields.UnknownFieldSet(decoded)) == 0  # every byte is a field of the schema
+                assert decoded.SerializeToString() == message.data
+                assert ml.message_to_dict(decoded) == ml.message_to_dict(SceneUpdate.FromString(message.data))
             counts[channel.topic] += 1
     assert {t: name for t, (name, _) in schemas.items()} == {
         "/worm/state": "wormopt.State",
@@ -139,38 +206,52 @@ def test_schemas_are_valid_and_every_message_validates(logged: tuple[Path, int])
         "/worm/scene": "foxglove.SceneUpdate",
     }
     assert counts == {topic: 150 for topic in TOPICS}
-    for _, body in schemas.values():
-        jsonschema.Draft7Validator.check_schema(body)
-        jsonschema.Draft202012Validator.check_schema(body)
-    scene = schemas["/worm/scene"][1]
-    cube = scene["properties"]["entities"]["items"]["properties"]["cubes"]["items"]
-    assert cube["title"] == "foxglove.CubePrimitive"
-    assert set(cube["required"]) == {"pose", "size", "color"}
-    assert set(cube["properties"]["pose"]["properties"]) == {"position", "orientation"}
-    assert set(scene["required"]) == {"deletions", "entities"}
-    # the schemas reject what they should
-    bad_cube = {
-        "pose": {"position": {"x": 0, "y": 0, "z": 0}},
-        "size": {"x": 1, "y": 1, "z": 1},
-        "color": {"r": 1, "g": 1, "b": 1, "a": 1},
-    }
-    assert not jsonschema.Draft7Validator(cube).is_valid(bad_cube)
-    assert not jsonschema.Draft7Validator(ml.STATE_SCHEMA).is_valid(
+    for topic, (_, body) in schemas.items():
+        if isinstance(body, dict):
+            assert body == ml.TOPICS[topic][1]
+            jsonschema.Draft7Validator.check_schema(body)
+            jsonschema.Draft202012Validator.check_schema(body)
+
+    # the file's scene type has Foxglove's fields, types and nested types
+    def shape(descriptor) -> list:
+        return [(f.name, f.type, f.message_type and f.message_type.full_name) for f in descriptor.fields]
+
+    scene_type = schemas["/worm/scene"][1]
+    assert shape(scene_type.DESCRIPTOR) == shape(SceneUpdate.DESCRIPTOR)
+    file_entity = scene_type.DESCRIPTOR.fields_by_name["entities"].message_type
+    assert shape(file_entity) == shape(SceneEntity.DESCRIPTOR)
+    assert shape(file_entity.fields_by_name["cubes"].message_type) == [
+        ("pose", 11, "foxglove.Pose"),
+        ("size", 11, "foxglove.Vector3"),
+        ("color", 11, "foxglove.Color"),
+    ]
+    # the JSON schemas reject what they should, the training topics' too
+    assert not jsonschema.Draft7Validator(STATE_SCHEMA).is_valid(
         {"t": 0.0, "x": ["a"], "v": [], "centroid_x": 0.0, "centroid_v": 0.0}
     )
-    assert not jsonschema.Draft7Validator(ml.FORCES_SCHEMA).is_valid({"t": 0.0, "actuator": [], "friction": []})
+    assert not jsonschema.Draft7Validator(FORCES_SCHEMA).is_valid({"t": 0.0, "actuator": [], "friction": []})
+    update, episode, evaluation = (ml.TOPICS[t][1] for t in ("/train/update", "/train/episode", "/train/eval"))
+    assert jsonschema.Draft7Validator(update).is_valid({"timesteps": 64, "update": 2, "metrics": {"train/loss": 0.1}})
+    assert not jsonschema.Draft7Validator(update).is_valid({"timesteps": 64, "metrics": {"train/loss": "x"}})
+    assert not jsonschema.Draft7Validator(episode).is_valid({"timesteps": 64, "return": 1.0, "length": 8})
+    assert jsonschema.Draft7Validator(evaluation).is_valid(
+        {"timesteps": 64, "configuration": "X" * 11, "velocity_mps": 0.01, "gap": None, "reached_optimum": True}
+    )
+    assert not jsonschema.Draft7Validator(evaluation).is_valid(
+        {"timesteps": 64, "configuration": "X" * 11, "velocity_mps": 0.01, "reached_optimum": "yes"}
+    )
 
 
 def test_bad_messages_and_topics_are_refused(tmp_path: Path) -> None:
     with ml.McapLog(tmp_path / "bad.mcap") as log:
-        log.register("/worm/state", "wormopt.State", ml.STATE_SCHEMA)
+        log.register("/worm/state", "wormopt.State", STATE_SCHEMA)
         for value in (math.nan, math.inf, -math.inf):
             with pytest.raises(ValueError, match="/worm/state.*NaN"):
                 log.write("/worm/state", 0, {"t": 0.0, "x": [value], "v": [], "centroid_x": 0.0, "centroid_v": 0.0})
         with pytest.raises(ValueError, match="/worm/nope.*not registered"):
             log.write("/worm/nope", 0, {})
         with pytest.raises(ValueError, match="already registered"):
-            log.register("/worm/state", "wormopt.State", ml.STATE_SCHEMA)
+            log.register("/worm/state", "wormopt.State", STATE_SCHEMA)
         with pytest.raises(ValueError, match=">= 0 ns"):
             log.write("/worm/state", -1, {})
         log.write("/worm/state", np.int64(5), {"t": 5e-9, "x": [1.0], "v": [0.0], "centroid_x": 1.0, "centroid_v": 0.0})
@@ -181,8 +262,34 @@ def test_bad_messages_and_topics_are_refused(tmp_path: Path) -> None:
         log.write("/worm/state", 6, {})
 
 
+def test_protobuf_topic_takes_only_its_message_type(tmp_path: Path) -> None:
+    scene = ml.scene_update(7, [0.0, -0.04], [0.04], [True], 0.04)
+    with ml.McapLog(tmp_path / "scene.mcap") as log:
+        log.register_protobuf("/worm/scene", SceneUpdate)
+        for wrong in ({"entities": []}, SceneEntity()):
+            with pytest.raises(TypeError, match="'/worm/scene' at 3 ns must be a foxglove.SceneUpdate"):
+                log.write("/worm/scene", 3, wrong)
+        with pytest.raises(ValueError, match="already registered"):
+            log.register("/worm/scene", *ml.TOPICS["/worm/state"])
+        log.write("/worm/scene", 7, scene)
+    assert ml.read_messages(tmp_path / "scene.mcap") == [("/worm/scene", 7, ml.message_to_dict(scene))]
+
+
+def test_reader_refuses_encodings_it_cannot_decode(tmp_path: Path) -> None:
+    path = tmp_path / "cdr.mcap"
+    with open(path, "wb") as f:
+        writer = Writer(f)
+        writer.start()
+        schema_id = writer.register_schema(name="std_msgs/String", encoding="ros2msg", data=b"string data")
+        channel_id = writer.register_channel(topic="/chatter", message_encoding="cdr", schema_id=schema_id)
+        writer.add_message(channel_id=channel_id, log_time=0, data=b"\x00\x01\x00\x00", publish_time=0)
+        writer.finish()
+    with pytest.raises(ValueError, match="'/chatter' is 'cdr'; only json and protobuf are read"):
+        ml.read_messages(path)
+
+
 def _write_rows(log: ml.McapLog, n: int) -> list[tuple[str, int, dict]]:
-    log.register("/worm/state", "wormopt.State", ml.STATE_SCHEMA)
+    log.register("/worm/state", "wormopt.State", STATE_SCHEMA)
     written = []
     for i in range(n):
         msg = {
@@ -209,7 +316,7 @@ def test_exception_leaves_part_that_recovers(tmp_path: Path) -> None:
 
     report = ml.recover(log.part_path)
     assert report.path == path and report.truncated
-    assert report.messages == (120 if WRITER_FLUSHES else 100)
+    assert report.messages == 120  # flushed at 50 and 100 by the count, and by abort() on the way out
     assert ml.read_messages(path) == written[: report.messages]
     assert ml.read_metadata(path) == METADATA and ml.read_attachments(path) == ATTACHMENTS
     with open(path, "rb") as f:

@@ -16,8 +16,8 @@ from typer.testing import CliRunner
 from wormopt.cli.main import app
 from wormopt.config.compose import compose
 from wormopt.config.problem import Problem
+from wormopt.mcap import read_messages, recover
 from wormopt.model import configuration
-from wormopt.runs.mcap_log import read_messages, recover
 from wormopt.simulator.engine import Simulator
 from wormopt.training.evaluate import gap
 from wormopt.training.policy import TwoRateMaskablePPO

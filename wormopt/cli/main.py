@@ -163,7 +163,7 @@ def mcap_recover(
 ) -> None:
     """Rewrite the complete records of a truncated MCAP file as a valid one."""
     with user_errors():
-        from wormopt.runs.mcap_log import recover
+        from wormopt.mcap import recover
 
         if not file.is_file():
             raise WormoptError(f"{file}: no such file")

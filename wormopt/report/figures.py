@@ -12,8 +12,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from wormopt.mcap import read_messages  # noqa: E402
 from wormopt.runs.files import write_atomic  # noqa: E402
-from wormopt.runs.mcap_log import read_messages  # noqa: E402
 
 
 def _save(fig: plt.Figure, path: Path) -> Path:

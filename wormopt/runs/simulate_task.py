@@ -7,9 +7,9 @@ from typing import Any
 
 from wormopt.config.problem import Problem
 from wormopt.errors import ConfigError
+from wormopt.mcap import McapLog, write_trajectory
 from wormopt.model import configuration
 from wormopt.runs.files import mcap_header, provenance, write_json
-from wormopt.runs.mcap_log import McapLog, write_trajectory
 from wormopt.simulator.engine import Simulator
 
 

@@ -12,34 +12,11 @@ from typing import Any
 
 from stable_baselines3.common.callbacks import BaseCallback
 
-from wormopt.runs.mcap_log import McapLog
+from wormopt.mcap import McapLog
+from wormopt.mcap.schemas import TOPICS
 from wormopt.training import checkpoint
 
 NS_PER_TIMESTEP = 1_000_000
-
-UPDATE_SCHEMA = {
-    "type": "object",
-    "title": "wormopt.Update",
-    "properties": {
-        "timesteps": {"type": "integer"},
-        "update": {"type": "integer"},
-        "metrics": {"type": "object", "additionalProperties": {"type": "number"}},
-    },
-    "required": ["timesteps", "metrics"],
-}
-EPISODE_SCHEMA = {
-    "type": "object",
-    "title": "wormopt.Episode",
-    "properties": {
-        "timesteps": {"type": "integer"},
-        "return": {"type": "number"},
-        "length": {"type": "integer"},
-        "configuration": {"type": "string"},
-        "velocity_mps": {"type": ["number", "null"]},
-    },
-    "required": ["timesteps", "return", "length", "configuration"],
-}
-TOPICS = {"/train/update": ("wormopt.Update", UPDATE_SCHEMA), "/train/episode": ("wormopt.Episode", EPISODE_SCHEMA)}
 
 
 class ResumePoint(BaseCallback):
@@ -69,8 +46,8 @@ class McapMetrics(BaseCallback):
         super().__init__()
         self.log = log
         self.best: tuple[float, str] | None = None
-        for topic, (name, schema) in TOPICS.items():
-            log.register(topic, name, schema)
+        for topic in ("/train/update", "/train/episode"):
+            log.register(topic, *TOPICS[topic])
 
     def _write_update(self) -> None:
         # explained_variance is NaN when every return is equal (one actuator: nothing moves); drop such values

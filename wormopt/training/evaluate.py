@@ -10,6 +10,7 @@ import gymnasium as gym
 from sb3_contrib.common.maskable.evaluation import evaluate_policy
 from stable_baselines3.common.callbacks import BaseCallback
 
+from wormopt.mcap.schemas import TOPICS
 from wormopt.training.callbacks import NS_PER_TIMESTEP
 
 NEAR_ZERO_MPS = 0.0005  # where the optimum is near zero, "reached" means within this of it
@@ -62,7 +63,7 @@ class OptimumWatch(BaseCallback):
         self.first_reached: int | None = None
         self.last_checked = -1  # a resumed run has checked its resume point already
         self.last_config: str | None = None  # the deterministic policy's configuration at last_checked
-        log.register("/train/eval", "wormopt.Eval", EVAL_SCHEMA)
+        log.register("/train/eval", *TOPICS["/train/eval"])
 
     def check(self, timesteps: int) -> None:
         if timesteps == self.last_checked:
@@ -86,19 +87,3 @@ class OptimumWatch(BaseCallback):
 
     def _on_step(self) -> bool:
         return True
-
-
-EVAL_SCHEMA = {
-    "type": "object",
-    "title": "wormopt.Eval",
-    "properties": {
-        "timesteps": {"type": "integer"},
-        "configuration": {"type": "string"},
-        "return": {"type": "number"},
-        "velocity_mps": {"type": "number"},
-        "gap": {"type": ["number", "null"]},
-        "gap_mps": {"type": "number"},
-        "reached_optimum": {"type": "boolean"},
-    },
-    "required": ["timesteps", "configuration", "velocity_mps", "reached_optimum"],
-}

@@ -17,10 +17,10 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from wormopt.config.problem import Problem
 from wormopt.config.schema import Regularizer
 from wormopt.env.factory import env_kind, make_single_env, make_vec_env
+from wormopt.mcap import McapLog, read_messages, write_trajectory
 from wormopt.model import configuration
 from wormopt.runs.files import mcap_header, provenance, write_json
 from wormopt.runs.index import config_key
-from wormopt.runs.mcap_log import McapLog, read_messages, write_trajectory
 from wormopt.simulator import oracle
 from wormopt.simulator.engine import Simulator
 from wormopt.training import checkpoint
@@ -119,7 +119,7 @@ def train(cfg: Any, run_dir: Path, callbacks: Sequence[BaseCallback] = (), progr
     write_json(run_dir / "result.json", {**base, "status": "running", "timesteps": algorithm.num_timesteps})
     old_log = run_dir / "training.mcap"
     if resumed and not old_log.exists() and (run_dir / "training.mcap.part").exists():
-        from wormopt.runs.mcap_log import recover
+        from wormopt.mcap import recover
 
         recover(run_dir / "training.mcap.part", old_log)
     total = cfg.ppo.total_timesteps
