@@ -262,6 +262,44 @@ def test_bad_messages_and_topics_are_refused(tmp_path: Path) -> None:
         log.write("/worm/state", 6, {})
 
 
+def _disk_full(*_: object) -> None:
+    raise OSError("disk full")
+
+
+def test_failures_clean_up_and_keep_the_first_error(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    with pytest.raises(ValueError, match="flush_every must be >= 1, got 0"):
+        ml.McapLog(tmp_path / "zero.mcap", flush_every=0)
+    # a header that cannot be written leaves no .part behind
+    with monkeypatch.context() as patch:
+        patch.setattr("wormopt.mcap.writer.start_writer", _disk_full)
+        with pytest.raises(OSError, match="disk full"):
+            ml.McapLog(tmp_path / "header.mcap")
+    assert list(tmp_path.iterdir()) == []
+
+    # the run's own error wins over a failed flush, which is noted on it
+    with pytest.raises(RuntimeError, match="boom") as raised:
+        with ml.McapLog(tmp_path / "run.mcap") as log:
+            assert log.path == tmp_path / "run.mcap"
+            monkeypatch.setattr(log._writer, "flush", _disk_full)
+            raise RuntimeError("boom")
+    assert raised.value.__notes__ == [f"flushing {log.part_path} also failed: OSError('disk full')"]
+    log.close()  # already closed: nothing happens
+    assert [p.name for p in tmp_path.iterdir()] == ["run.mcap.part"]
+
+    # closing twice or aborting a closed log does nothing
+    with ml.McapLog(tmp_path / "done.mcap") as done:
+        _write_rows(done, 3)
+    done.close()
+    done.abort()
+    assert len(ml.read_messages(done.path)) == 3
+
+    # recovery that cannot rename its output leaves no .tmp (a directory is in the way)
+    (tmp_path / "blocked.mcap").mkdir()
+    with pytest.raises(OSError):
+        ml.recover(done.path, tmp_path / "blocked.mcap")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["blocked.mcap", "done.mcap", "run.mcap.part"]
+
+
 def test_protobuf_topic_takes_only_its_message_type(tmp_path: Path) -> None:
     scene = ml.scene_update(7, [0.0, -0.04], [0.04], [True], 0.04)
     with ml.McapLog(tmp_path / "scene.mcap") as log:

@@ -100,8 +100,9 @@ class McapLog:
                     create_time=0, log_time=0, name=name, media_type=_media_type(name), data=text.encode("utf-8")
                 )
             self._file.flush()  # header, metadata and attachments are on disk before any message
-        except BaseException:
+        except BaseException:  # no message was written: nothing in the .part is worth recovering
             self._file.close()
+            self._part.unlink()
             raise
 
     @property
