@@ -11,14 +11,13 @@ import time
 from pathlib import Path
 
 import torch as th
+from settings import TINY
 from typer.testing import CliRunner
 
 from wormopt.cli.main import app
 from wormopt.record.life import is_alive
-from wormopt.training.policy import TwoRateMaskablePPO
 from wormopt.training.logs import segments
-
-from settings import TINY
+from wormopt.training.policy import TwoRateMaskablePPO
 
 LONG = [*TINY, "ppo.total_timesteps=960"]  # 30 rollouts: long enough to be killed in the middle
 SWEEP = ["budget=2,3", *LONG]
@@ -27,8 +26,14 @@ COMPARED = ("status", "config", "velocity_mps", "timesteps", "timesteps_to_optim
 
 def wormopt(*args, cwd):
     """The installed command in its own session (a cluster kills a job's whole process group)."""
-    return subprocess.Popen([sys.executable, "-m", "wormopt.cli.main", *args], cwd=cwd, start_new_session=True,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        [sys.executable, "-m", "wormopt.cli.main", *args],
+        cwd=cwd,
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def wait_for(path_glob, root, timeout=300.0):
@@ -53,7 +58,7 @@ def same_outcome(a, b):
 
 
 def log_messages(run_dir, topic):
-    from wormopt.runs.mcap_log import read_messages
+    from wormopt.mcap import read_messages
 
     return read_messages(Path(run_dir) / "training.mcap", topic)
 
@@ -113,9 +118,11 @@ def test_resume_refuses_overrides_that_change_the_run_and_allows_longer_training
     (run_dir / ".hydra" / "config.yaml").write_text(OmegaConf.to_yaml(compose(overrides)))
     assert train(compose(overrides), run_dir, callbacks=[CtrlC()], progress=False)["status"] == "interrupted"
     runner = CliRunner()
-    for bad, words in ((["budget=5"], "budget=5 would change the run (it has budget=3)"),
-                       (["ppo.gamma=0.9"], "ppo.gamma=0.9 would change the run"),
-                       (["ppo.total_timesteps=16"], "ppo.total_timesteps=16 is below the 32 timesteps")):
+    for bad, words in (
+        (["budget=5"], "budget=5 would change the run (it has budget=3)"),
+        (["ppo.gamma=0.9"], "ppo.gamma=0.9 would change the run"),
+        (["ppo.total_timesteps=16"], "ppo.total_timesteps=16 is below the 32 timesteps"),
+    ):
         out = runner.invoke(app, ["train", f"resume={run_dir}", *bad])
         assert out.exit_code == 2 and words in out.stderr and len(out.stderr.strip().splitlines()) == 1, out.output
     longer = runner.invoke(app, ["train", f"resume={run_dir}", "ppo.total_timesteps=160"])

@@ -10,9 +10,9 @@ from omegaconf import OmegaConf
 
 from wormopt.config.problem import Problem
 from wormopt.model.constraint import Constraint
+from wormopt.record.files import write_atomic
 from wormopt.report import aggregate, figures, markdown
 from wormopt.report.collect import collect
-from wormopt.record.files import write_atomic
 from wormopt.simulator import oracle
 
 

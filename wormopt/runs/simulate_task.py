@@ -7,12 +7,12 @@ from pathlib import Path
 from wormopt.config.problem import Problem
 from wormopt.config.schema import WormoptConf
 from wormopt.errors import ConfigError
+from wormopt.mcap import McapLog, write_trajectory
 from wormopt.model import configuration
 from wormopt.record import record as records
 from wormopt.record.files import mcap_header
 from wormopt.record.index import RunIndex
 from wormopt.record.life import RunLife
-from wormopt.runs.mcap_log import McapLog, write_trajectory
 from wormopt.simulator.engine import Simulator
 
 

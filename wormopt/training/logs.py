@@ -13,18 +13,14 @@ from __future__ import annotations
 import json
 import math
 import re
-import tempfile
 from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from mcap.reader import make_reader
-from mcap.writer import Writer
 
-from wormopt.record.files import write_atomic
-from wormopt.runs.mcap_log import COMPRESSION, recover
+from wormopt.mcap.splice import complete, splice
 from wormopt.training.callbacks import NS_PER_TIMESTEP
 
 FINAL = "training.mcap"
@@ -64,16 +60,6 @@ def segment_path(run_dir: Path, resume_at: int | None) -> Path:
     return path
 
 
-@contextmanager
-def _complete(path: Path) -> Iterator[Path]:
-    """``path`` itself, or for a ``.part`` its readable prefix as a complete temporary file."""
-    if path.suffix != ".part":
-        yield path
-        return
-    with tempfile.TemporaryDirectory(dir=path.parent) as tmp:
-        yield recover(path, Path(tmp) / "segment.mcap").path
-
-
 def _kept(segs: list[Segment], until_ns: float) -> Iterator[tuple[Segment, float]]:
     """Each segment with the upper end of the log times it contributes."""
     for i, seg in enumerate(segs):
@@ -85,7 +71,7 @@ def earlier_messages(run_dir: Path, resume_at: int) -> list[tuple[str, int, dict
     segs = [s for s in segments(run_dir) if s.start is None or s.start < resume_at]
     out = []
     for seg, high in _kept(segs, resume_at * NS_PER_TIMESTEP):
-        with _complete(seg.path) as path, open(path, "rb") as f:
+        with complete(seg.path) as path, open(path, "rb") as f:
             for _, channel, message in make_reader(f).iter_messages():
                 if seg.low_ns < message.log_time <= high and channel.topic.startswith("/train/"):
                     out.append((channel.topic, message.log_time, json.loads(message.data)))
@@ -93,41 +79,15 @@ def earlier_messages(run_dir: Path, resume_at: int) -> list[tuple[str, int, dict
 
 
 def merge(run_dir: Path) -> Path:
-    """Write every segment's kept messages into ``training.mcap`` (atomically) and remove the resumed segments.
+    """Write every segment's kept messages into ``training.mcap`` and remove the resumed segments.
 
     Metadata and attachments come from the last life (its config holds any extended ``total_timesteps``).
     """
     segs = segments(run_dir)
-    if [s.start for s in segs] == [None] and segs[0].path.name == FINAL:
-        return segs[0].path  # never resumed: already the whole log
     target = Path(run_dir) / FINAL
-    with tempfile.TemporaryDirectory(dir=run_dir) as tmp:
-        merged = Path(tmp) / FINAL
-        with open(merged, "wb") as out:
-            writer = Writer(out, compression=COMPRESSION)
-            writer.start(profile="", library="wormopt")
-            schemas: dict[tuple[str, str, bytes], int] = {}
-            channels: dict[tuple[str, str, int], int] = {}
-            for i, (seg, high) in enumerate(_kept(segs, math.inf)):
-                with _complete(seg.path) as path, open(path, "rb") as f:
-                    reader = make_reader(f)
-                    if i == len(segs) - 1:
-                        for meta in reader.iter_metadata():
-                            writer.add_metadata(meta.name, meta.metadata)
-                        for a in reader.iter_attachments():
-                            writer.add_attachment(a.create_time, a.log_time, a.name, a.media_type, a.data)
-                    for schema, channel, message in reader.iter_messages(log_time_order=False):
-                        if not seg.low_ns < message.log_time <= high:
-                            continue
-                        skey = (schema.name, schema.encoding, schema.data) if schema else ("", "", b"")
-                        if skey not in schemas:
-                            schemas[skey] = writer.register_schema(*skey) if schema else 0
-                        ckey = (channel.topic, channel.message_encoding, schemas[skey])
-                        if ckey not in channels:
-                            channels[ckey] = writer.register_channel(*ckey, metadata=dict(channel.metadata))
-                        writer.add_message(channels[ckey], message.log_time, message.data, message.publish_time)
-            writer.finish()
-        write_atomic(target, merged.read_bytes())
+    if [s.start for s in segs] == [None] and segs[0].path == target:
+        return target  # never resumed: already the whole log
+    splice([(seg.path, seg.low_ns, high) for seg, high in _kept(segs, math.inf)], target)
     for seg in segs:
         if seg.path != target:
             seg.path.unlink(missing_ok=True)

@@ -17,13 +17,13 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from wormopt.config.problem import Problem
 from wormopt.config.schema import Regularizer, WormoptConf
 from wormopt.env.factory import env_kind, make_single_env, make_vec_env
+from wormopt.mcap import McapLog, write_trajectory
 from wormopt.model import configuration
 from wormopt.record import record as records
 from wormopt.record.files import mcap_header
 from wormopt.record.index import RunIndex
 from wormopt.record.life import RunLife
 from wormopt.record.record import Status
-from wormopt.runs.mcap_log import McapLog, write_trajectory
 from wormopt.simulator import oracle
 from wormopt.simulator.engine import Simulator
 from wormopt.training import checkpoint, logs
