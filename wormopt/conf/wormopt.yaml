@@ -9,6 +9,7 @@ defaults:
   - env: study
   - reward: study
   - ppo: paper
+  - method: ppo
   - override hydra/launcher: joblib  # sweeps run locally in parallel, one job per core
   - _self_
 

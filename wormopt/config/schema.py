@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 from enum import Enum
 from typing import List, Optional
 
+from wormopt.config.method import MethodConf
 from wormopt.model.params import Dynamics, Gait, SimSettings
 
 
@@ -80,6 +81,7 @@ class WormoptConf:
     env: EnvConf = field(default_factory=EnvConf)
     reward: RewardConf = field(default_factory=RewardConf)
     ppo: PPOConf = field(default_factory=PPOConf)
+    method: MethodConf = field(default_factory=MethodConf)  # ppo trains; the others search (wormopt/search)
     resume: Optional[str] = None  # train: a run directory to continue
     force: bool = False  # sweep: run a job even if a done run with the same configuration exists
 
