@@ -110,7 +110,7 @@ def test_greedy_ends_at_a_swap_local_optimum():
 
 def test_exhaustive_finds_the_oracle_optimum_evaluating_every_configuration():
     c = Constraint(N, budget=4)
-    result, land = run("exhaustive", c, 10_000)
+    result, land = run("exhaustive", c, 210)  # the budget is exactly the space: it is completed
     assert result.stop == "complete" and result.evaluations == comb(10, 4) == 210
     assert land.asked == [configuration.format(r) for r in c.configurations()]  # the oracle's order
     assert result.best_config == OPTIMUM_4

@@ -144,10 +144,10 @@ class SearchProblem:
             wall = self.clock() - self.t0
             for i, vel in zip(new, v.tolist()):
                 self._record(keys[i], active[i], vel, wall)
+        if not truncated and self.allowed_seen == self.n_configurations:
+            raise StopSearch("complete")  # nothing left to learn, even if the budget was spent just now
         if truncated or self.remaining == 0:
             raise StopSearch("max_evaluations")
-        if self.allowed_seen == self.n_configurations:
-            raise StopSearch("complete")
         return np.array([self.score[k] for k in keys])
 
     def _record(self, key: str, row: np.ndarray, velocity: float, wall: float) -> None:
