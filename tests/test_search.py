@@ -17,6 +17,7 @@ from wormopt.model.constraint import Constraint
 from wormopt.search.moves import swaps
 from wormopt.search.problem import SearchProblem, StopSearch, count_configurations, velocity_problem
 from wormopt.search.run import ANYTIME_COLUMNS, anytime_csv, search, summary
+from wormopt.search.task import search_from_cfg
 from wormopt.simulator import oracle
 
 N = 10
@@ -259,3 +260,19 @@ def test_short_simulator_end_to_end_matches_the_oracle(short_model):
     greedy = search(velocity_problem(model, c, 1000), MethodConf(name="greedy", max_evaluations=1000), 0)
     assert greedy.best_velocity_mps == table.velocities()[greedy.best_config]
     assert summary(greedy, (best, v_best))["gap"] == pytest.approx(1 - greedy.best_velocity_mps / v_best)
+
+
+def test_search_from_cfg_reports_cost_optimum_and_gap():
+    cfg = compose(
+        ["dynamics.n_segments=8", "sim.warmup_cycles=1", "sim.measure_cycles=1", "budget=3", "mask=center2"]
+        + ["method=anneal", "method.max_evaluations=12", "seed=2"]
+    )
+    result, fields = search_from_cfg(cfg)
+    table = oracle.enumerate_velocities(Problem.from_cfg(cfg).model, Constraint(8, 3, frozenset({6, 7})))
+    best, v_best = table.optimum()
+    assert (fields["method"], fields["seed"], fields["evaluations"], fields["cycles"]) == ("anneal", 2, 12, 24)
+    assert fields["max_evaluations"] == 12 and fields["constraint"] == "budget=3,mask=6,7"
+    assert (fields["oracle_config"], fields["oracle_velocity_mps"]) == (best, v_best)
+    assert fields["velocity_mps"] == table.velocities()[fields["config"]]
+    assert fields["gap"] == pytest.approx(1 - fields["velocity_mps"] / v_best)
+    assert result.rows[-1].evaluations == 12

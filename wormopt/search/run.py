@@ -9,6 +9,7 @@ from typing import Any, Callable, Optional
 
 from wormopt.config.method import METHOD_NAMES, SEARCH_METHODS, MethodConf, check
 from wormopt.errors import ConfigError
+from wormopt.model import configuration
 from wormopt.search import anneal, exhaustive, ga, greedy, random_search, tpe
 from wormopt.search.problem import AnytimeRow, SearchProblem, StopSearch
 
@@ -113,6 +114,8 @@ def summary(result: SearchResult, optimum: Optional[tuple[str, float]] = None) -
         "max_evaluations": result.max_evaluations,
         "stop": result.stop,
     }
+    if result.best_config:
+        out["pattern"] = configuration.pattern(configuration.parse(result.best_config, len(result.best_config))).words()
     if optimum is not None:
         config, v_opt = optimum
         out.update(oracle_config=config, oracle_velocity_mps=v_opt)
