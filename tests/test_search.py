@@ -91,6 +91,13 @@ def test_same_seed_same_curve_other_seed_other_curve(name):
     assert la.asked != ld.asked
 
 
+@pytest.mark.parametrize("name", ["greedy", "exhaustive"])
+def test_deterministic_methods_ignore_the_seed(name):
+    c = Constraint(N, budget=3, masked=frozenset({2}))
+    (_, l3), (_, l4) = run(name, c, 100, seed=3), run(name, c, 100, seed=4)
+    assert l3.asked == l4.asked and len(l3.asked) > 0
+
+
 @pytest.mark.parametrize("name", SEARCH_METHODS)
 def test_stops_at_exactly_max_evaluations(name):
     result, land = run(name, Constraint(N, budget=5), 17)  # 252 configurations, far more than 17
