@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
+from wormopt.config.schema import WormoptConf
 from wormopt.errors import ConfigError
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
@@ -19,12 +19,12 @@ class Problem:
     constraint: Constraint
 
     @classmethod
-    def from_cfg(cls, cfg: Any) -> Problem:
+    def from_cfg(cls, cfg: WormoptConf) -> Problem:
         """Validate physics and constraint; raises a WormoptError subclass with one line."""
         model = WormModel.from_cfg(cfg)
-        budget = cfg["budget"]
+        budget = cfg.budget
         constraint = Constraint(
-            model.n, None if budget is None else int(budget), frozenset(int(s) for s in cfg["mask"]["segments"])
+            model.n, None if budget is None else int(budget), frozenset(int(s) for s in cfg.mask.segments)
         )
         return cls(model, constraint)
 

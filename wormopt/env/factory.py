@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 import gymnasium as gym
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
 from wormopt.config.problem import Problem
+from wormopt.config.schema import WormoptConf
 from wormopt.env.paper import EarthwormEnv, PaperCore, Reward
 from wormopt.env.placement import PlacementCore, PlacementEnv
 from wormopt.env.vec import BatchedVecEnv
@@ -19,7 +18,7 @@ from wormopt.simulator.engine import Simulator
 KINDS = ("auto", "paper", "placement")
 
 
-def env_kind(cfg: Any) -> str:
+def env_kind(cfg: WormoptConf) -> str:
     """``paper`` without a budget, ``placement`` with one (MODEL.md 5, 6), unless env.kind says."""
     kind = cfg.env.kind
     if kind not in KINDS:
@@ -33,26 +32,27 @@ def env_kind(cfg: Any) -> str:
     return kind
 
 
-def check_env_cfg(cfg: Any) -> None:
+def check_env_cfg(cfg: WormoptConf) -> None:
     env_kind(cfg)
     for key, low in (("horizon", 1), ("n_envs", 1)):
-        if cfg.env[key] < low:
-            raise ConfigError(f"env.{key}={cfg.env[key]} must be >= {low}")
+        value = getattr(cfg.env, key)
+        if value < low:
+            raise ConfigError(f"env.{key}={value} must be >= {low}")
     if cfg.env.control_period_cycles <= 0:
         raise ConfigError(f"env.control_period_cycles={cfg.env.control_period_cycles} must be > 0")
     if not 0 <= cfg.env.exploring_starts < 1:
         raise ConfigError(f"env.exploring_starts={cfg.env.exploring_starts} must be in [0, 1)")
 
 
-def time_limit(cfg: Any, problem: Problem) -> int:
+def time_limit(cfg: WormoptConf, problem: Problem) -> int:
     return cfg.env.horizon if env_kind(cfg) == "paper" else problem.model.n
 
 
-def _reward(cfg: Any) -> Reward:
+def _reward(cfg: WormoptConf) -> Reward:
     return Reward(cfg.reward.alpha, cfg.reward.beta)
 
 
-def _raw_env(cfg: Any, problem: Problem, cache: VelocityCache | None, training: bool) -> gym.Env:
+def _raw_env(cfg: WormoptConf, problem: Problem, cache: VelocityCache | None, training: bool) -> gym.Env:
     if env_kind(cfg) == "paper":
         return EarthwormEnv(problem.model, problem.constraint, _reward(cfg), cfg.env.control_period_cycles)
     return PlacementEnv(
@@ -60,13 +60,15 @@ def _raw_env(cfg: Any, problem: Problem, cache: VelocityCache | None, training: 
     )
 
 
-def make_single_env(cfg: Any, problem: Problem, cache: VelocityCache | None = None, training: bool = False) -> gym.Env:
+def make_single_env(
+    cfg: WormoptConf, problem: Problem, cache: VelocityCache | None = None, training: bool = False
+) -> gym.Env:
     """One env with its time limit and SB3's Monitor, as ``gym.make`` of the registered id would give;
     ``training`` turns on placement's exploring starts (evaluation always starts at the true start)."""
     return Monitor(gym.wrappers.TimeLimit(_raw_env(cfg, problem, cache, training), time_limit(cfg, problem)))
 
 
-def make_vec_env(cfg: Any, problem: Problem) -> VecEnv:
+def make_vec_env(cfg: WormoptConf, problem: Problem) -> VecEnv:
     """``env.n_envs`` copies: one :class:`BatchedVecEnv` (one simulator call per step), or with
     ``env.vectorized=false`` a DummyVecEnv of single envs with the same transitions."""
     n, model, constraint = cfg.env.n_envs, problem.model, problem.constraint

@@ -38,6 +38,7 @@ class PlacementCore:
     ) -> None:
         if constraint.budget is None:
             raise ValueError("the placement env needs budget=k")
+        self.budget: int = constraint.budget
         if not 0.0 <= exploring_starts < 1.0:
             raise ValueError(f"env.exploring_starts must be in [0, 1), got {exploring_starts}")
         self.exploring_starts = exploring_starts
@@ -50,15 +51,15 @@ class PlacementCore:
         self.free_after = np.array([np.count_nonzero(~self.masked[j + 1 :]) for j in range(N)])
         self.chosen = np.zeros((n, N), dtype=bool)
         self.last = np.full(n, -1)
-        self.remaining = np.full(n, constraint.budget)
+        self.remaining = np.full(n, self.budget)
 
     @property
     def obs_size(self) -> int:
         return 2 * self.model.n + 1
 
     def reset(self, index: np.ndarray, rng: np.random.Generator | None = None) -> None:
-        self.chosen[index], self.last[index], self.remaining[index] = False, -1, self.constraint.budget
-        if self.exploring_starts == 0.0 or self.constraint.budget < 2:
+        self.chosen[index], self.last[index], self.remaining[index] = False, -1, self.budget
+        if self.exploring_starts == 0.0 or self.budget < 2:
             return
         rng = self.rng if rng is None else rng
         allowed = self.action_masks()  # rows are independent: one copy's pick leaves the others' rows as they are
@@ -101,7 +102,7 @@ class PlacementCore:
         reward = np.zeros(self.n)
         if terminated.any():
             velocity[terminated] = self.cache.velocities(self.chosen[terminated])
-            reward[terminated] = self.reward.alpha * velocity[terminated] + self.reward.beta * self.constraint.budget
+            reward[terminated] = self.reward.alpha * velocity[terminated] + self.reward.beta * self.budget
         return StepResult(reward, terminated, velocity, invalid, self.chosen.copy())
 
 

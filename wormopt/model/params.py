@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import Any, Optional
+from typing import Any, Optional, Protocol
 
 from wormopt.errors import PhysicsError
 
@@ -58,6 +58,14 @@ class SimSettings:
     threads: Optional[int] = None  # numba threads for batched runs; None = all cores
 
 
+class PhysicsSections(Protocol):
+    """What :meth:`WormModel.from_cfg` reads of a composed config (the schema sits above the model)."""
+
+    dynamics: Dynamics
+    gait: Gait
+    sim: SimSettings
+
+
 @dataclass(frozen=True)
 class WormModel:
     """Everything the simulator needs: dynamics, gait and settings, validated."""
@@ -88,12 +96,12 @@ class WormModel:
         return replace(self, **parts)
 
     @classmethod
-    def from_cfg(cls, cfg: Any) -> WormModel:
-        """Build from a composed config (a mapping with dynamics, gait and sim sections)."""
+    def from_cfg(cls, cfg: PhysicsSections) -> WormModel:
+        """Build from a composed config (``WormoptConf``: its dynamics, gait and sim sections)."""
         return cls(
-            Dynamics(**{k: cfg["dynamics"][k] for k in Dynamics.__dataclass_fields__}),
-            Gait(**{k: cfg["gait"][k] for k in Gait.__dataclass_fields__}),
-            SimSettings(**{k: cfg["sim"][k] for k in SimSettings.__dataclass_fields__}),
+            Dynamics(**{k: getattr(cfg.dynamics, k) for k in Dynamics.__dataclass_fields__}),
+            Gait(**{k: getattr(cfg.gait, k) for k in Gait.__dataclass_fields__}),
+            SimSettings(**{k: getattr(cfg.sim, k) for k in SimSettings.__dataclass_fields__}),
         )
 
 

@@ -13,6 +13,8 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+from wormopt.config.schema import WormoptConf
+
 PACKAGES = (
     "wormopt",
     "numpy",
@@ -106,7 +108,7 @@ def start_provenance() -> None:
     threading.Thread(target=git_commit, daemon=True).start()
 
 
-def mcap_header(cfg: Any) -> dict[str, Any]:
+def mcap_header(cfg: WormoptConf) -> dict[str, Any]:
     """Metadata and attachments every MCAP file of a run carries: versions, commit, every parameter, the config."""
     from omegaconf import OmegaConf
 
@@ -117,5 +119,5 @@ def mcap_header(cfg: Any) -> dict[str, Any]:
     meta["git_commit"] = prov["git_commit"]
     tree = OmegaConf.to_container(cfg, resolve=True)
     assert isinstance(tree, dict)
-    meta.update({f"param.{k}": str(v) for k, v in flatten(tree).items()})
+    meta.update({f"param.{k}": str(v) for k, v in flatten({str(k): v for k, v in tree.items()}).items()})
     return {"metadata": meta, "attachments": {"config.yaml": OmegaConf.to_yaml(cfg)}}

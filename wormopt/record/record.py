@@ -13,6 +13,7 @@ from enum import Enum
 from pathlib import Path
 from typing import Any
 
+from wormopt.config.schema import WormoptConf
 from wormopt.errors import WormoptError
 from wormopt.model.constraint import Constraint
 from wormopt.record.files import write_json
@@ -132,7 +133,7 @@ def write(record: RunRecord) -> Path:
     return write_json(record.path / FILE, record.to_json())
 
 
-def for_run(command: str, cfg: Any, run_dir: Path, constraint: Constraint | None = None) -> RunRecord:
+def for_run(command: str, cfg: WormoptConf, run_dir: Path, constraint: Constraint | None = None) -> RunRecord:
     """A new record of ``command`` under the composed ``cfg`` in ``run_dir`` (status running)."""
     from wormopt.record import settings
 

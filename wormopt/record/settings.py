@@ -14,6 +14,8 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 # where or how a run runs, not what it computes (threads do not change a number: tests hold it)
+Config = Any  # a composed config (a DictConfig typed by WormoptConf) or the same as plain nested dicts
+
 HOW_KEYS = ("hydra", "force", "resume", "runs_root", "sim.threads", "sim.trajectory_hz")
 CONSTRAINT_KEYS = ("budget", "mask.segments", "seed")
 
@@ -37,7 +39,7 @@ def _dropped(key: str, names: tuple[str, ...]) -> bool:
     return any(key == name or key.startswith(name + ".") for name in names)
 
 
-def configuration(cfg: DictConfig | dict[str, Any]) -> dict[str, Any]:
+def configuration(cfg: Config) -> dict[str, Any]:
     """The dotted keys and values that fix what the run computes (enums as their values)."""
     if isinstance(cfg, DictConfig):  # Hydra's node is left unresolved: outside a job it cannot be
         tree = {str(k): _plain(cfg[k]) for k in cfg if k != "hydra"}
@@ -46,7 +48,7 @@ def configuration(cfg: DictConfig | dict[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in sorted(flatten(tree).items()) if not _dropped(k, HOW_KEYS)}
 
 
-def setting(cfg: DictConfig | dict[str, Any]) -> dict[str, Any]:
+def setting(cfg: Config) -> dict[str, Any]:
     """The configuration without budget, mask and seed: what a study's runs share."""
     return {k: v for k, v in configuration(cfg).items() if not _dropped(k, CONSTRAINT_KEYS)}
 
@@ -55,10 +57,10 @@ def digest(values: dict[str, Any]) -> str:
     return hashlib.sha256(json.dumps(values, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def config_key(cfg: DictConfig | dict[str, Any]) -> str:
+def config_key(cfg: Config) -> str:
     """Hash of :func:`configuration`: two runs with one key compute the same numbers."""
     return digest(configuration(cfg))
 
 
-def setting_key(cfg: DictConfig | dict[str, Any]) -> str:
+def setting_key(cfg: Config) -> str:
     return digest(setting(cfg))

@@ -15,6 +15,8 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from omegaconf import DictConfig
+
 from wormopt.config.compose import CONF_DIR, PRIMARY, compose, setup
 from wormopt.config.schema import WormoptConf
 from wormopt.errors import ConfigError, WormoptError
@@ -48,7 +50,7 @@ def make_dir(path: Path, key: str) -> Path:
     return path
 
 
-def run_dir_of(cfg: Any) -> Path:
+def run_dir_of(cfg: DictConfig) -> Path:
     """The run directory the composed config names, resolved once (Hydra's own resolution would draw a
     new random suffix)."""
     return Path(str(cfg.hydra.run.dir))
@@ -78,7 +80,7 @@ def launch(
 
     outcome: dict[str, Any] = {}
 
-    def job(cfg: Any) -> None:
+    def job(cfg: WormoptConf) -> None:
         job_dir = Path(HydraConfig.get().runtime.output_dir)
         fresh = _fresh(job_dir)
         index = RunIndex(Path(cfg.runs_root))

@@ -25,6 +25,7 @@ def check(cfg: WormoptConf) -> None:
 
 def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None) -> dict:
     problem = Problem.from_cfg(cfg)
+    assert cfg.config is not None  # check() said so before the run directory was made
     active = problem.parse_config(cfg.config)
     with RunLife(records.for_run("simulate", cfg, run_dir, problem.constraint), index) as life:
         sim = Simulator(problem.model, problem.constraint.mask_vector())

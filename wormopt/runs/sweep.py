@@ -18,9 +18,10 @@ import time
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Sequence, cast
 
 from wormopt.config.compose import compose
+from wormopt.config.schema import WormoptConf
 from wormopt.errors import ConfigError
 from wormopt.record import record as records
 from wormopt.record import settings
@@ -135,9 +136,9 @@ def _mark(run_dir: Path, marker: Marker, key: str, existing: Path) -> dict:
     return rec.to_json()
 
 
-def job(cfg: Any, run_dir: Path, index: RunIndex) -> dict:
+def job(cfg: WormoptConf, run_dir: Path, index: RunIndex) -> dict:
     """One sweep job (in a launcher's worker); a failure is recorded, never raised."""
-    from omegaconf import open_dict
+    from omegaconf import DictConfig, open_dict
 
     from wormopt.training.train import train
 
@@ -156,7 +157,7 @@ def job(cfg: Any, run_dir: Path, index: RunIndex) -> dict:
                 return _mark(run_dir, Marker.skipped, key, done.path)
         target = _resumable(run_dir, key, index)
         if target is not None:
-            with open_dict(cfg):
+            with open_dict(cast(DictConfig, cfg)):  # the typed schema has no room for a new value
                 cfg.resume = str(target)
         try:
             result = train(cfg, target or run_dir, progress=False, index=index)
@@ -181,7 +182,7 @@ def summary(sweep_dir: Path) -> list[dict]:
     """One row per job directory of the sweep: job number, overrides, status, where the result is."""
     import yaml
 
-    rows = []
+    rows: list[dict[str, Any]] = []
     for job_dir in sorted(
         (p for p in Path(sweep_dir).iterdir() if p.is_dir() and p.name.isdigit()), key=lambda p: int(p.name)
     ):

@@ -40,8 +40,9 @@ def check(cfg: WormoptConf) -> None:
         "n_epochs",
         "torch_threads",
     ):
-        if p[key] <= 0:
-            raise ConfigError(f"ppo.{key}={p[key]} must be > 0")
+        value = getattr(p, key)
+        if value <= 0:
+            raise ConfigError(f"ppo.{key}={value} must be > 0")
     if not (0 < p.gamma <= 1 and 0 <= p.gae_lambda <= 1 and p.clip_range > 0):
         raise ConfigError("ppo.gamma must be in (0, 1], ppo.gae_lambda in [0, 1], ppo.clip_range > 0")
     rollout = p.n_steps * cfg.env.n_envs

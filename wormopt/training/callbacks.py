@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, cast
 
+from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
 
 from wormopt.mcap import McapLog
@@ -72,7 +73,7 @@ class McapMetrics(BaseCallback):
             if k.startswith("train/") and math.isfinite(v)
         }
         if metrics:
-            metrics["train/ent_coef"] = float(self.model.ent_coef)  # the value this update used
+            metrics["train/ent_coef"] = float(cast(PPO, self.model).ent_coef)  # the value this update used
             self.log.write(
                 "/train/update",
                 self.num_timesteps * NS_PER_TIMESTEP,
@@ -160,7 +161,7 @@ class RegularizerSchedule(BaseCallback):
 
     def _on_rollout_end(self) -> None:
         done = min(self.num_timesteps / self.total, 1.0)
-        self.model.ent_coef = self.start + (self.end - self.start) * done
+        cast(PPO, self.model).ent_coef = self.start + (self.end - self.start) * done
 
     def _on_step(self) -> bool:
         return True

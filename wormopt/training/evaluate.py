@@ -40,6 +40,7 @@ def learned_configuration(model: Any, env: gym.Env) -> tuple[str, float]:
     # placement passes through each partial set once and ends on the full one, so the rule holds there too
     counts = Counter(applied)
     top = max(counts.values())
+    assert isinstance(returns, list)  # return_episode_rewards=True: one return per episode
     return next(c for c in reversed(applied) if counts[c] == top), float(returns[0])
 
 
@@ -49,7 +50,10 @@ def gap(velocity: float, optimum: float) -> dict[str, Any]:
     reversed gait), where a relative gap means nothing."""
     gap_mps = optimum - velocity
     relative = 1.0 - velocity / optimum if optimum > 0 else None
-    reached = relative <= 0.01 if optimum >= 10 * NEAR_ZERO_MPS else gap_mps <= NEAR_ZERO_MPS
+    if optimum >= 10 * NEAR_ZERO_MPS and relative is not None:
+        reached = relative <= 0.01
+    else:
+        reached = gap_mps <= NEAR_ZERO_MPS
     return {"gap": relative, "gap_mps": gap_mps, "reached_optimum": bool(reached)}
 
 

@@ -54,7 +54,8 @@ class TwoRatePolicy(MaskableActorCriticPolicy):
         critic_ids = {id(p) for p in critic}
         actor = [p for p in self.parameters() if id(p) not in critic_ids]
         lr = lr_schedule(1)
-        self.optimizer = self.optimizer_class(
+        # SB3 types optimizer_class as torch's base class; every torch optimizer takes lr
+        self.optimizer = self.optimizer_class(  # type: ignore[call-arg]
             [
                 {"params": actor, "name": "actor", "lr_ratio": 1.0, "lr": lr},
                 {"params": critic, "name": "critic", "lr_ratio": self.critic_lr_ratio, "lr": lr * self.critic_lr_ratio},

@@ -32,7 +32,7 @@ from wormopt.training.evaluate import OptimumWatch, gap
 from wormopt.training.policy import SharedLayers, TwoRateMaskablePPO, TwoRatePolicy
 
 
-def build_algorithm(cfg: Any, env: Any, run_dir: Path) -> TwoRateMaskablePPO:
+def build_algorithm(cfg: WormoptConf, env: Any, run_dir: Path) -> TwoRateMaskablePPO:
     p = cfg.ppo
     return TwoRateMaskablePPO(
         TwoRatePolicy,
