@@ -1,0 +1,165 @@
+"""One frame of the crawling worm, drawn into an RGB array.
+
+Side view at true aspect ratio: the ground, each segment as a box between its two masses (width = its length
+``l_j``, height = ``REST_HEIGHT_L0 * L0 * S_j``, standing on the ground), active segments orange and idle ones
+grey, each mass as a joint line (a black pin into the ground while it is anchored by static friction), a ruler in
+centimetres measured from the head's initial position, and the time. The camera follows the worm: it keeps the
+centroid, smoothed over about one gait period, at the centre of the frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from wormopt.model import configuration
+from wormopt.simulator.engine import Trajectory
+from wormopt.viz import raster
+
+REST_HEIGHT_L0 = 0.8  # drawn height of a segment at rest (S = 1), in units of L0: the model has S, not a radius
+VIEW_BODY_LENGTHS = 1.6  # width of the view, in body lengths N L0
+TOP_ROOM = 45  # pixels kept free for the top line of text (at BASE_HEIGHT)
+BASE_HEIGHT = 240  # the layout below is in pixels of a frame this tall; other heights scale it
+
+BACKGROUND = raster.rgb("white")
+ACTIVE = raster.rgb("#e8772e")
+ACTIVE_EDGE = raster.rgb("#a84d12")
+IDLE = raster.rgb("#bdbdbd")
+IDLE_EDGE = raster.rgb("#6f6f6f")
+JOINT = raster.rgb("#4d4d4d")
+ANCHOR = raster.rgb("black")
+GROUND = raster.rgb("#e9e4d6")
+GROUND_LINE = raster.rgb("#6b6357")
+INK = raster.rgb("#262626")
+FAINT = raster.rgb("#6e6e6e")
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Pixel geometry of a frame (width x height) for a worm of N segments of rest length L0 [m]."""
+
+    width: int
+    height: int
+    px_per_m: float
+    L0: float
+
+    @property
+    def s(self) -> float:
+        """Scale of the fixed pixel sizes (fonts, lines) relative to a BASE_HEIGHT frame."""
+        return self.height / BASE_HEIGHT
+
+    @property
+    def ground_y(self) -> float:
+        """Row of the ground surface: segments stand on it."""
+        return 140.0 * self.s
+
+    @property
+    def view_m(self) -> float:
+        """Width of the view [m]."""
+        return self.width / self.px_per_m
+
+    def px(self, x: np.ndarray | float, left: float) -> np.ndarray:
+        """Column of world position ``x`` [m] when the view starts at ``left`` [m]."""
+        return (np.asarray(x, dtype=np.float64) - left) * self.px_per_m
+
+    def box_height(self, S: np.ndarray | float) -> np.ndarray:
+        """Drawn height [px] of a segment of radial factor ``S``."""
+        return REST_HEIGHT_L0 * self.L0 * np.asarray(S, dtype=np.float64) * self.px_per_m
+
+
+def layout(n_segments: int, L0: float, width: int = 960, height: int = 240, max_S: float = 1.6) -> Layout:
+    """The layout of a ``width`` x ``height`` frame whose view spans VIEW_BODY_LENGTHS body lengths, or more if
+    a segment of radial factor ``max_S`` would not fit between the ground and the top line of text."""
+    lay = Layout(width, height, width / (VIEW_BODY_LENGTHS * n_segments * L0), L0)
+    room = lay.ground_y - TOP_ROOM * lay.s
+    return Layout(width, height, min(lay.px_per_m, room / (REST_HEIGHT_L0 * L0 * max_S)), L0)
+
+
+def camera(traj: Trajectory, view_m: float, window_s: float) -> np.ndarray:
+    """Left edge of the view [m] per sample, (R,): the centroid averaged over a centred window of ``window_s``
+    seconds (narrower near the ends, to stay centred), so the gait's back-and-forth shows against a steadily
+    scrolling ruler."""
+    xc = traj.x.mean(axis=1)
+    R = xc.size
+    if R > 1:
+        half = max(0, int(round(window_s / (traj.time[1] - traj.time[0]) / 2.0)))
+    else:
+        half = 0
+    csum = np.concatenate([[0.0], np.cumsum(xc)])
+    r = np.arange(R)
+    reach = np.minimum(half, np.minimum(r, R - 1 - r))  # symmetric near the ends too: no lag at start or end
+    lo, hi = r - reach, r + reach + 1
+    return (csum[hi] - csum[lo]) / (hi - lo) - view_m / 2.0
+
+
+def background(lay: Layout, active: np.ndarray) -> np.ndarray:
+    """What does not move: white, the configuration (top centre) and the legend (bottom); (H, W, 3) float32."""
+    s = lay.s
+    canvas = np.empty((lay.height, lay.width, 3), dtype=np.float32)
+    canvas[:] = BACKGROUND
+    cfg = configuration.format(active)
+    colors = [ACTIVE_EDGE if ch == "X" else FAINT for ch in cfg]  # one colour per segment, head first
+    raster.draw_mono(canvas, cfg, lay.width / 2.0, 28 * s, 17 * s, colors, align="center")
+    y, size, x = 224 * s, 13 * s, 12 * s
+    for swatch, edge, label in ((ACTIVE, ACTIVE_EDGE, "active"), (IDLE, IDLE_EDGE, "idle")):
+        raster.fill_rect(canvas, x, x + 18 * s, y - 10 * s, y, swatch)
+        raster.fill_rect(canvas, x, x + 18 * s, y - 10 * s, y - 8.5 * s, edge)
+        x = raster.draw_text(canvas, label, x + 24 * s, y, size, INK) + 16 * s
+    raster.fill_rect(canvas, x + 6 * s, x + 9 * s, y - 12 * s, y + 2 * s, ANCHOR)
+    x = raster.draw_text(canvas, "anchored mass (static friction)", x + 16 * s, y, size, INK)
+    raster.draw_text(canvas, "ruler: cm from the head's start", lay.width - 12 * s, y, size, FAINT, align="right")
+    return canvas
+
+
+def _ruler(canvas: np.ndarray, lay: Layout, left: float) -> None:
+    s, gy = lay.s, lay.ground_y
+    canvas[int(gy) : int(gy + 10 * s)] = GROUND
+    raster.fill_rect(canvas, 0, lay.width, gy, gy + 1.5 * s, GROUND_LINE)
+    top = gy + 10 * s
+    raster.fill_rect(canvas, 0, lay.width, top, top + 1.0 * s, INK)
+    cm = np.arange(np.floor(left * 100.0) - 1, np.ceil((left + lay.view_m) * 100.0) + 2).astype(np.int64)
+    cols = lay.px(cm / 100.0, left)
+    for every, length in ((1, 5), (5, 8), (10, 12)):
+        pick = cm % every == 0
+        raster.ticks(canvas, cols[pick], int(top), int(top + length * s), INK, width=max(1.0, s))
+    for c, col in zip(cm[cm % 10 == 0], cols[cm % 10 == 0]):
+        raster.draw_text(canvas, f"{c:d}", col, top + 29 * s, 13 * s, INK, align="center")
+
+
+def draw_worm(canvas: np.ndarray, lay: Layout, left: float, x: np.ndarray, S: np.ndarray, active, stick) -> None:
+    """Segments (N boxes) and masses (M joints) of one sample: x (M,) [m], S (N,), active (N,), stick (M,)."""
+    s, gy = lay.s, lay.ground_y
+    cols = lay.px(x, left)
+    heights = lay.box_height(S)
+    for j in range(S.size):  # segment j spans from mass j + 1 (its tail end) to mass j (its head end)
+        fill, edge = (ACTIVE, ACTIVE_EDGE) if active[j] else (IDLE, IDLE_EDGE)
+        top = gy - heights[j]
+        raster.fill_rect(canvas, cols[j + 1], cols[j], top, gy, fill)
+        raster.fill_rect(canvas, cols[j + 1], cols[j], top, top + 1.5 * s, edge)
+    joint = np.maximum(np.concatenate([heights[:1], heights]), np.concatenate([heights, heights[-1:]]))
+    for i, col in enumerate(cols):
+        if stick[i]:  # a pin into the ground: this mass carries the push of the others
+            raster.fill_rect(canvas, col - 1.5 * s, col + 1.5 * s, gy - joint[i], gy + 6 * s, ANCHOR)
+        else:
+            raster.fill_rect(canvas, col - 0.75 * s, col + 0.75 * s, gy - joint[i], gy, JOINT)
+    raster.draw_text(canvas, "head", cols[0], gy - joint[0] - 7 * s, 12 * s, FAINT, align="center")
+
+
+def render(traj: Trajectory, r: int, lay: Layout, left: float, base: np.ndarray) -> np.ndarray:
+    """Frame of sample ``r`` with the view's left edge at ``left`` [m] over ``base`` (see :func:`background`);
+    returns (H, W, 3) uint8."""
+    canvas = base.copy()
+    s = lay.s
+    _ruler(canvas, lay, left)
+    draw_worm(canvas, lay, left, traj.x[r], traj.S[r], traj.active, traj.stick[r])
+    y, size, gap = 28 * s, 17 * s, 5 * s
+    x = raster.draw_text(canvas, "t =", 12 * s, y, size, INK) + gap  # labels in the text font, numbers monospace
+    x = raster.draw_mono(canvas, f"{traj.time[r]:5.2f}", x, y, size, INK) + gap
+    raster.draw_text(canvas, "s", x, y, size, INK)
+    moved = (traj.x[r].mean() - traj.x[0].mean()) * 100.0
+    x = lay.width - 12 * s - raster.text_width("cm", size) - gap
+    raster.draw_text(canvas, "cm", x + gap, y, size, INK)
+    x = raster.draw_mono(canvas, f"{moved:+6.1f}", x, y, size, INK, align="right") - 6.0 * raster.advance(size) - gap
+    raster.draw_text(canvas, "centroid", x, y, size, INK, align="right")
+    return raster.to_uint8(canvas)
