@@ -122,16 +122,16 @@ def test_frame_draws_active_segment_orange_and_box_heights_follow_S():
     traj = synthetic(ratios=(0.7, 1.0, 1.3), active=(True, False, False))
     lay = scene.layout(3, L0, 480, 160)
     left = -0.1
-    frame = scene.render(traj, 0, lay, left, scene.background(lay, traj.active))
+    frame = scene.render(traj, 0, lay, left, scene.backdrop(lay, traj.active, left, left + lay.view_m))
     assert frame.shape == (160, 480, 3) and frame.dtype == np.uint8
     gy = lay.ground_y
     x = traj.x[0]
-    white = raster.to_uint8(scene.BACKGROUND[None, None, :])[0, 0]
+    white = raster.as_uint8(scene.BACKGROUND)
     for j, color in enumerate((scene.ACTIVE, scene.IDLE, scene.IDLE)):
         col = int(lay.px((x[j] + x[j + 1]) / 2.0, left))
         height = lay.box_height(traj.S[0, j])
         assert height == pytest.approx(scene.REST_HEIGHT_L0 * L0 * traj.S[0, j] * lay.px_per_m)
-        expected = raster.to_uint8(color[None, None, :])[0, 0]
+        expected = raster.as_uint8(color)
         np.testing.assert_array_equal(frame[int(gy) - 2, col], expected)  # filled down to the ground
         np.testing.assert_array_equal(frame[int(gy - height) + 3, col], expected)  # and up to its height
         np.testing.assert_array_equal(frame[int(gy - height) - 2, col], white)  # and no higher

@@ -39,9 +39,9 @@ def frames(traj: Trajectory, L0: float, rows: np.ndarray, width: int, height: in
     """Yield the (height, width, 3) uint8 frames of the samples ``rows``."""
     lay = scene.layout(traj.length.shape[1], L0, width, height, max_S=max(1.0, float(np.max(traj.S))))
     left = scene.camera(traj, lay.view_m, camera_window)
-    base = scene.background(lay, traj.active)
+    drop = scene.backdrop(lay, traj.active, float(left[rows].min()), float(left[rows].max()) + lay.view_m)
     for r in rows:
-        yield scene.render(traj, int(r), lay, float(left[r]), base)
+        yield scene.render(traj, int(r), lay, float(left[r]), drop)
 
 
 def _one_line(err: BaseException) -> str:
@@ -67,7 +67,8 @@ def write_mp4(path: Path, images, fps: float) -> Path:
                 quality=None,
                 macro_block_size=16,
                 ffmpeg_log_level="error",
-                output_params=["-preset", "veryfast", "-crf", "23"],
+                # veryfast with the cheapest motion search: half the encoding time for a few % more bytes
+                output_params=["-preset", "veryfast", "-crf", "23", "-x264-params", "subme=1:me=dia:ref=1:bframes=0"],
             )
             try:
                 for image in images:

@@ -1,8 +1,9 @@
 """Drawing into RGB arrays: anti-aliased rectangles, tick rows and text, fast enough for hundreds of frames.
 
-A canvas is a float32 array (H, W, 3) in [0, 1], rows top to bottom; coordinates are pixels, x right, y down, with
-pixel (i, j) covering [j, j+1) x [i, i+1). Edges are blended by their coverage, so boxes move smoothly by sub-pixel
-amounts from frame to frame.
+A canvas is a uint8 array (H, W, 3), rows top to bottom; colours are float32 RGB triples in [0, 255]. Coordinates
+are pixels, x right, y down, pixel (i, j) covering [j, j+1) x [i, i+1). Each drawing call blends only the pixels it
+touches, by their coverage, so boxes move smoothly by sub-pixel amounts from frame to frame and a frame costs no
+full-canvas arithmetic.
 """
 
 from __future__ import annotations
@@ -13,20 +14,30 @@ import numpy as np
 from matplotlib import font_manager, ft2font
 from matplotlib.colors import to_rgb
 
-Color = tuple[float, float, float]
-
 
 def rgb(color: str) -> np.ndarray:
-    """A matplotlib colour as a float32 RGB triple in [0, 1]."""
-    return np.asarray(to_rgb(color), dtype=np.float32)
+    """A matplotlib colour as a float32 RGB triple in [0, 255]."""
+    return np.asarray(to_rgb(color), dtype=np.float32) * np.float32(255.0)
 
 
-def to_uint8(canvas: np.ndarray) -> np.ndarray:
-    """(H, W, 3) float in [0, 1] -> (H, W, 3) uint8. Every drawing call blends towards a colour in [0, 1], so
-    values stay in range without clipping."""
-    scaled = canvas * np.float32(255.0)
-    scaled += np.float32(0.5)
-    return scaled.astype(np.uint8)
+def as_uint8(color: np.ndarray) -> np.ndarray:
+    """The uint8 pixel a full-coverage fill with ``color`` leaves, (3,)."""
+    return (np.asarray(color, dtype=np.float32) + np.float32(0.5)).astype(np.uint8)
+
+
+def blank(height: int, width: int, color: np.ndarray) -> np.ndarray:
+    """A (height, width, 3) uint8 canvas filled with ``color``."""
+    canvas = np.empty((height, width, 3), dtype=np.uint8)
+    canvas[:] = as_uint8(color)
+    return canvas
+
+
+def _blend(region: np.ndarray, alpha: np.ndarray, color: np.ndarray) -> None:
+    """region <- region + alpha (color - region), rounded; region (h, w, 3) uint8 view, alpha (h, w) in [0, 1]."""
+    mixed = region.astype(np.float32)
+    mixed += alpha[:, :, None] * (color - mixed)
+    mixed += np.float32(0.5)
+    region[...] = mixed  # the cast to uint8 truncates: with the 0.5 above, it rounds
 
 
 def _coverage(lo: float, hi: float, size: int) -> tuple[int, np.ndarray]:
@@ -54,8 +65,7 @@ def fill_rect(canvas: np.ndarray, x0: float, x1: float, y0: float, y1: float, co
     j0, cx = _coverage(x0, x1, w)
     if cy.size == 0 or cx.size == 0:
         return
-    region = canvas[i0 : i0 + cy.size, j0 : j0 + cx.size]
-    region += (cy[:, None] * cx[None, :])[:, :, None] * (color - region)
+    _blend(canvas[i0 : i0 + cy.size, j0 : j0 + cx.size], cy[:, None] * cx[None, :], color)
 
 
 def ticks(canvas: np.ndarray, xs: np.ndarray, y0: int, y1: int, color: np.ndarray, width: float = 1.0) -> None:
@@ -71,7 +81,18 @@ def ticks(canvas: np.ndarray, xs: np.ndarray, y0: int, y1: int, color: np.ndarra
         row += np.bincount(col[inside], weights=cov[inside], minlength=w + 2)[: w + 2].astype(np.float32)
     row = np.minimum(row[:w], 1.0)
     region = canvas[max(y0, 0) : min(y1, h)]
-    region += row[None, :, None] * (color - region)
+    _blend(region, np.broadcast_to(row[None, :], region.shape[:2]), color)
+
+
+def shifted(strip: np.ndarray, offset: float, width: int) -> np.ndarray:
+    """Columns [offset, offset + width) of ``strip`` (h, W, 3) uint8, a fractional offset by linear interpolation
+    of neighbouring columns (what drawing the strip ``offset`` pixels further left would give, up to rounding)."""
+    i = int(np.floor(offset))
+    f = np.float32(offset - i)
+    a = strip[:, i : i + width].astype(np.float32)
+    a += f * (strip[:, i + 1 : i + width + 1].astype(np.float32) - a)
+    a += np.float32(0.5)
+    return a.astype(np.uint8)
 
 
 @lru_cache(maxsize=4)
@@ -138,8 +159,7 @@ def _blit(canvas: np.ndarray, image: np.ndarray, left: int, top: int, color: np.
     H, W = canvas.shape[:2]
     r0, r1, c0, c1 = max(top, 0), min(top + h, H), max(left, 0), min(left + w, W)
     if r1 > r0 and c1 > c0:
-        region = canvas[r0:r1, c0:c1]
-        region += image[r0 - top : r1 - top, c0 - left : c1 - left, None] * (color - region)
+        _blend(canvas[r0:r1, c0:c1], image[r0 - top : r1 - top, c0 - left : c1 - left], color)
 
 
 def draw_mono(

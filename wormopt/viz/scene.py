@@ -93,38 +93,56 @@ def camera(traj: Trajectory, view_m: float, window_s: float) -> np.ndarray:
     return (csum[hi] - csum[lo]) / (hi - lo) - view_m / 2.0
 
 
-def background(lay: Layout, active: np.ndarray) -> np.ndarray:
-    """What does not move: white, the configuration (top centre) and the legend (bottom); (H, W, 3) float32."""
+@dataclass(frozen=True)
+class Backdrop:
+    """What each frame starts from: ``base`` (H, W, 3) uint8, the fixed text (configuration, legend), and
+    ``strip`` (h, Ws, 3) uint8, the ground and ruler band from ``strip_left`` [m] over the whole path, which a frame
+    copies at its camera position into rows ``band_top`` .. ``band_top + h``."""
+
+    base: np.ndarray
+    strip: np.ndarray
+    strip_left: float
+    band_top: int
+
+
+def backdrop(lay: Layout, active: np.ndarray, x_lo: float, x_hi: float) -> Backdrop:
+    """The backdrop of frames whose views lie within [x_lo, x_hi] [m]."""
     s = lay.s
-    canvas = np.empty((lay.height, lay.width, 3), dtype=np.float32)
-    canvas[:] = BACKGROUND
+    base = raster.blank(lay.height, lay.width, BACKGROUND)
     cfg = configuration.format(active)
     colors = [ACTIVE_EDGE if ch == "X" else FAINT for ch in cfg]  # one colour per segment, head first
-    raster.draw_mono(canvas, cfg, lay.width / 2.0, 28 * s, 17 * s, colors, align="center")
+    raster.draw_mono(base, cfg, lay.width / 2.0, 28 * s, 17 * s, colors, align="center")
     y, size, x = 224 * s, 13 * s, 12 * s
     for swatch, edge, label in ((ACTIVE, ACTIVE_EDGE, "active"), (IDLE, IDLE_EDGE, "idle")):
-        raster.fill_rect(canvas, x, x + 18 * s, y - 10 * s, y, swatch)
-        raster.fill_rect(canvas, x, x + 18 * s, y - 10 * s, y - 8.5 * s, edge)
-        x = raster.draw_text(canvas, label, x + 24 * s, y, size, INK) + 16 * s
-    raster.fill_rect(canvas, x + 6 * s, x + 9 * s, y - 12 * s, y + 2 * s, ANCHOR)
-    x = raster.draw_text(canvas, "anchored mass (static friction)", x + 16 * s, y, size, INK)
-    raster.draw_text(canvas, "ruler: cm from the head's start", lay.width - 12 * s, y, size, FAINT, align="right")
-    return canvas
+        raster.fill_rect(base, x, x + 18 * s, y - 10 * s, y, swatch)
+        raster.fill_rect(base, x, x + 18 * s, y - 10 * s, y - 8.5 * s, edge)
+        x = raster.draw_text(base, label, x + 24 * s, y, size, INK) + 16 * s
+    raster.fill_rect(base, x + 6 * s, x + 9 * s, y - 12 * s, y + 2 * s, ANCHOR)
+    x = raster.draw_text(base, "anchored mass (static friction)", x + 16 * s, y, size, INK)
+    raster.draw_text(base, "ruler: cm from the head's start", lay.width - 12 * s, y, size, FAINT, align="right")
+    band_top = int(lay.ground_y)
+    strip_left = x_lo - 0.05  # margins: labels of ticks just outside a view reach into it
+    strip = _ruler(lay, strip_left, x_hi + 0.05, lay.ground_y - band_top)
+    return Backdrop(base, strip, strip_left, band_top)
 
 
-def _ruler(canvas: np.ndarray, lay: Layout, left: float) -> None:
-    s, gy = lay.s, lay.ground_y
-    canvas[int(gy) : int(gy + 10 * s)] = GROUND
-    raster.fill_rect(canvas, 0, lay.width, gy, gy + 1.5 * s, GROUND_LINE)
-    top = gy + 10 * s
-    raster.fill_rect(canvas, 0, lay.width, top, top + 1.0 * s, INK)
-    cm = np.arange(np.floor(left * 100.0) - 1, np.ceil((left + lay.view_m) * 100.0) + 2).astype(np.int64)
-    cols = lay.px(cm / 100.0, left)
+def _ruler(lay: Layout, x_lo: float, x_hi: float, ground: float) -> np.ndarray:
+    """The ground (its surface at row ``ground``) and a ruler in cm below it, for world x in [x_lo, x_hi]."""
+    s = lay.s
+    strip = raster.blank(int(round(45 * s)), int(np.ceil((x_hi - x_lo) * lay.px_per_m)) + 2, BACKGROUND)
+    width = strip.shape[1]
+    raster.fill_rect(strip, 0, width, ground, ground + 10 * s, GROUND)
+    raster.fill_rect(strip, 0, width, ground, ground + 1.5 * s, GROUND_LINE)
+    top = ground + 10 * s
+    raster.fill_rect(strip, 0, width, top, top + 1.0 * s, INK)
+    cm = np.arange(np.floor(x_lo * 100.0), np.ceil(x_hi * 100.0) + 1).astype(np.int64)
+    cols = lay.px(cm / 100.0, x_lo)
     for every, length in ((1, 5), (5, 8), (10, 12)):
         pick = cm % every == 0
-        raster.ticks(canvas, cols[pick], int(top), int(top + length * s), INK, width=max(1.0, s))
+        raster.ticks(strip, cols[pick], int(top), int(top + length * s), INK, width=max(1.0, s))
     for c, col in zip(cm[cm % 10 == 0], cols[cm % 10 == 0]):
-        raster.draw_text(canvas, f"{c:d}", col, top + 29 * s, 13 * s, INK, align="center")
+        raster.draw_text(strip, f"{c:d}", col, top + 29 * s, 13 * s, INK, align="center")
+    return strip
 
 
 def draw_worm(canvas: np.ndarray, lay: Layout, left: float, x: np.ndarray, S: np.ndarray, active, stick) -> None:
@@ -146,20 +164,23 @@ def draw_worm(canvas: np.ndarray, lay: Layout, left: float, x: np.ndarray, S: np
     raster.draw_text(canvas, "head", cols[0], gy - joint[0] - 7 * s, 12 * s, FAINT, align="center")
 
 
-def render(traj: Trajectory, r: int, lay: Layout, left: float, base: np.ndarray) -> np.ndarray:
-    """Frame of sample ``r`` with the view's left edge at ``left`` [m] over ``base`` (see :func:`background`);
-    returns (H, W, 3) uint8."""
-    canvas = base.copy()
+def render(traj: Trajectory, r: int, lay: Layout, left: float, drop: Backdrop) -> np.ndarray:
+    """Frame of sample ``r`` with the view's left edge at ``left`` [m] (within the backdrop's span); returns
+    (H, W, 3) uint8."""
+    canvas = drop.base.copy()
     s = lay.s
-    _ruler(canvas, lay, left)
+    band = slice(drop.band_top, drop.band_top + drop.strip.shape[0])
+    canvas[band] = raster.shifted(drop.strip, (left - drop.strip_left) * lay.px_per_m, lay.width)
     draw_worm(canvas, lay, left, traj.x[r], traj.S[r], traj.active, traj.stick[r])
     y, size, gap = 28 * s, 17 * s, 5 * s
     x = raster.draw_text(canvas, "t =", 12 * s, y, size, INK) + gap  # labels in the text font, numbers monospace
     x = raster.draw_mono(canvas, f"{traj.time[r]:5.2f}", x, y, size, INK) + gap
     raster.draw_text(canvas, "s", x, y, size, INK)
     moved = (traj.x[r].mean() - traj.x[0].mean()) * 100.0
-    x = lay.width - 12 * s - raster.text_width("cm", size) - gap
-    raster.draw_text(canvas, "cm", x + gap, y, size, INK)
-    x = raster.draw_mono(canvas, f"{moved:+6.1f}", x, y, size, INK, align="right") - 6.0 * raster.advance(size) - gap
-    raster.draw_text(canvas, "centroid", x, y, size, INK, align="right")
-    return raster.to_uint8(canvas)
+    right = lay.width - 12 * s - raster.text_width("cm", size)
+    raster.draw_text(canvas, "cm", right, y, size, INK)
+    number = f"{moved:+6.1f}"
+    x = right - gap - len(number) * raster.advance(size)
+    raster.draw_mono(canvas, number, x, y, size, INK)
+    raster.draw_text(canvas, "centroid", x - gap, y, size, INK, align="right")
+    return canvas
