@@ -135,7 +135,8 @@ def test_frame_draws_active_segment_orange_and_box_heights_follow_S():
         np.testing.assert_array_equal(frame[int(gy) - 2, col], expected)  # filled down to the ground
         np.testing.assert_array_equal(frame[int(gy - height) + 3, col], expected)  # and up to its height
         np.testing.assert_array_equal(frame[int(gy - height) - 2, col], white)  # and no higher
-        drawn = np.sum(np.any(frame[: int(gy), col] != white, axis=1))  # box plus its top edge line
+        below_text = int(scene.TOP_ROOM * lay.s)  # the line of text above is no part of the box
+        drawn = np.sum(np.any(frame[below_text : int(gy), col] != white, axis=1))  # box plus its top edge line
         assert abs(drawn - height) <= 1.0
     # the contracted segment (S = 1/0.7) is drawn 1/0.7 times as tall as the one at rest
     assert lay.box_height(traj.S[0, 0]) / lay.box_height(traj.S[0, 1]) == pytest.approx(1 / 0.7)
@@ -191,3 +192,29 @@ def test_missing_ffmpeg_raises_animation_error_and_leaves_no_file(tmp_path, monk
         write_mp4(tmp_path / "trajectory.mp4", frames, fps=25.0)
     assert "\n" not in str(info.value)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_without_codec_the_gif_is_still_written_and_the_error_says_which_failed(tmp_path, monkeypatch):
+    monkeypatch.setenv("IMAGEIO_FFMPEG_EXE", str(tmp_path / "no-ffmpeg-here"))
+    mp4, gif = tmp_path / "trajectory.mp4", tmp_path / "trajectory.gif"
+    with pytest.raises(AnimationError, match=r"^cannot write animation .*trajectory\.mp4") as info:
+        animate(synthetic(samples=10), L0, mp4, gif, size=(320, 80), gif_size=(320, 80))
+    assert info.value.written == [gif] and "\n" not in str(info.value)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["trajectory.gif"]
+    assert gif.read_bytes()[:6] == b"GIF89a"
+
+
+def test_disk_full_while_writing_the_gif_is_an_animation_error(tmp_path, monkeypatch):
+    import errno
+
+    def full(*_):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr("wormopt.viz.animation.write_bytes_atomic", full)
+    with pytest.raises(AnimationError, match=r"^cannot write animation .*No space left on device$"):
+        animate(synthetic(samples=10), L0, None, tmp_path / "trajectory.gif", gif_size=(320, 80))
+
+
+def test_odd_frame_size_is_a_config_error_naming_the_key():
+    with pytest.raises(ConfigError, match=r"^size=\(961, 240\) is not allowed: width and height must be even"):
+        animate(synthetic(samples=10), L0, None, None, size=(961, 240))

@@ -49,9 +49,17 @@ def _one_line(err: BaseException) -> str:
     return (lines[0] if lines else type(err).__name__)[:200]
 
 
+def check_size(key: str, size: tuple[int, int]) -> tuple[int, int]:
+    """(width, height) in pixels, both even (H.264 in yuv420p needs it) and at least 32."""
+    width, height = size
+    if not all(isinstance(v, (int, np.integer)) and v >= 32 and v % 2 == 0 for v in (width, height)):
+        raise ConfigError(f"{key}={tuple(size)!r} is not allowed: width and height must be even integers >= 32")
+    return int(width), int(height)
+
+
 def write_mp4(path: Path, images, fps: float) -> Path:
-    """Encode uint8 RGB frames as H.264 (yuv420p, plays everywhere) at ``fps``; atomically. Frame sizes must be
-    multiples of 16 (no rescaling). Raises :class:`AnimationError` if ffmpeg is missing or the write fails."""
+    """Encode uint8 RGB frames of even width and height as H.264 (yuv420p: plays everywhere) at ``fps``;
+    atomically. Raises :class:`AnimationError` if ffmpeg is missing or the write fails."""
     path = Path(path)
     try:
         import imageio.v2 as imageio
@@ -65,7 +73,7 @@ def write_mp4(path: Path, images, fps: float) -> Path:
                 codec="libx264",
                 pixelformat="yuv420p",
                 quality=None,
-                macro_block_size=16,
+                macro_block_size=2,  # no rescaling: sizes are even (check_size)
                 ffmpeg_log_level="error",
                 # veryfast with the cheapest motion search: half the encoding time for a few % more bytes
                 output_params=["-preset", "veryfast", "-crf", "23", "-x264-params", "subme=1:me=dia:ref=1:bframes=0"],
@@ -85,6 +93,8 @@ def gif_bytes(images: list[np.ndarray], fps: float, max_bytes: int = GIF_MAX_BYT
     frame is dropped (halving the frame rate). Returns the bytes and the frame rate used."""
     from PIL import Image
 
+    if not images:
+        raise ValueError("a GIF needs at least one frame")
     sample = np.concatenate([images[k] for k in np.linspace(0, len(images) - 1, 5).astype(int)], axis=0)
     palette = Image.fromarray(sample).quantize(colors=64, method=Image.Quantize.MEDIANCUT)
     indexed = [Image.fromarray(image).quantize(palette=palette, dither=Image.Dither.NONE) for image in images]
@@ -117,17 +127,25 @@ def animate(
     ``fps`` (MP4) and ``gif_fps`` (GIF); ``max_seconds`` limits the simulated time shown (from the start);
     ``size`` / ``gif_size`` are (width, height) in pixels, multiples of 16 for the MP4; ``camera_window`` [s] is
     the span over which the camera averages the centroid (about one gait period). Raises :class:`AnimationError`
-    (one line) when a file cannot be written, so that the caller can warn and keep the rest of the run.
+    (one line; its ``written`` lists the files that were written) when a file cannot be written, after trying
+    the other, so that the caller can warn and keep the rest of the run.
     """
-    written = []
+    size, gif_size = check_size("size", size), check_size("gif_size", gif_size)
+    written: list[Path] = []
+    failures: list[str] = []
     if mp4_path is not None:
         rows = frame_rows(traj.time, fps, speed, max_seconds)
-        written.append(write_mp4(mp4_path, frames(traj, L0, rows, *size, camera_window), fps))
+        try:
+            written.append(write_mp4(mp4_path, frames(traj, L0, rows, *size, camera_window), fps))
+        except AnimationError as err:
+            failures.append(str(err))  # the GIF needs no codec: still try it
     if gif_path is not None:
         rows = frame_rows(traj.time, gif_fps, speed, max_seconds)
-        data, _ = gif_bytes(list(frames(traj, L0, rows, *gif_size, camera_window)), gif_fps)
         try:
+            data, _ = gif_bytes(list(frames(traj, L0, rows, *gif_size, camera_window)), gif_fps)
             written.append(write_bytes_atomic(Path(gif_path), data))
-        except OSError as err:
-            raise AnimationError(f"cannot write animation {gif_path}: {_one_line(err)}") from err
+        except (OSError, ValueError, ImportError) as err:
+            failures.append(f"cannot write animation {gif_path}: {_one_line(err)}")
+    if failures:
+        raise AnimationError("; ".join(failures), written)
     return written

@@ -19,7 +19,7 @@ from wormopt.viz import raster
 
 REST_HEIGHT_L0 = 0.8  # drawn height of a segment at rest (S = 1), in units of L0: the model has S, not a radius
 VIEW_BODY_LENGTHS = 1.6  # width of the view, in body lengths N L0
-TOP_ROOM = 45  # pixels kept free for the top line of text (at BASE_HEIGHT)
+TOP_ROOM = 55  # pixels kept free for the top line of text (at BASE_HEIGHT)
 BASE_HEIGHT = 240  # the layout below is in pixels of a frame this tall; other heights scale it
 
 BACKGROUND = raster.rgb("white")
