@@ -101,6 +101,16 @@ def test_kymographs_share_one_colour_scale(tmp_path):
     assert rows_with(image[:, half:], cmap_rgb(0.5 + 0.1 / 0.6), min_count=50).size > 20
 
 
+def test_last_seconds_keeps_the_final_samples_of_every_field():
+    traj = synthetic(samples=50)  # t = 0 .. 0.49 s
+    tail = kymo.last_seconds(traj, 0.1)
+    np.testing.assert_allclose(tail.time, np.arange(39, 50) / 100.0)
+    np.testing.assert_array_equal(tail.x, traj.x[39:])
+    np.testing.assert_array_equal(tail.stick, traj.stick[39:])
+    np.testing.assert_array_equal(tail.active, traj.active)
+    assert kymo.last_seconds(traj, None) is traj
+
+
 def test_frame_rows_pick_the_samples_at_video_times():
     time = np.arange(50) / 100.0
     np.testing.assert_array_equal(frame_rows(time, fps=50.0, speed=0.5), np.arange(50))

@@ -6,6 +6,7 @@ the head down to the tail as time goes on. A strip left of each image marks the 
 
 from __future__ import annotations
 
+import dataclasses
 import io
 from collections.abc import Sequence
 from pathlib import Path
@@ -32,6 +33,17 @@ STRAIN_LABEL = r"strain $l_j / L_0 - 1$"
 def strain(traj: Trajectory, L0: float) -> np.ndarray:
     """Segment strain ``l_j / L0 - 1`` [-], (R, N): negative = contracted, positive = extended."""
     return np.asarray(traj.length, dtype=np.float64) / L0 - 1.0
+
+
+def last_seconds(traj: Trajectory, seconds: float | None) -> Trajectory:
+    """The samples of the last ``seconds`` of ``traj`` (time >= time[-1] - seconds), e.g. its steady state;
+    all of it for None."""
+    if seconds is None:
+        return traj
+    keep = traj.time >= traj.time[-1] - seconds - 1e-9
+    return dataclasses.replace(
+        traj, **{f.name: getattr(traj, f.name)[keep] for f in dataclasses.fields(traj) if f.name != "active"}
+    )
 
 
 def strain_limit(trajs: Sequence[Trajectory], L0: float) -> float:
@@ -110,13 +122,17 @@ def kymograph(traj: Trajectory, L0: float, path: Path, title: str | None = None)
     return _save(fig, path)
 
 
-def kymographs(panels: list[tuple[str, Trajectory]], L0: float, path: Path, cols: int = 3) -> Path:
+def kymographs(
+    panels: list[tuple[str, Trajectory]], L0: float, path: Path, cols: int = 3, seconds: float | None = None
+) -> Path:
     """Small multiples of kymographs with one shared colour scale, titled by their labels, as a PNG at ``path``.
 
-    ``panels`` is a list of (label, trajectory), drawn row by row; ``cols`` panels per row at most.
+    ``panels`` is a list of (label, trajectory), drawn row by row; ``cols`` panels per row at most; ``seconds``
+    shows only the last seconds of each trajectory (its steady state), None all of it.
     """
     if not panels:
         raise ValueError("kymographs needs at least one panel")
+    panels = [(label, last_seconds(traj, seconds)) for label, traj in panels]
     cols = max(1, min(cols, len(panels)))
     rows = -(-len(panels) // cols)
     vmax = strain_limit([t for _, t in panels], L0)
