@@ -225,6 +225,16 @@ def test_disk_full_while_writing_the_gif_is_an_animation_error(tmp_path, monkeyp
         animate(synthetic(samples=10), L0, None, tmp_path / "trajectory.gif", gif_size=(320, 80))
 
 
+def test_a_drawing_error_is_not_disguised_as_an_animation_error(tmp_path):
+    def broken():
+        yield np.zeros((80, 320, 3), dtype=np.uint8)
+        raise ValueError("bug in a frame")
+
+    with pytest.raises(ValueError, match="^bug in a frame$"):
+        write_mp4(tmp_path / "trajectory.mp4", broken(), fps=25.0)
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_odd_frame_size_is_a_config_error_naming_the_key():
     with pytest.raises(ConfigError, match=r"^size=\(961, 240\) is not allowed: width and height must be even"):
         animate(synthetic(samples=10), L0, None, None, size=(961, 240))

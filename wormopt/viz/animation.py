@@ -79,13 +79,31 @@ def write_mp4(path: Path, images, fps: float) -> Path:
                 output_params=["-preset", "veryfast", "-crf", "23", "-x264-params", "subme=1:me=dia:ref=1:bframes=0"],
             )
             try:
-                for image in images:
+                for image in _rendered(images):
                     writer.append_data(image)
             finally:
                 writer.close()
+    except _RenderingFailed as err:
+        raise err.__cause__ from None  # a bug in drawing, not a file that cannot be written: keep its traceback
     except (OSError, RuntimeError, ValueError, ImportError) as err:
         raise AnimationError(f"cannot write animation {path}: {_one_line(err)}") from err
     return path
+
+
+class _RenderingFailed(Exception):
+    """Carries an error raised while drawing a frame past the handlers meant for the writer."""
+
+
+def _rendered(images):
+    iterator = iter(images)
+    while True:
+        try:
+            image = next(iterator)
+        except StopIteration:
+            return
+        except Exception as err:
+            raise _RenderingFailed() from err
+        yield image
 
 
 def gif_bytes(images: list[np.ndarray], fps: float, max_bytes: int = GIF_MAX_BYTES) -> tuple[bytes, float]:
@@ -140,9 +158,9 @@ def animate(
         except AnimationError as err:
             failures.append(str(err))  # the GIF needs no codec: still try it
     if gif_path is not None:
-        rows = frame_rows(traj.time, gif_fps, speed, max_seconds)
+        images = list(frames(traj, L0, frame_rows(traj.time, gif_fps, speed, max_seconds), *gif_size, camera_window))
         try:
-            data, _ = gif_bytes(list(frames(traj, L0, rows, *gif_size, camera_window)), gif_fps)
+            data, _ = gif_bytes(images, gif_fps)
             written.append(write_bytes_atomic(Path(gif_path), data))
         except (OSError, ValueError, ImportError) as err:
             failures.append(f"cannot write animation {gif_path}: {_one_line(err)}")

@@ -1,8 +1,9 @@
 """Time the pictures of a default simulate run: ``python -m wormopt.viz.bench [CONFIG] [REPEATS]``.
 
-Simulates CONFIG (default full activation) with the default model (10 gait cycles recorded at 100 Hz), then writes
-the kymograph, the MP4 and the GIF REPEATS times (default 3) into a temporary folder and prints the median wall
-time and CPU time (this process plus ffmpeg) of each. Pin it to one core with ``taskset -c 0`` to measure one core.
+Simulates CONFIG (default full activation) with the default model (10 gait cycles recorded at 100 Hz), then draws
+the MP4's frames alone (no encoding) and writes the kymograph, the MP4 and the GIF, each REPEATS times (default 3)
+into a temporary folder, and prints the median wall time and CPU time (this process plus ffmpeg) of each. Pin it
+to one core with ``taskset -c 0`` to measure one core.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from wormopt.model import configuration
 from wormopt.model.params import WormModel
 from wormopt.simulator.engine import Simulator
 from wormopt.viz import animate, kymograph
+from wormopt.viz.animation import frame_rows, frames
 
 
 def _cpu() -> float:
@@ -31,7 +33,9 @@ def main(argv: list[str]) -> None:
     repeats = int(argv[1]) if len(argv) > 1 else 3
     traj, _ = Simulator(model).trajectory(configuration.parse(config, model.n))
     L0 = model.dynamics.L0
+    rows = frame_rows(traj.time, fps=50.0, speed=0.5)
     jobs = {
+        "frames only": lambda out: sum(1 for _ in frames(traj, L0, rows, 960, 240, 0.75)),
         "kymograph.png": lambda out: kymograph(traj, L0, out / "kymograph.png"),
         "trajectory.mp4": lambda out: animate(traj, L0, out / "trajectory.mp4", None),
         "trajectory.gif": lambda out: animate(traj, L0, None, out / "trajectory.gif"),
@@ -46,11 +50,8 @@ def main(argv: list[str]) -> None:
                 job(out)
                 walls.append(time.perf_counter() - wall)
                 cpus.append(_cpu() - cpu)
-            size = (out / name).stat().st_size
-            print(
-                f"{name:15s} wall {statistics.median(walls):6.2f} s   cpu {statistics.median(cpus):6.2f} s   "
-                f"{size / 1e6:6.2f} MB"
-            )
+            size = f"{(out / name).stat().st_size / 1e6:6.2f} MB" if (out / name).is_file() else f"{rows.size} frames"
+            print(f"{name:15s} wall {statistics.median(walls):6.2f} s   cpu {statistics.median(cpus):6.2f} s   {size}")
 
 
 if __name__ == "__main__":
