@@ -86,6 +86,17 @@ def test_kymograph_png_has_head_row_contracted_on_top_and_active_mark_beside_it(
     assert set(orange) <= set(range(low.min() - 1, low.max() + 2))
 
 
+def test_kymograph_marks_masked_segments_dark_in_the_strip(tmp_path):
+    traj = synthetic(ratios=(0.7, 1.0, 1.3), active=(True, False, False), samples=200)
+    path = kymograph(traj, L0, tmp_path / "kymograph.png", masked=np.array([False, True, False]))
+    image = iio.imread(path)
+    low, mid, high = rows_with(image, cmap_rgb(0.0)), rows_with(image, cmap_rgb(0.5)), rows_with(image, cmap_rgb(1.0))
+    axes = image[low.min() : high.max() + 1]  # the rows of the three segments (the title has dark pixels too)
+    dark = rows_with(axes, (0x6F, 0x6F, 0x6F), tol=2, min_count=8) + low.min()  # the masked cell, segment 2
+    assert dark.size > 0.6 * mid.size
+    assert low.max() < dark.min() and dark.max() < high.min()
+
+
 def test_kymographs_share_one_colour_scale(tmp_path):
     strong = synthetic(ratios=(0.7, 1.3, 1.0))
     weak = synthetic(ratios=(0.9, 1.1, 1.0))
@@ -150,6 +161,22 @@ def test_frame_draws_active_segment_orange_and_box_heights_follow_S():
         assert abs(drawn - height) <= 1.0
     # the contracted segment (S = 1/0.7) is drawn 1/0.7 times as tall as the one at rest
     assert lay.box_height(traj.S[0, 0]) / lay.box_height(traj.S[0, 1]) == pytest.approx(1 / 0.7)
+
+
+def test_masked_segment_is_drawn_hatched_between_its_masses():
+    traj = synthetic(ratios=(1.0, 1.0, 1.0), active=(True, False, False))
+    lay = scene.layout(3, L0, 480, 160)
+    left = float(traj.x[0, -1]) - 0.01
+    drop = scene.backdrop(lay, traj.active, left, left + lay.view_m, masked=np.array([False, True, False]))
+    frame = scene.render(traj, 0, lay, left, drop)
+    gy, top = lay.ground_y, lay.ground_y - lay.box_height(1.0)
+    c0, c1 = lay.px(traj.x[0, 2], left), lay.px(traj.x[0, 1], left)  # segment 2 spans masses 3 .. 2
+    inside = frame[int(top) + 4 : int(gy) - 1, int(c0) + 3 : int(c1) - 2].reshape(-1, 3)
+    fill = np.all(inside == raster.as_uint8(scene.MASKED), axis=1).mean()
+    stripes = np.all(inside == raster.as_uint8(scene.MASKED_EDGE), axis=1).mean()
+    assert 0.6 < fill < 0.9 and 0.1 < stripes < 0.3  # stripes 1.5 of every 7 px (1 + 1/3 px at this size)
+    idle = frame[int(top) + 4 : int(gy) - 1, int(lay.px(traj.x[0, 3], left)) + 3].reshape(-1, 3)
+    assert np.all(idle == raster.as_uint8(scene.IDLE))  # segment 3 is idle, plain grey
 
 
 def test_mp4_reads_back_with_its_frame_count_and_size(tmp_path):

@@ -35,11 +35,19 @@ def frame_rows(time: np.ndarray, fps: float, speed: float, max_seconds: float | 
     return np.clip(np.searchsorted(time, shown - 1e-9), 0, time.size - 1)  # exact sample times land on themselves
 
 
-def frames(traj: Trajectory, L0: float, rows: np.ndarray, width: int, height: int, camera_window: float):
+def frames(
+    traj: Trajectory,
+    L0: float,
+    rows: np.ndarray,
+    width: int,
+    height: int,
+    camera_window: float,
+    masked: np.ndarray | None = None,
+):
     """Yield the (height, width, 3) uint8 frames of the samples ``rows``."""
     lay = scene.layout(traj.length.shape[1], L0, width, height, max_S=max(1.0, float(np.max(traj.S))))
     left = scene.camera(traj, lay.view_m, camera_window)
-    drop = scene.backdrop(lay, traj.active, float(left[rows].min()), float(left[rows].max()) + lay.view_m)
+    drop = scene.backdrop(lay, traj.active, float(left[rows].min()), float(left[rows].max()) + lay.view_m, masked)
     for r in rows:
         yield scene.render(traj, int(r), lay, float(left[r]), drop)
 
@@ -84,7 +92,9 @@ def write_mp4(path: Path, images, fps: float) -> Path:
             finally:
                 writer.close()
     except _RenderingFailed as err:
-        raise err.__cause__ from None  # a bug in drawing, not a file that cannot be written: keep its traceback
+        cause = err.__cause__
+        assert cause is not None
+        raise cause from None  # a bug in drawing, not a file that cannot be written: keep its traceback
     except (OSError, RuntimeError, ValueError, ImportError) as err:
         raise AnimationError(f"cannot write animation {path}: {_one_line(err)}") from err
     return path
@@ -137,6 +147,7 @@ def animate(
     gif_fps: float = 12.5,
     gif_size: tuple[int, int] = (640, 160),
     camera_window: float = 0.75,
+    masked: np.ndarray | None = None,
 ) -> list[Path]:
     """Write the crawling worm as an MP4 at ``mp4_path`` and a small GIF at ``gif_path`` (either may be None);
     returns the paths written.
@@ -144,7 +155,8 @@ def animate(
     ``L0`` segment rest length [m]; video plays ``speed`` simulated seconds per second (0.5: slow motion) at
     ``fps`` (MP4) and ``gif_fps`` (GIF); ``max_seconds`` limits the simulated time shown (from the start);
     ``size`` / ``gif_size`` are (width, height) in pixels, multiples of 16 for the MP4; ``camera_window`` [s] is
-    the span over which the camera averages the centroid (about one gait period). Raises :class:`AnimationError`
+    the span over which the camera averages the centroid (about one gait period); ``masked`` (N,) bool marks
+    unavailable segments (drawn hatched; the simulator's ``masked``). Raises :class:`AnimationError`
     (one line; its ``written`` lists the files that were written) when a file cannot be written, after trying
     the other, so that the caller can warn and keep the rest of the run.
     """
@@ -154,11 +166,12 @@ def animate(
     if mp4_path is not None:
         rows = frame_rows(traj.time, fps, speed, max_seconds)
         try:
-            written.append(write_mp4(mp4_path, frames(traj, L0, rows, *size, camera_window), fps))
+            written.append(write_mp4(mp4_path, frames(traj, L0, rows, *size, camera_window, masked), fps))
         except AnimationError as err:
             failures.append(str(err))  # the GIF needs no codec: still try it
     if gif_path is not None:
-        images = list(frames(traj, L0, frame_rows(traj.time, gif_fps, speed, max_seconds), *gif_size, camera_window))
+        rows = frame_rows(traj.time, gif_fps, speed, max_seconds)
+        images = list(frames(traj, L0, rows, *gif_size, camera_window, masked))
         try:
             data, _ = gif_bytes(images, gif_fps)
             written.append(write_bytes_atomic(Path(gif_path), data))

@@ -26,6 +26,7 @@ from wormopt.viz.files import write_bytes_atomic  # noqa: E402
 
 ACTIVE_COLOR = "#e8772e"  # the orange of active segments, here and in the animation
 IDLE_COLOR = "#c8c8c8"
+MASKED_COLOR = "#6f6f6f"  # unavailable segments (a mask), crossed in the strip
 STRAIN_CMAP = "RdBu_r"  # diverging, centred on 0: blue = contracted, red = extended
 STRAIN_LABEL = r"strain $l_j / L_0 - 1$"
 
@@ -52,9 +53,26 @@ def strain_limit(trajs: Sequence[Trajectory], L0: float) -> float:
     return max(0.05, float(np.ceil(peak * 20.0 - 1e-9) / 20.0))
 
 
-def draw(strip: plt.Axes, ax: plt.Axes, traj: Trajectory, L0: float, vmax: float, labels: bool = True) -> AxesImage:
-    """Draw one kymograph on ``ax`` and the active-segment strip on ``strip``; returns the strain image, whose
-    array is ``strain(traj, L0).T`` (N, R): row j is segment j + 1, head first."""
+def segment_kinds(active: np.ndarray, masked: np.ndarray | None = None) -> np.ndarray:
+    """Per segment (N,) int: 0 idle, 1 active, 2 masked (unavailable)."""
+    kinds = np.asarray(active, dtype=bool).astype(np.int64)
+    if masked is not None:
+        kinds[np.asarray(masked, dtype=bool)] = 2
+    return kinds
+
+
+def draw(
+    strip: plt.Axes,
+    ax: plt.Axes,
+    traj: Trajectory,
+    L0: float,
+    vmax: float,
+    labels: bool = True,
+    masked: np.ndarray | None = None,
+) -> AxesImage:
+    """Draw one kymograph on ``ax`` and the segment strip (active orange, idle grey, ``masked`` (N,) dark and
+    crossed) on ``strip``; returns the strain image, whose array is ``strain(traj, L0).T`` (N, R): row j is
+    segment j + 1, head first."""
     n = traj.length.shape[1]
     half = 0.5 * (traj.time[1] - traj.time[0]) if traj.time.size > 1 else 0.5
     extent = (traj.time[0] - half, traj.time[-1] + half, n + 0.5, 0.5)  # segment 1 (head) at the top
@@ -71,34 +89,36 @@ def draw(strip: plt.Axes, ax: plt.Axes, traj: Trajectory, L0: float, vmax: float
     ax.set_yticks(range(1, n + 1))
     ax.tick_params(axis="y", left=False, labelleft=False)
     ax.set_xlabel("time (s)")
-    active = np.asarray(traj.active, dtype=bool).reshape(n, 1)
+    kinds = segment_kinds(traj.active, masked)
     strip.imshow(
-        active.astype(float),
-        cmap=ListedColormap([IDLE_COLOR, ACTIVE_COLOR]),
+        kinds.reshape(n, 1).astype(float),
+        cmap=ListedColormap([IDLE_COLOR, ACTIVE_COLOR, MASKED_COLOR]),
         vmin=0,
-        vmax=1,
+        vmax=2,
         aspect="auto",
         origin="upper",
         extent=(0, 1, n + 0.5, 0.5),
     )
     for j in range(1, n):  # thin separators so that single segments can be counted
         strip.axhline(j + 0.5, color="white", lw=0.8)
+    for j in np.flatnonzero(kinds == 2).tolist():
+        strip.text(0.5, j + 1, "\u00d7", color="white", ha="center", va="center", fontsize=7)
     strip.set_xticks([])
     strip.set_yticks(range(1, n + 1))
     strip.tick_params(axis="y", labelsize=7, length=2, labelleft=labels)
     if labels:
         strip.set_ylabel("segment (1 = head)")
-    for tick, on in zip(strip.get_yticklabels(), active[:, 0]):
-        tick.set_color(ACTIVE_COLOR if on else "0.35")
-        tick.set_fontweight("bold" if on else "normal")
+    for tick, kind in zip(strip.get_yticklabels(), kinds):
+        tick.set_color(ACTIVE_COLOR if kind == 1 else "0.35")
+        tick.set_fontweight("bold" if kind == 1 else "normal")
     return image
 
 
-def _panel(fig: plt.Figure, spec: SubplotSpec, traj: Trajectory, L0: float, vmax: float, labels: bool):
+def _panel(fig: plt.Figure, spec: SubplotSpec, traj: Trajectory, L0: float, vmax: float, labels: bool, masked):
     inner = spec.subgridspec(1, 2, width_ratios=[1, 28], wspace=0.03)
     strip = fig.add_subplot(inner[0, 0])
     ax = fig.add_subplot(inner[0, 1], sharey=strip)
-    return strip, ax, draw(strip, ax, traj, L0, vmax, labels)
+    return strip, ax, draw(strip, ax, traj, L0, vmax, labels, masked)
 
 
 def _save(fig: plt.Figure, path: Path) -> Path:
@@ -108,43 +128,49 @@ def _save(fig: plt.Figure, path: Path) -> Path:
     return write_bytes_atomic(Path(path), buffer.getvalue())
 
 
-def kymograph(traj: Trajectory, L0: float, path: Path, title: str | None = None) -> Path:
+def kymograph(
+    traj: Trajectory, L0: float, path: Path, title: str | None = None, masked: np.ndarray | None = None
+) -> Path:
     """Write the kymograph of one trajectory as a PNG at ``path`` (atomically); returns ``path``.
 
-    ``L0`` is the segment rest length [m]; ``title`` defaults to the configuration string.
+    ``L0`` is the segment rest length [m]; ``title`` defaults to the configuration string; ``masked`` (N,) bool
+    marks unavailable segments in the strip (the simulator's ``masked``).
     """
     fig = plt.figure(figsize=(6.4, 3.4))
     grid = fig.add_gridspec(1, 1)
-    _, ax, image = _panel(fig, grid[0, 0], traj, L0, strain_limit([traj], L0), labels=True)
+    _, ax, image = _panel(fig, grid[0, 0], traj, L0, strain_limit([traj], L0), True, masked)
     ax.set_title(title if title is not None else f"Segment strain, configuration {configuration.format(traj.active)}")
     bar = fig.colorbar(image, ax=fig.axes, fraction=0.05, pad=0.02)
     bar.set_label(STRAIN_LABEL)
     return _save(fig, path)
 
 
-def kymographs(
-    panels: list[tuple[str, Trajectory]], L0: float, path: Path, cols: int = 3, seconds: float | None = None
-) -> Path:
+Panel = tuple[str, Trajectory] | tuple[str, Trajectory, np.ndarray | None]
+
+
+def kymographs(panels: Sequence[Panel], L0: float, path: Path, cols: int = 3, seconds: float | None = None) -> Path:
     """Small multiples of kymographs with one shared colour scale, titled by their labels, as a PNG at ``path``.
 
-    ``panels`` is a list of (label, trajectory), drawn row by row; ``cols`` panels per row at most; ``seconds``
-    shows only the last seconds of each trajectory (its steady state), None all of it.
+    ``panels`` is a list of (label, trajectory) or (label, trajectory, masked (N,) bool), drawn row by row;
+    ``cols`` panels per row at most; ``seconds`` shows only the last seconds of each trajectory (its steady
+    state), None all of it.
     """
     if not panels:
         raise ValueError("kymographs needs at least one panel")
-    panels = [(label, last_seconds(traj, seconds)) for label, traj in panels]
-    cols = max(1, min(cols, len(panels)))
-    rows = -(-len(panels) // cols)
-    vmax = strain_limit([t for _, t in panels], L0)
+    masks = [panel[2] if len(panel) > 2 else None for panel in panels]
+    shown = [(panel[0], last_seconds(panel[1], seconds)) for panel in panels]
+    cols = max(1, min(cols, len(shown)))
+    rows = -(-len(shown) // cols)
+    vmax = strain_limit([t for _, t in shown], L0)
     fig = plt.figure(figsize=(3.3 * cols + 0.8, 2.5 * rows))
     grid = fig.add_gridspec(rows, cols, hspace=0.55, wspace=0.12)
     images = []
-    for k, (label, traj) in enumerate(panels):
-        _, ax, image = _panel(fig, grid[k // cols, k % cols], traj, L0, vmax, labels=k % cols == 0)
+    for k, ((label, traj), masked) in enumerate(zip(shown, masks)):
+        _, ax, image = _panel(fig, grid[k // cols, k % cols], traj, L0, vmax, k % cols == 0, masked)
         ax.set_title(f"{label}\n{configuration.format(traj.active)}", fontsize=9, family="monospace")
         ax.tick_params(labelsize=7)
         ax.xaxis.label.set_size(8)
-        if k + cols < len(panels):  # a panel below shares the time axis label
+        if k + cols < len(shown):  # a panel below shares the time axis label
             ax.set_xlabel("")
         images.append(image)
     bar = fig.colorbar(images[0], ax=fig.axes, fraction=0.03, pad=0.02, aspect=30)

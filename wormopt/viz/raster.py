@@ -68,6 +68,21 @@ def fill_rect(canvas: np.ndarray, x0: float, x1: float, y0: float, y1: float, co
     _blend(canvas[i0 : i0 + cy.size, j0 : j0 + cx.size], cy[:, None] * cx[None, :], color)
 
 
+def hatch(
+    canvas: np.ndarray, x0: float, x1: float, y0: float, y1: float, color: np.ndarray, period: float, width: float
+) -> None:
+    """Diagonal stripes (``width`` of every ``period`` pixels) over the whole pixels inside [x0, x1) x [y0, y1),
+    anchored at the box's left edge so that they move with it."""
+    h, w = canvas.shape[:2]
+    c0, c1 = max(int(np.ceil(x0)), 0), min(int(np.floor(x1)), w)
+    r0, r1 = max(int(np.ceil(y0)), 0), min(int(np.floor(y1)), h)
+    if c1 <= c0 or r1 <= r0:
+        return
+    phase = np.add.outer(-np.arange(r0, r1, dtype=np.float32), np.arange(c0, c1, dtype=np.float32) - np.float32(x0))
+    stripes = (np.mod(phase, period) < width).astype(np.float32)
+    _blend(canvas[r0:r1, c0:c1], stripes, color)
+
+
 def ticks(canvas: np.ndarray, xs: np.ndarray, y0: int, y1: int, color: np.ndarray, width: float = 1.0) -> None:
     """Vertical ticks of ``width`` pixels centred on each of ``xs`` (pixels), rows y0..y1; overlapping coverage
     saturates at 1."""

@@ -27,6 +27,8 @@ ACTIVE = raster.rgb("#e8772e")
 ACTIVE_EDGE = raster.rgb("#a84d12")
 IDLE = raster.rgb("#bdbdbd")
 IDLE_EDGE = raster.rgb("#6f6f6f")
+MASKED = raster.rgb("#9a9a9a")  # unavailable segments: darker, hatched
+MASKED_EDGE = raster.rgb("#4a4a4a")
 JOINT = raster.rgb("#4d4d4d")
 ANCHOR = raster.rgb("black")
 GROUND = raster.rgb("#e9e4d6")
@@ -103,27 +105,42 @@ class Backdrop:
     strip: np.ndarray
     strip_left: float
     band_top: int
+    kinds: np.ndarray  # (N,) 0 idle, 1 active, 2 masked
 
 
-def backdrop(lay: Layout, active: np.ndarray, x_lo: float, x_hi: float) -> Backdrop:
-    """The backdrop of frames whose views lie within [x_lo, x_hi] [m]."""
+STYLES = ((IDLE, IDLE_EDGE, "idle"), (ACTIVE, ACTIVE_EDGE, "active"), (MASKED, MASKED_EDGE, "masked"))
+
+
+def _box(canvas: np.ndarray, x0: float, x1: float, y0: float, y1: float, kind: int, s: float) -> None:
+    fill, edge, _ = STYLES[kind]
+    raster.fill_rect(canvas, x0, x1, y0, y1, fill)
+    if kind == 2:
+        raster.hatch(canvas, x0, x1, y0, y1, edge, period=7 * s, width=1.5 * s)
+    raster.fill_rect(canvas, x0, x1, y0, y0 + 1.5 * s, edge)
+
+
+def backdrop(lay: Layout, active: np.ndarray, x_lo: float, x_hi: float, masked: np.ndarray | None = None) -> Backdrop:
+    """The backdrop of frames whose views lie within [x_lo, x_hi] [m]; ``masked`` (N,) bool marks unavailable
+    segments, drawn hatched."""
     s = lay.s
+    kinds = np.asarray(active, dtype=bool).astype(np.int64)
+    if masked is not None:
+        kinds[np.asarray(masked, dtype=bool)] = 2
     base = raster.blank(lay.height, lay.width, BACKGROUND)
     cfg = configuration.format(active)
-    colors = [ACTIVE_EDGE if ch == "X" else FAINT for ch in cfg]  # one colour per segment, head first
+    colors = [ACTIVE_EDGE if k == 1 else FAINT for k in kinds]  # one colour per segment, head first
     raster.draw_mono(base, cfg, lay.width / 2.0, 28 * s, 17 * s, colors, align="center")
     y, size, x = 224 * s, 13 * s, 12 * s
-    for swatch, edge, label in ((ACTIVE, ACTIVE_EDGE, "active"), (IDLE, IDLE_EDGE, "idle")):
-        raster.fill_rect(base, x, x + 18 * s, y - 10 * s, y, swatch)
-        raster.fill_rect(base, x, x + 18 * s, y - 10 * s, y - 8.5 * s, edge)
-        x = raster.draw_text(base, label, x + 24 * s, y, size, INK) + 16 * s
+    for kind in (1, 0, 2) if (kinds == 2).any() else (1, 0):
+        _box(base, x, x + 18 * s, y - 10 * s, y, kind, s)
+        x = raster.draw_text(base, STYLES[kind][2], x + 24 * s, y, size, INK) + 16 * s
     raster.fill_rect(base, x + 6 * s, x + 9 * s, y - 12 * s, y + 2 * s, ANCHOR)
     x = raster.draw_text(base, "anchored mass (static friction)", x + 16 * s, y, size, INK)
     raster.draw_text(base, "ruler: cm from the head's start", lay.width - 12 * s, y, size, FAINT, align="right")
     band_top = int(lay.ground_y)
     strip_left = x_lo - 0.05  # margins: labels of ticks just outside a view reach into it
     strip = _ruler(lay, strip_left, x_hi + 0.05, lay.ground_y - band_top)
-    return Backdrop(base, strip, strip_left, band_top)
+    return Backdrop(base, strip, strip_left, band_top, kinds)
 
 
 def _ruler(lay: Layout, x_lo: float, x_hi: float, ground: float) -> np.ndarray:
@@ -145,16 +162,14 @@ def _ruler(lay: Layout, x_lo: float, x_hi: float, ground: float) -> np.ndarray:
     return strip
 
 
-def draw_worm(canvas: np.ndarray, lay: Layout, left: float, x: np.ndarray, S: np.ndarray, active, stick) -> None:
-    """Segments (N boxes) and masses (M joints) of one sample: x (M,) [m], S (N,), active (N,), stick (M,)."""
+def draw_worm(canvas: np.ndarray, lay: Layout, left: float, x: np.ndarray, S: np.ndarray, kinds, stick) -> None:
+    """Segments (N boxes) and masses (M joints) of one sample: x (M,) [m], S (N,), kinds (N,) (0 idle, 1 active,
+    2 masked), stick (M,)."""
     s, gy = lay.s, lay.ground_y
     cols = lay.px(x, left)
     heights = lay.box_height(S)
     for j in range(S.size):  # segment j spans from mass j + 1 (its tail end) to mass j (its head end)
-        fill, edge = (ACTIVE, ACTIVE_EDGE) if active[j] else (IDLE, IDLE_EDGE)
-        top = gy - heights[j]
-        raster.fill_rect(canvas, cols[j + 1], cols[j], top, gy, fill)
-        raster.fill_rect(canvas, cols[j + 1], cols[j], top, top + 1.5 * s, edge)
+        _box(canvas, cols[j + 1], cols[j], gy - heights[j], gy, int(kinds[j]), s)
     joint = np.maximum(np.concatenate([heights[:1], heights]), np.concatenate([heights, heights[-1:]]))
     for i, col in enumerate(cols):
         if stick[i]:  # a pin into the ground: this mass carries the push of the others
@@ -171,7 +186,7 @@ def render(traj: Trajectory, r: int, lay: Layout, left: float, drop: Backdrop) -
     s = lay.s
     band = slice(drop.band_top, drop.band_top + drop.strip.shape[0])
     canvas[band] = raster.shifted(drop.strip, (left - drop.strip_left) * lay.px_per_m, lay.width)
-    draw_worm(canvas, lay, left, traj.x[r], traj.S[r], traj.active, traj.stick[r])
+    draw_worm(canvas, lay, left, traj.x[r], traj.S[r], drop.kinds, traj.stick[r])
     y, size, gap = 28 * s, 17 * s, 5 * s
     x = raster.draw_text(canvas, "t =", 12 * s, y, size, INK) + gap  # labels in the text font, numbers monospace
     x = raster.draw_mono(canvas, f"{traj.time[r]:5.2f}", x, y, size, INK) + gap
