@@ -127,6 +127,10 @@ def test_frame_rows_pick_the_samples_at_video_times():
     np.testing.assert_array_equal(frame_rows(time, fps=50.0, speed=0.5), np.arange(50))
     np.testing.assert_array_equal(frame_rows(time, fps=25.0, speed=1.0), np.arange(0, 50, 4))
     np.testing.assert_array_equal(frame_rows(time, fps=50.0, speed=0.5, max_seconds=0.1), np.arange(11))
+    # video times 0, 0.03, 0.06, ... s: the nearest samples, also between samples (0.015 s -> 0.01 s, a tie)
+    np.testing.assert_array_equal(frame_rows(time, fps=100.0, speed=3.0)[:4], [0, 3, 6, 9])
+    np.testing.assert_array_equal(frame_rows(time, fps=200.0, speed=3.0)[:5], [0, 1, 3, 4, 6])
+    np.testing.assert_array_equal(frame_rows(time[:1], fps=50.0, speed=0.5), [0])
     with pytest.raises(ConfigError, match=r"^fps=0\.0 is not allowed") as info:
         frame_rows(time, fps=0.0, speed=1.0)
     assert "\n" not in str(info.value)

@@ -32,7 +32,11 @@ def frame_rows(time: np.ndarray, fps: float, speed: float, max_seconds: float | 
         raise ValueError("cannot animate an empty trajectory")
     end = time[-1] if max_seconds is None else min(time[-1], time[0] + max_seconds)
     shown = np.arange(time[0], end + 1e-9, speed / fps)
-    return np.clip(np.searchsorted(time, shown - 1e-9), 0, time.size - 1)  # exact sample times land on themselves
+    if time.size == 1:
+        return np.zeros(shown.size, dtype=np.int64)
+    after = np.clip(np.searchsorted(time, shown), 1, time.size - 1)
+    nearer_before = shown - time[after - 1] <= time[after] - shown + 1e-12  # ties go to the earlier sample
+    return np.where(nearer_before, after - 1, after)
 
 
 def frames(
@@ -154,7 +158,7 @@ def animate(
 
     ``L0`` segment rest length [m]; video plays ``speed`` simulated seconds per second (0.5: slow motion) at
     ``fps`` (MP4) and ``gif_fps`` (GIF); ``max_seconds`` limits the simulated time shown (from the start);
-    ``size`` / ``gif_size`` are (width, height) in pixels, multiples of 16 for the MP4; ``camera_window`` [s] is
+    ``size`` / ``gif_size`` are (width, height) in pixels, even; ``camera_window`` [s] is
     the span over which the camera averages the centroid (about one gait period); ``masked`` (N,) bool marks
     unavailable segments (drawn hatched; the simulator's ``masked``). Raises :class:`AnimationError`
     (one line; its ``written`` lists the files that were written) when a file cannot be written, after trying

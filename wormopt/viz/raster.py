@@ -103,6 +103,8 @@ def shifted(strip: np.ndarray, offset: float, width: int) -> np.ndarray:
     """Columns [offset, offset + width) of ``strip`` (h, W, 3) uint8, a fractional offset by linear interpolation
     of neighbouring columns (what drawing the strip ``offset`` pixels further left would give, up to rounding)."""
     i = int(np.floor(offset))
+    if i < 0 or i + width + 1 > strip.shape[1]:
+        raise ValueError(f"columns {offset:.1f} .. {offset + width:.1f} lie outside the strip of {strip.shape[1]}")
     f = np.float32(offset - i)
     a = strip[:, i : i + width].astype(np.float32)
     a += f * (strip[:, i + 1 : i + width + 1].astype(np.float32) - a)
