@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import struct
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -74,9 +76,11 @@ def test_kymograph_png_has_head_row_contracted_on_top_and_active_mark_beside_it(
     # segment 1 contracted (-0.3: the colormap's low end), 2 extended (+0.3: high end), 3 at rest (centre)
     path = kymograph(synthetic(samples=200), L0, tmp_path / "kymograph.png")
     data = path.read_bytes()
-    assert data[:8] == PNG_MAGIC
+    assert data[:8] == PNG_MAGIC and data[12:16] == b"IHDR"
+    width, height = struct.unpack(">II", data[16:24])
     image = iio.imread(path)
-    assert image.ndim == 3 and 500 <= image.shape[1] <= 1000 and 250 <= image.shape[0] <= 600
+    assert image.shape[:2] == (height, width)  # header and pixels agree
+    assert 500 <= width <= 1000 and 250 <= height <= 600  # about 6.4 x 3.4 in at 120 dpi, trimmed
     low, high, mid = rows_with(image, cmap_rgb(0.0)), rows_with(image, cmap_rgb(1.0)), rows_with(image, cmap_rgb(0.5))
     assert low.size > 30 and high.size > 30 and mid.size > 30
     assert abs(low.size - high.size) <= 2 and abs(low.size - mid.size) <= 2  # three equal rows
