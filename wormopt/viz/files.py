@@ -1,8 +1,8 @@
 """Atomic writes for the pictures, and the error raised when an animation cannot be written.
 
 Every file appears complete or not at all: it is written to a temporary file in the same folder and moved into
-place with ``os.replace`` (the same scheme as the run directory's files, kept here so that viz imports nothing above
-the simulator).
+place with ``os.replace``, with the run files' permissions (``wormopt.record.files``). Writers that want a path
+of their own (ffmpeg) get one from :func:`atomic_target`.
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from wormopt.errors import WormoptError
+from wormopt.record.files import file_mode, write_atomic
 
 
 class AnimationError(WormoptError):
@@ -37,6 +38,7 @@ def atomic_target(path: Path) -> Iterator[Path]:
     os.close(fd)
     try:
         yield Path(tmp)
+        os.chmod(tmp, file_mode())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -45,10 +47,4 @@ def atomic_target(path: Path) -> Iterator[Path]:
 
 def write_bytes_atomic(path: Path, data: bytes) -> Path:
     """Write ``data`` to ``path`` atomically and durably; returns ``path``."""
-    path = Path(path)
-    with atomic_target(path) as tmp:
-        with open(tmp, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-    return path
+    return write_atomic(path, data)
