@@ -69,13 +69,18 @@ def oracle(overrides: Optional[List[str]] = OVERRIDES) -> None:
         ]
     ),
 )
-def simulate(overrides: Optional[List[str]] = OVERRIDES) -> None:
-    """Steady-state velocity of one configuration; its trajectory goes to trajectory.mcap (Foxglove)."""
+def simulate(
+    overrides: Optional[List[str]] = OVERRIDES,
+    no_animation: bool = typer.Option(False, "--no-animation", help="Skip trajectory.mp4 and trajectory.gif."),
+) -> None:
+    """Steady-state velocity of one configuration: trajectory.mcap (Foxglove), kymograph.png, and the worm
+    crawling as trajectory.mp4 and trajectory.gif."""
     with user_errors():
         from wormopt.cli import render
         from wormopt.runs import launcher, simulate_task
 
-        render.simulate(launcher.launch("simulate", simulate_task.run, overrides or [], check=simulate_task.check))
+        args = [*(overrides or []), *(["animation=false"] if no_animation else [])]
+        render.simulate(launcher.launch("simulate", simulate_task.run, args, check=simulate_task.check))
 
 
 @app.command(

@@ -32,6 +32,9 @@ def simulate(result: dict) -> None:
         f"({result['pattern']})"
     )
     console.print(f"trajectory: {result['run_dir']}/{result['trajectory']} ({result['trajectory_messages']} messages)")
+    console.print("pictures: " + ", ".join(result["pictures"]))
+    for warning in result["warnings"]:
+        Console(stderr=True).print(f"wormopt: warning: {warning}")
 
 
 def train(result: dict) -> None:

@@ -84,6 +84,7 @@ class WormoptConf:
     method: MethodConf = field(default_factory=MethodConf)  # ppo trains; the others search (wormopt/search)
     resume: Optional[str] = None  # train: a run directory to continue
     force: bool = False  # sweep: run a job even if a done run with the same configuration exists
+    animation: bool = True  # simulate: also write trajectory.mp4 and trajectory.gif (--no-animation: false)
     runs_root: str = "runs"  # where the index of runs lives (runs_root/index.jsonl); sweeps look for earlier runs there
 
 

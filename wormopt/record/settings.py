@@ -16,7 +16,7 @@ from omegaconf import DictConfig, OmegaConf
 # where or how a run runs, not what it computes (threads do not change a number: tests hold it)
 Config = Any  # a composed config (a DictConfig typed by WormoptConf) or the same as plain nested dicts
 
-HOW_KEYS = ("hydra", "force", "resume", "runs_root", "sim.threads", "sim.trajectory_hz")
+HOW_KEYS = ("hydra", "force", "resume", "runs_root", "animation", "sim.threads", "sim.trajectory_hz")
 CONSTRAINT_KEYS = ("budget", "mask.segments", "seed")
 
 
