@@ -1,0 +1,219 @@
+"""The ``wormopt`` command line. Commands parse their arguments and delegate; heavy imports stay inside them."""
+
+from __future__ import annotations
+
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Iterator, List, Optional
+
+import typer
+
+from wormopt.cli.overrides_help import reference
+from wormopt.errors import WormoptError
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    rich_markup_mode=None,
+    help="Reproducible design studies of actuator configurations for a segmented earthworm robot.",
+)
+config_app = typer.Typer(no_args_is_help=True, help="Inspect the composed configuration.")
+mcap_app = typer.Typer(no_args_is_help=True, help="MCAP log utilities.")
+app.add_typer(config_app, name="config")
+app.add_typer(mcap_app, name="mcap")
+
+OVERRIDES = typer.Argument(
+    None, metavar="[OVERRIDES]...", help="Hydra overrides KEY=VALUE, see below.", show_default=False
+)
+PASSTHROUGH = {"allow_extra_args": False, "ignore_unknown_options": True}
+
+
+@contextmanager
+def user_errors() -> Iterator[None]:
+    """Bad input: one line on stderr, exit code 2, no traceback."""
+    try:
+        yield
+    except WormoptError as exc:
+        typer.echo(f"wormopt: error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM outside a run's own handling: its record says interrupted
+        typer.echo("wormopt: interrupted; run the same command again to resume", err=True)
+        raise typer.Exit(130) from None
+
+
+@app.command(
+    context_settings=PASSTHROUGH,
+    epilog=reference(
+        [
+            "wormopt oracle                  # all 2^N configurations, best per budget",
+            "wormopt oracle budget=3         # the C(N,3) configurations with 3 actuators",
+            "wormopt oracle mask=center5 dynamics.inactive=passive",
+        ]
+    ),
+)
+def oracle(overrides: Optional[List[str]] = OVERRIDES) -> None:
+    """Simulate every configuration the constraint allows; write oracle.csv and print the best per budget."""
+    with user_errors():
+        from wormopt.cli import render
+        from wormopt.runs import launcher, oracle_task
+
+        render.oracle(launcher.launch("oracle", oracle_task.run, overrides or [], check=_check_problem))
+
+
+@app.command(
+    context_settings=PASSTHROUGH,
+    epilog=reference(
+        [
+            "wormopt simulate config=XXXXXXXXXXX",
+            "wormopt simulate config=....XXXXX.. sim.trajectory_hz=200 hydra.run.dir=runs/mine",
+        ]
+    ),
+)
+def simulate(
+    overrides: Optional[List[str]] = OVERRIDES,
+    no_animation: bool = typer.Option(False, "--no-animation", help="Skip trajectory.mp4 and trajectory.gif."),
+) -> None:
+    """Steady-state velocity of one configuration: trajectory.mcap (Foxglove), kymograph.png, and the worm
+    crawling as trajectory.mp4 and trajectory.gif."""
+    with user_errors():
+        from wormopt.cli import render
+        from wormopt.runs import launcher, simulate_task
+
+        args = [*(overrides or []), *(["animation=false"] if no_animation else [])]
+        render.simulate(launcher.launch("simulate", simulate_task.run, args, check=simulate_task.check))
+
+
+@app.command(
+    context_settings=PASSTHROUGH,
+    epilog=reference(
+        [
+            "wormopt train                                  # full actuation (paper env)",
+            "wormopt train mask=center5                     # segments 4..8 unavailable",
+            "wormopt train budget=5 seed=2 ppo.total_timesteps=30000   # exactly 5 actuators (placement env)",
+            "wormopt train resume=runs/train/RUN            # continue an interrupted run exactly",
+            "Also: env.{kind,horizon,control_period_cycles,n_envs,vectorized}, reward.{alpha,beta},",
+            "ppo.{learning_rate,critic_learning_rate,gamma,gae_lambda,clip_range,n_steps,batch_size,n_epochs,",
+            "regularizer,ent_coef,ent_coef_final,total_timesteps,...}; see conf/ppo/paper.yaml",
+        ]
+    ),
+)
+def train(overrides: Optional[List[str]] = OVERRIDES) -> None:
+    """One MaskablePPO run under a constraint; reports the learned configuration and its optimality gap."""
+    with user_errors():
+        from wormopt.cli import render
+        from wormopt.runs import launcher, train_task
+
+        args = train_task.resume_overrides(overrides or [])
+        result = launcher.launch("train", train_task.run, args, check=train_task.check)
+        render.train(result)
+        if result["status"] == "interrupted":
+            raise typer.Exit(130)  # the shell's code for Ctrl-C; the run can be resumed
+
+
+@app.command(
+    context_settings=PASSTHROUGH,
+    epilog=reference(
+        [
+            "wormopt sweep budget=1..10                       # ten runs, two at a time on a 2-core machine",
+            "wormopt sweep mask=none,center2,center3,center5 seed=0..2",
+            "wormopt sweep budget=3,5 hydra/launcher=submitit_slurm hydra.launcher.partition=cpu   # a cluster",
+            "a..b is an inclusive integer range; Hydra's range(), choice() and comma lists work too.",
+        ]
+    ),
+)
+def sweep(
+    overrides: Optional[List[str]] = OVERRIDES,
+    force: bool = typer.Option(False, "--force", help="Re-run jobs that already have a done run."),
+) -> None:
+    """A Hydra multirun of training runs; jobs already done are skipped; a summary table at the end."""
+    with user_errors():
+        from wormopt.cli import render
+        from wormopt.runs import sweep as sweeps
+
+        the_plan, rows = sweeps.run(overrides or [], force=force)
+        render.sweep(the_plan.sweep_dir, rows)
+        if any(r["status"] not in ("done", "skipped", "resumed") for r in rows):
+            raise typer.Exit(1)
+
+
+@app.command()
+def report(
+    run_dirs: Optional[List[Path]] = typer.Argument(None, help="Run or sweep directories (default: runs/)."),
+    out: Path = typer.Option(Path("reports"), "--out", "-o", help="Where the tables and figures go."),
+) -> None:
+    """Tables 3 and 4 (CSV and Markdown) and figures from finished training runs, beside the study's numbers."""
+    with user_errors():
+        from wormopt.cli import render
+        from wormopt.report.build import build_report
+
+        render.report(build_report(run_dirs or [Path("runs")], out))
+
+
+@config_app.command(
+    "show", context_settings=PASSTHROUGH, epilog=reference(["wormopt config show mask=center3 budget=2"])
+)
+def config_show(overrides: Optional[List[str]] = OVERRIDES) -> None:
+    """Print the composed configuration as YAML."""
+    with user_errors():
+        from omegaconf import OmegaConf
+
+        from wormopt.config.compose import compose
+
+        cfg = compose(overrides or [])
+        _check_problem(cfg)
+        typer.echo(OmegaConf.to_yaml(cfg), nl=False)
+
+
+@mcap_app.command("recover")
+def mcap_recover(
+    file: Path = typer.Argument(..., help="A truncated .mcap or a .mcap.part left by a killed run."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Where to write (default: beside it)."),
+) -> None:
+    """Rewrite the complete records of a truncated MCAP file as a valid one."""
+    with user_errors():
+        from wormopt.mcap import recover
+
+        if not file.is_file():
+            raise WormoptError(f"{file}: no such file")
+        try:
+            report = recover(file, out)
+        except ValueError as exc:
+            raise WormoptError(str(exc)) from None
+        typer.echo(
+            f"recovered {report.messages} messages into {report.path}"
+            + (" (input was truncated)" if report.truncated else "")
+        )
+
+
+def _check_problem(cfg) -> None:
+    from wormopt.config.problem import Problem
+
+    Problem.from_cfg(cfg)
+
+
+# Commands that leave no writer behind may skip interpreter teardown (about 0.2 s, mostly LLVM's
+# static destructors after numba); train and sweep keep it for TensorBoard's and joblib's atexit work.
+FAST_EXIT = {"oracle", "simulate", "config", "mcap", "report"}
+
+
+def main() -> None:
+    import sys
+
+    code: int | str | None = 0
+    try:
+        app(prog_name="wormopt")
+    except SystemExit as exc:
+        code = exc.code
+    if len(sys.argv) > 1 and sys.argv[1] in FAST_EXIT and isinstance(code, (int, type(None))):
+        import logging
+        import os
+
+        sys.stdout.flush()
+        sys.stderr.flush()
+        logging.shutdown()
+        os._exit(code or 0)
+    raise SystemExit(code)
+
+
+if __name__ == "__main__":
+    main()

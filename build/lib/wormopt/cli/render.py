@@ -1,0 +1,79 @@
+"""Terminal output of the commands' results (rich tables)."""
+
+from __future__ import annotations
+
+from rich.console import Console
+from rich.table import Table
+
+console = Console()
+
+
+def oracle(result: dict) -> None:
+    table = Table(
+        title=f"Oracle, {result['constraint']}: best configuration per number of actuators "
+        f"({result['n_configs']} configurations, {result['wall_s']:.2f} s)"
+    )
+    for col in ("actuators", "configuration", "velocity (m/s)", "drift (m/s)", "pattern"):
+        table.add_column(col, justify="right" if col != "pattern" else "left")
+    for row in result["best_per_budget"]:
+        table.add_row(
+            str(row["n_active"]), row["config"], f"{row['velocity_mps']:.4f}", f"{row['drift']:.1e}", row["pattern"]
+        )
+    console.print(table)
+    console.print(
+        f"optimum {result['oracle_config']} at {result['oracle_velocity_mps']:.4f} m/s; "
+        f"all rows in {result['run_dir']}/oracle.csv"
+    )
+
+
+def simulate(result: dict) -> None:
+    console.print(
+        f"{result['config']}  velocity {result['velocity_mps']:.4f} m/s  drift {result['drift']:.1e} m/s  "
+        f"({result['pattern']})"
+    )
+    console.print(f"trajectory: {result['run_dir']}/{result['trajectory']} ({result['trajectory_messages']} messages)")
+    console.print("pictures: " + ", ".join(result["pictures"]))
+    for warning in result["warnings"]:
+        Console(stderr=True).print(f"wormopt: warning: {warning}")
+
+
+def train(result: dict) -> None:
+    if result["status"] != "done":
+        console.print(
+            f"{result['status']} at {result['timesteps']} timesteps; continue with: "
+            f"wormopt train resume={result['run_dir']}"
+        )
+        return
+    mark = "reached" if result["reached_optimum"] else "MISSED"
+    gap = "n/a" if result["gap"] is None else f"{result['gap']:.2%}"
+    console.print(
+        f"{result['constraint']}: learned {result['config']} {result['velocity_mps']:.4f} m/s; "
+        f"oracle {result['oracle_config']} {result['oracle_velocity_mps']:.4f} m/s; "
+        f"gap {gap} ({mark}) after {result['timesteps']} timesteps, {result['wall_s']:.1f} s"
+    )
+    console.print(f"run: {result['run_dir']}")
+
+
+def sweep(sweep_dir, rows: list[dict]) -> None:
+    table = Table(title=f"sweep {sweep_dir}")
+    for col in ("job", "overrides", "status", "configuration", "gap", "run directory"):
+        table.add_column(col)
+    for r in rows:
+        gap = "" if r["gap"] is None else f"{r['gap']:.2%}"
+        detail = r["config"] or r["error"] or ""
+        table.add_row(str(r["job"]), r["overrides"], r["status"], detail, gap, r["run_dir"])
+    console.print(table)
+    counts = {s: sum(r["status"] == s for r in rows) for s in ("done", "skipped", "failed")}
+    resumed = sum(r["status"] == "resumed" for r in rows)
+    if resumed:
+        counts["resumed"] = resumed
+    other = len(rows) - sum(counts.values())
+    console.print(", ".join(f"{n} {s}" for s, n in counts.items()) + (f", {other} incomplete" if other else ""))
+
+
+def report(result: dict) -> None:
+    for ex in result["excluded"]:
+        console.print(f"left out {ex.run_dir}: {ex.reason}")
+    console.print(f"{result['runs']} runs, {result['constraints']} constraints")
+    for path in result["written"]:
+        console.print(f"wrote {path}")

@@ -1,0 +1,26 @@
+# wormopt's primary config. The typed schema (wormopt/config/schema.py) holds MODEL.md's defaults;
+# the groups below choose presets and every key can be overridden: dynamics.k=300 mask=center5 budget=3
+defaults:
+  - wormopt_schema
+  - dynamics: earthworm
+  - gait: one_wave
+  - sim: default
+  - mask: none
+  - env: study
+  - reward: study
+  - ppo: paper
+  - method: ppo
+  - override hydra/launcher: joblib  # sweeps run locally in parallel, one job per core
+  - _self_
+
+seed: 0
+
+hydra:
+  job:
+    chdir: false
+  run:
+    # one directory per run; the random suffix keeps concurrent runs in the same second apart
+    dir: runs/${hydra.job.name}/${now:%Y%m%d-%H%M%S}-${wormopt_uid:}
+  sweep:
+    dir: runs/sweep/${now:%Y%m%d-%H%M%S}-${wormopt_uid:}
+    subdir: ${hydra.job.num}

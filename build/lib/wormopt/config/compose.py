@@ -1,0 +1,61 @@
+"""Compose ``conf/`` with overrides and turn every failure into one line (:class:`ConfigError`)."""
+
+from __future__ import annotations
+
+import re
+import secrets
+from pathlib import Path
+from typing import Any, Sequence
+
+from wormopt.errors import ConfigError
+
+CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
+PRIMARY = "wormopt"
+
+
+def _register_resolvers() -> None:
+    from omegaconf import OmegaConf
+
+    if not OmegaConf.has_resolver("wormopt_uid"):
+        # cached per config object, so a run's directory name is resolved once
+        OmegaConf.register_new_resolver("wormopt_uid", lambda: secrets.token_hex(3), use_cache=True)
+
+
+def setup() -> None:
+    """Register the schema and resolvers (idempotent); call before Hydra composes."""
+    from wormopt.config import schema
+
+    schema.register()
+    _register_resolvers()
+
+
+def one_line(exc: BaseException) -> str:
+    """The first meaningful line of a Hydra/OmegaConf error, with its options or key appended."""
+    text = str(exc).strip()
+    missing = re.search(r"Could not find '([^/']+)/([^']+)'", text)
+    if missing:
+        options = re.findall(r"^\s+(\S+)$", text, flags=re.M)
+        return f"unknown {missing.group(1)} '{missing.group(2)}': choose one of {', '.join(options)}"
+    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
+    head = lines[0] if lines else type(exc).__name__
+    extra = next((ln for ln in lines[1:] if ln.startswith(("full_key", "Key '"))), "")
+    cause = exc.__cause__
+    if cause is not None and not extra:
+        sub = [ln.strip() for ln in str(cause).splitlines() if ln.strip()]
+        extra = sub[0] if sub and sub[0] not in head else ""
+    return f"{head} ({extra})" if extra else head
+
+
+def compose(overrides: Sequence[str] = (), *, with_hydra: bool = False) -> Any:
+    """The composed config for ``overrides``; raises :class:`ConfigError` with one line on failure."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    setup()
+    try:
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+            return hydra_compose(config_name=PRIMARY, overrides=list(overrides), return_hydra_config=with_hydra)
+    except (HydraException, OmegaConfBaseException, ValueError) as exc:
+        raise ConfigError(one_line(exc)) from exc

@@ -1,0 +1,122 @@
+"""Typed settings of the ``method`` config group: which optimiser picks the configuration, and its budget
+of evaluations (distinct configurations simulated). conf/method/*.yaml documents every value.
+
+These dataclasses live in config (not in wormopt.search) so the schema can hold them without importing
+the search code, which itself reads them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from wormopt.errors import ConfigError
+from wormopt.model.constraint import Constraint
+
+TRAINING_METHODS = ("ppo",)
+SEARCH_METHODS = ("random", "greedy", "anneal", "ga", "tpe", "exhaustive")
+METHOD_NAMES = TRAINING_METHODS + SEARCH_METHODS
+
+
+@dataclass
+class RandomConf:
+    batch_size: int = 16  # configurations simulated per batched call
+
+
+@dataclass
+class AnnealConf:
+    """Geometric cooling from ``t_start`` to ``t_end`` [m/s of objective] over ``steps`` proposals."""
+
+    t_start: float = 0.005
+    t_end: float = 0.0001
+    steps: int = 5000  # proposals; revisits cost nothing, so max_evaluations usually ends the run
+
+
+@dataclass
+class GAConf:
+    pop_size: int = 20
+    crossover_prob: float = 0.9
+    mutation_prob: float = 0.2  # per-individual probability of the bit-flip mutation
+    generations: int = 1000  # upper bound; max_evaluations usually ends the run
+    patience: int = 5  # consecutive generations without a new configuration that end the run (converged)
+
+
+@dataclass
+class TPEConf:
+    n_startup_trials: int = 10  # random trials before TPE models the good and bad configurations
+    multivariate: bool = True  # joint density over segments (the optimum depends on pairs of segments)
+    patience: int = 30  # consecutive trials without a new configuration that end the run (converged)
+
+
+@dataclass
+class MethodConf:
+    """``name`` is one of METHOD_NAMES; ``max_evaluations`` bounds distinct configurations simulated."""
+
+    name: str = "ppo"
+    max_evaluations: int = 100000
+    random: RandomConf = field(default_factory=RandomConf)
+    anneal: AnnealConf = field(default_factory=AnnealConf)
+    ga: GAConf = field(default_factory=GAConf)
+    tpe: TPEConf = field(default_factory=TPEConf)
+
+
+def _positive(key: str, value: float) -> None:
+    if not value > 0:
+        raise ConfigError(f"{key}={value} is invalid: must be > 0")
+
+
+def check(conf: MethodConf, constraint: Constraint) -> None:
+    """Raise :class:`ConfigError` (one line) for an unknown method or a setting out of range.
+
+    ``constraint`` is the one the method will search; a Constraint cannot be built with a budget larger
+    than the free segments, but a hand-made one is checked here again.
+    """
+    if conf.name not in METHOD_NAMES:
+        raise ConfigError(f"method.name={conf.name!r} is unknown: choose one of {', '.join(METHOD_NAMES)}")
+    if int(conf.max_evaluations) < 1:
+        raise ConfigError(f"method.max_evaluations={conf.max_evaluations} is invalid: must be >= 1")
+    free = constraint.n_segments - len(constraint.masked)
+    if constraint.budget is not None and constraint.budget > free:
+        raise ConfigError(f"budget={constraint.budget} is infeasible: only {free} segments are free")
+    if conf.random.batch_size < 1:
+        raise ConfigError(f"method.random.batch_size={conf.random.batch_size} is invalid: must be >= 1")
+    a = conf.anneal
+    _positive("method.anneal.t_end", a.t_end)
+    if a.t_start < a.t_end:
+        raise ConfigError(f"method.anneal.t_start={a.t_start} is invalid: must be >= t_end={a.t_end}")
+    if a.steps < 1:
+        raise ConfigError(f"method.anneal.steps={a.steps} is invalid: must be >= 1")
+    g = conf.ga
+    if g.pop_size < 2:
+        raise ConfigError(f"method.ga.pop_size={g.pop_size} is invalid: must be >= 2")
+    for key, p in (("crossover_prob", g.crossover_prob), ("mutation_prob", g.mutation_prob)):
+        if not 0.0 <= p <= 1.0:
+            raise ConfigError(f"method.ga.{key}={p} is invalid: must be in [0, 1]")
+    if g.generations < 1:
+        raise ConfigError(f"method.ga.generations={g.generations} is invalid: must be >= 1")
+    if g.patience < 1:
+        raise ConfigError(f"method.ga.patience={g.patience} is invalid: must be >= 1")
+    t = conf.tpe
+    if t.n_startup_trials < 0:
+        raise ConfigError(f"method.tpe.n_startup_trials={t.n_startup_trials} is invalid: must be >= 0")
+    if t.patience < 1:
+        raise ConfigError(f"method.tpe.patience={t.patience} is invalid: must be >= 1")
+
+
+def from_cfg(cfg: Any) -> MethodConf:
+    """The ``method`` section of a composed config (a DictConfig, a dict or a MethodConf) as a MethodConf."""
+    node = cfg["method"] if not isinstance(cfg, MethodConf) and "method" in cfg else cfg
+    if isinstance(node, MethodConf):
+        return node
+    from omegaconf import OmegaConf
+
+    data = OmegaConf.to_container(node, resolve=True) if OmegaConf.is_config(node) else dict(node)
+    assert isinstance(data, dict)
+    return MethodConf(
+        name=str(data.get("name", "ppo")),
+        max_evaluations=int(data.get("max_evaluations", MethodConf.max_evaluations)),
+        random=RandomConf(**data.get("random", {})),
+        anneal=AnnealConf(**data.get("anneal", {})),
+        ga=GAConf(**data.get("ga", {})),
+        tpe=TPEConf(**data.get("tpe", {})),
+    )

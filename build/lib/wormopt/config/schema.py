@@ -1,0 +1,95 @@
+"""Typed schema behind ``conf/``: a wrong type or an unknown key fails at composition, before any work.
+
+The physical sections reuse the model's own dataclasses, so MODEL.md's defaults live in one place.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import List, Optional
+
+from wormopt.config.method import MethodConf
+from wormopt.model.params import Dynamics, Gait, SimSettings
+
+
+@dataclass
+class MaskConf:
+    """Unavailable segments, 1-based (``mask=center2`` is ``[6, 7]``)."""
+
+    segments: List[int] = field(default_factory=list)
+
+
+@dataclass
+class EnvConf:
+    """MODEL.md 5 and 6. kind: auto (placement when a budget is set, else paper), paper, placement."""
+
+    kind: str = "auto"
+    horizon: int = 20  # control periods per paper episode
+    control_period_cycles: float = 1.0  # gait periods per control period (paper)
+    n_envs: int = 32  # copies stepped together in one simulator call
+    vectorized: bool = True  # false: a DummyVecEnv of single envs (same transitions, slower)
+    exploring_starts: float = 0.8  # placement, training only: chance an episode starts with one random pick
+
+
+@dataclass
+class RewardConf:
+    alpha: float = 10.0  # weight of the velocity [s/m]
+    beta: float = 0.33  # weight of the number of active actuators (the study's sign)
+
+
+class Regularizer(str, Enum):
+    """What PPO's ``ent_coef`` term maximises (wormopt/training/regularizer.py)."""
+
+    entropy = "entropy"
+    log_barrier = "log_barrier"
+
+
+@dataclass
+class PPOConf:
+    """MaskablePPO settings; conf/ppo/paper.yaml documents each choice."""
+
+    learning_rate: float = 1e-3  # actor
+    critic_learning_rate: float = 1e-2
+    gamma: float = 0.98
+    gae_lambda: float = 0.95
+    clip_range: float = 0.2
+    n_steps: int = 20
+    batch_size: int = 128
+    n_epochs: int = 10
+    regularizer: Regularizer = Regularizer.log_barrier  # what ent_coef weights
+    ent_coef: float = 0.03
+    ent_coef_final: Optional[float] = 0.0  # linear schedule to this value; null = constant
+    vf_coef: float = 0.5
+    max_grad_norm: float = 0.5
+    shared_layers: List[int] = field(default_factory=lambda: [64])
+    actor_layers: List[int] = field(default_factory=lambda: [64])
+    critic_layers: List[int] = field(default_factory=lambda: [64])
+    total_timesteps: int = 40000
+    torch_threads: int = 1
+
+
+@dataclass
+class WormoptConf:
+    dynamics: Dynamics = field(default_factory=Dynamics)
+    gait: Gait = field(default_factory=Gait)
+    sim: SimSettings = field(default_factory=SimSettings)
+    mask: MaskConf = field(default_factory=MaskConf)
+    budget: Optional[int] = None  # exactly this many active actuators; null = any number
+    seed: int = 0
+    config: Optional[str] = None  # one configuration, head first, e.g. ....XXXXX.. (simulate)
+    env: EnvConf = field(default_factory=EnvConf)
+    reward: RewardConf = field(default_factory=RewardConf)
+    ppo: PPOConf = field(default_factory=PPOConf)
+    method: MethodConf = field(default_factory=MethodConf)  # ppo trains; the others search (wormopt/search)
+    resume: Optional[str] = None  # train: a run directory to continue
+    force: bool = False  # sweep: run a job even if a done run with the same configuration exists
+    animation: bool = True  # simulate: also write trajectory.mp4 and trajectory.gif (--no-animation: false)
+    runs_root: str = "runs"  # where the index of runs lives (runs_root/index.jsonl); sweeps look for earlier runs there
+
+
+def register() -> None:
+    """Put the schema in Hydra's ConfigStore as ``wormopt_schema`` (conf/wormopt.yaml extends it)."""
+    from hydra.core.config_store import ConfigStore
+
+    ConfigStore.instance().store(name="wormopt_schema", node=WormoptConf)

@@ -1,0 +1,66 @@
+"""What a run computes, as keys: the configuration key, the setting and its key.
+
+A run's *configuration* is its composed config without what only says where or how to run it
+(:data:`HOW_KEYS`). Its *setting* is the configuration without the constraint and the seed: runs of
+one study share a setting and differ in constraint and seed, and the report groups by setting keys.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+# where or how a run runs, not what it computes (threads do not change a number: tests hold it)
+Config = Any  # a composed config (a DictConfig typed by WormoptConf) or the same as plain nested dicts
+
+HOW_KEYS = ("hydra", "force", "resume", "runs_root", "animation", "sim.threads", "sim.trajectory_hz")
+CONSTRAINT_KEYS = ("budget", "mask.segments", "seed")
+
+
+def flatten(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """``{"a": {"b": 1}}`` -> ``{"a.b": 1}``; lists stay values."""
+    out: dict[str, Any] = {}
+    for key, value in tree.items():
+        if isinstance(value, dict):
+            out.update(flatten(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def _plain(node: Any) -> Any:
+    return OmegaConf.to_container(node, resolve=True, enum_to_str=True) if OmegaConf.is_config(node) else node
+
+
+def _dropped(key: str, names: tuple[str, ...]) -> bool:
+    return any(key == name or key.startswith(name + ".") for name in names)
+
+
+def configuration(cfg: Config) -> dict[str, Any]:
+    """The dotted keys and values that fix what the run computes (enums as their values)."""
+    if isinstance(cfg, DictConfig):  # Hydra's node is left unresolved: outside a job it cannot be
+        tree = {str(k): _plain(cfg[k]) for k in cfg if k != "hydra"}
+    else:
+        tree = dict(cfg)
+    return {k: v for k, v in sorted(flatten(tree).items()) if not _dropped(k, HOW_KEYS)}
+
+
+def setting(cfg: Config) -> dict[str, Any]:
+    """The configuration without budget, mask and seed: what a study's runs share."""
+    return {k: v for k, v in configuration(cfg).items() if not _dropped(k, CONSTRAINT_KEYS)}
+
+
+def digest(values: dict[str, Any]) -> str:
+    return hashlib.sha256(json.dumps(values, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def config_key(cfg: Config) -> str:
+    """Hash of :func:`configuration`: two runs with one key compute the same numbers."""
+    return digest(configuration(cfg))
+
+
+def setting_key(cfg: Config) -> str:
+    return digest(setting(cfg))

@@ -1,0 +1,108 @@
+"""Run a task under Hydra, so every command gets Hydra's run directories, sweeps and launchers.
+
+A task is ``task(cfg, run_dir, index) -> dict``. :func:`launch` composes and validates first, then makes
+the run directory (bad input, including a directory that cannot be made, never leaves one behind),
+then hands the overrides to ``hydra.main``, the one public entry that gives Hydra's run directories,
+job logging and launchers. A task that raises a :class:`WormoptError` has its fresh run directory
+removed, and the error is re-raised to the CLI.
+"""
+
+from __future__ import annotations
+
+import shutil
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig
+
+from wormopt.config.compose import CONF_DIR, PRIMARY, compose, setup
+from wormopt.config.schema import WormoptConf
+from wormopt.errors import ConfigError, WormoptError
+from wormopt.record.files import start_provenance
+from wormopt.record.index import RunIndex
+
+Task = Callable[[Any, Path, RunIndex], dict]
+Check = Callable[[WormoptConf], None]
+
+
+def _fresh(run_dir: Path) -> bool:
+    """Only Hydra's own files are there: the directory was made for this run."""
+    return all(p.name == ".hydra" or p.suffix == ".log" for p in run_dir.iterdir())
+
+
+def make_dir(path: Path, key: str) -> Path:
+    """Create ``path`` (and its parents) or raise one line naming ``key``: a file in the way, no permission."""
+    path = Path(path).absolute()
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"{key}={path} cannot be made: {exc.strerror or exc}") from None
+    if not path.is_dir():
+        raise ConfigError(f"{key}={path} is not a directory")
+    probe = path / ".wormopt-write-test"
+    try:
+        probe.touch()
+        probe.unlink()
+    except OSError as exc:
+        raise ConfigError(f"{key}={path} is not writable: {exc.strerror or exc}") from None
+    return path
+
+
+def run_dir_of(cfg: DictConfig) -> Path:
+    """The run directory the composed config names, resolved once (Hydra's own resolution would draw a
+    new random suffix)."""
+    return Path(str(cfg.hydra.run.dir))
+
+
+def launch(
+    command: str, task: Task, overrides: Sequence[str], check: Check | None = None, multirun: bool = False
+) -> dict:
+    """Compose, validate with ``check``, run ``task`` in a new run directory; returns its result
+    with ``run_dir`` added. Raises :class:`WormoptError` (one line) for bad input or bad physics.
+
+    ``multirun``: a Hydra sweep through the configured launcher; the caller has validated every job
+    and made the sweep directory, each job writes its own record, and the return value is empty.
+    """
+    start_provenance()
+    overrides = [*overrides, f"hydra.job.name={command}"]
+    run_dir: Path | None = None
+    if not multirun:
+        cfg = compose(overrides, with_hydra=True)
+        if check is not None:
+            check(cfg)
+        existed = run_dir_of(cfg).exists()
+        run_dir = make_dir(run_dir_of(cfg), "hydra.run.dir")
+        overrides = [*overrides, f"hydra.run.dir={run_dir}"]
+    import hydra
+    from hydra.core.hydra_config import HydraConfig
+
+    outcome: dict[str, Any] = {}
+
+    def job(cfg: WormoptConf) -> None:
+        job_dir = Path(HydraConfig.get().runtime.output_dir)
+        fresh = _fresh(job_dir)
+        index = RunIndex(Path(cfg.runs_root))
+        try:
+            outcome["result"] = {**task(cfg, job_dir, index), "run_dir": str(job_dir)}
+        except WormoptError as exc:
+            outcome["error"] = exc
+            if fresh:
+                outcome["remove"] = job_dir
+
+    setup()
+    app = hydra.main(config_path=str(CONF_DIR), config_name=PRIMARY, version_base="1.3")(job)
+    argv = sys.argv
+    sys.argv = [command, *(["--multirun"] if multirun else []), *overrides]
+    try:
+        app()
+    finally:
+        sys.argv = argv
+        if run_dir is not None and not existed and not any(run_dir.iterdir()):
+            run_dir.rmdir()  # Hydra failed before writing anything
+    if "remove" in outcome:
+        shutil.rmtree(outcome["remove"], ignore_errors=True)
+    if "error" in outcome:
+        raise outcome["error"]
+    return outcome.get("result", {})

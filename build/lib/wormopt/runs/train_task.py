@@ -1,0 +1,111 @@
+"""``wormopt train``: checks before a run directory exists, resume overrides, and the task itself."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import yaml
+from omegaconf import OmegaConf
+
+from wormopt.config.problem import Problem
+from wormopt.config.schema import WormoptConf
+from wormopt.errors import ConfigError
+from wormopt.record import settings
+from wormopt.record.index import RunIndex
+from wormopt.record.life import is_alive
+from wormopt.record.record import Status, read
+
+# what a resumed run may change: the rest fixes the problem, the model or the algorithm
+RESUME_MAY_CHANGE = ("ppo.total_timesteps",)
+RESUME_HELP = (
+    "resume=RUN_DIR continues a run bit for bit; it may extend ppo.total_timesteps (the regulariser's "
+    "schedule then stretches over the new total) and change threads; any other override is refused."
+)
+
+
+def check(cfg: WormoptConf) -> None:
+    """Validate physics, constraint, env and PPO settings, and a resume target."""
+    from wormopt.env.factory import check_env_cfg
+
+    Problem.from_cfg(cfg)
+    check_env_cfg(cfg)
+    p = cfg.ppo
+    for key in (
+        "learning_rate",
+        "critic_learning_rate",
+        "total_timesteps",
+        "n_steps",
+        "batch_size",
+        "n_epochs",
+        "torch_threads",
+    ):
+        value = getattr(p, key)
+        if value <= 0:
+            raise ConfigError(f"ppo.{key}={value} must be > 0")
+    if not (0 < p.gamma <= 1 and 0 <= p.gae_lambda <= 1 and p.clip_range > 0):
+        raise ConfigError("ppo.gamma must be in (0, 1], ppo.gae_lambda in [0, 1], ppo.clip_range > 0")
+    rollout = p.n_steps * cfg.env.n_envs
+    if rollout < 2 or p.batch_size < 2:
+        raise ConfigError("ppo.n_steps x env.n_envs and ppo.batch_size must be at least 2")
+    if rollout % p.batch_size:
+        raise ConfigError(
+            f"ppo.batch_size={p.batch_size} does not divide the rollout of ppo.n_steps x env.n_envs = "
+            f"{p.n_steps} x {cfg.env.n_envs} = {rollout}: choose a divisor, e.g. {_divisor_near(rollout, p.batch_size)}"
+        )
+    if cfg.resume is not None:
+        _check_resumable(Path(cfg.resume), cfg)
+
+
+def _divisor_near(n: int, want: int) -> int:
+    return min((d for d in range(2, n + 1) if n % d == 0), key=lambda d: abs(d - want))
+
+
+def _check_resumable(run_dir: Path, cfg: WormoptConf) -> None:
+    from wormopt.training.checkpoint import FILE
+
+    if not (run_dir / FILE).is_file():
+        raise ConfigError(f"resume={run_dir}: no {FILE} there, nothing to resume")
+    record = read(run_dir)
+    if record is not None and record.status is Status.done:
+        raise ConfigError(f"resume={run_dir}: that run is already done")
+    if is_alive(run_dir):
+        raise ConfigError(f"resume={run_dir}: the run is still running in another process")
+    if not cfg.env.vectorized:
+        raise ConfigError("resume needs env.vectorized=true (the batched env saves its state)")
+    saved = settings.configuration(OmegaConf.load(run_dir / ".hydra" / "config.yaml"))
+    now = settings.configuration(cfg)
+    for key in sorted(set(saved) | set(now)):
+        if key in RESUME_MAY_CHANGE or saved.get(key) == now.get(key):
+            continue
+        raise ConfigError(
+            f"resume={run_dir}: {key}={now.get(key)} would change the run (it has {key}={saved.get(key)}); "
+            f"a resumed run may only change {', '.join(RESUME_MAY_CHANGE)}"
+        )
+    done = (record.result.get("timesteps") if record else None) or 0
+    if cfg.ppo.total_timesteps < done:
+        raise ConfigError(
+            f"resume={run_dir}: ppo.total_timesteps={cfg.ppo.total_timesteps} is below the {done} timesteps "
+            "the run has already trained"
+        )
+
+
+def resume_overrides(overrides: Sequence[str]) -> list[str]:
+    """``resume=DIR [extra]`` -> the run's own overrides, then the extra ones, in its own directory."""
+    target = next((o.split("=", 1)[1] for o in overrides if o.startswith("resume=")), None)
+    if target is None:
+        return list(overrides)
+    saved_file = Path(target) / ".hydra" / "overrides.yaml"
+    if not saved_file.is_file():
+        raise ConfigError(f"resume={target}: not a wormopt run directory (no .hydra/overrides.yaml)")
+    saved = [
+        o for o in yaml.safe_load(saved_file.read_text()) or [] if not o.startswith(("resume=", "hydra.", "hydra/"))
+    ]
+    extra = [o for o in overrides if not o.startswith("resume=")]
+    return [*saved, *extra, f"resume={target}", f"hydra.run.dir={target}"]
+
+
+def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None) -> dict:
+    from wormopt.training.train import train
+
+    return train(cfg, run_dir, index=index)

@@ -1,0 +1,182 @@
+"""The search problem: a constraint, a velocity function, and the bookkeeping of a search's cost.
+
+A search's cost is the number of distinct configurations whose steady-state velocity it had simulated
+(``evaluations``) and the gait cycles behind them (``cycles``); asking again for a configuration already
+seen is free. Methods only call :meth:`SearchProblem.evaluate`; it records the anytime curve (best so far
+after every new evaluation) and ends the method by raising :class:`StopSearch` once ``max_evaluations``
+distinct configurations were simulated or every allowed configuration was, which the runner catches.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Callable, Optional
+
+import numpy as np
+
+from wormopt.model import configuration
+from wormopt.model.constraint import Constraint
+from wormopt.model.params import WormModel
+
+Velocities = Callable[[np.ndarray], np.ndarray]  # active (B, N) bool -> (B,) steady-state velocity [m/s]
+Objective = Callable[[float, int], float]  # (velocity [m/s], number of active segments) -> score to maximise
+
+
+def velocity_objective(velocity: float, n_active: int) -> float:
+    """Today's objective: the steady-state velocity itself [m/s]."""
+    return velocity
+
+
+class StopSearch(Exception):
+    """The search is over; ``reason`` is ``'max_evaluations'`` or ``'complete'`` (all configurations seen)."""
+
+    def __init__(self, reason: str) -> None:
+        super().__init__(reason)
+        self.reason = reason
+
+
+@dataclass(frozen=True)
+class AnytimeRow:
+    """The state of a search after its ``evaluations``-th distinct configuration."""
+
+    evaluations: int
+    cycles: int  # gait cycles simulated so far
+    wall_s: float  # seconds since the search started
+    best_velocity_mps: float  # velocity of the best allowed configuration so far (NaN before the first)
+    best_config: str  # "" before the first allowed configuration
+
+
+def count_configurations(constraint: Constraint) -> int:
+    """How many configurations ``constraint`` allows: C(free, k), or 2^free without a budget."""
+    free = constraint.n_segments - len(constraint.masked)
+    return 2**free if constraint.budget is None else math.comb(free, constraint.budget)
+
+
+class SearchProblem:
+    """Maximise ``objective(velocity, n_active)`` over the configurations ``constraint`` allows.
+
+    ``velocities`` maps configurations (B, N) bool to (B,) m/s (a :class:`VelocityCache` in production,
+    anything deterministic in tests); ``cycles_per_evaluation`` gait cycles are charged per distinct
+    configuration (warmup + measure).
+    """
+
+    def __init__(
+        self,
+        constraint: Constraint,
+        velocities: Velocities,
+        max_evaluations: int,
+        cycles_per_evaluation: int = 0,
+        objective: Optional[Objective] = None,
+        clock: Callable[[], float] = time.perf_counter,
+    ) -> None:
+        if max_evaluations < 1:
+            raise ValueError(f"max_evaluations must be >= 1, got {max_evaluations}")
+        self.constraint = constraint
+        self.velocities_fn = velocities
+        self.max_evaluations = int(max_evaluations)
+        self.cycles_per_evaluation = int(cycles_per_evaluation)
+        self.objective = objective or velocity_objective
+        self.clock = clock
+        self.n_segments = constraint.n_segments
+        self.free = ~constraint.mask_vector()  # (N,) True where a segment may be active
+        self.n_configurations = count_configurations(constraint)
+        self.velocity: dict[str, float] = {}  # every configuration simulated, by string
+        self.score: dict[str, float] = {}
+        self.allowed_seen = 0  # simulated configurations the constraint allows (not greedy's partial ones)
+        self.rows: list[AnytimeRow] = []
+        self.best_config = ""
+        self.best_velocity = math.nan
+        self.best_score = -math.inf
+        self.start()
+
+    def start(self) -> None:
+        """Restart the wall clock (the runner calls it just before the method)."""
+        self.t0 = self.clock()
+
+    @property
+    def evaluations(self) -> int:
+        return len(self.velocity)
+
+    @property
+    def cycles(self) -> int:
+        return self.evaluations * self.cycles_per_evaluation
+
+    @property
+    def remaining(self) -> int:
+        return self.max_evaluations - self.evaluations
+
+    def seen(self, active: np.ndarray) -> bool:
+        return configuration.format(active) in self.velocity
+
+    def _check(self, row: np.ndarray, partial: bool) -> None:
+        c = self.constraint
+        if np.any(row & ~self.free):
+            raise ValueError(f"configuration {configuration.format(row)} activates a masked segment")
+        n = int(row.sum())
+        if c.budget is not None and not (n == c.budget or (partial and n < c.budget)):
+            raise ValueError(f"configuration {configuration.format(row)} has {n} active segments, budget {c.budget}")
+
+    def evaluate(self, active: np.ndarray, *, partial: bool = False) -> np.ndarray:
+        """Scores (B,) of configurations (B, N) bool, simulating those not seen before in one call.
+
+        ``partial=True`` also accepts configurations with fewer active segments than the budget (greedy's
+        forward selection); they cost like any other but never become the best. A configuration that
+        breaks the constraint is a bug in the method: ValueError. Raises :class:`StopSearch` after
+        recording once the budget of evaluations is spent: if a batch holds more new configurations
+        than remain, only the first ones (in row order) are simulated.
+        """
+        active = np.atleast_2d(np.asarray(active, dtype=bool))
+        if active.shape[1] != self.n_segments:
+            raise ValueError(f"configurations must have {self.n_segments} segments, got {active.shape[1]}")
+        for row in active:
+            self._check(row, partial)
+        keys = [configuration.format(row) for row in active]
+        new: list[int] = []
+        for i, k in enumerate(keys):
+            if k not in self.velocity and all(keys[j] != k for j in new):
+                new.append(i)
+        truncated = len(new) > self.remaining
+        new = new[: self.remaining]
+        if new:
+            v = np.asarray(self.velocities_fn(active[new]), dtype=float).reshape(-1)
+            wall = self.clock() - self.t0
+            for i, vel in zip(new, v.tolist()):
+                self._record(keys[i], active[i], vel, wall)
+        if not truncated and self.allowed_seen == self.n_configurations:
+            raise StopSearch("complete")  # nothing left to learn, even if the budget was spent just now
+        if truncated or self.remaining == 0:
+            raise StopSearch("max_evaluations")
+        return np.array([self.score[k] for k in keys])
+
+    def _record(self, key: str, row: np.ndarray, velocity: float, wall: float) -> None:
+        n = int(row.sum())
+        self.velocity[key] = velocity
+        self.score[key] = s = float(self.objective(velocity, n))
+        if self.constraint.budget is None or n == self.constraint.budget:
+            self.allowed_seen += 1
+            if s > self.best_score:
+                self.best_config, self.best_velocity, self.best_score = key, velocity, s
+        self.rows.append(AnytimeRow(self.evaluations, self.cycles, wall, self.best_velocity, self.best_config))
+
+
+def velocity_problem(
+    model: WormModel,
+    constraint: Constraint,
+    max_evaluations: int,
+    objective: Optional[Objective] = None,
+    velocities: Optional[Velocities] = None,
+) -> SearchProblem:
+    """The production problem: MODEL.md 4's velocity from a :class:`VelocityCache` over a Simulator.
+
+    Pass ``velocities`` to share a cache (e.g. one the oracle filled); the cost is still counted per
+    distinct configuration this search asked for.
+    """
+    if velocities is None:
+        from wormopt.simulator.cache import VelocityCache
+        from wormopt.simulator.engine import Simulator
+
+        velocities = VelocityCache(Simulator(model, constraint.mask_vector())).velocities
+    cycles = model.sim.warmup_cycles + model.sim.measure_cycles
+    return SearchProblem(constraint, velocities, max_evaluations, cycles, objective)

@@ -1,0 +1,127 @@
+"""Running a method on a problem: the result, its anytime curve as CSV, and the gap to the oracle."""
+
+from __future__ import annotations
+
+import io
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable, Optional
+
+from wormopt.config.method import METHOD_NAMES, SEARCH_METHODS, MethodConf, check
+from wormopt.errors import ConfigError
+from wormopt.model import configuration
+from wormopt.search import anneal, exhaustive, ga, greedy, random_search, tpe
+from wormopt.search.problem import AnytimeRow, SearchProblem, StopSearch
+
+Method = Callable[[SearchProblem, MethodConf, int], None]
+METHODS: dict[str, Method] = {
+    "random": random_search.run,
+    "greedy": greedy.run,
+    "anneal": anneal.run,
+    "ga": ga.run,
+    "tpe": tpe.run,
+    "exhaustive": exhaustive.run,
+}
+ANYTIME_COLUMNS = ["evaluations", "cycles", "wall_s", "best_velocity_mps", "best_config"]
+NEAR_ZERO_MPS = 0.0005  # below this an optimum is "near zero" and the gap is judged in m/s
+
+
+@dataclass(frozen=True)
+class SearchResult:
+    """What a search found and what it cost. Velocities in m/s, wall time in s."""
+
+    method: str
+    seed: int
+    best_config: str
+    best_velocity_mps: float
+    evaluations: int  # distinct configurations simulated
+    cycles: int  # gait cycles behind them
+    wall_s: float
+    max_evaluations: int
+    stop: str  # 'max_evaluations', 'complete' (every allowed configuration seen) or 'converged'
+    rows: list[AnytimeRow] = field(default_factory=list)
+
+    def evaluations_to(self, config: str) -> Optional[int]:
+        """Evaluations after which ``config`` was first the best so far (None if never)."""
+        return next((r.evaluations for r in self.rows if r.best_config == config), None)
+
+
+def search(problem: SearchProblem, conf: MethodConf, seed: int) -> SearchResult:
+    """Run method ``conf.name`` on ``problem`` with ``seed``; ConfigError (one line) on bad settings."""
+    check(conf, problem.constraint)
+    if conf.name not in SEARCH_METHODS:
+        raise ConfigError(
+            f"method.name={conf.name!r} is a training method, not a search: choose one of {', '.join(SEARCH_METHODS)}"
+        )
+    if int(conf.max_evaluations) != problem.max_evaluations:
+        raise ValueError(f"problem built for {problem.max_evaluations} evaluations, method asks {conf.max_evaluations}")
+    problem.start()
+    stop = "converged"
+    try:
+        METHODS[conf.name](problem, conf, int(seed))
+    except StopSearch as done:
+        stop = done.reason
+    return SearchResult(
+        conf.name,
+        int(seed),
+        problem.best_config,
+        problem.best_velocity,
+        problem.evaluations,
+        problem.cycles,
+        problem.clock() - problem.t0,
+        problem.max_evaluations,
+        stop,
+        list(problem.rows),
+    )
+
+
+def anytime_csv(result: SearchResult) -> str:
+    """The anytime curve, one row per distinct evaluation, columns ANYTIME_COLUMNS."""
+    out = io.StringIO()
+    out.write(",".join(ANYTIME_COLUMNS) + "\n")
+    for r in result.rows:
+        v = "" if math.isnan(r.best_velocity_mps) else f"{r.best_velocity_mps:.9g}"
+        out.write(f"{r.evaluations},{r.cycles},{r.wall_s:.6f},{v},{r.best_config}\n")
+    return out.getvalue()
+
+
+def optimality_gap(velocity: float, optimum: float) -> dict[str, Any]:
+    """MODEL.md 7's gap ``1 - v/v_opt`` (None where v_opt <= 0) and whether the optimum counts as reached:
+    within 1 %, or within 0.0005 m/s where the optimum is near zero or negative. The same rule as
+    ``wormopt.training.evaluate.gap``, repeated here because training sits beside search, not below it."""
+    if math.isnan(velocity):  # nothing allowed was evaluated
+        return {"gap": None, "gap_mps": None, "reached_optimum": False}
+    gap_mps = optimum - velocity
+    relative = 1.0 - velocity / optimum if optimum > 0 else None
+    if relative is not None and optimum >= 10 * NEAR_ZERO_MPS:
+        reached = relative <= 0.01
+    else:
+        reached = gap_mps <= NEAR_ZERO_MPS
+    return {"gap": relative, "gap_mps": gap_mps, "reached_optimum": bool(reached)}
+
+
+def summary(result: SearchResult, optimum: Optional[tuple[str, float]] = None) -> dict[str, Any]:
+    """The fields a search adds to result.json; with the oracle's ``(config, velocity)`` also its optimum,
+    the gap and the evaluations the search needed to first hold the optimal configuration."""
+    out: dict[str, Any] = {
+        "method": result.method,
+        "seed": result.seed,
+        "config": result.best_config,
+        "velocity_mps": None if math.isnan(result.best_velocity_mps) else result.best_velocity_mps,
+        "evaluations": result.evaluations,
+        "cycles": result.cycles,
+        "wall_s": result.wall_s,
+        "max_evaluations": result.max_evaluations,
+        "stop": result.stop,
+    }
+    if result.best_config:
+        out["pattern"] = configuration.pattern(configuration.parse(result.best_config, len(result.best_config))).words()
+    if optimum is not None:
+        config, v_opt = optimum
+        out.update(oracle_config=config, oracle_velocity_mps=v_opt)
+        out.update(optimality_gap(result.best_velocity_mps, v_opt))
+        out["evaluations_to_optimum"] = result.evaluations_to(config)
+    return out
+
+
+__all__ = ["METHODS", "METHOD_NAMES", "SearchResult", "anytime_csv", "optimality_gap", "search", "summary"]

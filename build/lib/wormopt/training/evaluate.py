@@ -1,0 +1,93 @@
+"""The learned configuration (MODEL.md 7) by sb3-contrib's masked evaluation, and a callback that
+watches when training first reaches the oracle's optimum."""
+
+from __future__ import annotations
+
+from collections import Counter
+from typing import Any
+
+import gymnasium as gym
+from sb3_contrib.common.maskable.evaluation import evaluate_policy
+from stable_baselines3.common.callbacks import BaseCallback
+
+from wormopt.mcap.schemas import TOPICS
+from wormopt.training.callbacks import NS_PER_TIMESTEP
+
+NEAR_ZERO_MPS = 0.0005  # where the optimum is near zero, "reached" means within this of it
+
+
+def learned_configuration(model: Any, env: gym.Env) -> tuple[str, float]:
+    """The deterministic masked policy's configuration and episode return on one episode of ``env``.
+
+    paper: the configuration it applies most often over the episode (ties: the later one), the one it
+    settles on. placement: the k segments it picks.
+    """
+    applied: list[str] = []
+
+    def record(local: dict[str, Any], _: dict[str, Any]) -> None:
+        applied.append(local["info"]["configuration"])
+
+    returns, _ = evaluate_policy(
+        model,
+        env,
+        n_eval_episodes=1,
+        deterministic=True,
+        use_masking=True,
+        callback=record,
+        return_episode_rewards=True,
+        warn=False,
+    )
+    # placement passes through each partial set once and ends on the full one, so the rule holds there too
+    counts = Counter(applied)
+    top = max(counts.values())
+    assert isinstance(returns, list)  # return_episode_rewards=True: one return per episode
+    return next(c for c in reversed(applied) if counts[c] == top), float(returns[0])
+
+
+def gap(velocity: float, optimum: float) -> dict[str, Any]:
+    """Optimality gap ``1 - v/v_opt`` (None where v_opt <= 0), in m/s, and whether it counts as reached:
+    within 1 %, or within 0.0005 m/s where the optimum is near zero (one actuator) or negative (a
+    reversed gait), where a relative gap means nothing."""
+    gap_mps = optimum - velocity
+    relative = 1.0 - velocity / optimum if optimum > 0 else None
+    if optimum >= 10 * NEAR_ZERO_MPS and relative is not None:
+        reached = relative <= 0.01
+    else:
+        reached = gap_mps <= NEAR_ZERO_MPS
+    return {"gap": relative, "gap_mps": gap_mps, "reached_optimum": bool(reached)}
+
+
+class OptimumWatch(BaseCallback):
+    """After every update, the deterministic policy's configuration, looked up in the oracle's table
+    (exact: the same simulator), logged as ``/train/eval``; remembers the first timestep that reached it."""
+
+    def __init__(self, env: gym.Env, velocities: dict[str, float], optimum: float, log: Any) -> None:
+        super().__init__()
+        self.env, self.velocities, self.optimum, self.log = env, velocities, optimum, log
+        self.first_reached: int | None = None
+        self.last_checked = -1  # a resumed run has checked its resume point already
+        self.last_config: str | None = None  # the deterministic policy's configuration at last_checked
+        log.register("/train/eval", *TOPICS["/train/eval"])
+
+    def check(self, timesteps: int) -> None:
+        if timesteps == self.last_checked:
+            return
+        self.last_checked = timesteps
+        config, ret = learned_configuration(self.model, self.env)
+        self.last_config = config
+        velocity = self.velocities[config]
+        verdict = gap(velocity, self.optimum)
+        if verdict["reached_optimum"] and self.first_reached is None:
+            self.first_reached = timesteps
+        self.log.write(
+            "/train/eval",
+            timesteps * NS_PER_TIMESTEP,
+            {"timesteps": timesteps, "configuration": config, "return": ret, "velocity_mps": velocity, **verdict},
+        )
+
+    def _on_rollout_start(self) -> None:
+        if self.model._n_updates > 0:
+            self.check(self.num_timesteps)
+
+    def _on_step(self) -> bool:
+        return True

@@ -1,0 +1,163 @@
+"""``train(cfg, run_dir)``: one MaskablePPO run under a constraint, checked against the oracle.
+
+Reads top to bottom: build the env and the algorithm (or restore a resume point), learn with
+callbacks that checkpoint and log, then evaluate the deterministic policy by MODEL.md 4, compare
+with the exhaustive oracle, and write ``model.zip``, ``result.json`` and ``training.mcap``.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any, Sequence
+
+import torch as th
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+
+from wormopt.config.problem import Problem
+from wormopt.config.schema import Regularizer, WormoptConf
+from wormopt.env.factory import env_kind, make_single_env, make_vec_env
+from wormopt.mcap import McapLog, write_trajectory
+from wormopt.model import configuration
+from wormopt.record import record as records
+from wormopt.record.files import mcap_header
+from wormopt.record.index import RunIndex
+from wormopt.record.life import RunLife
+from wormopt.record.record import Status
+from wormopt.simulator import oracle
+from wormopt.simulator.engine import Simulator
+from wormopt.training import checkpoint, logs
+from wormopt.training.callbacks import NS_PER_TIMESTEP, McapMetrics, Progress, RegularizerSchedule, ResumePoint
+from wormopt.training.evaluate import OptimumWatch, gap
+from wormopt.training.policy import SharedLayers, TwoRateMaskablePPO, TwoRatePolicy
+
+
+def build_algorithm(cfg: WormoptConf, env: Any, run_dir: Path) -> TwoRateMaskablePPO:
+    p = cfg.ppo
+    return TwoRateMaskablePPO(
+        TwoRatePolicy,
+        env,
+        learning_rate=p.learning_rate,
+        n_steps=p.n_steps,
+        batch_size=p.batch_size,
+        n_epochs=p.n_epochs,
+        gamma=p.gamma,
+        gae_lambda=p.gae_lambda,
+        clip_range=p.clip_range,
+        ent_coef=p.ent_coef,
+        vf_coef=p.vf_coef,
+        max_grad_norm=p.max_grad_norm,
+        seed=cfg.seed,
+        device="cpu",
+        tensorboard_log=str(run_dir / "tb"),
+        verbose=0,
+        policy_kwargs={
+            "critic_lr_ratio": p.critic_learning_rate / p.learning_rate,
+            "regularizer": Regularizer(p.regularizer).value,
+            "features_extractor_class": SharedLayers,
+            "features_extractor_kwargs": {"layers": list(p.shared_layers)},
+            "net_arch": {"pi": list(p.actor_layers), "vf": list(p.critic_layers)},
+            "activation_fn": th.nn.Tanh,
+        },
+    )
+
+
+def _replay(earlier: list, metrics: McapMetrics, watch: OptimumWatch) -> None:
+    """On resume, feed the earlier lives' messages up to the resume point to the best-episode tracker and
+    the optimum watch (the messages stay in their own segments; ``logs.merge`` joins them at the end)."""
+    for topic, _, message in earlier:
+        if topic == "/train/episode":
+            metrics.track(message)
+        elif topic == "/train/eval":
+            watch.last_checked, watch.last_config = message["timesteps"], message["configuration"]
+            if message["reached_optimum"] and watch.first_reached is None:
+                watch.first_reached = message["timesteps"]
+
+
+def evaluate(problem: Problem, learned: str, table: Any) -> dict:
+    """The learned configuration, its velocity by MODEL.md 4, the oracle optimum and the gap. The
+    velocity is the oracle table's: the same steady-state simulation, already run for every allowed
+    configuration (a test holds it equal to a fresh one)."""
+    active = configuration.parse(learned, problem.model.n)
+    velocity = table.velocities()[learned]
+    best_config, best_velocity = table.optimum()
+    return {
+        "config": learned,
+        "pattern": configuration.pattern(active).words(),
+        "velocity_mps": velocity,
+        "oracle_config": best_config,
+        "oracle_velocity_mps": best_velocity,
+        **gap(velocity, best_velocity),
+    }
+
+
+def train(
+    cfg: WormoptConf,
+    run_dir: Path,
+    callbacks: Sequence[BaseCallback] = (),
+    progress: bool = True,
+    index: RunIndex | None = None,
+) -> dict:
+    """Train under ``cfg`` in ``run_dir``; returns (and writes) the record. ``cfg.resume`` continues from the
+    run directory's checkpoint. Ctrl-C or SIGTERM leave a checkpoint and ``status: interrupted``; a killed
+    run leaves ``status: running`` with no live owner, resumed the same way."""
+    run_dir = Path(run_dir)
+    problem = Problem.from_cfg(cfg)
+    th.set_num_threads(cfg.ppo.torch_threads)
+    start = time.perf_counter()
+    with RunLife(records.for_run("train", cfg, run_dir, problem.constraint), index) as life:
+        table = oracle.enumerate_velocities(problem.model, problem.constraint)  # the answer key
+        env = make_vec_env(cfg, problem)
+        algorithm = build_algorithm(cfg, env, run_dir)
+        resume_at = None
+        if cfg.resume is not None:
+            checkpoint.restore(algorithm, checkpoint.load(run_dir))
+            resume_at = algorithm.num_timesteps
+        total = cfg.ppo.total_timesteps
+        life.update(env=env_kind(cfg), timesteps=algorithm.num_timesteps, total_timesteps=total)
+        if resume_at is None:
+            logs.clear(run_dir)
+        earlier = [] if resume_at is None else logs.earlier_messages(run_dir, resume_at)
+        status = Status.done
+        with McapLog(logs.segment_path(run_dir, resume_at), **mcap_header(cfg)) as log:
+            metrics = McapMetrics(log)
+            watch = OptimumWatch(make_single_env(cfg, problem), table.velocities(), table.optimum()[1], log)
+            _replay(earlier, metrics, watch)
+            bar = Progress(metrics, total, problem.constraint.label)
+            schedule = (
+                []
+                if cfg.ppo.ent_coef_final is None
+                else [RegularizerSchedule(cfg.ppo.ent_coef, cfg.ppo.ent_coef_final, total)]
+            )
+            resume_point = ResumePoint(run_dir, before_save=log.flush, on_saved=lambda ts: life.update(timesteps=ts))
+            # the resume point after the messages it must cover (the update and evaluation logged at its timestep)
+            chain = [metrics, watch, resume_point, *schedule, *([bar] if progress else []), *callbacks]
+            try:
+                algorithm.learn(
+                    max(total - algorithm.num_timesteps, 0),
+                    callback=CallbackList(chain),
+                    reset_num_timesteps=resume_at is None,
+                    tb_log_name="ppo",
+                )
+            except KeyboardInterrupt:  # Ctrl-C, or SIGTERM (record.life.Preempted)
+                status = Status.interrupted
+            finally:
+                if bar.bar is not None:
+                    bar.bar.stop()
+            # an interrupted run continues from its last resume point, so that is its timestep count
+            timesteps = algorithm.num_timesteps if status is Status.done else resume_point.saved_at
+            best = metrics.best and {"return": metrics.best[0], "configuration": metrics.best[1]}
+            result: dict = {"timesteps": int(timesteps), "total_timesteps": total, "best_episode": best}
+            if status is Status.done:
+                algorithm.save(run_dir / "model.zip")
+                watch.check(algorithm.num_timesteps)  # the deterministic policy's final choice
+                assert watch.last_config is not None
+                result.update(evaluate(problem, watch.last_config, table), timesteps_to_optimum=watch.first_reached)
+                active = configuration.parse(result["config"], problem.model.n)
+                traj, _ = Simulator(problem.model, problem.constraint.mask_vector()).trajectory(active)
+                L0 = problem.model.dynamics.L0
+                write_trajectory(log, traj, L0, offset_ns=algorithm.num_timesteps * NS_PER_TIMESTEP)
+        if status is Status.done:
+            logs.merge(run_dir)
+        result["wall_s"] = time.perf_counter() - start
+        return life.finish(status, **result).to_json()
