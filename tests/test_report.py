@@ -49,7 +49,7 @@ def test_mode_and_confidence_interval():
     runs = pd.DataFrame(
         {
             "constraint": ["budget=2"] * 3,
-            "setting_key": ["s"] * 3,
+            "seed": [0, 1, 2],
             "budget": [2] * 3,
             "masked": [()] * 3,
             "config": ["XX.........", ".X.X.......", "XX........."],
@@ -60,7 +60,7 @@ def test_mode_and_confidence_interval():
         }
     )
     row = aggregate.per_constraint(runs).iloc[0]
-    assert row["learned_config"] == "XX........." and row["seeds_at_optimum"] == 1 and row["n_seeds"] == 3
+    assert row["learned_config"] == "XX........." and row["runs_at_optimum"] == 1 and row["n_seeds"] == 3
     assert row["rl_velocity_mps"] == pytest.approx(0.2)
     assert row["rl_velocity_ci95_mps"] == pytest.approx(stats.t.ppf(0.975, 2) * 0.1 / np.sqrt(3))
     assert row["gap"] == pytest.approx(0.5)

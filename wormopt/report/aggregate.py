@@ -3,18 +3,21 @@
 from __future__ import annotations
 
 from collections import Counter
+from typing import Sequence
 
 import numpy as np
 import pandas as pd
 from scipy import stats
 
 from wormopt.model import configuration
-from wormopt.report import study
+from wormopt.report import settings, study
+from wormopt.report.settings import differing_keys
 
 COLUMNS = [
     "constraint",
+    "n_runs",
     "n_seeds",
-    "seeds_at_optimum",
+    "runs_at_optimum",
     "learned_config",
     "posterior_bias",
     "clusters",
@@ -28,6 +31,13 @@ COLUMNS = [
     "study_velocity_mps",
     "rl_minus_study_mps",
 ]
+
+EXTRA = ["budget", "masked", "setting_label", "order"]
+
+
+def columns(keys: Sequence[str]) -> list[str]:
+    """The table columns after the first: the constraint, then the setting keys that differ."""
+    return [COLUMNS[0], *keys, *COLUMNS[1:]]
 
 
 def _mode(configs: list[str], velocities: list[float]) -> str:
@@ -44,11 +54,28 @@ def _ci95(values: np.ndarray) -> float:
     return float(stats.t.ppf(0.975, len(values) - 1) * values.std(ddof=1) / np.sqrt(len(values)))
 
 
-def per_constraint(runs: pd.DataFrame) -> pd.DataFrame:
-    """One row per (constraint, setting): seeds, modal configuration and its pattern, mean velocity
-    with a 95 % interval, the oracle, and the gap of the mean."""
+def setting_keys(runs: pd.DataFrame) -> list[str]:
+    """The setting keys in which the runs differ (sorted); none if they share one setting."""
+    return differing_keys(runs["setting"]) if "setting" in runs else []
+
+
+def _cell(value: object) -> object:
+    """A setting value for a table cell: lists as written in an override, numbers as they are."""
+    return settings.text(value) if isinstance(value, tuple) else value
+
+
+def per_constraint(runs: pd.DataFrame, keys: Sequence[str] | None = None) -> pd.DataFrame:
+    """One row per (constraint, setting over ``keys``, default :func:`setting_keys`): runs and
+    distinct seeds, the modal configuration and its pattern, the mean velocity over runs with a 95 %
+    interval, the oracle, and the gap of the mean. A seed run twice counts twice (``n_runs``) and
+    once in ``n_seeds``. Rows go budgets first, then masks, then by setting."""
+    keys = setting_keys(runs) if keys is None else list(keys)
+    if "setting" not in runs:
+        runs = runs.assign(setting=[{}] * len(runs))
+    runs = runs.assign(setting_label=[settings.label(s, keys) for s in runs["setting"]])
     rows = []
-    for (label, _setting), group in runs.groupby(["constraint", "setting_key"], sort=False):
+    for (label, _), group in runs.groupby(["constraint", "setting_label"], sort=False):
+        group = group.sort_values(["seed", *(["run_dir"] if "run_dir" in group else [])], kind="stable")
         learned = _mode(list(group["config"]), list(group["velocity_mps"]))
         words = configuration.pattern(configuration.parse(learned, len(learned)))
         v = group["velocity_mps"].to_numpy(float)
@@ -57,10 +84,14 @@ def per_constraint(runs: pd.DataFrame) -> pd.DataFrame:
         rows.append(
             {
                 "constraint": label,
+                **{k: _cell(first["setting"].get(k, settings.MISSING)) for k in keys},
                 "budget": first["budget"],
-                "masked": first["masked"],
-                "n_seeds": len(group),
-                "seeds_at_optimum": int(group["reached_optimum"].sum()),
+                "masked": tuple(first["masked"]),
+                "setting_label": first["setting_label"],
+                "order": settings.sort_key(first["setting"], keys),
+                "n_runs": len(group),
+                "n_seeds": group["seed"].nunique(),
+                "runs_at_optimum": int(group["reached_optimum"].astype(bool).sum()),
                 "learned_config": learned,
                 "posterior_bias": words.posterior_bias,
                 "clusters": words.clusters,
@@ -73,7 +104,16 @@ def per_constraint(runs: pd.DataFrame) -> pd.DataFrame:
                 "gap": 1 - v.mean() / oracle_v if oracle_v > 0 else float("nan"),
             }
         )
-    return pd.DataFrame(rows)
+    summary = pd.DataFrame(rows)
+    if summary.empty:
+        return summary
+    for key in keys:  # object: 30000 stays 30000 beside the NaN of rows not run
+        summary[key] = summary[key].astype(object)
+    rank = [
+        (pd.isna(b), 0 if pd.isna(b) else int(b), len(m), m, o)
+        for b, m, o in zip(summary["budget"], summary["masked"], summary["order"])
+    ]
+    return summary.iloc[sorted(range(len(rank)), key=rank.__getitem__)].reset_index(drop=True)
 
 
 def _with_study(rows: pd.DataFrame, pattern: list, velocity: list) -> pd.DataFrame:
@@ -83,39 +123,66 @@ def _with_study(rows: pd.DataFrame, pattern: list, velocity: list) -> pd.DataFra
     return rows
 
 
-def table3(summary: pd.DataFrame, n_segments: int = 11) -> pd.DataFrame:
-    """Budgets: every budget that was run, full actuation as N, and the study's rows even if not run."""
+def _not_run(constraint: str, budget: int | None, masked: tuple) -> dict:
+    """A study row no run covered: the constraint only (the oracle is filled in later)."""
+    return {"constraint": constraint, "budget": budget, "masked": masked, "order": None, "setting_label": ""}
+
+
+def table3(summary: pd.DataFrame, n_segments: int = 11, keys: Sequence[str] = ()) -> pd.DataFrame:
+    """Budgets: a row per (actuators, constraint, setting) run -- a budget-11 run and full actuation
+    are two rows of 11 actuators --, and the study's rows not run, once each."""
     unmasked = summary[summary["masked"].map(len) == 0]
-    budgets = unmasked.assign(actuators=unmasked["budget"].fillna(n_segments).astype(int))
-    rows = budgets.set_index("actuators")
-    wanted = sorted(set(rows.index) | set(study.TABLE3))
-    out = rows.reindex(wanted).reset_index().rename(columns={"index": "actuators"})
-    out["constraint"] = [
-        c if isinstance(c, str) else ("full" if k == n_segments else f"budget={k}")
-        for c, k in zip(out["constraint"], out["actuators"])
+    rows = unmasked.assign(actuators=unmasked["budget"].fillna(n_segments).astype(int))
+    missing = sorted(set(study.TABLE3) - set(rows["actuators"]))
+    extra = [
+        {**_not_run("full" if k == n_segments else f"budget={k}", None if k == n_segments else k, ()), "actuators": k}
+        for k in missing
     ]
+    out = pd.concat([rows, pd.DataFrame(extra)], ignore_index=True) if extra else rows.copy()
+    # within an actuator count: budget-k before full, then settings in their order, not run last
+    order = sorted(
+        range(len(out)),
+        key=lambda i: (int(out["actuators"].iloc[i]), pd.isna(out["budget"].iloc[i]), _rank(out["order"].iloc[i])),
+    )
+    out = out.iloc[order].reset_index(drop=True)
     out = _with_study(
         out,
         [study.TABLE3.get(k, ("", np.nan))[0] for k in out["actuators"]],
         [study.TABLE3.get(k, ("", np.nan))[1] for k in out["actuators"]],
     )
-    return out[["actuators", *COLUMNS]]
+    return _columns(out, "actuators", keys)
 
 
-def table4(summary: pd.DataFrame) -> pd.DataFrame:
-    """Masks: full actuation and every mask run without a budget, with the study's presets."""
-    masks = summary[summary["budget"].isna()].copy()
-    wanted = sorted(set(masks["masked"]) | set(study.TABLE4), key=lambda m: (len(m), m))
-    rows = masks.set_index("masked").reindex(wanted).reset_index()
+def table4(summary: pd.DataFrame, keys: Sequence[str] = ()) -> pd.DataFrame:
+    """Masks: a row per (mask, setting) run without a budget -- full actuation is no mask --, and the
+    study's presets not run, once each."""
+    masks = summary[summary["budget"].isna()]
+    missing = sorted(set(study.TABLE4) - set(masks["masked"]), key=lambda m: (len(m), m))
+    extra = [_not_run("full" if not m else "mask=" + ",".join(map(str, m)), None, m) for m in missing]
+    rows = pd.concat([masks, pd.DataFrame(extra)], ignore_index=True) if extra else masks.copy()
+    order = sorted(
+        range(len(rows)),
+        key=lambda i: (len(rows["masked"].iloc[i]), rows["masked"].iloc[i], _rank(rows["order"].iloc[i])),
+    )
+    rows = rows.iloc[order].reset_index(drop=True)
     rows["masked_segments"] = [", ".join(map(str, m)) or "none" for m in rows["masked"]]
     rows["preset"] = [study.TABLE4.get(m, ("custom",))[0] for m in rows["masked"]]
-    rows["constraint"] = [
-        c if isinstance(c, str) else ("full" if not m else "mask=" + ",".join(map(str, m)))
-        for c, m in zip(rows["constraint"], rows["masked"])
-    ]
     rows = _with_study(
         rows,
         [study.TABLE4.get(m, ("", "", np.nan))[1] for m in rows["masked"]],
         [study.TABLE4.get(m, ("", "", np.nan))[2] for m in rows["masked"]],
     )
-    return rows[["masked_segments", "preset", *COLUMNS]]
+    return _columns(rows, "masked_segments", keys, ["preset"])
+
+
+def _rank(order: tuple | None) -> tuple:
+    """Rows not run (no order) after every setting."""
+    return (1, ()) if order is None else (0, order)
+
+
+def _columns(table: pd.DataFrame, first: str, keys: Sequence[str], after: Sequence[str] = ()) -> pd.DataFrame:
+    for column in (*keys, *COLUMNS):
+        if column not in table:
+            table[column] = np.nan
+    # the figures also need EXTRA; the CSV leaves it out
+    return table[[first, *after, *columns(keys), *EXTRA]]

@@ -1,4 +1,5 @@
-"""``wormopt report``: collect runs, aggregate seeds, write Tables 3 and 4 (CSV, Markdown) and figures."""
+"""``wormopt report``: collect runs, aggregate them per constraint and setting, write Tables 3 and 4
+(CSV, Markdown) and figures."""
 
 from __future__ import annotations
 
@@ -6,57 +7,88 @@ from pathlib import Path
 from typing import Iterable
 
 import pandas as pd
-from omegaconf import OmegaConf
 
-from wormopt.config.problem import Problem
+from wormopt.errors import WormoptError
 from wormopt.model.constraint import Constraint
+from wormopt.model.params import WormModel
 from wormopt.report import aggregate, figures, markdown
 from wormopt.report.collect import collect
 from wormopt.runs.files import write_atomic
 from wormopt.simulator import oracle
 
+OUT_NAME = "report"  # default output folder, inside the first run directory
+
+
+def default_out(roots: list[Path]) -> Path:
+    """Where the report goes unless told: beside the runs, ``<first run dir>/report``."""
+    return Path(roots[0]) / OUT_NAME
+
+
+def _shared_model(runs: pd.DataFrame) -> WormModel | None:
+    """The physics every run used, or None if they differ (or a config lacks it): how to run
+    (threads, trajectory rate) does not change a velocity, so it does not count."""
+    models = []
+    for physics in runs["physics"]:
+        try:
+            model = WormModel.from_cfg(physics)
+        except (KeyError, TypeError, WormoptError):
+            return None
+        models.append(model.with_(sim={"threads": None, "trajectory_hz": 100.0}))
+    return models[0] if all(m == models[0] for m in models) else None
+
 
 def _fill_oracle(table: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
-    """Rows the study has but no run covered still get the oracle, with the runs' own physics."""
+    """Rows the study has but no run covered get the oracle of their constraint (the row's budget
+    and mask), with the runs' own physics; left empty if the runs' physics differ."""
     missing = table["oracle_velocity_mps"].isna()
-    if not missing.any() or runs["setting_key"].nunique() != 1:
+    if not missing.any():
         return table
-    model = Problem.from_cfg(OmegaConf.load(Path(runs["run_dir"].iloc[0]) / ".hydra" / "config.yaml")).model
+    model = _shared_model(runs)
+    if model is None:
+        return table
     table = table.copy()
     for i in table.index[missing]:
-        label = table.at[i, "constraint"]
-        budget = int(label.split("=")[1]) if label.startswith("budget=") else None
-        masked = frozenset(int(s) for s in label.split("=")[1].split(",")) if label.startswith("mask=") else frozenset()
-        config, velocity = oracle.enumerate_velocities(model, Constraint(model.n, budget, masked)).optimum()
+        budget = table.at[i, "budget"]
+        constraint = Constraint(model.n, None if pd.isna(budget) else int(budget), frozenset(table.at[i, "masked"]))
+        config, velocity = oracle.enumerate_velocities(model, constraint).optimum()
         table.at[i, "oracle_config"], table.at[i, "oracle_velocity_mps"] = config, velocity
     return table
 
 
-def build_report(roots: Iterable[Path], out: Path) -> dict:
-    """Write ``table3.{csv,md}``, ``table4.{csv,md}`` and the PNG figures into ``out``."""
-    runs, excluded = collect(roots)
+def build_report(roots: Iterable[Path], out: Path | None = None) -> dict:
+    """Write ``table3.{csv,md}``, ``table4.{csv,md}`` and the PNG figures into ``out`` (default
+    :func:`default_out`). ``out`` itself is never collected as runs. Returns counts, what was left
+    out and why, the files written, both tables and the setting keys that tell groups apart."""
+    roots = [Path(r) for r in roots]
+    out = default_out(roots) if out is None else Path(out)
+    runs, excluded = collect(roots, exclude=[out])
     n = len(runs["config"].iloc[0])
-    summary = aggregate.per_constraint(runs)
-    t3 = _fill_oracle(aggregate.table3(summary, n), runs)
-    t4 = _fill_oracle(aggregate.table4(summary), runs)
-    out = Path(out)
+    keys = aggregate.setting_keys(runs)
+    summary = aggregate.per_constraint(runs, keys)
+    t3 = _fill_oracle(aggregate.table3(summary, n, keys), runs)
+    t4 = _fill_oracle(aggregate.table4(summary, keys), runs)
+    csv3, csv4 = t3.drop(columns=aggregate.EXTRA), t4.drop(columns=aggregate.EXTRA)
     written = [
-        write_atomic(out / "table3.csv", t3.to_csv(index=False)),
+        write_atomic(out / "table3.csv", csv3.to_csv(index=False)),
         write_atomic(
-            out / "table3.md", markdown.render(t3, "actuators", "Table 3: best configuration per number of actuators")
+            out / "table3.md",
+            markdown.render(csv3, "actuators", "Table 3: best configuration per number of actuators", keys),
         ),
-        write_atomic(out / "table4.csv", t4.to_csv(index=False)),
+        write_atomic(out / "table4.csv", csv4.to_csv(index=False)),
         write_atomic(
             out / "table4.md",
-            markdown.render(t4, "masked_segments", "Table 4: best configuration with masked segments"),
+            markdown.render(csv4, "masked_segments", "Table 4: best configuration with masked segments", keys),
         ),
         figures.velocity_vs_budget(t3, out / "velocity_vs_budget.png"),
-        figures.budget_map(runs, n, out / "budget_map.png"),
-        figures.training_curves(runs, out / "training_curves.png"),
+        figures.budget_map(summary, runs, n, keys, out / "budget_map.png"),
+        figures.training_curves(summary, runs, keys, out / "training_curves.png"),
     ]
     return {
         "runs": len(runs),
-        "constraints": len(summary),
+        "seeds": int(runs["seed"].nunique()),
+        "constraints": int(summary["constraint"].nunique()),
+        "groups": len(summary),
+        "setting_keys": keys,
         "excluded": excluded,
         "written": written,
         "table3": t3,

@@ -1,15 +1,18 @@
-"""Find training runs under run directories; keep the finished ones, list the rest with a reason."""
+"""Find runs under run directories: :func:`read_runs` reads every run once (the one place that reads
+run files), :func:`collect` keeps the finished training runs and lists the rest with a reason."""
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable
+from typing import Any, Iterable
 
 import pandas as pd
+import yaml
 
 from wormopt.errors import WormoptError
+from wormopt.report.settings import setting_of
+from wormopt.runs.index import read_result
 
 REQUIRED = (
     "constraint",
@@ -22,6 +25,8 @@ REQUIRED = (
     "timesteps",
     "masked",
 )
+PHYSICS = ("dynamics", "gait", "sim")  # the config sections the model (and so the oracle) is built from
+MARKER = "sweep-job"  # a sweep job that skipped or resumed another run: it points there
 
 
 @dataclass(frozen=True)
@@ -30,56 +35,123 @@ class Excluded:
     reason: str
 
 
-def _candidates(root: Path) -> Iterable[Path]:
+def _candidates(root: Path, exclude: list[Path]) -> Iterable[Path]:
     """Directories that look like runs: they hold a result.json or Hydra's .hydra folder."""
-    seen = set()
     for marker in ("result.json", ".hydra"):
         for path in root.rglob(marker):
-            if path.parent not in seen:
-                seen.add(path.parent)
+            if not any(path.resolve().is_relative_to(e) for e in exclude):
                 yield path.parent
 
 
-def collect(roots: Iterable[Path]) -> tuple[pd.DataFrame, list[Excluded]]:
-    """One row per finished training run (columns: result.json's fields + run_dir); a later run of
-    the same constraint, setting and seed replaces an earlier one."""
-    rows, excluded = [], []
+def _config(run_dir: Path) -> dict | None:
+    """The composed config Hydra saved for the run, or None."""
+    try:
+        loaded = yaml.safe_load((run_dir / ".hydra" / "config.yaml").read_text())
+    except (OSError, yaml.YAMLError):
+        return None
+    return loaded if isinstance(loaded, dict) else None
+
+
+def _row(run_dir: Path) -> dict[str, Any]:
+    """One run as a record: result.json's fields, the constraint and seed (from the config where the
+    result lacks them), ``setting`` (dotted keys, see :mod:`settings`) and ``status`` ``incomplete``
+    (no result.json) or ``corrupt`` (unreadable)."""
+    file = run_dir / "result.json"
+    result = read_result(run_dir)
+    if not isinstance(result, dict):
+        result = {"status": "corrupt" if file.is_file() else "incomplete"}
+    config = _config(run_dir)
+    row: dict[str, Any] = {**result, "run_dir": str(run_dir), "setting": {}, "physics": None, "markers": []}
+    if config is not None:
+        row["setting"] = setting_of(config)
+        row["physics"] = {k: config[k] for k in PHYSICS if k in config}
+        row.setdefault("seed", config.get("seed"))
+        row.setdefault("budget", config.get("budget"))
+        row.setdefault("masked", sorted((config.get("mask") or {}).get("segments") or []))
+    for key in ("command", "constraint", "seed", "budget", "masked"):
+        row.setdefault(key, None)
+    if row["constraint"] is None and config is not None:
+        from wormopt.model.constraint import Constraint
+
+        n = (config.get("dynamics") or {}).get("n_segments", 11)
+        try:
+            row["constraint"] = Constraint(n, row["budget"], frozenset(row["masked"] or ())).label
+        except WormoptError:
+            pass
+    row["masked"] = tuple(row["masked"]) if row["masked"] is not None else None
+    return row
+
+
+def read_runs(roots: Iterable[Path], exclude: Iterable[Path] = ()) -> pd.DataFrame:
+    """One row per run under ``roots`` (any command), sorted by directory; raises WormoptError (one
+    line) for a root that is not a directory. A sweep job that skipped or resumed another run is not
+    a row: the run it points to is (read even if it lies outside ``roots``), with the job's
+    directory in its ``markers`` list. ``exclude``: folders that are not runs (the report's own)."""
     roots = [Path(r) for r in roots]
     for root in roots:
         if not root.is_dir():
             raise WormoptError(f"{root}: no such directory")
-    for run_dir in sorted({d for root in roots for d in _candidates(root)}):
-        file = run_dir / "result.json"
-        if not file.is_file():
-            excluded.append(Excluded(run_dir, "incomplete: no result.json (killed before it started)"))
+    skip = [Path(e).resolve() for e in exclude]
+    found = {d.resolve(): d for root in roots for d in _candidates(root, skip)}
+    rows = {key: _row(found[key]) for key in sorted(found, key=lambda k: str(found[k]))}
+    for key, row in list(rows.items()):
+        if row["command"] != MARKER or not row.get("existing_run"):
             continue
-        try:
-            result = json.loads(file.read_text())
-        except (OSError, ValueError):
-            excluded.append(Excluded(run_dir, "corrupt result.json"))
-            continue
-        if not isinstance(result, dict) or result.get("command") != "train":
-            continue  # oracle, simulate, skipped sweep jobs: not training results
-        status = result.get("status")
-        if status != "done":
-            why = {
-                "running": "incomplete: still running, or killed",
-                "interrupted": "interrupted (resume it)",
-                "failed": f"failed: {result.get('error', '')}",
-            }.get(status, f"status {status!r}")
-            excluded.append(Excluded(run_dir, why))
-            continue
-        missing = [k for k in REQUIRED if k not in result]
-        if missing:
-            excluded.append(Excluded(run_dir, f"corrupt result.json: missing {', '.join(missing)}"))
-            continue
-        rows.append({**result, "run_dir": str(run_dir), "mtime": file.stat().st_mtime})
+        target = Path(row["existing_run"]).resolve()
+        if target not in rows:
+            if not (target / "result.json").is_file():
+                continue  # keep the marker: what it points to is gone
+            rows[target] = _row(target)
+        rows[target]["markers"].append(row["run_dir"])
+        del rows[key]
     if not rows:
+        return pd.DataFrame(columns=["run_dir", "status", "command", "constraint", "seed", "setting", "markers"])
+    frame = pd.DataFrame(list(rows.values()))
+    return frame.sort_values("run_dir", kind="stable").reset_index(drop=True)
+
+
+def _reason(row: pd.Series) -> str | None:
+    """Why a training run is left out of the report, or None if it is in."""
+    status = row["status"]
+    if status == "incomplete":
+        return "incomplete: no result.json (killed before it started)"
+    if status == "corrupt":
+        return "corrupt result.json"
+    if status != "done":
+        return {
+            "running": "incomplete: still running, or killed",
+            "interrupted": "interrupted (resume it)",
+            "failed": f"failed: {row.get('error', '')}",
+        }.get(status, f"status {status!r}")
+    missing = [k for k in REQUIRED if k not in row or _absent(row[k])]
+    if missing:
+        return f"corrupt result.json: missing {', '.join(missing)}"
+    if not row["setting"]:
+        return "no .hydra/config.yaml: its setting is unknown"
+    return None
+
+
+def _absent(value: Any) -> bool:
+    return value is None or (isinstance(value, float) and pd.isna(value))
+
+
+def collect(roots: Iterable[Path], exclude: Iterable[Path] = ()) -> tuple[pd.DataFrame, list[Excluded]]:
+    """The finished training runs under ``roots`` (result.json's fields, ``run_dir``, ``setting``, ``physics``),
+    every one kept, repeats of a seed included; and the runs left out, with a reason."""
+    roots = list(roots)
+    runs = read_runs(roots, exclude)
+    excluded, keep = [], []
+    for i, row in runs.iterrows():
+        if isinstance(row["command"], str) and row["command"] != "train":
+            continue  # oracle, simulate: not training results
+        reason = _reason(row)
+        if reason is None:
+            keep.append(i)
+        else:
+            excluded.append(Excluded(Path(row["run_dir"]), reason))
+    if not keep:
         raise WormoptError(f"no finished training runs under {', '.join(map(str, roots))}")
-    table = pd.DataFrame(rows).sort_values("mtime")
+    table = runs.loc[keep].reset_index(drop=True)
     table["masked"] = table["masked"].map(tuple)
-    table["budget"] = table["budget"].astype("Int64") if "budget" in table else pd.NA
-    if "setting_key" not in table:
-        table["setting_key"] = ""
-    table = table.drop_duplicates(["constraint", "setting_key", "seed"], keep="last")
-    return table.reset_index(drop=True), excluded
+    table["budget"] = table["budget"].astype("Int64")
+    return table, excluded

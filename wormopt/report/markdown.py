@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Sequence
 
 import pandas as pd
 
@@ -22,12 +23,23 @@ def _rl(row: pd.Series) -> tuple[str, str, str, str]:
     ci = row["rl_velocity_ci95_mps"]
     v = _num(row["rl_velocity_mps"]) + ("" if math.isnan(ci) else f" ± {ci:.4f}")
     words = f"bias {row['posterior_bias']:+.2f}, {int(row['clusters'])} cl., sym. {row['symmetry']:.2f}"
-    return f"`{row['learned_config']}`", words, v, f"{int(row['seeds_at_optimum'])}/{int(row['n_seeds'])}"
+    runs, seeds = int(row["n_runs"]), int(row["n_seeds"])
+    # a seed run twice (a forced re-run) counts as two runs; say so rather than show 4/4 of 3 seeds
+    at = f"{int(row['runs_at_optimum'])}/{runs}" + ("" if runs == seeds else f" runs, {seeds} seeds")
+    return f"`{row['learned_config']}`", words, v, at
 
 
-def render(table: pd.DataFrame, first: str, title: str) -> str:
+def _setting(value: object) -> str:
+    return "" if value is None or (isinstance(value, float) and math.isnan(value)) else str(value)
+
+
+def render(table: pd.DataFrame, first: str, title: str, keys: Sequence[str] = ()) -> str:
+    """Markdown of Table 3 or 4: ``first`` column, the constraint where ``first`` alone does not tell
+    rows apart (a budget-11 run beside full actuation), the setting ``keys``, then the numbers."""
+    with_constraint = table.groupby(first, sort=False)["constraint"].nunique().gt(1).any()
+    lead = [first, *(["constraint"] if with_constraint else []), *keys]
     head = [
-        first,
+        *lead,
         "learned (RL)",
         "pattern",
         "RL v (m/s), 95 %",
@@ -45,7 +57,7 @@ def render(table: pd.DataFrame, first: str, title: str) -> str:
         oracle = f"`{row['oracle_config']}`" if isinstance(row["oracle_config"], str) else ""
         gap = percent(row["gap"])
         cells = [
-            str(row[first]),
+            *(_setting(row[c]) for c in lead),
             learned,
             words,
             v,

@@ -1,0 +1,102 @@
+"""A run's setting: its composed config as dotted keys, without where/how to run, the constraint and the seed.
+
+Two runs of one constraint with the same setting differ only in their seed; the report groups by
+constraint and by the setting keys whose values differ between the runs it collected.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Any, Iterable, Mapping, Sequence
+
+# They say where or how to run (threads, logging, resuming), not what is computed.
+HOW_KEYS = ("resume", "force", "sim.threads", "ppo.torch_threads", "sim.trajectory_hz")
+# The constraint and the seed are columns of their own; ``config`` is what simulate was asked for.
+NOT_SETTING = ("budget", "mask.segments", "seed", "config")
+MISSING = "-"  # a key a run's config does not have (an older config)
+
+
+def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """``{"ppo": {"n_steps": 20}}`` -> ``{"ppo.n_steps": 20}``; lists become tuples (hashable)."""
+    out: dict[str, Any] = {}
+    for key, value in tree.items():
+        if isinstance(value, Mapping):
+            out.update(flatten(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = tuple(value) if isinstance(value, list) else value
+    return out
+
+
+def setting_of(config: Mapping[str, Any]) -> dict[str, Any]:
+    """The setting of a run from its composed config (nested mapping, as Hydra saves it)."""
+    flat = flatten(config)
+    return {
+        k: v
+        for k, v in flat.items()
+        if not k.startswith("hydra.") and k != "hydra" and k not in HOW_KEYS and k not in NOT_SETTING
+    }
+
+
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    return type(a) is type(b) and a == b or (_number(a) and _number(b) and a == b)
+
+
+def _number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def differing_keys(settings: Iterable[Mapping[str, Any]]) -> list[str]:
+    """Dotted keys whose value is not the same in every setting (a key some lack counts), sorted."""
+    settings = list(settings)
+    keys = sorted(set().union(*settings)) if settings else []
+    out = []
+    for key in keys:
+        values = [s.get(key, MISSING) for s in settings]
+        if any(not _same(values[0], v) for v in values[1:]):
+            out.append(key)
+    return out
+
+
+def text(value: Any) -> str:
+    """A setting value as a user would write it in an override: ``30000``, ``0.5``, ``[64,64]``, ``null``."""
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, tuple):
+        return "[" + ",".join(text(v) for v in value) + "]"
+    return str(value)
+
+
+def label(setting: Mapping[str, Any], keys: Sequence[str]) -> str:
+    """Compact name of a setting over ``keys``: ``ppo.total_timesteps=30000 env.exploring_starts=0.5``."""
+    return " ".join(f"{k}={text(setting.get(k, MISSING))}" for k in keys)
+
+
+def sort_key(setting: Mapping[str, Any], keys: Sequence[str]) -> tuple:
+    """Numbers in numeric order, then other values by their text, missing keys last."""
+    out = []
+    for k in keys:
+        v = setting.get(k, MISSING)
+        out.append((0, float(v), "") if _number(v) else (2, 0.0, "") if v is MISSING else (1, 0.0, text(v)))
+    return tuple(out)
+
+
+def matches(value: Any, wanted: str) -> bool:
+    """Does a field or setting value equal a filter value as typed (``30000``, ``done``, ``[6,7]``)?"""
+    import yaml
+
+    if isinstance(value, list):
+        value = tuple(value)
+    if text(value) == wanted:
+        return True
+    try:
+        parsed = yaml.safe_load(wanted)
+    except yaml.YAMLError:
+        return False
+    if isinstance(parsed, list):
+        parsed = tuple(parsed)
+    return _same(value, parsed) or json.dumps(value, default=str) == json.dumps(parsed, default=str)
