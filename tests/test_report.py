@@ -127,3 +127,137 @@ def test_missing_or_empty_directory_is_one_line_exit_2(tmp_path):
         out = CliRunner().invoke(app, ["report", str(target), "--out", str(tmp_path / "o")], prog_name="wormopt")
         assert out.exit_code == 2 and len(out.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "o").exists()
+
+
+# Synthetic runs: the result.json and .hydra/config.yaml a training run leaves, with chosen numbers.
+SHORT = ["sim.warmup_cycles=1", "sim.measure_cycles=1"]
+
+
+def write_run(root, name, overrides=(), **result):
+    """A finished training run directory under ``root``: ``overrides`` compose its config (with the
+    short simulation), ``result`` replaces result.json fields. Returns the directory."""
+    cfg = compose([*SHORT, *overrides])
+    run_dir = root / name
+    (run_dir / ".hydra").mkdir(parents=True)
+    (run_dir / ".hydra" / "config.yaml").write_text(OmegaConf.to_yaml(cfg))
+    budget = cfg.budget
+    masked = sorted(cfg.mask.segments)
+    label = ",".join([*([f"budget={budget}"] if budget is not None else []), *(["mask=6,7"] if masked else [])])
+    record = {
+        "command": "train",
+        "status": "done",
+        "constraint": label or "full",
+        "seed": cfg.seed,
+        "budget": budget,
+        "masked": masked,
+        "config": "X" * (budget or 11) + "." * (11 - (budget or 11)),
+        "velocity_mps": 0.05,
+        "oracle_config": "X" * (budget or 11) + "." * (11 - (budget or 11)),
+        "oracle_velocity_mps": 0.1,
+        "gap": 0.5,
+        "reached_optimum": False,
+        "timesteps": cfg.ppo.total_timesteps,
+        "run_dir": str(run_dir),
+        **result,
+    }
+    (run_dir / "result.json").write_text(json.dumps(record))
+    return run_dir
+
+
+def _csv(path):
+    return pd.read_csv(path, dtype={"learned_config": str, "oracle_config": str, "constraint": str})
+
+
+def test_two_settings_of_one_constraint_are_two_rows_with_the_differing_key_as_a_column(tmp_path):
+    root = tmp_path / "runs"
+    for seed, v in ((0, 0.06), (1, 0.04)):
+        write_run(root, f"long-{seed}", ["budget=5", f"seed={seed}"], velocity_mps=v)
+        write_run(root, f"short-{seed}", ["budget=5", f"seed={seed}", "ppo.total_timesteps=30000"], velocity_mps=v / 2)
+    result = build_report([root], tmp_path / "rep")
+    assert result["setting_keys"] == ["ppo.total_timesteps"] and result["groups"] == 2 and result["runs"] == 4
+    t3 = _csv(tmp_path / "rep" / "table3.csv")
+    assert list(t3.columns[:3]) == ["actuators", "constraint", "ppo.total_timesteps"]
+    five = t3[t3["actuators"] == 5]
+    assert list(five["ppo.total_timesteps"]) == [30000, 40000]  # numeric order
+    assert list(five["rl_velocity_mps"]) == pytest.approx([0.025, 0.05]) and list(five["n_runs"]) == [2, 2]
+    # the study's other rows appear once each, without a setting, with the oracle of their budget
+    others = t3[t3["actuators"] != 5]
+    assert list(others["actuators"]) == [1, 3, 7, 10, 11] and others["ppo.total_timesteps"].isna().all()
+    assert [c.count("X") for c in others["oracle_config"]] == [1, 3, 7, 10, 11]
+    md = (tmp_path / "rep" / "table3.md").read_text()
+    assert "| actuators | ppo.total_timesteps | learned (RL) |" in md
+    assert "| 5 | 30000 | `XXXXX......` |" in md and "| 5 | 40000 | `XXXXX......` |" in md
+    for png in ("velocity_vs_budget.png", "budget_map.png", "training_curves.png"):
+        assert (tmp_path / "rep" / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_budget_11_run_beside_full_actuation_is_two_rows_told_apart_by_constraint(tmp_path):
+    root = tmp_path / "runs"
+    write_run(root, "b11", ["budget=11"], velocity_mps=0.12, oracle_velocity_mps=0.12, gap=0.0)
+    write_run(root, "full", [], velocity_mps=0.1, oracle_velocity_mps=0.12, gap=1 / 6)
+    result = build_report([root], tmp_path / "rep")
+    assert result["setting_keys"] == [] and result["groups"] == 2
+    t3 = _csv(tmp_path / "rep" / "table3.csv")
+    eleven = t3[t3["actuators"] == 11]
+    assert list(eleven["constraint"]) == ["budget=11", "full"]
+    assert list(eleven["rl_velocity_mps"]) == pytest.approx([0.12, 0.1])
+    assert list(t3["actuators"]) == [1, 3, 5, 7, 10, 11, 11]
+    md = (tmp_path / "rep" / "table3.md").read_text()
+    assert "| actuators | constraint | learned (RL) |" in md and "| 11 | budget=11 |" in md and "| 11 | full |" in md
+    t4 = _csv(tmp_path / "rep" / "table4.csv")  # a budget is no mask: only full actuation is in Table 4
+    assert list(t4["constraint"]) == ["full", "mask=6,7", "mask=5,6,7", "mask=4,5,6,7,8"]
+    assert t4.loc[0, "rl_velocity_mps"] == pytest.approx(0.1) and t4["rl_velocity_mps"].iloc[1:].isna().all()
+
+
+def test_a_seed_run_twice_is_kept_and_counted_as_a_run(tmp_path):
+    root = tmp_path / "runs"
+    write_run(root, "a", ["budget=3", "seed=0"], velocity_mps=0.03, reached_optimum=True)
+    write_run(root, "b", ["budget=3", "seed=0"], velocity_mps=0.01)  # e.g. a forced re-run
+    write_run(root, "c", ["budget=3", "seed=1"], velocity_mps=0.02, reached_optimum=True)
+    result = build_report([root], tmp_path / "rep")
+    assert result["runs"] == 3 and result["seeds"] == 2 and result["groups"] == 1
+    row = _csv(tmp_path / "rep" / "table3.csv").set_index("actuators").loc[3]
+    assert (row["n_runs"], row["n_seeds"], row["runs_at_optimum"]) == (3, 2, 2)
+    assert row["rl_velocity_mps"] == pytest.approx(0.02)  # the mean over runs
+    assert row["rl_velocity_ci95_mps"] == pytest.approx(stats.t.ppf(0.975, 2) * 0.01 / np.sqrt(3))
+    assert "| 2/3 runs, 2 seeds |" in (tmp_path / "rep" / "table3.md").read_text()
+
+
+def test_runs_that_differ_only_in_env_keys_are_not_merged(tmp_path):
+    root = tmp_path / "runs"
+    write_run(root, "default", ["mask=center2"], velocity_mps=0.06)
+    write_run(root, "fewer-starts", ["mask=center2", "env.exploring_starts=0.5"], velocity_mps=0.02)
+    result = build_report([root], tmp_path / "rep")
+    assert result["setting_keys"] == ["env.exploring_starts"]
+    t4 = _csv(tmp_path / "rep" / "table4.csv")
+    two = t4[t4["masked_segments"] == "6, 7"]
+    assert list(two["env.exploring_starts"]) == [0.5, 0.8] and list(two["rl_velocity_mps"]) == pytest.approx(
+        [0.02, 0.06]
+    )
+    assert list(t4["preset"]) == ["none", "center2", "center2", "center3", "center5"]
+
+
+def test_default_out_is_beside_the_runs_and_is_not_read_back_as_runs(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    root = tmp_path / "runs"
+    write_run(root, "b1", ["budget=1"])
+    for _ in range(2):  # the second report walks over the first one's folder
+        out = CliRunner().invoke(app, ["report"], prog_name="wormopt")
+        assert out.exit_code == 0, out.output
+        assert "1 runs, 1 constraints" in out.output and "left out" not in out.output
+    assert (root / "report" / "table3.md").is_file() and not (tmp_path / "reports").exists()
+
+
+def test_a_skipped_sweep_job_counts_the_run_it_points_to_once(tmp_path):
+    earlier = write_run(tmp_path / "elsewhere", "b1", ["budget=1"], velocity_mps=0.01)
+    sweep = tmp_path / "sweep"
+    write_run(sweep, "0", ["budget=3"])
+    (sweep / "1").mkdir()
+    marker = {"command": "sweep-job", "status": "skipped", "existing_run": str(earlier)}
+    (sweep / "1" / "result.json").write_text(json.dumps(marker))
+    (sweep / "2").mkdir()
+    (sweep / "2" / "result.json").write_text(json.dumps({**marker, "existing_run": str(sweep / "0")}))
+    result = build_report([sweep], tmp_path / "rep")
+    assert result["runs"] == 2 and result["excluded"] == []  # budget 1 from elsewhere, budget 3 once
+    t3 = _csv(tmp_path / "rep" / "table3.csv").set_index("actuators")
+    assert t3.loc[1, "rl_velocity_mps"] == pytest.approx(0.01) and t3.loc[3, "n_runs"] == 1

@@ -131,14 +131,43 @@ def sweep(
 @app.command()
 def report(
     run_dirs: Optional[List[Path]] = typer.Argument(None, help="Run or sweep directories (default: runs/)."),
-    out: Path = typer.Option(Path("reports"), "--out", "-o", help="Where the tables and figures go."),
+    out: Optional[Path] = typer.Option(
+        None, "--out", "-o", help="Where the tables and figures go (default: report/ in the first run directory)."
+    ),
 ) -> None:
-    """Tables 3 and 4 (CSV and Markdown) and figures from finished training runs, beside the study's numbers."""
+    """Tables 3 and 4 (CSV and Markdown) and figures from finished training runs, beside the study's numbers.
+    Runs are grouped by constraint and by every setting key in which they differ (a column each)."""
     with user_errors():
         from wormopt.cli import render
         from wormopt.report.build import build_report
 
         render.report(build_report(run_dirs or [Path("runs")], out))
+
+
+@app.command(
+    epilog="Examples:\n\n"
+    "  wormopt runs                                  # every run under runs/\n\n"
+    "  wormopt runs runs/sweep status=done budget=5\n\n"
+    "  wormopt runs command=train ppo.total_timesteps=30000 --csv\n\n"
+    "A filter is KEY=VALUE on a result.json field (status, command, constraint, budget, seed, gap, ...) "
+    "or a dotted config key; a key no run has is an error."
+)
+def runs(
+    items: Optional[List[str]] = typer.Argument(
+        None, metavar="[RUN_DIRS]... [KEY=VALUE]...", help="Run directories (default: runs/) and filters."
+    ),
+    as_json: bool = typer.Option(False, "--json", help="One JSON list of runs, for scripts."),
+    as_csv: bool = typer.Option(False, "--csv", help="CSV, one line per run, for scripts."),
+) -> None:
+    """List runs (any command) with status, constraint, seed, setting, result and directory."""
+    with user_errors():
+        from wormopt.cli import render
+        from wormopt.report.listing import list_runs
+
+        if as_json and as_csv:
+            raise WormoptError("--json and --csv: choose one")
+        rows, keys = list_runs(items or [])
+        render.runs(rows, keys, "json" if as_json else "csv" if as_csv else "table")
 
 
 @config_app.command(

@@ -71,6 +71,39 @@ def sweep(sweep_dir, rows: list[dict]) -> None:
 def report(result: dict) -> None:
     for ex in result["excluded"]:
         console.print(f"left out {ex.run_dir}: {ex.reason}")
-    console.print(f"{result['runs']} runs, {result['constraints']} constraints")
+    keys = result["setting_keys"]
+    console.print(
+        f"{result['runs']} runs, {result['constraints']} constraints"
+        + (f", {result['groups']} groups by constraint and {', '.join(keys)}" if keys else "")
+    )
     for path in result["written"]:
         console.print(f"wrote {path}")
+
+
+def runs(rows, keys: list[str], form: str = "table") -> None:
+    """``wormopt runs``: a table for people, or every row as JSON or CSV for scripts."""
+    import json
+    import sys
+
+    from wormopt.report.listing import COLUMNS
+
+    if form == "json":
+        records = [{k: (list(v) if isinstance(v, tuple) else v) for k, v in r.items()} for r in rows.to_dict("records")]
+        sys.stdout.write(json.dumps(records, indent=2, default=str) + "\n")
+        return
+    if form == "csv":
+        rows.drop(columns=["directory", "setting"]).to_csv(sys.stdout, index=False)
+        return
+    if rows.empty:
+        console.print("no runs")
+        return
+    # piped or captured: one line per run (no folding at 80 columns), as grep and a reader want
+    out = console if console.is_terminal else Console(width=400)
+    table = Table(title=f"{len(rows)} runs" + (f", differing in {', '.join(keys)}" if keys else ""))
+    for col in COLUMNS:
+        table.add_column(col, overflow="fold")
+    for _, r in rows.iterrows():
+        table.add_row(*("" if r[c] is None else str(r[c]) for c in COLUMNS))
+    out.print(table)
+    counts = rows["status"].value_counts()
+    out.print(", ".join(f"{n} {s}" for s, n in sorted(counts.items())))

@@ -11,7 +11,7 @@ import pandas as pd
 import yaml
 
 from wormopt.errors import WormoptError
-from wormopt.report.settings import setting_of
+from wormopt.report.settings import flatten, setting_of
 from wormopt.runs.index import read_result
 
 REQUIRED = (
@@ -26,6 +26,7 @@ REQUIRED = (
     "masked",
 )
 PHYSICS = ("dynamics", "gait", "sim")  # the config sections the model (and so the oracle) is built from
+BASIC = ("run_dir", "status", "command", "constraint", "seed", "budget", "masked")
 MARKER = "sweep-job"  # a sweep job that skipped or resumed another run: it points there
 
 
@@ -54,21 +55,30 @@ def _config(run_dir: Path) -> dict | None:
 
 def _row(run_dir: Path) -> dict[str, Any]:
     """One run as a record: result.json's fields, the constraint and seed (from the config where the
-    result lacks them), ``setting`` (dotted keys, see :mod:`settings`) and ``status`` ``incomplete``
-    (no result.json) or ``corrupt`` (unreadable)."""
+    result lacks them), ``options`` (the whole config as dotted keys), ``setting`` (see
+    :mod:`settings`), ``physics`` (the model's config sections) and ``status`` ``incomplete`` (no
+    result.json) or ``corrupt`` (unreadable)."""
     file = run_dir / "result.json"
     result = read_result(run_dir)
     if not isinstance(result, dict):
         result = {"status": "corrupt" if file.is_file() else "incomplete"}
     config = _config(run_dir)
-    row: dict[str, Any] = {**result, "run_dir": str(run_dir), "setting": {}, "physics": None, "markers": []}
+    row: dict[str, Any] = {
+        **result,
+        "run_dir": str(run_dir),
+        "options": {},
+        "setting": {},
+        "physics": None,
+        "markers": [],
+    }
     if config is not None:
+        row["options"] = flatten(config)
         row["setting"] = setting_of(config)
         row["physics"] = {k: config[k] for k in PHYSICS if k in config}
         row.setdefault("seed", config.get("seed"))
         row.setdefault("budget", config.get("budget"))
         row.setdefault("masked", sorted((config.get("mask") or {}).get("segments") or []))
-    for key in ("command", "constraint", "seed", "budget", "masked"):
+    for key in BASIC:
         row.setdefault(key, None)
     if row["constraint"] is None and config is not None:
         from wormopt.model.constraint import Constraint
@@ -104,9 +114,10 @@ def read_runs(roots: Iterable[Path], exclude: Iterable[Path] = ()) -> pd.DataFra
             rows[target] = _row(target)
         rows[target]["markers"].append(row["run_dir"])
         del rows[key]
-    if not rows:
-        return pd.DataFrame(columns=["run_dir", "status", "command", "constraint", "seed", "setting", "markers"])
-    frame = pd.DataFrame(list(rows.values()))
+    fields = sorted(set().union(*rows.values())) if rows else [*BASIC, "setting", "markers"]
+    # object, every field in every row: a budget stays 5 (not 5.0) and a field a run lacks is None
+    records = [{k: row.get(k) for k in fields} for row in rows.values()]
+    frame = pd.DataFrame(records, columns=fields, dtype=object)
     return frame.sort_values("run_dir", kind="stable").reset_index(drop=True)
 
 
@@ -142,7 +153,7 @@ def collect(roots: Iterable[Path], exclude: Iterable[Path] = ()) -> tuple[pd.Dat
     runs = read_runs(roots, exclude)
     excluded, keep = [], []
     for i, row in runs.iterrows():
-        if isinstance(row["command"], str) and row["command"] != "train":
+        if row["command"] not in ("train", None):
             continue  # oracle, simulate: not training results
         reason = _reason(row)
         if reason is None:
