@@ -127,6 +127,13 @@ def test_missing_or_empty_directory_is_one_line_exit_2(tmp_path):
         out = CliRunner().invoke(app, ["report", str(target), "--out", str(tmp_path / "o")], prog_name="wormopt")
         assert out.exit_code == 2 and len(out.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "o").exists()
+    (tmp_path / "runs").mkdir()
+    write_run(tmp_path / "runs", "b1", ["budget=1"])
+    (tmp_path / "file").write_text("")
+    out = CliRunner().invoke(app, ["report", str(tmp_path / "runs"), "--out", str(tmp_path / "file")])
+    assert out.exit_code == 2 and out.stderr.strip().splitlines() == [
+        f"wormopt: error: --out {tmp_path / 'file'}: is a file; the report needs a directory"
+    ]
 
 
 # Synthetic runs: the result.json and .hydra/config.yaml a training run leaves, with chosen numbers.
@@ -261,3 +268,21 @@ def test_a_skipped_sweep_job_counts_the_run_it_points_to_once(tmp_path):
     assert result["runs"] == 2 and result["excluded"] == []  # budget 1 from elsewhere, budget 3 once
     t3 = _csv(tmp_path / "rep" / "table3.csv").set_index("actuators")
     assert t3.loc[1, "rl_velocity_mps"] == pytest.approx(0.01) and t3.loc[3, "n_runs"] == 1
+
+
+def test_grouped_report_does_not_depend_on_directory_names(tmp_path):
+    """The same runs under other job numbers (another sweep order) give the same bytes."""
+    runs = [
+        (["budget=3", "seed=0"], 0.03),
+        (["budget=3", "seed=1", "env.exploring_starts=0.5"], 0.02),
+        (["budget=3", "seed=0", "env.exploring_starts=0.5"], 0.01),
+        (["seed=0"], 0.1),
+    ]
+    for name, order in (("first", runs), ("second", runs[::-1])):
+        for job, (overrides, v) in enumerate(order):
+            write_run(tmp_path / name, str(job), overrides, velocity_mps=v)
+        build_report([tmp_path / name], tmp_path / f"{name}-report")
+    for file in ("table3.csv", "table3.md", "table4.csv", "velocity_vs_budget.png", "budget_map.png"):
+        assert (tmp_path / "first-report" / file).read_bytes() == (tmp_path / "second-report" / file).read_bytes()
+    t3 = _csv(tmp_path / "first-report" / "table3.csv").set_index(["actuators", "env.exploring_starts"])
+    assert t3.loc[(3, 0.5), "rl_velocity_mps"] == pytest.approx(0.015) and t3.loc[(3, 0.8), "n_runs"] == 1

@@ -92,14 +92,21 @@ def runs(rows, keys: list[str], form: str = "table") -> None:
         sys.stdout.write(json.dumps(records, indent=2, default=str) + "\n")
         return
     if form == "csv":
-        rows.drop(columns=["directory", "setting"]).to_csv(sys.stdout, index=False)
+        from wormopt.report.settings import text
+
+        flat = rows.drop(columns=["directory", "setting"])
+        flat["masked"] = [None if m is None else text(tuple(m)) for m in flat["masked"]]  # [6,7], as filtered
+        flat["sweep_jobs"] = [" ".join(jobs) for jobs in flat["sweep_jobs"]]
+        flat.to_csv(sys.stdout, index=False)
         return
     if rows.empty:
         console.print("no runs")
         return
     # piped or captured: one line per run (no folding at 80 columns), as grep and a reader want
     out = console if console.is_terminal else Console(width=400)
-    table = Table(title=f"{len(rows)} runs" + (f", differing in {', '.join(keys)}" if keys else ""))
+    table = Table(
+        title=f"{len(rows)} runs" + (f", differing in {', '.join(keys)}" if keys else ""), title_justify="left"
+    )
     for col in COLUMNS:
         table.add_column(col, overflow="fold")
     for _, r in rows.iterrows():

@@ -61,6 +61,8 @@ def build_report(roots: Iterable[Path], out: Path | None = None) -> dict:
     out and why, the files written, both tables and the setting keys that tell groups apart."""
     roots = [Path(r) for r in roots]
     out = default_out(roots) if out is None else Path(out)
+    if out.exists() and not out.is_dir():
+        raise WormoptError(f"--out {out}: is a file; the report needs a directory")
     runs, excluded = collect(roots, exclude=[out])
     n = len(runs["config"].iloc[0])
     keys = aggregate.setting_keys(runs)

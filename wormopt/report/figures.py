@@ -126,7 +126,8 @@ def training_curves(summary: pd.DataFrame, runs: pd.DataFrame, keys: list[str], 
     panels = list(zip(summary["constraint"], summary["setting_label"]))
     cols = min(4, len(panels))
     rows = -(-len(panels) // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.4 * rows), squeeze=False, sharex=True)
+    height = 2.4 if not keys else 2.8  # room for the setting's line in each panel title
+    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, height * rows), squeeze=False, sharex=True)
     for ax, (constraint, label) in zip(axes.flat, panels):
         group = runs[(runs["constraint"] == constraint) & (group_of == label)]
         group = group.sort_values(["seed", "run_dir"], kind="stable")
