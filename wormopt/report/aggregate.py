@@ -33,6 +33,7 @@ COLUMNS = [
 ]
 
 EXTRA = ["budget", "masked", "setting_label", "order"]
+COUNTS = ["n_runs", "n_seeds", "runs_at_optimum", "clusters"]
 
 
 def columns(keys: Sequence[str]) -> list[str]:
@@ -48,7 +49,7 @@ def _mode(configs: list[str], velocities: list[float]) -> str:
 
 
 def _ci95(values: np.ndarray) -> float:
-    """Half-width of the t-based 95 % interval of the mean (NaN for one seed)."""
+    """Half-width of the t-based 95 % interval of the mean (NaN for one run)."""
     if len(values) < 2:
         return float("nan")
     return float(stats.t.ppf(0.975, len(values) - 1) * values.std(ddof=1) / np.sqrt(len(values)))
@@ -184,5 +185,7 @@ def _columns(table: pd.DataFrame, first: str, keys: Sequence[str], after: Sequen
     for column in (*keys, *COLUMNS):
         if column not in table:
             table[column] = np.nan
+    for column in COUNTS:  # 2, not 2.0, beside the empty cells of rows not run
+        table[column] = table[column].astype("Int64")
     # the figures also need EXTRA; the CSV leaves it out
     return table[[first, *after, *columns(keys), *EXTRA]]
