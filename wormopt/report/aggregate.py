@@ -1,4 +1,10 @@
-"""Seeds aggregated per constraint, and Tables 3 (budgets) and 4 (masks) beside the study's numbers."""
+"""Runs aggregated per constraint and setting, and Tables 3 (budgets) and 4 (masks) beside the study.
+
+A group is a constraint plus the values of the setting keys in which the collected runs differ
+(:mod:`wormopt.report.settings`); those keys are columns of both tables, sorted by name. Every run
+counts: a seed run twice (a forced re-run) is two runs of one seed, so a row has ``n_runs`` and
+``n_seeds``, and its mean velocity, 95 % interval and ``runs_at_optimum`` are over runs.
+"""
 
 from __future__ import annotations
 
