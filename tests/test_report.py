@@ -286,3 +286,17 @@ def test_grouped_report_does_not_depend_on_directory_names(tmp_path):
         assert (tmp_path / "first-report" / file).read_bytes() == (tmp_path / "second-report" / file).read_bytes()
     t3 = _csv(tmp_path / "first-report" / "table3.csv").set_index(["actuators", "env.exploring_starts"])
     assert t3.loc[(3, 0.5), "rl_velocity_mps"] == pytest.approx(0.015) and t3.loc[(3, 0.8), "n_runs"] == 1
+
+
+def test_runs_with_different_physics_leave_rows_not_run_without_an_oracle(tmp_path):
+    root = tmp_path / "runs"
+    write_run(root, "soft", ["budget=3", "dynamics.k=150"], oracle_velocity_mps=0.02)
+    write_run(root, "stiff", ["budget=3"], oracle_velocity_mps=0.03)
+    result = build_report([root], tmp_path / "rep")
+    assert result["setting_keys"] == ["dynamics.k"]
+    t3 = _csv(tmp_path / "rep" / "table3.csv")
+    three = t3[t3["actuators"] == 3]
+    assert list(three["dynamics.k"]) == [150.0, 205.0] and list(three["oracle_velocity_mps"]) == [0.02, 0.03]
+    # which physics would the oracle of a budget no run covered use? neither: it stays empty
+    assert t3[t3["actuators"] != 3]["oracle_velocity_mps"].isna().all()
+    assert (tmp_path / "rep" / "velocity_vs_budget.png").read_bytes()[:4] == b"\x89PNG"
