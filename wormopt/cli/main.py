@@ -154,7 +154,7 @@ def report(
 )
 def runs(
     items: Optional[List[str]] = typer.Argument(
-        None, metavar="[RUN_DIRS]... [KEY=VALUE]...", help="Run directories (default: runs/) and filters."
+        None, metavar="RUN_DIRS_OR_FILTERS", help="Run directories (default: runs/) and KEY=VALUE filters."
     ),
     as_json: bool = typer.Option(False, "--json", help="One JSON list of runs, for scripts."),
     as_csv: bool = typer.Option(False, "--csv", help="CSV, one line per run, for scripts."),
