@@ -268,6 +268,11 @@ def test_a_skipped_sweep_job_counts_the_run_it_points_to_once(tmp_path):
     assert result["runs"] == 2 and result["excluded"] == []  # budget 1 from elsewhere, budget 3 once
     t3 = _csv(tmp_path / "rep" / "table3.csv").set_index("actuators")
     assert t3.loc[1, "rl_velocity_mps"] == pytest.approx(0.01) and t3.loc[3, "n_runs"] == 1
+    shutil.rmtree(earlier)  # the run a job skipped for is gone: the job is listed, not counted
+    result = build_report([sweep], tmp_path / "rep")
+    assert result["runs"] == 1 and [(e.run_dir.name, e.reason) for e in result["excluded"]] == [
+        ("1", f"sweep job skipped: {earlier} is gone")
+    ]
 
 
 def test_grouped_report_does_not_depend_on_directory_names(tmp_path):

@@ -2,6 +2,7 @@
 
 import io
 import json
+import shutil
 
 import pandas as pd
 from test_report import write_run
@@ -103,3 +104,11 @@ def test_csv_writes_masks_and_sweep_jobs_as_a_user_types_them(tmp_path):
     rows = _csv(_tree(tmp_path), "status=done")
     assert list(rows["masked"]) == ["[6,7]", "[]", "[]", "[]"]
     assert [j.rsplit("/runs/", 1)[-1] for j in rows["sweep_jobs"]] == ["", "sweep/0", "", ""]
+
+
+def test_a_sweep_job_whose_run_is_gone_is_listed_with_where_it_pointed(tmp_path):
+    root = _tree(tmp_path)
+    shutil.rmtree(root / "train" / "a")
+    rows = _csv(root, "command=sweep-job")
+    assert list(rows["status"]) == ["skipped"]
+    assert list(rows["result"]) == [f"skipped: points to {root / 'train' / 'a'}, which is gone"]

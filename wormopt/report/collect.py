@@ -153,6 +153,9 @@ def collect(roots: Iterable[Path], exclude: Iterable[Path] = ()) -> tuple[pd.Dat
     runs = read_runs(roots, exclude)
     excluded, keep = [], []
     for i, row in runs.iterrows():
+        if row["command"] == MARKER:  # still a row: the run it points to is gone
+            excluded.append(Excluded(Path(row["run_dir"]), f"sweep job {row['status']}: {row['existing_run']} is gone"))
+            continue
         if row["command"] not in ("train", None):
             continue  # oracle, simulate: not training results
         reason = _reason(row)
