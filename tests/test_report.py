@@ -13,6 +13,7 @@ from typer.testing import CliRunner
 
 from wormopt.cli.main import app
 from wormopt.config.compose import compose
+from wormopt.model.constraint import Constraint
 from wormopt.report import aggregate
 from wormopt.report.build import build_report
 from wormopt.report.markdown import percent
@@ -147,13 +148,11 @@ def write_run(root, name, overrides=(), **result):
     run_dir = root / name
     (run_dir / ".hydra").mkdir(parents=True)
     (run_dir / ".hydra" / "config.yaml").write_text(OmegaConf.to_yaml(cfg))
-    budget = cfg.budget
-    masked = sorted(cfg.mask.segments)
-    label = ",".join([*([f"budget={budget}"] if budget is not None else []), *(["mask=6,7"] if masked else [])])
+    budget, masked = cfg.budget, sorted(cfg.mask.segments)
     record = {
         "command": "train",
         "status": "done",
-        "constraint": label or "full",
+        "constraint": Constraint(11, budget, frozenset(masked)).label,
         "seed": cfg.seed,
         "budget": budget,
         "masked": masked,

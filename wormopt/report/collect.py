@@ -11,6 +11,7 @@ import pandas as pd
 import yaml
 
 from wormopt.errors import WormoptError
+from wormopt.model.constraint import Constraint
 from wormopt.report.settings import flatten, setting_of
 from wormopt.runs.index import read_result
 
@@ -81,8 +82,6 @@ def _row(run_dir: Path) -> dict[str, Any]:
     for key in BASIC:
         row.setdefault(key, None)
     if row["constraint"] is None and config is not None:
-        from wormopt.model.constraint import Constraint
-
         n = (config.get("dynamics") or {}).get("n_segments", 11)
         try:
             row["constraint"] = Constraint(n, row["budget"], frozenset(row["masked"] or ())).label
