@@ -12,7 +12,7 @@ from wormopt.cli.main import app
 
 
 def _tree(tmp_path):
-    """Two settings of budget 5, a full-actuation run, an oracle run, a failed and a killed run,
+    """Two settings of budget 5, a full-actuation run, an oracle and a simulate run, a failed and a killed run,
     and a sweep job that skipped because budget 5 seed 0 was done."""
     root = tmp_path / "runs"
     write_run(root, "train/a", ["budget=5", "seed=0"], velocity_mps=0.0663, oracle_velocity_mps=0.0663, gap=0.0)
@@ -25,6 +25,10 @@ def _tree(tmp_path):
              "oracle_velocity_mps": 0.0693, "n_configs": 512}
         )
     )  # fmt: skip
+    simulate = write_run(root, "simulate/s", ["config=XXXXXXXXXXX"])
+    (simulate / "result.json").write_text(
+        json.dumps({"command": "simulate", "status": "done", "config": "XXXXXXXXXXX", "velocity_mps": 0.1214})
+    )
     failed = write_run(root, "train/f", ["budget=2"])
     (failed / "result.json").write_text(json.dumps({"command": "train", "status": "failed", "error": "boom"}))
     (root / "train" / "killed" / ".hydra").mkdir(parents=True)
@@ -47,21 +51,22 @@ def _csv(*args):
 def test_every_run_is_listed_once_with_its_status_setting_and_result(tmp_path):
     root = _tree(tmp_path)
     rows = _csv(root)
-    # six directories; the skipped sweep job is no row of its own, it points to train/a
+    # seven directories; the skipped sweep job is no row of its own, it points to train/a
     assert [r.rsplit("/runs/", 1)[1] for r in rows["run_dir"]] == [
         "oracle/o",
+        "simulate/s",
         "train/a",
         "train/b",
         "train/c",
         "train/f",
         "train/killed",
     ]
-    assert list(rows["status"]) == ["done", "done", "done", "done", "failed", "incomplete"]
-    assert list(rows["command"]) == ["oracle", "train", "train", "train", "train", ""]
-    assert list(rows["constraint"]) == ["mask=6,7", "budget=5", "budget=5", "full", "budget=2", ""]
+    assert list(rows["status"]) == ["done", "done", "done", "done", "done", "failed", "incomplete"]
+    assert list(rows["command"]) == ["oracle", "simulate", "train", "train", "train", "train", ""]
+    assert list(rows["constraint"]) == ["mask=6,7", "full", "budget=5", "budget=5", "full", "budget=2", ""]
     # the only setting key that differs among the runs, a column of its own (empty: no config saved)
-    assert list(rows["ppo.total_timesteps"]) == ["40000", "40000", "30000", "40000", "40000", ""]
-    assert rows.loc[1, "velocity_mps"] == "0.0663" and rows.loc[2, "gap"] == "0.25"
+    assert list(rows["ppo.total_timesteps"]) == ["40000", "40000", "40000", "30000", "40000", "40000", ""]
+    assert rows.loc[2, "velocity_mps"] == "0.0663" and rows.loc[3, "gap"] == "0.25"
     table = _invoke(root)
     assert table.exit_code == 0
     lines = table.stdout.splitlines()
@@ -70,7 +75,8 @@ def test_every_run_is_listed_once_with_its_status_setting_and_result(tmp_path):
     assert "(+1 sweep job)" in line_a
     assert "optimum XXXXX..XXXX 0.0693 m/s" in next(line for line in lines if "oracle/o" in line)
     assert "boom" in next(line for line in lines if "train/f" in line)
-    assert "4 done, 1 failed, 1 incomplete" in table.stdout
+    assert "XXXXXXXXXXX 0.1214 m/s" in next(line for line in lines if "simulate/s" in line)
+    assert "5 done, 1 failed, 1 incomplete" in table.stdout
 
 
 def test_filters_on_result_fields_and_dotted_config_keys(tmp_path):
@@ -81,7 +87,7 @@ def test_filters_on_result_fields_and_dotted_config_keys(tmp_path):
     # among the listed runs no setting differs any more: no setting column
     assert "ppo.total_timesteps" not in budget5.columns
     assert list(_csv(root, "masked=[6,7]")["command"]) == ["oracle"]
-    assert list(_csv(root, "constraint=full")["velocity_mps"]) == ["0.12"]
+    assert list(_csv(root, "constraint=full")["velocity_mps"]) == ["0.1214", "0.12"]  # simulate, train
     records = json.loads(_invoke(root, "gap=0.0", "--json").stdout)
     assert [(r["constraint"], r["velocity_mps"], r["sweep_jobs"] != []) for r in records] == [
         ("budget=5", 0.0663, True),
@@ -102,8 +108,8 @@ def test_no_match_says_no_runs_and_an_unknown_key_is_one_line_exit_2(tmp_path):
 
 def test_csv_writes_masks_and_sweep_jobs_as_a_user_types_them(tmp_path):
     rows = _csv(_tree(tmp_path), "status=done")
-    assert list(rows["masked"]) == ["[6,7]", "[]", "[]", "[]"]
-    assert [j.rsplit("/runs/", 1)[-1] for j in rows["sweep_jobs"]] == ["", "sweep/0", "", ""]
+    assert list(rows["masked"]) == ["[6,7]", "[]", "[]", "[]", "[]"]
+    assert [j.rsplit("/runs/", 1)[-1] for j in rows["sweep_jobs"]] == ["", "", "sweep/0", "", ""]
 
 
 def test_a_sweep_job_whose_run_is_gone_is_listed_with_where_it_pointed(tmp_path):
