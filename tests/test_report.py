@@ -14,7 +14,7 @@ from typer.testing import CliRunner
 from wormopt.cli.main import app
 from wormopt.config.compose import compose
 from wormopt.model.constraint import Constraint
-from wormopt.report import aggregate
+from wormopt.report import aggregate, settings
 from wormopt.report.build import build_report
 from wormopt.report.markdown import percent
 from wormopt.training.train import train
@@ -304,3 +304,31 @@ def test_runs_with_different_physics_leave_rows_not_run_without_an_oracle(tmp_pa
     # which physics would the oracle of a budget no run covered use? neither: it stays empty
     assert t3[t3["actuators"] != 3]["oracle_velocity_mps"].isna().all()
     assert (tmp_path / "rep" / "velocity_vs_budget.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_a_setting_leaves_out_where_and_how_to_run_the_constraint_and_the_seed():
+    cfg = OmegaConf.to_container(compose(["budget=3", "mask=center2", "seed=4", "sim.threads=1"]))
+    setting = settings.setting_of({**cfg, "hydra": {"run": {"dir": "x"}}})
+    for key in ("resume", "force", "sim.threads", "ppo.torch_threads", "sim.trajectory_hz", "budget", "seed"):
+        assert key not in setting, key
+    assert not any(k.startswith(("hydra", "mask")) for k in setting)
+    assert setting["ppo.total_timesteps"] == 40000 and setting["env.exploring_starts"] == 0.8
+    assert (
+        setting["dynamics.k"] == 205.0 and setting["sim.measure_cycles"] == 4 and setting["ppo.shared_layers"] == (64,)
+    )
+    # a key one setting lacks (an older config) differs; 30000 and 30000.0 do not
+    assert settings.differing_keys([{"a": 1, "b": 30000}, {"b": 30000.0}, {"a": 1, "b": 30000}]) == ["a"]
+    assert [
+        settings.matches(v, t) for v, t in ((30000, "30000"), (0.5, "0.50"), ((6, 7), "[6,7]"), (None, "null"))
+    ] == [True] * 4
+    assert [settings.matches(v, t) for v, t in ((1, "true"), ("5", "6"), ((6, 7), "[6]"))] == [False] * 3
+
+
+def test_runs_that_differ_only_in_threads_are_one_group(tmp_path):
+    root = tmp_path / "runs"
+    write_run(root, "direct", ["budget=3", "seed=0"], velocity_mps=0.03)
+    write_run(root, "sweep-job", ["budget=3", "seed=1", "sim.threads=1", "ppo.torch_threads=1"], velocity_mps=0.01)
+    result = build_report([root], tmp_path / "rep")
+    assert result["setting_keys"] == [] and result["groups"] == 1
+    row = _csv(tmp_path / "rep" / "table3.csv").set_index("actuators").loc[3]
+    assert (row["n_runs"], row["n_seeds"]) == (2, 2) and row["rl_velocity_mps"] == pytest.approx(0.02)

@@ -6,7 +6,6 @@ constraint and by the setting keys whose values differ between the runs it colle
 
 from __future__ import annotations
 
-import json
 import math
 from typing import Any, Iterable, Mapping, Sequence
 
@@ -38,14 +37,15 @@ def setting_of(config: Mapping[str, Any]) -> dict[str, Any]:
     }
 
 
-def _same(a: Any, b: Any) -> bool:
-    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
-        return True
-    return type(a) is type(b) and a == b or (_number(a) and _number(b) and a == b)
-
-
 def _number(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _same(a: Any, b: Any) -> bool:
+    """Equal values: numbers by value (30000 == 30000.0), anything else also by type (1 != True)."""
+    if _number(a) and _number(b):
+        return a == b or (math.isnan(a) and math.isnan(b))
+    return type(a) is type(b) and a == b
 
 
 def differing_keys(settings: Iterable[Mapping[str, Any]]) -> list[str]:
@@ -86,7 +86,8 @@ def sort_key(setting: Mapping[str, Any], keys: Sequence[str]) -> tuple:
 
 
 def matches(value: Any, wanted: str) -> bool:
-    """Does a field or setting value equal a filter value as typed (``30000``, ``done``, ``[6,7]``)?"""
+    """Does a field or setting value equal a filter value as typed (``30000``, ``done``, ``[6,7]``)?
+    The text is read as YAML, as Hydra reads an override; ``text(value)`` matching also counts."""
     import yaml
 
     if isinstance(value, list):
@@ -97,6 +98,4 @@ def matches(value: Any, wanted: str) -> bool:
         parsed = yaml.safe_load(wanted)
     except yaml.YAMLError:
         return False
-    if isinstance(parsed, list):
-        parsed = tuple(parsed)
-    return _same(value, parsed) or json.dumps(value, default=str) == json.dumps(parsed, default=str)
+    return _same(value, tuple(parsed) if isinstance(parsed, list) else parsed)
