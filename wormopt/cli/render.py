@@ -81,7 +81,8 @@ def report(result: dict) -> None:
 
 
 def runs(rows, keys: list[str], form: str = "table") -> None:
-    """``wormopt runs``: a table for people, or every row as JSON or CSV for scripts."""
+    """``wormopt runs``: ``rows`` (a DataFrame from :func:`listing.list_runs`) as a table for people, or as
+    JSON or CSV for scripts."""
     import json
     import sys
 
