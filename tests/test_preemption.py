@@ -166,3 +166,25 @@ def test_two_sweeps_on_one_directory_never_run_a_job_twice(tmp_path):
     assert sorted(starts) == sorted(str(tmp_path / "runs" / "s" / j) for j in ("0", "1"))  # each job started once
     for job in ("0", "1"):
         assert json.loads((tmp_path / "runs" / "s" / job / "result.json").read_text())["status"] == "done"
+
+
+def test_a_submitit_job_killed_and_requeued_resumes_to_the_uninterrupted_result(tmp_path):
+    """The SLURM path (submitit, here its local executor): the job's process is killed mid-run, as a node
+    failure or a time limit without grace does, and the job is submitted again, as a requeue does."""
+    (tmp_path / "calm").mkdir()
+    (tmp_path / "cluster").mkdir()
+    job = ["budget=3", *LONG, "hydra.sweep.dir=runs/s"]
+    assert wormopt("sweep", *job, cwd=tmp_path / "calm").wait(timeout=600) == 0
+    submitit = [*job, "hydra/launcher=submitit_local"]
+    first = wormopt("sweep", *submitit, cwd=tmp_path / "cluster")
+    run_dir = tmp_path / "cluster" / "runs" / "s" / "0"
+    assert wait_for("checkpoint.pt", run_dir)
+    time.sleep(0.5)
+    worker = json.loads((run_dir / "result.json").read_text())["pid"]
+    assert worker != first.pid  # the job runs in submitit's own process
+    os.kill(worker, signal.SIGKILL)
+    assert first.wait(timeout=300) != 0  # the sweep saw its job die
+    assert json.loads((run_dir / "result.json").read_text())["status"] == "running" and not is_alive(run_dir)
+    requeued = wormopt("sweep", *submitit, cwd=tmp_path / "cluster")
+    assert requeued.wait(timeout=600) == 0, requeued.stderr.read()
+    same_outcome(tmp_path / "calm" / "runs" / "s" / "0", run_dir)

@@ -46,7 +46,7 @@ def runs_root(tmp_path_factory):
     return root
 
 
-def test_mode_and_confidence_interval():
+def test_mode_confidence_interval_and_both_optimum_counts():
     runs = pd.DataFrame(
         {
             "constraint": ["budget=2"] * 3,
@@ -57,11 +57,12 @@ def test_mode_and_confidence_interval():
             "velocity_mps": [0.1, 0.2, 0.3],
             "oracle_velocity_mps": [0.4] * 3,
             "oracle_config": [".X.X......."] * 3,
-            "reached_optimum": [False, True, False],
+            "reached_optimum": [True, True, False],  # the first within 1 % with another configuration
         }
     )
     row = aggregate.per_constraint(runs).iloc[0]
-    assert row["learned_config"] == "XX........." and row["runs_at_optimum"] == 1 and row["n_seeds"] == 3
+    assert row["learned_config"] == "XX........." and row["n_seeds"] == 3
+    assert (row["runs_at_optimum"], row["runs_within_1pct"]) == (1, 2)  # same configuration; within 1 %
     assert row["rl_velocity_mps"] == pytest.approx(0.2)
     assert row["rl_velocity_ci95_mps"] == pytest.approx(stats.t.ppf(0.975, 2) * 0.1 / np.sqrt(3))
     assert row["gap"] == pytest.approx(0.5)
@@ -223,10 +224,10 @@ def test_a_seed_run_twice_is_kept_and_counted_as_a_run(tmp_path):
     result = build_report([root], tmp_path / "rep")
     assert result["runs"] == 3 and result["seeds"] == 2 and result["groups"] == 1
     row = _csv(tmp_path / "rep" / "table3.csv").set_index("actuators").loc[3]
-    assert (row["n_runs"], row["n_seeds"], row["runs_at_optimum"]) == (3, 2, 2)
+    assert (row["n_runs"], row["n_seeds"], row["runs_at_optimum"], row["runs_within_1pct"]) == (3, 2, 3, 2)
     assert row["rl_velocity_mps"] == pytest.approx(0.02)  # the mean over runs
     assert row["rl_velocity_ci95_mps"] == pytest.approx(stats.t.ppf(0.975, 2) * 0.01 / np.sqrt(3))
-    assert "| 2/3 runs, 2 seeds |" in (tmp_path / "rep" / "table3.md").read_text()
+    assert "| 3/3 runs, 2 seeds | 2/3 runs, 2 seeds |" in (tmp_path / "rep" / "table3.md").read_text()
 
 
 def test_runs_that_differ_only_in_env_keys_are_not_merged(tmp_path):

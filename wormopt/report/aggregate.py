@@ -3,7 +3,8 @@
 A group is a constraint plus the values of the setting keys in which the collected runs differ
 (:mod:`wormopt.report.settings`); those keys are columns of both tables, sorted by name. Every run
 counts: a seed run twice (a forced re-run) is two runs of one seed, so a row has ``n_runs`` and
-``n_seeds``, and its mean velocity, 95 % interval and ``runs_at_optimum`` are over runs.
+``n_seeds``, and its mean velocity, 95 % interval, ``runs_at_optimum`` (the oracle's configuration) and
+``runs_within_1pct`` (within 1 % of its velocity) are over runs.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ COLUMNS = [
     "n_runs",
     "n_seeds",
     "runs_at_optimum",
+    "runs_within_1pct",
     "learned_config",
     "posterior_bias",
     "clusters",
@@ -39,7 +41,7 @@ COLUMNS = [
 ]
 
 EXTRA = ["budget", "masked", "setting_label", "order"]
-COUNTS = ["n_runs", "n_seeds", "runs_at_optimum", "clusters"]
+COUNTS = ["n_runs", "n_seeds", "runs_at_optimum", "runs_within_1pct", "clusters"]
 
 
 def columns(keys: Sequence[str]) -> list[str]:
@@ -98,7 +100,10 @@ def per_constraint(runs: pd.DataFrame, keys: Sequence[str] | None = None) -> pd.
                 "order": settings.sort_key(first["setting"], keys),
                 "n_runs": len(group),
                 "n_seeds": group["seed"].nunique(),
-                "runs_at_optimum": int(group["reached_optimum"].astype(bool).sum()),
+                # two rules, both shown: the oracle's very configuration, and within 1 % of its velocity
+                # (0.0005 m/s where the optimum is near zero or negative; training.evaluate.gap)
+                "runs_at_optimum": int((group["config"] == group["oracle_config"]).sum()),
+                "runs_within_1pct": int(group["reached_optimum"].astype(bool).sum()),
                 "learned_config": learned,
                 "posterior_bias": words.posterior_bias,
                 "clusters": words.clusters,

@@ -17,16 +17,17 @@ def percent(fraction: float) -> str:
     return "" if math.isnan(fraction) else f"{round(fraction * 100, 1) + 0.0:.1f}%"
 
 
-def _rl(row: pd.Series) -> tuple[str, str, str, str]:
+def _rl(row: pd.Series) -> tuple[str, str, str, str, str]:
     if not isinstance(row["learned_config"], str):
-        return "not run", "", "", ""
+        return "not run", "", "", "", ""
     ci = row["rl_velocity_ci95_mps"]
     v = _num(row["rl_velocity_mps"]) + ("" if math.isnan(ci) else f" ± {ci:.4f}")
     words = f"bias {row['posterior_bias']:+.2f}, {int(row['clusters'])} cl., sym. {row['symmetry']:.2f}"
     runs, seeds = int(row["n_runs"]), int(row["n_seeds"])
     # a seed run twice (a forced re-run) counts as two runs; say so rather than show 4/4 of 3 seeds
-    at = f"{int(row['runs_at_optimum'])}/{runs}" + ("" if runs == seeds else f" runs, {seeds} seeds")
-    return f"`{row['learned_config']}`", words, v, at
+    of = f"/{runs}" + ("" if runs == seeds else f" runs, {seeds} seeds")
+    at, near = f"{int(row['runs_at_optimum'])}{of}", f"{int(row['runs_within_1pct'])}{of}"
+    return f"`{row['learned_config']}`", words, v, at, near
 
 
 def _setting(value: object) -> str:
@@ -43,7 +44,8 @@ def render(table: pd.DataFrame, first: str, title: str, keys: Sequence[str] = ()
         "learned (RL)",
         "pattern",
         "RL v (m/s), 95 %",
-        "seeds at optimum",
+        "at optimum",
+        "within 1 %",
         "oracle",
         "oracle v (m/s)",
         "gap",
@@ -53,7 +55,7 @@ def render(table: pd.DataFrame, first: str, title: str, keys: Sequence[str] = ()
     ]
     lines = [f"### {title}", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for _, row in table.iterrows():
-        learned, words, v, seeds = _rl(row)
+        learned, words, v, at, near = _rl(row)
         oracle = f"`{row['oracle_config']}`" if isinstance(row["oracle_config"], str) else ""
         gap = percent(row["gap"])
         cells = [
@@ -61,7 +63,8 @@ def render(table: pd.DataFrame, first: str, title: str, keys: Sequence[str] = ()
             learned,
             words,
             v,
-            seeds,
+            at,
+            near,
             oracle,
             _num(row["oracle_velocity_mps"]),
             gap,
@@ -73,7 +76,9 @@ def render(table: pd.DataFrame, first: str, title: str, keys: Sequence[str] = ()
     lines += [
         "",
         "Pattern: posterior bias (mean active segment relative to the middle, -1 head .. +1 tail), "
-        "contiguous clusters, symmetry about the middle (1 = mirror-symmetric). Gap = 1 - v_RL / v_oracle.",
+        "contiguous clusters, symmetry about the middle (1 = mirror-symmetric). Gap = 1 - v_RL / v_oracle. "
+        "At optimum: runs that learned the oracle's configuration; within 1 %: runs whose velocity is within 1 % "
+        "of the oracle's (0.0005 m/s where the optimum is below 0.005 m/s).",
         "",
     ]
     return "\n".join(lines)
