@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test demo reproduce bench clean
+.PHONY: install test lint demo reproduce bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -16,8 +16,14 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
-test: $(STAMP)
+test: $(STAMP) lint
 	$(BIN)/python -m pytest -q
+
+# the habits that keep the code readable: lint, format check, types
+lint: $(STAMP)
+	$(BIN)/ruff check wormopt tests bench
+	$(BIN)/ruff format --check wormopt tests bench
+	$(BIN)/mypy
 
 demo: $(STAMP)
 	$(BIN)/wormopt oracle hydra.run.dir=runs/demo/oracle
