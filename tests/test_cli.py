@@ -23,6 +23,19 @@ def test_help_lists_commands_and_overrides():
         assert command in out
     sub = invoke("oracle", "--help").output
     assert "dynamics.{n_segments=11" in sub and "center5" in sub and "wormopt oracle budget=3" in sub
+    train = " ".join(invoke("train", "--help").output.split())  # Typer folds long lines
+    for key in (
+        "env.{kind=auto",
+        "exploring_starts=0.8",
+        "reward.{alpha=10.0",
+        "regularizer=log_barrier",
+        "ent_coef_final=0.0",
+        "total_timesteps=40000",
+    ):
+        assert key in train, key
+    from wormopt.runs.train_task import RESUME_MAY_CHANGE
+
+    assert all(key in train for key in RESUME_MAY_CHANGE) and "resume=RUN_DIR continues a run" in train
 
 
 def test_oracle_writes_csv_and_prints_best(tmp_path):

@@ -8,7 +8,7 @@ from typing import Iterator, List, Optional
 
 import typer
 
-from wormopt.cli.overrides_help import reference
+from wormopt.cli.overrides_help import RESUME_HELP, TRAINING, reference
 from wormopt.errors import WormoptError
 
 app = typer.Typer(
@@ -90,11 +90,11 @@ def simulate(
             "wormopt train                                  # full actuation (paper env)",
             "wormopt train mask=center5                     # segments 4..8 unavailable",
             "wormopt train budget=5 seed=2 ppo.total_timesteps=30000   # exactly 5 actuators (placement env)",
-            "wormopt train resume=runs/train/RUN            # continue an interrupted run exactly",
-            "Also: env.{kind,horizon,control_period_cycles,n_envs,vectorized}, reward.{alpha,beta},",
-            "ppo.{learning_rate,critic_learning_rate,gamma,gae_lambda,clip_range,n_steps,batch_size,n_epochs,",
-            "regularizer,ent_coef,ent_coef_final,total_timesteps,...}; see conf/ppo/paper.yaml",
-        ]
+            "wormopt train resume=runs/train/RUN            # continue an interrupted or killed run exactly",
+            "wormopt train resume=runs/train/RUN ppo.total_timesteps=80000   # ... and train it longer",
+        ],
+        sections=TRAINING,
+        extra=(RESUME_HELP, "conf/ppo/paper.yaml says why each PPO value is what it is."),
     ),
 )
 def train(overrides: Optional[List[str]] = OVERRIDES) -> None:
@@ -118,7 +118,9 @@ def train(overrides: Optional[List[str]] = OVERRIDES) -> None:
             "wormopt sweep mask=none,center2,center3,center5 seed=0..2",
             "wormopt sweep budget=3,5 hydra/launcher=submitit_slurm hydra.launcher.partition=cpu   # a cluster",
             "a..b is an inclusive integer range; Hydra's range(), choice() and comma lists work too.",
-        ]
+            "Run the same sweep again to continue it: done jobs are kept, interrupted or killed ones resume.",
+        ],
+        sections=TRAINING,
     ),
 )
 def sweep(

@@ -2,27 +2,51 @@
 
 from __future__ import annotations
 
-from dataclasses import fields
+from dataclasses import MISSING, fields, is_dataclass
+from enum import Enum
+from typing import Any
 
-from wormopt.model.params import Dynamics, Gait, SimSettings
+from wormopt.config.schema import WormoptConf
 
 MASKS = "none, center2 {6,7}, center3 {5,6,7}, center5 {4..8}; custom: mask.segments=[2,9] (1-based)"
+PHYSICS = ("dynamics", "gait", "sim")
+TRAINING = (*PHYSICS, "env", "reward", "ppo")
+RESUME_HELP = (  # the keys are runs/train_task.RESUME_MAY_CHANGE (a test holds them together)
+    "resume=RUN_DIR continues a run bit for bit; it may extend ppo.total_timesteps (the regulariser's "
+    "schedule then stretches over the new total) and change threads; any other override is refused."
+)
+NOTES = {
+    "gait": "  (dphi null = 2 pi / N)",
+    "env": "  (exploring_starts: share of placement episodes begun with one pick)",
+}
 
 
-def _section(name: str, cls: type) -> str:
-    keys = ", ".join(f"{f.name}={f.default}" for f in fields(cls))
-    return f"{name}.{{{keys}}}"
+def _default(f: Any) -> Any:
+    value = f.default_factory() if f.default_factory is not MISSING else f.default
+    return value.value if isinstance(value, Enum) else value
 
 
-def reference(examples: list[str]) -> str:
-    """Help epilog: every key with its default, then examples. Lines are kept apart for Typer's formatter."""
+def _section(name: str) -> str:
+    section = next(f for f in fields(WormoptConf) if f.name == name)
+    flat = []
+    for f in fields(_default(section)):
+        value = _default(f)
+        if is_dataclass(value):  # a nested block (method.ga, ...): name it, its keys are in its preset
+            flat.append(f"{f.name}.*")
+        else:
+            flat.append(f"{f.name}={value}")
+    return f"{name}.{{{', '.join(flat)}}}" + NOTES.get(name, "")
+
+
+def reference(examples: list[str], sections: tuple[str, ...] = PHYSICS, extra: tuple[str, ...] = ()) -> str:
+    """Help epilog: every key of ``sections`` with its default, then ``extra`` lines and examples. Lines are
+    kept apart for Typer's formatter."""
     lines = [
         "Overrides (KEY=VALUE, Hydra syntax; defaults are MODEL.md's):",
-        _section("dynamics", Dynamics),
-        _section("gait", Gait) + "  (dphi null = 2 pi / N)",
-        _section("sim", SimSettings),
+        *(_section(name) for name in sections),
         "budget=null|k (exactly k active); seed=0; mask=" + MASKS,
-        "hydra.run.dir=PATH chooses the run directory (default runs/COMMAND/TIME-ID).",
+        "hydra.run.dir=PATH chooses the run directory (default runs/COMMAND/TIME-ID); runs_root=runs holds the index.",
+        *extra,
         "Examples:",
         *[f"  {e}" for e in examples],
     ]

@@ -18,10 +18,6 @@ from wormopt.record.record import Status, read
 
 # what a resumed run may change: the rest fixes the problem, the model or the algorithm
 RESUME_MAY_CHANGE = ("ppo.total_timesteps",)
-RESUME_HELP = (
-    "resume=RUN_DIR continues a run bit for bit; it may extend ppo.total_timesteps (the regulariser's "
-    "schedule then stretches over the new total) and change threads; any other override is refused."
-)
 
 
 def check(cfg: WormoptConf) -> None:
