@@ -1,5 +1,7 @@
 """Settings the tests share: a tiny training run (a few updates of a small problem, seconds on one core)."""
 
+from pathlib import Path
+
 SHORT = ["sim.warmup_cycles=1", "sim.measure_cycles=1"]  # two gait cycles per configuration
 TINY = [
     *SHORT,
@@ -10,3 +12,12 @@ TINY = [
     "ppo.n_epochs=2",
     "ppo.total_timesteps=96",
 ]  # 3 updates of 4 envs x 8 steps
+ONE_UPDATE = [*TINY, "ppo.total_timesteps=32"]  # where only that a run finishes matters
+
+
+def train_tiny(tmp_path: Path, name: str, *overrides: str, callbacks=()) -> dict:
+    """A TINY training run in ``tmp_path / name``; returns its record."""
+    from wormopt.config.compose import compose
+    from wormopt.training.train import train
+
+    return train(compose([*TINY, *overrides]), tmp_path / name, callbacks=callbacks, progress=False)

@@ -5,12 +5,12 @@ from math import comb
 
 import pandas as pd
 import pytest
+from settings import SHORT
 from typer.testing import CliRunner
 
 from wormopt.cli.main import app
 
 runner = CliRunner()
-SHORT = ["sim.warmup_cycles=1", "sim.measure_cycles=1"]
 
 
 def invoke(*args):

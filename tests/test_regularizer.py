@@ -9,7 +9,7 @@ from sb3_contrib.common.maskable.distributions import (
     MaskableCategorical,
     MaskableCategoricalDistribution,
 )
-from test_training import run
+from settings import train_tiny as run
 
 from wormopt.training.policy import TwoRateMaskablePPO
 from wormopt.training.regularizer import LogBarrierCategorical, LogBarrierMultiCategorical, log_barrier, regularized

@@ -9,6 +9,7 @@ import pandas as pd
 import pytest
 from omegaconf import OmegaConf
 from scipy import stats
+from settings import ONE_UPDATE, SHORT
 from typer.testing import CliRunner
 
 from wormopt.cli.main import app
@@ -19,16 +20,6 @@ from wormopt.report.build import build_report
 from wormopt.report.markdown import percent
 from wormopt.training.train import train
 
-TINY = [
-    "sim.warmup_cycles=1",
-    "sim.measure_cycles=1",
-    "env.n_envs=4",
-    "env.horizon=4",
-    "ppo.n_steps=8",
-    "ppo.batch_size=16",
-    "ppo.n_epochs=2",
-    "ppo.total_timesteps=32",
-]
 CONSTRAINTS = [["budget=1"], ["budget=3"], ["mask=none"], ["mask=center2"]]
 
 
@@ -37,11 +28,11 @@ def runs_root(tmp_path_factory):
     root = tmp_path_factory.mktemp("runs")
     for i, constraint in enumerate(CONSTRAINTS):
         for seed in (0, 1):
-            train(compose([*TINY, *constraint, f"seed={seed}"]), root / f"{i}-{seed}", progress=False)
+            train(compose([*ONE_UPDATE, *constraint, f"seed={seed}"]), root / f"{i}-{seed}", progress=False)
             # the report reads the composed config of a run, as Hydra leaves it
             (root / f"{i}-{seed}" / ".hydra").mkdir()
             (root / f"{i}-{seed}" / ".hydra" / "config.yaml").write_text(
-                OmegaConf.to_yaml(compose([*TINY, *constraint, f"seed={seed}"]))
+                OmegaConf.to_yaml(compose([*ONE_UPDATE, *constraint, f"seed={seed}"]))
             )
     return root
 
@@ -139,7 +130,6 @@ def test_missing_or_empty_directory_is_one_line_exit_2(tmp_path):
 
 
 # Synthetic runs: the result.json and .hydra/config.yaml a training run leaves, with chosen numbers.
-SHORT = ["sim.warmup_cycles=1", "sim.measure_cycles=1"]
 
 
 def write_run(root, name, overrides=(), **result):

@@ -3,22 +3,12 @@
 import json
 
 import pytest
+from settings import ONE_UPDATE
 from typer.testing import CliRunner
 
 from wormopt.cli.main import app
 from wormopt.errors import ConfigError
 from wormopt.runs import sweep
-
-TINY = [
-    "sim.warmup_cycles=1",
-    "sim.measure_cycles=1",
-    "env.n_envs=4",
-    "env.horizon=4",
-    "ppo.n_steps=8",
-    "ppo.batch_size=16",
-    "ppo.n_epochs=2",
-    "ppo.total_timesteps=32",
-]
 
 
 def invoke(*args):
@@ -39,14 +29,14 @@ def test_ranges_expand_inclusively_and_jobs_multiply():
 
 def test_an_infeasible_job_stops_the_sweep_before_anything_runs(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    out = invoke("sweep", "budget=5..7", "mask=center5", *TINY)
+    out = invoke("sweep", "budget=5..7", "mask=center5", *ONE_UPDATE)
     assert out.exit_code == 2 and "job budget=7" in out.stderr and "infeasible" in out.stderr
     assert not (tmp_path / "runs").exists()
 
 
 def test_sweep_runs_skips_what_is_done_and_forces_on_request(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    first = invoke("sweep", "budget=2,3", *TINY, "hydra.sweep.dir=runs/s1")
+    first = invoke("sweep", "budget=2,3", *ONE_UPDATE, "hydra.sweep.dir=runs/s1")
     assert first.exit_code == 0, first.output
     results = [json.loads((tmp_path / "runs/s1" / str(i) / "result.json").read_text()) for i in (0, 1)]
     assert [r["status"] for r in results] == ["done", "done"] and [r["constraint"] for r in results] == [
@@ -54,11 +44,11 @@ def test_sweep_runs_skips_what_is_done_and_forces_on_request(tmp_path, monkeypat
         "budget=3",
     ]
     assert "2 done, 0 skipped, 0 failed" in first.output
-    again = invoke("sweep", "budget=2,3", *TINY, "hydra.sweep.dir=runs/s2")
+    again = invoke("sweep", "budget=2,3", *ONE_UPDATE, "hydra.sweep.dir=runs/s2")
     assert again.exit_code == 0 and "0 done, 2 skipped" in again.output
     skipped = json.loads((tmp_path / "runs/s2/0/result.json").read_text())
     assert skipped["status"] == "skipped" and skipped["existing_run"].endswith("s1/0")
-    forced = invoke("sweep", "budget=2", *TINY, "hydra.sweep.dir=runs/s3", "--force")
+    forced = invoke("sweep", "budget=2", *ONE_UPDATE, "hydra.sweep.dir=runs/s3", "--force")
     assert forced.exit_code == 0 and "1 done, 0 skipped" in forced.output
 
 
@@ -66,7 +56,13 @@ def test_a_failing_job_is_recorded_and_the_others_finish(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     # soft segments: the deep gait collapses a segment at run time, the shallow one does not
     out = invoke(
-        "sweep", "gait.a=0.2,0.97", "dynamics.Kp=20", "dynamics.Kd=1", "dynamics.k=5", *TINY, "hydra.sweep.dir=runs/f"
+        "sweep",
+        "gait.a=0.2,0.97",
+        "dynamics.Kp=20",
+        "dynamics.Kd=1",
+        "dynamics.k=5",
+        *ONE_UPDATE,
+        "hydra.sweep.dir=runs/f",
     )
     assert out.exit_code == 1, out.output
     statuses = [json.loads((tmp_path / "runs/f" / str(i) / "result.json").read_text()) for i in (0, 1)]
@@ -77,7 +73,7 @@ def test_a_failing_job_is_recorded_and_the_others_finish(tmp_path, monkeypatch):
 
 def test_submitit_local_launcher_runs_the_same_job(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    out = invoke("sweep", "budget=2", *TINY, "hydra/launcher=submitit_local", "hydra.sweep.dir=runs/sub")
+    out = invoke("sweep", "budget=2", *ONE_UPDATE, "hydra/launcher=submitit_local", "hydra.sweep.dir=runs/sub")
     assert out.exit_code == 0, out.output
     assert json.loads((tmp_path / "runs/sub/0/result.json").read_text())["status"] == "done"
 
@@ -99,11 +95,11 @@ def test_an_interrupted_run_is_resumed_by_the_next_sweep(tmp_path, monkeypatch):
     from wormopt.record.index import RunIndex
 
     monkeypatch.chdir(tmp_path)
-    overrides = [*sweep.ONE_CORE, *TINY, "ppo.total_timesteps=64", "budget=2"]
+    overrides = [*sweep.ONE_CORE, *ONE_UPDATE, "ppo.total_timesteps=64", "budget=2"]
     old = tmp_path / "runs" / "old"
     index = RunIndex(tmp_path / "runs")  # as `wormopt train` registers its runs
     assert train(compose(overrides), old, callbacks=[CtrlC()], progress=False, index=index)["status"] == "interrupted"
-    out = invoke("sweep", "budget=2", *TINY, "ppo.total_timesteps=64", "hydra.sweep.dir=runs/s")
+    out = invoke("sweep", "budget=2", *ONE_UPDATE, "ppo.total_timesteps=64", "hydra.sweep.dir=runs/s")
     assert out.exit_code == 0, out.output
     assert "1 resumed" in out.output
     resumed = json.loads((old / "result.json").read_text())

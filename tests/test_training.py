@@ -10,6 +10,7 @@ import time
 import numpy as np
 import pytest
 import torch as th
+from settings import TINY, train_tiny
 from stable_baselines3.common.callbacks import BaseCallback
 from typer.testing import CliRunner
 
@@ -23,20 +24,7 @@ from wormopt.training.evaluate import gap
 from wormopt.training.policy import TwoRateMaskablePPO
 from wormopt.training.train import train
 
-TINY = [
-    "sim.warmup_cycles=1",
-    "sim.measure_cycles=1",
-    "env.n_envs=4",
-    "env.horizon=4",
-    "ppo.n_steps=8",
-    "ppo.batch_size=16",
-    "ppo.n_epochs=2",
-    "ppo.total_timesteps=96",
-]
-
-
-def run(tmp_path, name, *overrides, callbacks=()):
-    return train(compose([*TINY, *overrides]), tmp_path / name, callbacks=callbacks, progress=False)
+run = train_tiny
 
 
 def params(run_dir):
