@@ -74,6 +74,8 @@ def test_config_show_prints_composed_yaml():
         (["simulate", "config=....X......", "mask=center2"], None),
         (["simulate", "config=.....XX....", "mask=center2"], "violates the constraint mask=6,7"),
         (["config", "show", "sim.dt=1"], "sim.dt"),
+        (["oracle", "mask.segments=[1,2,3,4,5,6,7,8,9,10,11]"], "mask.segments masks all 11 segments"),
+        (["train", "ppo.batch_size=24"], "ppo.batch_size=24 does not divide the rollout of"),
     ],
 )
 def test_bad_input_is_one_line_exit_2_and_no_run_dir(tmp_path, monkeypatch, args, words):
@@ -87,6 +89,21 @@ def test_bad_input_is_one_line_exit_2_and_no_run_dir(tmp_path, monkeypatch, args
     assert len(lines) == 1 and lines[0].startswith("wormopt: error:") and words in lines[0]
     assert "Traceback" not in result.output
     assert not (tmp_path / "runs").exists()
+
+
+@pytest.mark.parametrize("command", [["oracle", "budget=1"], ["train", "budget=2"]])
+def test_a_run_directory_that_cannot_be_made_is_one_line_exit_2(tmp_path, monkeypatch, command):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "a-file").write_text("not a folder")
+    for run_dir, words in (
+        (tmp_path / "a-file" / "run", "cannot be made: Not a directory"),
+        (tmp_path / "a-file", "is a file, not a directory"),
+    ):
+        result = invoke(*command, *SHORT, f"hydra.run.dir={run_dir}")
+        lines = result.stderr.strip().splitlines()
+        assert result.exit_code == 2 and len(lines) == 1 and f"hydra.run.dir={run_dir}" in lines[0], result.output
+        assert words in lines[0] and "Traceback" not in result.output
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a-file"]
 
 
 def test_physics_failure_during_a_run_leaves_no_directory(tmp_path, monkeypatch):

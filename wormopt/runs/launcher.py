@@ -35,12 +35,12 @@ def _fresh(run_dir: Path) -> bool:
 def make_dir(path: Path, key: str) -> Path:
     """Create ``path`` (and its parents) or raise one line naming ``key``: a file in the way, no permission."""
     path = Path(path).absolute()
+    if path.exists() and not path.is_dir():
+        raise ConfigError(f"{key}={path} is a file, not a directory")
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise ConfigError(f"{key}={path} cannot be made: {exc.strerror or exc}") from None
-    if not path.is_dir():
-        raise ConfigError(f"{key}={path} is not a directory")
     probe = path / ".wormopt-write-test"
     try:
         probe.touch()
