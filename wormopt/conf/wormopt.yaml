@@ -9,12 +9,16 @@ defaults:
   - env: study
   - reward: study
   - ppo: paper
+  - target: study      # calibrate: the measured velocities (conf/target/NAME.yaml, also ./conf/target/)
+  - calibrate: default
   - override hydra/launcher: joblib  # sweeps run locally in parallel, one job per core
   - _self_
 
 seed: 0
 
 hydra:
+  searchpath:
+    - file://conf  # ./conf in the working directory: your own target/NAME.yaml and presets
   job:
     chdir: false
   run:

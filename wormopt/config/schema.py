@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 from enum import Enum
 from typing import List, Optional
 
+from wormopt.config.calibrate import CalibrateConf, TargetConf
 from wormopt.model.params import Dynamics, Gait, SimSettings
 
 
@@ -82,6 +83,8 @@ class WormoptConf:
     ppo: PPOConf = field(default_factory=PPOConf)
     resume: Optional[str] = None  # train: a run directory to continue
     force: bool = False  # sweep: run a job even if a done run with the same configuration exists
+    target: TargetConf = field(default_factory=TargetConf)  # calibrate: measured velocities to fit
+    calibrate: CalibrateConf = field(default_factory=CalibrateConf)  # calibrate: what to fit and how
 
 
 def register() -> None:

@@ -1,0 +1,171 @@
+"""Calibration: the fitted preset reproduces its residual table exactly, resume equals an uninterrupted
+run, the masked_as shortcut is exact where it is used, bad input is one line."""
+
+import csv
+import shutil
+import stat
+
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+
+from wormopt.calibrate import calibrate
+from wormopt.calibrate import evaluate as ev
+from wormopt.calibrate.space import OPTIONS
+from wormopt.calibrate.targets import load_targets
+from wormopt.config.calibrate import CalibrateConf
+from wormopt.config.compose import compose
+from wormopt.config.problem import Problem
+from wormopt.errors import ConfigError, WormoptError
+from wormopt.model import configuration
+from wormopt.model.constraint import Constraint
+from wormopt.report.study import TABLE3, TABLE4
+from wormopt.simulator import oracle
+from wormopt.simulator.engine import Simulator
+
+TINY_TARGET = """name: tiny
+rows:
+  - {budget: 2, velocity_mps: 0.01, side: posterior, pattern: "posterior pair"}
+  - {mask: [3], velocity_mps: 0.02, weight: 2.0}
+  - {config: ".XX.X", velocity_mps: 0.015}
+  - {mask: [], velocity_mps: 0.03}
+"""
+SHORT = ["sim.warmup_cycles=1", "sim.measure_cycles=1", "dynamics.n_segments=5", "target=tiny"]
+
+
+@pytest.fixture()
+def tiny(tmp_path, monkeypatch):
+    """A user's own target in ./conf/target/tiny.yaml of the working directory (5 segments)."""
+    (tmp_path / "conf" / "target").mkdir(parents=True)
+    (tmp_path / "conf" / "target" / "tiny.yaml").write_text(TINY_TARGET)
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+def test_study_target_holds_the_study_tables_and_calibrate_yaml_equals_schema():
+    cfg = compose([])
+    rows = OmegaConf.to_container(cfg.target.rows)
+    budgets = {r["budget"]: (r["pattern"], r["velocity_mps"]) for r in rows if r["budget"] is not None}
+    masks = {tuple(r["mask"]): (r["pattern"], r["velocity_mps"]) for r in rows if r["budget"] is None}
+    assert budgets == TABLE3
+    assert masks == {m: (words, v) for m, (_, words, v) in TABLE4.items()}
+    assert OmegaConf.to_container(cfg.calibrate) == OmegaConf.to_container(OmegaConf.structured(CalibrateConf()))
+    name, targets = load_targets(cfg, 11)
+    assert name == "study" and [len(t.configs) for t in targets] == [11, 165, 462, 330, 11, 1, 2048, 512, 256, 64]
+
+
+def test_option_table_names_the_model_options_with_the_default_first():
+    assert OPTIONS["dynamics.inactive"] == ("locked", "passive")
+    assert OPTIONS["dynamics.masked_as"] == ("inactive", "passive")
+    assert OPTIONS["dynamics.friction_segment"] == ("own", "prev", "mean")
+    assert OPTIONS["gait.phase"] == ("index", "rank")
+
+
+def test_fitted_preset_reproduces_the_residual_table_exactly(tiny):
+    overrides = [*SHORT, "calibrate.params=[gait.f,gait.a]", "calibrate.max_evals=6"]
+    result = calibrate(compose(overrides), tiny / "run", progress=False)
+    assert set(result["point"]) == {"gait.f", "gait.a"} and result["n_evaluations"] == 7
+    assert result["loss"] <= result["start_loss"]
+    # the preset, copied into ./conf/fitted/, composes to the same floats as the overrides
+    (tiny / "conf" / "fitted").mkdir()
+    shutil.copy(tiny / "run" / "fitted.yaml", tiny / "conf" / "fitted" / "fit.yaml")
+    by_preset = compose([*SHORT, "+fitted=fit"])
+    by_overrides = compose([*SHORT, *result["overrides"]])
+    assert by_preset.gait.f == by_overrides.gait.f == result["fitted"]["gait"]["f"]
+    assert by_preset.gait.a == by_overrides.gait.a == result["fitted"]["gait"]["a"]
+    model = Problem.from_cfg(by_preset).model
+    with open(tiny / "run" / "residuals.csv") as f:
+        table = list(csv.DictReader(f))
+    assert [r["constraint"] for r in table] == ["budget=2", "mask=3", "config=.XX.X", "full"]
+    constraints = [Constraint(5, budget=2), Constraint(5, masked=frozenset({3})), None, Constraint(5)]
+    for row, written, constraint in zip(result["rows"], table, constraints):
+        if constraint is None:  # one explicit configuration
+            config, v = ".XX.X", float(Simulator(model).steady_state(configuration.parse(".XX.X", 5)).velocity[0])
+        else:
+            config, v = oracle.enumerate_velocities(model, constraint).optimum()
+        assert row["model_config"] == written["model_config"] == config
+        assert row["model_velocity_mps"] == float(written["model_velocity_mps"]) == v  # exactly
+        assert float(written["rel_error"]) == (v - row["target_velocity_mps"]) / row["target_velocity_mps"]
+    weights = [1.0, 2.0, 1.0, 1.0]
+    assert result["loss"] == pytest.approx(sum(w * r["rel_error"] ** 2 for w, r in zip(weights, result["rows"])))
+    bias = configuration.pattern(configuration.parse(result["rows"][0]["model_config"], 5)).posterior_bias
+    assert table[0]["pattern_match"] == str(bias > 0).lower() and table[1]["pattern_match"] == ""
+    for name in ("fitted.yaml", "residuals.csv", "residuals.md", "residuals.png"):
+        assert stat.S_IMODE((tiny / "run" / name).stat().st_mode) == 0o644
+    assert (tiny / "run" / "residuals.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    md = (tiny / "run" / "residuals.md").read_text().splitlines()
+    assert len(md) == 4 + 4 and md[4].startswith("| budget=2 | 0.0100 |")
+
+
+def test_masked_as_inactive_shares_one_batch_exactly_and_passive_does_not(tiny):
+    cfg = compose(SHORT)
+    _, targets = load_targets(cfg, 5)
+    shared, apart = ev.make_layout(targets, False), ev.make_layout(targets, True)
+    assert shared.n_configs == 32 and len(shared.batches) == 1  # the mask=[] row needs all 2^5
+    assert apart.n_configs == 32 + 16 and len(apart.batches) == 2  # mask=[3] simulated on its own
+    masked_configs = Constraint(5, masked=frozenset({3})).configurations()
+    model = Problem.from_cfg(cfg).model
+    mask = np.array([False, False, True, False, False])
+    plain = Simulator(model).steady_state(masked_configs).velocity
+    assert np.array_equal(Simulator(model, mask).steady_state(masked_configs).velocity, plain)
+    passive = model.with_(dynamics={"masked_as": "passive"})
+    assert not np.allclose(Simulator(passive, mask).steady_state(masked_configs).velocity, plain, atol=1e-6)
+
+
+@pytest.mark.parametrize("method", ["scipy", "optuna"])
+def test_interrupted_calibration_resumes_to_the_uninterrupted_answer(tiny, monkeypatch, method):
+    overrides = [
+        *SHORT,
+        f"calibrate.method={method}",
+        "calibrate.params=[gait.f]",
+        "calibrate.options=[dynamics.inactive]",
+        "calibrate.max_evals=4",
+        "seed=3",
+    ]
+    whole = calibrate(compose(overrides), tiny / "whole", progress=False)
+    real, calls = ev.evaluate, []
+
+    def cut(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 4:
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(ev, "evaluate", cut)
+    with pytest.raises(KeyboardInterrupt):
+        calibrate(compose(overrides), tiny / "cut", progress=False)
+    monkeypatch.setattr(ev, "evaluate", real)
+    resumed = calibrate(compose(overrides), tiny / "cut", progress=False)
+    assert resumed["n_simulated"] == whole["n_simulated"] - 3  # three points came from the log
+    for key in ("point", "loss", "rows", "start_loss", "n_evaluations"):
+        assert resumed[key] == whole[key]
+    for name in ("fitted.yaml", "residuals.csv", "residuals.md"):
+        assert (tiny / "cut" / name).read_text() == (tiny / "whole" / name).read_text()
+    assert {"locked", "passive"} >= {resumed["point"]["dynamics.inactive"]}
+
+
+def test_a_run_directory_of_other_settings_is_refused(tiny):
+    calibrate(compose([*SHORT, "calibrate.params=[gait.f]", "calibrate.max_evals=1"]), tiny / "r", progress=False)
+    with pytest.raises(ConfigError, match=r"other settings \(calibrate.max_evals\)"):
+        calibrate(compose([*SHORT, "calibrate.params=[gait.f]", "calibrate.max_evals=2"]), tiny / "r", progress=False)
+
+
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        (["target=no_such_robot"], "unknown target 'no_such_robot'"),
+        (["calibrate.params=[gait.zz]"], "calibrate.params has unknown key 'gait.zz'"),
+        (["calibrate.params=[dynamics.inactive]"], "it is categorical"),
+        (["calibrate.options=[dynamics.colour]"], "calibrate.options has unknown key 'dynamics.colour'"),
+        (["calibrate.options=[dynamics.friction_segment]"], "this version of the model has no such option"),
+        (["calibrate.bounds.gait.f=[-1,2]"], r"calibrate.bounds.gait.f=\[-1, 2\] is not physical"),
+        (["calibrate.bounds.gait.a=[0.1,1.5]"], r"calibrate.bounds.gait.a=\[0.1, 1.5\] is not physical"),
+        (["calibrate.params=[dynamics.k]", "+calibrate.bounds.dynamics.k=[300,200]"], "is not physical"),
+        (["calibrate.method=grid"], "calibrate.method='grid' is unknown"),
+    ],
+)
+def test_bad_input_is_one_line_config_error(tmp_path, override, message):
+    with pytest.raises(ConfigError, match=message) as err:
+        calibrate(compose(["sim.warmup_cycles=1", "sim.measure_cycles=1", *override]), tmp_path, progress=False)
+    assert "\n" not in str(err.value) and isinstance(err.value, WormoptError)
+    assert not (tmp_path / "calibration_log.jsonl").exists()

@@ -1,0 +1,137 @@
+"""``calibrate(cfg, run_dir)``: fit model parameters and options to a target's measured velocities."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from omegaconf import OmegaConf
+
+from wormopt.calibrate import evaluate as ev
+from wormopt.calibrate import outputs, search
+from wormopt.calibrate.log import LOG_NAME, EvalLog
+from wormopt.calibrate.space import build_space, model_at, nested, start_point
+from wormopt.calibrate.targets import load_targets
+from wormopt.errors import PhysicsError
+from wormopt.model.params import WormModel
+
+# loss of a point whose model is not physical or collapses (finite, so every optimiser can compare it)
+PENALTY = 1e6
+
+
+def fingerprint(cfg: Any) -> dict[str, Any]:
+    """The settings that decide every number of a calibration, flattened (sim.threads does not)."""
+    tree = {k: OmegaConf.to_container(cfg[k], resolve=True) for k in ("dynamics", "gait", "sim", "target", "calibrate")}
+    tree["sim"].pop("threads", None)
+    tree["seed"] = int(cfg["seed"])
+    flat: dict[str, Any] = {}
+
+    def walk(node: Any, prefix: str) -> None:
+        if isinstance(node, dict):
+            for k, v in node.items():
+                walk(v, f"{prefix}{k}.")
+        else:
+            flat[prefix[:-1]] = node
+
+    walk(tree, "")
+    return flat
+
+
+class _Objective:
+    """Loss of a point: from the log if it was evaluated before, else simulated and logged."""
+
+    def __init__(self, cfg: Any, targets: list, log: EvalLog, bar: Any) -> None:
+        self.cfg, self.targets, self.log, self.bar = cfg, targets, log, bar
+        self.layouts: dict[bool, ev.Layout] = {}
+        self.order: list[dict[str, Any]] = []  # entries in the order the optimiser asked for them
+        self.simulated = 0
+        self.n_configs: set[int] = set()
+
+    def entry(self, point: dict[str, Any]) -> dict[str, Any]:
+        point = {k: float(v) if not isinstance(v, str) else v for k, v in point.items()}
+        entry = self.log.get(point)
+        if entry is None:
+            start = time.perf_counter()
+            try:
+                model = model_at(self.cfg, point)
+                matter = ev.masks_matter(model)
+                if matter not in self.layouts:
+                    self.layouts[matter] = ev.make_layout(self.targets, matter)
+                layout = self.layouts[matter]
+                rows = ev.evaluate(model, self.targets, layout)
+                loss, error = ev.loss(rows), None
+                self.n_configs.add(layout.n_configs)
+            except PhysicsError as exc:
+                rows, loss, error = None, PENALTY, str(exc)
+            entry = {"point": point, "loss": loss, "rows": rows, "error": error, "eval_s": time.perf_counter() - start}
+            self.log.append(entry)
+            self.simulated += 1
+        self.order.append(entry)
+        self.bar.update(1)
+        best = min(e["loss"] for e in self.order)
+        self.bar.set_postfix_str(f"loss {entry['loss']:.4g} best {best:.4g}", refresh=False)
+        return entry
+
+    def __call__(self, point: dict[str, Any]) -> float:
+        return float(self.entry(point)["loss"])
+
+
+def calibrate(cfg: Any, run_dir: Path, progress: bool = True) -> dict:
+    """Fit ``cfg.calibrate.params`` and ``cfg.calibrate.options`` to ``cfg.target``; write
+    fitted.yaml, residuals.csv, residuals.md and residuals.png into ``run_dir``.
+
+    Resumable: every evaluation is logged in ``run_dir/calibration_log.jsonl`` before it is used; calling
+    again on the same ``run_dir`` after an interruption replays the log and gives the same answer as an
+    uninterrupted run. Returns the fitted ``point`` (dotted keys), ``fitted`` (nested), ``overrides``,
+    ``loss``, residual ``rows``, ``start_loss``/``start_rows`` (the config's own model), ``wall_s``,
+    ``n_evaluations`` (loss evaluations asked for), ``n_simulated`` (of them simulated in this call).
+    Raises :class:`ConfigError` / :class:`PhysicsError` with one line for bad input.
+    """
+    wall = time.perf_counter()
+    run_dir = Path(run_dir)
+    base = WormModel.from_cfg(cfg)
+    space = build_space(cfg)
+    name, targets = load_targets(cfg, base.n)
+    log = EvalLog(run_dir / LOG_NAME, fingerprint(cfg))
+    cal = cfg["calibrate"]
+    combos = space.combinations()
+    total = 1 + (int(cal["max_evals"]) * len(combos) if cal["method"] == "scipy" else int(cal["max_evals"]))
+    from tqdm import tqdm
+
+    with tqdm(total=total, desc=f"calibrate {name}", unit="eval", disable=not progress, file=sys.stderr) as bar:
+        objective = _Objective(cfg, targets, log, bar)
+        x0 = start_point(cfg, space)
+        start = {**dict(zip(space.params, x0)), **{k: str(OmegaConf.select(cfg, k)) for k in space.options}}
+        start_entry = objective.entry(start)
+        if start_entry["rows"] is None:
+            raise PhysicsError(f"the starting model is not physical: {start_entry['error']}")
+        if cal["method"] == "scipy":
+            search.run_scipy(space, objective, x0, cal)
+        else:
+            search.run_optuna(space, objective, start, cal, int(cfg["seed"]))
+    best = min(objective.order, key=lambda e: e["loss"])  # ties: the first asked for
+    point = {k: best["point"][k] for k in (*space.params, *space.options)}
+    result = {
+        "status": "done",
+        "command": "calibrate",
+        "target": name,
+        "method": str(cal["method"]),
+        "point": point,
+        "fitted": nested(point),
+        "overrides": outputs.overrides(point),
+        "loss": float(best["loss"]),
+        "rows": best["rows"],
+        "start_point": start_entry["point"],
+        "start_loss": float(start_entry["loss"]),
+        "start_rows": start_entry["rows"],
+        "n_evaluations": len(objective.order),
+        "n_distinct": len({id(e) for e in objective.order}),
+        "n_simulated": objective.simulated,
+        "configs_per_evaluation": sorted(objective.n_configs),
+        "simulate_s": float(sum(e["eval_s"] for e in {id(e): e for e in objective.order}.values())),
+    }
+    outputs.write_all(run_dir, result)
+    result["wall_s"] = time.perf_counter() - wall
+    return result

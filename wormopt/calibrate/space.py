@@ -1,0 +1,162 @@
+"""The search space of a calibration: continuous model parameters with bounds, categorical model options.
+
+A *point* is a dict ``{"gait.f": 1.3, "dynamics.inactive": "passive", ...}`` of dotted config keys.
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import math
+from dataclasses import dataclass, fields
+from typing import Any
+
+from wormopt.errors import ConfigError, PhysicsError
+from wormopt.model.params import Dynamics, Gait, WormModel
+
+# Categorical model options and their candidate values (MODEL.md 2 and 8), default first. Keys the model
+# of this version lacks are refused with a one-line error when asked for.
+OPTIONS: dict[str, tuple[str, ...]] = {
+    "dynamics.inactive": ("locked", "passive"),
+    "dynamics.masked_as": ("inactive", "passive"),
+    "dynamics.friction_segment": ("own", "prev", "mean"),
+    "gait.phase": ("index", "rank"),
+}
+
+# Physical range of each continuous parameter: (low, high, low allowed, high allowed), MODEL.md 3 and 8.
+# The search box must lie in it.
+_POSITIVE = (0.0, math.inf, False, False)
+_NONNEG = (0.0, math.inf, True, False)
+PHYSICAL: dict[str, tuple[float, float, bool, bool]] = {
+    "gait.f": _POSITIVE,
+    "gait.a": (0.0, 1.0, True, False),  # a >= 1 collapses a segment
+    "gait.dphi": (-math.inf, math.inf, False, False),
+    "dynamics.idle_gain": (0.0, 1.0, True, True),
+    "dynamics.L0": _POSITIVE,
+    "dynamics.m": _POSITIVE,
+    **{f"dynamics.{k}": _NONNEG for k in ("beta", "g", "k", "c", "mu", "Kp", "Kd")},
+}
+# a dynamics scalar without a bound in calibrate.bounds searches [default / 4, default * 4]
+DEFAULT_SPAN = 4.0
+
+
+def _schema_fields() -> dict[str, type]:
+    out = {}
+    for section, cls in (("dynamics", Dynamics), ("gait", Gait)):
+        for f in fields(cls):
+            out[f"{section}.{f.name}"] = f.type
+    return out
+
+
+@dataclass(frozen=True)
+class Space:
+    """Continuous ``params`` with ``bounds`` (low, high) each, categorical ``options`` with their values."""
+
+    params: tuple[str, ...]
+    bounds: tuple[tuple[float, float], ...]
+    options: tuple[str, ...]
+    values: tuple[tuple[str, ...], ...]
+
+    def combinations(self) -> list[dict[str, str]]:
+        """Every combination of option values, in table order (the first is all defaults)."""
+        return [dict(zip(self.options, combo)) for combo in itertools.product(*self.values)]
+
+    def to_unit(self, x: list[float]) -> list[float]:
+        return [(v - lo) / (hi - lo) for v, (lo, hi) in zip(x, self.bounds)]
+
+    def from_unit(self, u: Any) -> list[float]:
+        """Unit-cube coordinates -> parameter values, clipped into the bounds."""
+        return [lo + min(max(float(w), 0.0), 1.0) * (hi - lo) for w, (lo, hi) in zip(u, self.bounds)]
+
+
+def _get(tree: Any, key: str) -> Any:
+    node = tree
+    for part in key.split("."):
+        node = node[part]
+    return node
+
+
+def build_space(cfg: Any) -> Space:
+    """Validate ``cfg.calibrate`` against the model's keys; one-line :class:`ConfigError` otherwise."""
+    cal = cfg["calibrate"]
+    known = _schema_fields()
+    params = tuple(str(p) for p in cal["params"])
+    options = tuple(str(o) for o in cal["options"])
+    if not params and not options:
+        raise ConfigError("calibrate.params=[] and calibrate.options=[]: nothing to fit, name at least one key")
+    for key in params:
+        if key in OPTIONS:
+            raise ConfigError(f"calibrate.params has {key}: it is categorical, put it in calibrate.options")
+        if key not in PHYSICAL or key not in known:
+            allowed = ", ".join(k for k in PHYSICAL if k in known)
+            raise ConfigError(f"calibrate.params has unknown key {key!r}: allowed {allowed}")
+    for key in options:
+        if key not in OPTIONS:
+            raise ConfigError(f"calibrate.options has unknown key {key!r}: allowed {', '.join(OPTIONS)}")
+        if key not in known:
+            raise ConfigError(f"calibrate.options has {key!r}: this version of the model has no such option")
+    if len(set(params)) < len(params) or len(set(options)) < len(options):
+        raise ConfigError(f"calibrate.params={list(params)} calibrate.options={list(options)}: a key is repeated")
+    bounds = tuple(_bounds(cfg, key) for key in params)
+    method = str(cal["method"])
+    if method not in ("scipy", "optuna"):
+        raise ConfigError(f"calibrate.method={method!r} is unknown: allowed scipy or optuna")
+    if int(cal["max_evals"]) < 1:
+        raise ConfigError(f"calibrate.max_evals={cal['max_evals']} is out of range: allowed >= 1")
+    return Space(params, bounds, options, tuple(OPTIONS[o] for o in options))
+
+
+def _bounds(cfg: Any, key: str) -> tuple[float, float]:
+    section, name = key.split(".")
+    given = (cfg["calibrate"]["bounds"] or {}).get(section, {}) or {}
+    if name in given:
+        box = list(given[name])
+        if len(box) != 2:
+            raise ConfigError(f"calibrate.bounds.{key}={box} is not a [low, high] pair")
+        lo, hi = float(box[0]), float(box[1])
+    else:
+        default = _get(cfg, key)
+        if section != "dynamics" or default is None or float(default) <= 0:
+            raise ConfigError(f"calibrate.bounds.{key} is missing: give +calibrate.bounds.{key}=[low,high]")
+        lo, hi = float(default) / DEFAULT_SPAN, float(default) * DEFAULT_SPAN
+    plo, phi, lo_ok, hi_ok = PHYSICAL[key]
+    inside = (lo >= plo if lo_ok else lo > plo) and (hi <= phi if hi_ok else hi < phi)
+    if not (math.isfinite(lo) and math.isfinite(hi) and inside and lo < hi):
+        rng = f"{'[' if lo_ok else '('}{plo:g}, {phi:g}{']' if hi_ok else ')'}"
+        raise ConfigError(
+            f"calibrate.bounds.{key}=[{lo:g}, {hi:g}] is not physical: allowed low < high, finite, within {rng}"
+        )
+    return lo, hi
+
+
+def start_point(cfg: Any, space: Space) -> list[float]:
+    """The config's own parameter values (the default model), clipped into the bounds."""
+    model = WormModel.from_cfg(cfg)
+    out = []
+    for key, (lo, hi) in zip(space.params, space.bounds):
+        value = _get(cfg, key)
+        if key == "gait.dphi" and value is None:
+            value = model.gait.phase_step(model.n)
+        out.append(min(max(float(value), lo), hi))
+    return out
+
+
+def model_at(cfg: Any, point: dict[str, Any]) -> WormModel:
+    """The model of ``cfg`` with the point's keys set; :class:`PhysicsError` if it is not physical."""
+    tree = {s: copy.deepcopy(dict(cfg[s])) for s in ("dynamics", "gait", "sim")}
+    for key, value in point.items():
+        section, name = key.split(".")
+        tree[section][name] = value
+    try:
+        return WormModel.from_cfg(tree)
+    except TypeError as exc:  # a key the dataclass lacks
+        raise PhysicsError(str(exc)) from exc
+
+
+def nested(point: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """``{"gait.f": 1.3}`` -> ``{"gait": {"f": 1.3}}``, sections and keys in the point's order."""
+    out: dict[str, dict[str, Any]] = {}
+    for key, value in point.items():
+        section, name = key.split(".")
+        out.setdefault(section, {})[name] = value
+    return out
