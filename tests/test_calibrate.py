@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-from wormopt.calibrate import calibrate
+from wormopt.calibrate import calibrate, check, evaluate_target
 from wormopt.calibrate import evaluate as ev
 from wormopt.calibrate.space import OPTIONS
 from wormopt.calibrate.targets import load_targets
@@ -169,3 +169,28 @@ def test_bad_input_is_one_line_config_error(tmp_path, override, message):
         calibrate(compose(["sim.warmup_cycles=1", "sim.measure_cycles=1", *override]), tmp_path, progress=False)
     assert "\n" not in str(err.value) and isinstance(err.value, WormoptError)
     assert not (tmp_path / "calibration_log.jsonl").exists()
+
+
+def test_evaluate_target_gives_the_starting_rows_and_a_configuration_pattern_must_match_exactly(tiny):
+    (tiny / "conf" / "target" / "exact.yaml").write_text(
+        "name: exact\nrows:\n  - {budget: 3, velocity_mps: 0.02, pattern: '..XXX'}\n"
+        "  - {budget: 2, velocity_mps: 0.01, pattern: 'XX...'}\n"
+    )
+    overrides = [*SHORT[:3], "target=exact", "calibrate.params=[gait.f]", "calibrate.max_evals=1"]
+    rows = evaluate_target(compose(overrides))
+    model = Problem.from_cfg(compose(overrides)).model
+    best3, v3 = oracle.enumerate_velocities(model, Constraint(5, budget=3)).optimum()
+    best2, _ = oracle.enumerate_velocities(model, Constraint(5, budget=2)).optimum()
+    assert [r["model_config"] for r in rows] == [best3, best2] and rows[0]["model_velocity_mps"] == v3
+    assert [r["pattern_match"] for r in rows] == [best3 == "..XXX", best2 == "XX..."]
+    assert best2 != "XX..."  # two head segments alone do not make the fastest pair, so one row fails
+    result = calibrate(compose(overrides), tiny / "exact", progress=False)
+    assert result["start_rows"] == rows and result["n_evaluations"] == 2
+
+
+def test_check_refuses_bad_input_before_any_simulation(tiny):
+    check(compose(SHORT))  # a good config passes
+    with pytest.raises(ConfigError, match=r"target.rows\[0\].velocity_mps=0.0"):
+        check(compose([*SHORT, "target.rows.0.velocity_mps=0"]))
+    with pytest.raises(ConfigError, match=r"target.rows\[0\].side='front'"):
+        check(compose([*SHORT, "target.rows.0.side=front"]))

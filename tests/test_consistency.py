@@ -87,3 +87,13 @@ def test_pattern_words_are_read_as_the_study_means_them():
     assert [read_side(TABLE3[b][0]) for b in sorted(TABLE3)] == ["posterior"] * 5 + ["central"]
     assert [read_side(w) for _, w, _ in TABLE4.values()] == ["central", "posterior", "posterior", "posterior"]
     assert read_side("anterior cluster") == "anterior" and read_side("spread out") is None
+
+
+def test_markdown_has_one_verdict_line_per_study_row_and_every_finding():
+    from wormopt.report.consistency import markdown
+
+    text = markdown(TABLE3, TABLE4)
+    lines = text.splitlines()
+    assert len([ln for ln in lines if ln.startswith("| budget=") or ln.startswith("| mask=")]) == 10
+    assert "| mask=4,5,6,7,8 | 0.070 | breaks mask-pattern |" in lines
+    assert len([ln for ln in lines if ln.startswith("- **")]) == len(check_study(TABLE3, TABLE4)) == 3

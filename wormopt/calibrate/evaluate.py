@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from wormopt.calibrate.targets import Target, side_matches
+from wormopt.calibrate.targets import Target, pattern_match
 from wormopt.model import configuration
 from wormopt.model.params import WormModel
 from wormopt.simulator.engine import Simulator
@@ -80,7 +80,7 @@ def evaluate(model: WormModel, targets: list[Target], layout: Layout) -> list[di
                 "target_pattern": t.pattern,
                 "target_side": t.side,
                 "model_pattern": configuration.pattern(active).words(),
-                "pattern_match": side_matches(t.side, active),
+                "pattern_match": pattern_match(t, active),
             }
         )
     return out

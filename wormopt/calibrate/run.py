@@ -78,6 +78,22 @@ class _Objective:
         return float(self.entry(point)["loss"])
 
 
+def check(cfg: Any) -> None:
+    """Validate a calibration's config without simulating (for the CLI, before a run directory exists):
+    one-line :class:`ConfigError` / :class:`PhysicsError`."""
+    base = WormModel.from_cfg(cfg)
+    build_space(cfg)
+    load_targets(cfg, base.n)
+
+
+def evaluate_target(cfg: Any) -> list[dict]:
+    """Residual rows of the config's own model against ``cfg.target``, no fitting (one loss evaluation):
+    the "default model" columns of a report."""
+    model = WormModel.from_cfg(cfg)
+    _, targets = load_targets(cfg, model.n)
+    return ev.evaluate(model, targets, ev.make_layout(targets, ev.masks_matter(model)))
+
+
 def calibrate(cfg: Any, run_dir: Path, progress: bool = True) -> dict:
     """Fit ``cfg.calibrate.params`` and ``cfg.calibrate.options`` to ``cfg.target``; write
     fitted.yaml, residuals.csv, residuals.md and residuals.png into ``run_dir``.

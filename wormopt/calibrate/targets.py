@@ -29,6 +29,16 @@ class Target:
     side: str | None
 
 
+def pattern_match(target: Target, active: np.ndarray) -> bool | None:
+    """Does the model's configuration (N,) fit the row? A ``pattern`` written as a configuration
+    (``..XXX``) must be equal; else ``side`` is checked (:func:`side_matches`); None: nothing to check."""
+    n = active.size
+    text = (target.pattern or "").strip()
+    if len(text) == n and not set(text) - {configuration.ACTIVE, configuration.INACTIVE}:
+        return configuration.format(active) == text
+    return side_matches(target.side, active)
+
+
 def side_matches(side: str | None, active: np.ndarray) -> bool | None:
     """Does a configuration (N,) sit where ``side`` says? posterior: bias > 0, anterior: bias < 0,
     central: |bias| <= 0.1 (bias as in :func:`configuration.pattern`); None when there is nothing to check."""

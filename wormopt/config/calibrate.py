@@ -24,7 +24,8 @@ class TargetRow:
     The constraint is ``budget`` and/or ``mask`` (1-based segments) as for every command, or ``config``
     (one configuration, head first). ``side`` is what the pattern check compares: ``posterior`` (mean
     active segment behind the middle), ``anterior``, ``central`` or null (no check); ``pattern`` is the
-    source's own words, reported beside the model's.
+    source's own words, reported beside the model's, or a configuration (``....XXXXX..``) the model's
+    best configuration must equal.
     """
 
     velocity_mps: float = MISSING  # measured steady-state velocity [m/s], nonzero

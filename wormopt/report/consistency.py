@@ -225,3 +225,18 @@ def row_verdicts(table3: dict, table4: dict, findings: list[Finding]) -> dict[st
             )
             out[label] = "; ".join(parts)
     return out
+
+
+def markdown(table3: dict, table4: dict) -> str:
+    """A report section: one line per study row with its verdict, then every finding's argument."""
+    findings = check_study(table3, table4)
+    verdicts = row_verdicts(table3, table4, findings)
+    lines = ["| study row | velocity (m/s) | consistent with the other rows? |", "|---|---|---|"]
+    velocity = {f"budget={b}": v for b, (_, v) in table3.items()}
+    velocity.update({mask_label(tuple(sorted(m))): v for m, (_, _, v) in table4.items()})
+    for label, verdict in verdicts.items():
+        lines.append(f"| {label} | {velocity[label]:.3f} | {verdict} |")
+    lines.append("")
+    for f in findings:
+        lines.append(f"- **{', '.join(f.rows)}** ({f.rule}, {f.severity}): {f.message}.")
+    return "\n".join(lines) + "\n"
