@@ -144,10 +144,15 @@ def test_interrupted_calibration_resumes_to_the_uninterrupted_answer(tiny, monke
     assert {"locked", "passive"} >= {resumed["point"]["dynamics.inactive"]}
 
 
-def test_a_run_directory_of_other_settings_is_refused(tiny):
-    calibrate(compose([*SHORT, "calibrate.params=[gait.f]", "calibrate.max_evals=1"]), tiny / "r", progress=False)
-    with pytest.raises(ConfigError, match=r"other settings \(calibrate.max_evals\)"):
-        calibrate(compose([*SHORT, "calibrate.params=[gait.f]", "calibrate.max_evals=2"]), tiny / "r", progress=False)
+def test_a_run_directory_of_other_settings_is_refused_and_more_evaluations_continue_it(tiny):
+    base = [*SHORT, "calibrate.params=[gait.f,gait.a]"]
+    calibrate(compose([*base, "calibrate.max_evals=2"]), tiny / "r", progress=False)
+    with pytest.raises(ConfigError, match=r"other settings \(calibrate.xtol\)"):
+        calibrate(compose([*base, "calibrate.max_evals=2", "calibrate.xtol=0.01"]), tiny / "r", progress=False)
+    longer = calibrate(compose([*base, "calibrate.max_evals=5"]), tiny / "r", progress=False)
+    fresh = calibrate(compose([*base, "calibrate.max_evals=5"]), tiny / "fresh", progress=False)
+    assert longer["n_simulated"] == fresh["n_simulated"] - 2  # the first run simulated the start and one vertex
+    assert (longer["point"], longer["loss"], longer["rows"]) == (fresh["point"], fresh["loss"], fresh["rows"])
 
 
 @pytest.mark.parametrize(

@@ -22,9 +22,12 @@ PENALTY = 1e6
 
 
 def fingerprint(cfg: Any) -> dict[str, Any]:
-    """The settings that decide every number of a calibration, flattened (sim.threads does not)."""
+    """The settings that decide every number of a calibration, flattened. Not sim.threads, and not
+    calibrate.max_evals: both optimisers walk the same path whatever their limit, so a finished run
+    continues with a larger max_evals to the answer of a run started with it."""
     tree = {k: OmegaConf.to_container(cfg[k], resolve=True) for k in ("dynamics", "gait", "sim", "target", "calibrate")}
     tree["sim"].pop("threads", None)
+    tree["calibrate"].pop("max_evals", None)
     tree["seed"] = int(cfg["seed"])
     flat: dict[str, Any] = {}
 
@@ -100,9 +103,11 @@ def calibrate(cfg: Any, run_dir: Path, progress: bool = True) -> dict:
 
     Resumable: every evaluation is logged in ``run_dir/calibration_log.jsonl`` before it is used; calling
     again on the same ``run_dir`` after an interruption replays the log and gives the same answer as an
-    uninterrupted run. Returns the fitted ``point`` (dotted keys), ``fitted`` (nested), ``overrides``,
-    ``loss``, residual ``rows``, ``start_loss``/``start_rows`` (the config's own model), ``wall_s``,
-    ``n_evaluations`` (loss evaluations asked for), ``n_simulated`` (of them simulated in this call).
+    uninterrupted run (also with a larger ``calibrate.max_evals``: the run goes on from where it ended).
+
+    Returns the fitted ``point`` (dotted keys), ``fitted`` (nested), ``overrides``, ``loss``, residual
+    ``rows``, ``start_loss``/``start_rows`` (the config's own model), ``wall_s``, ``n_evaluations`` (loss
+    evaluations asked for), ``n_simulated`` (of them simulated in this call), ``configs_per_evaluation``.
     Raises :class:`ConfigError` / :class:`PhysicsError` with one line for bad input.
     """
     wall = time.perf_counter()
