@@ -199,3 +199,20 @@ def test_check_refuses_bad_input_before_any_simulation(tiny):
         check(compose([*SHORT, "target.rows.0.velocity_mps=0"]))
     with pytest.raises(ConfigError, match=r"target.rows\[0\].side='front'"):
         check(compose([*SHORT, "target.rows.0.side=front"]))
+
+
+def test_options_alone_are_enumerated_and_the_best_combination_is_kept(tiny):
+    overrides = [*SHORT, "calibrate.params=[]", "calibrate.options=[dynamics.inactive,dynamics.masked_as]"]
+    result = calibrate(compose(overrides), tiny / "opts", progress=False)
+    assert result["n_evaluations"] == 1 + 4 and result["n_simulated"] == 4  # the start is locked/inactive
+    losses = {}
+    for inactive in ("locked", "passive"):
+        for masked_as in ("inactive", "passive"):
+            cfg = compose([*SHORT, f"dynamics.inactive={inactive}", f"dynamics.masked_as={masked_as}"])
+            rows = evaluate_target(cfg)
+            losses[(inactive, masked_as)] = sum(r["weight"] * r["rel_error"] ** 2 for r in rows)
+    best = min(losses, key=losses.get)
+    assert (result["point"]["dynamics.inactive"], result["point"]["dynamics.masked_as"]) == best
+    assert result["loss"] == pytest.approx(losses[best], rel=1e-12)
+    assert result["fitted"] == {"dynamics": {"inactive": best[0], "masked_as": best[1]}}
+    assert result["configs_per_evaluation"] == [32, 48]  # masked_as=passive simulates mask=[3] apart
