@@ -30,6 +30,8 @@ rows:
   - {config: ".XX.X", velocity_mps: 0.015}
   - {mask: [], velocity_mps: 0.03}
 """
+# the ./conf search path is absent in most working directories; Hydra's warning about it is expected
+pytestmark = pytest.mark.filterwarnings("ignore:provider=hydra.searchpath in main, path=conf is not available")
 SHORT = ["sim.warmup_cycles=1", "sim.measure_cycles=1", "dynamics.n_segments=5", "target=tiny"]
 
 
