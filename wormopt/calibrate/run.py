@@ -25,7 +25,8 @@ def fingerprint(cfg: Any) -> dict[str, Any]:
     """The settings that decide every number of a calibration, flattened. Not sim.threads, and not
     calibrate.max_evals: both optimisers walk the same path whatever their limit, so a finished run
     continues with a larger max_evals to the answer of a run started with it."""
-    tree = {k: OmegaConf.to_container(cfg[k], resolve=True) for k in ("dynamics", "gait", "sim", "target", "calibrate")}
+    sections = ("dynamics", "gait", "sim", "target", "calibrate")
+    tree: dict[str, Any] = {k: OmegaConf.to_container(cfg[k], resolve=True) for k in sections}
     tree["sim"].pop("threads", None)
     tree["calibrate"].pop("max_evals", None)
     tree["seed"] = int(cfg["seed"])

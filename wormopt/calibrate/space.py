@@ -40,8 +40,9 @@ PHYSICAL: dict[str, tuple[float, float, bool, bool]] = {
 DEFAULT_SPAN = 4.0
 
 
-def _schema_fields() -> dict[str, type]:
-    out = {}
+def _schema_fields() -> dict[str, Any]:
+    """Dotted keys of the dynamics and gait sections -> their annotated types."""
+    out: dict[str, Any] = {}
     for section, cls in (("dynamics", Dynamics), ("gait", Gait)):
         for f in fields(cls):
             out[f"{section}.{f.name}"] = f.type
