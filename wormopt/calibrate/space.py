@@ -36,7 +36,8 @@ PHYSICAL: dict[str, tuple[float, float, bool, bool]] = {
     "dynamics.m": _POSITIVE,
     **{f"dynamics.{k}": _NONNEG for k in ("beta", "g", "k", "c", "mu", "Kp", "Kd")},
 }
-# a dynamics scalar without a bound in calibrate.bounds searches [default / 4, default * 4]
+# a dynamics scalar without a bound in calibrate.bounds searches its box here, else [default / 4, default * 4]
+DEFAULT_BOUNDS: dict[str, tuple[float, float]] = {"dynamics.idle_gain": (0.0, 1.0)}
 DEFAULT_SPAN = 4.0
 
 
@@ -115,6 +116,8 @@ def _bounds(cfg: Any, key: str) -> tuple[float, float]:
         if len(box) != 2:
             raise ConfigError(f"calibrate.bounds.{key}={box} is not a [low, high] pair")
         lo, hi = float(box[0]), float(box[1])
+    elif key in DEFAULT_BOUNDS:
+        lo, hi = DEFAULT_BOUNDS[key]
     else:
         default = _get(cfg, key)
         if section != "dynamics" or default is None or float(default) <= 0:
