@@ -218,3 +218,13 @@ def test_options_alone_are_enumerated_and_the_best_combination_is_kept(tiny):
     assert result["loss"] == pytest.approx(losses[best], rel=1e-12)
     assert result["fitted"] == {"dynamics": {"inactive": best[0], "masked_as": best[1]}}
     assert result["configs_per_evaluation"] == [32, 48]  # masked_as=passive simulates mask=[3] apart
+
+
+def test_search_box_comes_from_calibrate_bounds_or_a_factor_four_around_a_dynamics_default():
+    from wormopt.calibrate.space import build_space, start_point
+
+    cfg = compose(["calibrate.params=[gait.f,dynamics.k,gait.dphi]", "calibrate.bounds.gait.f=[0.5,3]"])
+    space = build_space(cfg)
+    assert space.bounds == ((0.5, 3.0), (205.0 / 4, 205.0 * 4), (0.05, 3.14))
+    assert start_point(cfg, space) == [1.335, 205.0, 2 * np.pi / 11]  # dphi null is one wave per body
+    assert space.from_unit([0.0, 1.0, 2.0]) == [0.5, 820.0, 3.14]  # clipped into the box
