@@ -139,7 +139,7 @@ def test_interrupted_calibration_resumes_to_the_uninterrupted_answer(tiny, monke
     monkeypatch.setattr(ev, "evaluate", real)
     resumed = calibrate(compose(overrides), tiny / "cut", progress=False)
     assert resumed["n_simulated"] == whole["n_simulated"] - 3  # three points came from the log
-    for key in ("point", "loss", "rows", "start_loss", "n_evaluations"):
+    for key in ("point", "loss", "rows", "start_loss", "n_evaluations", "configs_per_evaluation"):
         assert resumed[key] == whole[key]
     for name in ("fitted.yaml", "residuals.csv", "residuals.md"):
         assert (tiny / "cut" / name).read_text() == (tiny / "whole" / name).read_text()

@@ -51,13 +51,12 @@ class _Objective:
         self.layouts: dict[bool, ev.Layout] = {}
         self.order: list[dict[str, Any]] = []  # entries in the order the optimiser asked for them
         self.simulated = 0
-        self.n_configs: set[int] = set()
 
     def entry(self, point: dict[str, Any]) -> dict[str, Any]:
         point = {k: float(v) if not isinstance(v, str) else v for k, v in point.items()}
         entry = self.log.get(point)
         if entry is None:
-            start = time.perf_counter()
+            start, n_configs = time.perf_counter(), 0
             try:
                 model = model_at(self.cfg, point)
                 matter = ev.masks_matter(model)
@@ -65,11 +64,17 @@ class _Objective:
                     self.layouts[matter] = ev.make_layout(self.targets, matter)
                 layout = self.layouts[matter]
                 rows = ev.evaluate(model, self.targets, layout)
-                loss, error = ev.loss(rows), None
-                self.n_configs.add(layout.n_configs)
+                loss, error, n_configs = ev.loss(rows), None, layout.n_configs
             except PhysicsError as exc:
                 rows, loss, error = None, PENALTY, str(exc)
-            entry = {"point": point, "loss": loss, "rows": rows, "error": error, "eval_s": time.perf_counter() - start}
+            entry = {
+                "point": point,
+                "loss": loss,
+                "rows": rows,
+                "error": error,
+                "n_configs": n_configs,  # configurations simulated for this point
+                "eval_s": time.perf_counter() - start,
+            }
             self.log.append(entry)
             self.simulated += 1
         self.order.append(entry)
@@ -151,7 +156,7 @@ def calibrate(cfg: Any, run_dir: Path, progress: bool = True) -> dict:
         "n_evaluations": len(objective.order),
         "n_distinct": len({id(e) for e in objective.order}),
         "n_simulated": objective.simulated,
-        "configs_per_evaluation": sorted(objective.n_configs),
+        "configs_per_evaluation": sorted({e["n_configs"] for e in objective.order if e["rows"] is not None}),
         "simulate_s": float(sum(e["eval_s"] for e in {id(e): e for e in objective.order}.values())),
     }
     outputs.write_all(run_dir, result)
