@@ -138,6 +138,33 @@ def sweep(
             raise typer.Exit(1)
 
 
+@app.command(
+    context_settings=PASSTHROUGH,
+    epilog=reference(
+        [
+            "wormopt calibrate target=study",
+            "wormopt calibrate target=study calibrate.params=[gait.f,gait.a,gait.dphi] "
+            "calibrate.options=[dynamics.inactive,dynamics.masked_as]",
+            "wormopt calibrate target=my_robot      # ./conf/target/my_robot.yaml: rows of budget|mask|config, "
+            "velocity_mps, pattern",
+            "wormopt calibrate resume=runs/calibrate/RUN calibrate.max_evals=200   # continue, or go on further",
+        ],
+        extra=(
+            "target=NAME (conf/target/NAME.yaml, or ./conf/target/NAME.yaml); calibrate.{params,options,bounds,"
+            "method=scipy|optuna,max_evals}.",
+        ),
+    ),
+)
+def calibrate(overrides: Optional[List[str]] = OVERRIDES) -> None:
+    """Fit model parameters and options to measured velocities; writes fitted.yaml and the residuals."""
+    with user_errors():
+        from wormopt.cli import render
+        from wormopt.runs import calibrate_task, launcher, train_task
+
+        args = train_task.resume_overrides(overrides or [])
+        render.calibrate(launcher.launch("calibrate", calibrate_task.run, args, check=calibrate_task.check))
+
+
 @app.command()
 def report(
     run_dirs: Optional[List[Path]] = typer.Argument(None, help="Run or sweep directories (default: runs/)."),

@@ -71,6 +71,26 @@ def sweep(sweep_dir, rows: list[dict]) -> None:
     console.print(", ".join(f"{n} {s}" for s, n in counts.items()) + (f", {other} incomplete" if other else ""))
 
 
+def calibrate(result: dict) -> None:
+    table = Table(
+        title=f"Calibration to {result['target']}: loss {result['start_loss']:.4g} -> {result['loss']:.4g} "
+        f"({result['n_evaluations']} evaluations, {result['wall_s']:.0f} s)"
+    )
+    for col in ("constraint", "target (m/s)", "model (m/s)", "configuration", "error"):
+        table.add_column(col)
+    for row in result["rows"]:
+        table.add_row(
+            row["constraint"],
+            f"{row['target_velocity_mps']:.4f}",
+            f"{row['model_velocity_mps']:.4f}",
+            row["model_config"],
+            f"{row['rel_error']:+.1%}",
+        )
+    console.print(table)
+    console.print("fitted: " + (" ".join(result["overrides"]) or "(the defaults)"))
+    console.print(f"run: {result['run_dir']} (fitted.yaml, residuals.csv, residuals.md, residuals.png)")
+
+
 def report(result: dict) -> None:
     for ex in result["excluded"]:
         console.print(f"left out {ex.run_dir}: {ex.reason}")

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 from enum import Enum
 from typing import List, Optional
 
+from wormopt.config.calibrate import CalibrateConf, TargetConf
 from wormopt.config.method import MethodConf
 from wormopt.model.params import Dynamics, Gait, SimSettings
 
@@ -86,6 +87,8 @@ class WormoptConf:
     force: bool = False  # sweep: run a job even if a done run with the same configuration exists
     animation: bool = True  # simulate: also write trajectory.mp4 and trajectory.gif (--no-animation: false)
     runs_root: str = "runs"  # where the index of runs lives (runs_root/index.jsonl); sweeps look for earlier runs there
+    target: TargetConf = field(default_factory=TargetConf)  # calibrate: measured velocities to fit
+    calibrate: CalibrateConf = field(default_factory=CalibrateConf)  # calibrate: what to fit and how
 
 
 def register() -> None:

@@ -8,6 +8,7 @@ so their defaults are MODEL.md's defaults in one place.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any, Optional, Protocol
 
@@ -96,12 +97,17 @@ class WormModel:
         return replace(self, **parts)
 
     @classmethod
-    def from_cfg(cls, cfg: PhysicsSections) -> WormModel:
-        """Build from a composed config (``WormoptConf``: its dynamics, gait and sim sections)."""
+    def from_cfg(cls, cfg: PhysicsSections | Mapping[str, Any]) -> WormModel:
+        """Build from a composed config (``WormoptConf``: its dynamics, gait and sim sections) or the same
+        as nested mappings."""
+
+        def get(node: Any, key: str) -> Any:
+            return node[key] if isinstance(node, Mapping) else getattr(node, key)
+
         return cls(
-            Dynamics(**{k: getattr(cfg.dynamics, k) for k in Dynamics.__dataclass_fields__}),
-            Gait(**{k: getattr(cfg.gait, k) for k in Gait.__dataclass_fields__}),
-            SimSettings(**{k: getattr(cfg.sim, k) for k in SimSettings.__dataclass_fields__}),
+            Dynamics(**{k: get(get(cfg, "dynamics"), k) for k in Dynamics.__dataclass_fields__}),
+            Gait(**{k: get(get(cfg, "gait"), k) for k in Gait.__dataclass_fields__}),
+            SimSettings(**{k: get(get(cfg, "sim"), k) for k in SimSettings.__dataclass_fields__}),
         )
 
 

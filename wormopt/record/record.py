@@ -150,8 +150,8 @@ def for_run(command: str, cfg: WormoptConf, run_dir: Path, constraint: Constrain
         status=Status.running,
         run_dir=str(run_dir),
         seed=cfg.seed,
-        config_key=settings.config_key(cfg),
-        setting_key=settings.setting_key(cfg),
-        setting=settings.setting(cfg),
+        config_key=settings.config_key(cfg, command),
+        setting_key=settings.setting_key(cfg, command),
+        setting=settings.setting(cfg, command),
         **fields_,
     )

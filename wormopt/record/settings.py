@@ -18,6 +18,8 @@ Config = Any  # a composed config (a DictConfig typed by WormoptConf) or the sam
 
 HOW_KEYS = ("hydra", "force", "resume", "runs_root", "animation", "sim.threads", "sim.trajectory_hz")
 CONSTRAINT_KEYS = ("budget", "mask.segments", "seed")
+# sections only one command reads: they are no part of what any other command computes
+ONLY_FOR = {"target": "calibrate", "calibrate": "calibrate"}
 
 
 def flatten(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -39,28 +41,29 @@ def _dropped(key: str, names: tuple[str, ...]) -> bool:
     return any(key == name or key.startswith(name + ".") for name in names)
 
 
-def configuration(cfg: Config) -> dict[str, Any]:
-    """The dotted keys and values that fix what the run computes (enums as their values)."""
+def configuration(cfg: Config, command: str = "train") -> dict[str, Any]:
+    """The dotted keys and values that fix what a ``command`` run computes (enums as their values)."""
     if isinstance(cfg, DictConfig):  # Hydra's node is left unresolved: outside a job it cannot be
         tree = {str(k): _plain(cfg[k]) for k in cfg if k != "hydra"}
     else:
         tree = dict(cfg)
-    return {k: v for k, v in sorted(flatten(tree).items()) if not _dropped(k, HOW_KEYS)}
+    other = tuple(section for section, only in ONLY_FOR.items() if only != command)
+    return {k: v for k, v in sorted(flatten(tree).items()) if not _dropped(k, (*HOW_KEYS, *other))}
 
 
-def setting(cfg: Config) -> dict[str, Any]:
+def setting(cfg: Config, command: str = "train") -> dict[str, Any]:
     """The configuration without budget, mask and seed: what a study's runs share."""
-    return {k: v for k, v in configuration(cfg).items() if not _dropped(k, CONSTRAINT_KEYS)}
+    return {k: v for k, v in configuration(cfg, command).items() if not _dropped(k, CONSTRAINT_KEYS)}
 
 
 def digest(values: dict[str, Any]) -> str:
     return hashlib.sha256(json.dumps(values, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def config_key(cfg: Config) -> str:
+def config_key(cfg: Config, command: str = "train") -> str:
     """Hash of :func:`configuration`: two runs with one key compute the same numbers."""
-    return digest(configuration(cfg))
+    return digest(configuration(cfg, command))
 
 
-def setting_key(cfg: Config) -> str:
-    return digest(setting(cfg))
+def setting_key(cfg: Config, command: str = "train") -> str:
+    return digest(setting(cfg, command))

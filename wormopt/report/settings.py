@@ -9,11 +9,11 @@ from __future__ import annotations
 import math
 from typing import Any, Iterable, Mapping, Sequence
 
-from wormopt.record.settings import CONSTRAINT_KEYS, HOW_KEYS
+from wormopt.record.settings import CONSTRAINT_KEYS, HOW_KEYS, ONLY_FOR
 
 # Where or how to run (the run record's rule, plus torch's threads, which the report does not group by),
 # and the constraint and seed, which are columns of their own; ``config`` is what simulate was asked for.
-NOT_SETTING = (*HOW_KEYS, *CONSTRAINT_KEYS, "ppo.torch_threads", "config")
+NOT_SETTING = (*HOW_KEYS, *CONSTRAINT_KEYS, "ppo.torch_threads", "config", *ONLY_FOR)
 MISSING = "-"  # a key a run's config does not have (an older config)
 
 
