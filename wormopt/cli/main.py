@@ -109,18 +109,46 @@ def train(overrides: Optional[List[str]] = OVERRIDES) -> None:
     context_settings=PASSTHROUGH,
     epilog=reference(
         [
+            "wormopt search method=ga budget=5",
+            "wormopt search method=anneal dynamics.n_segments=20 budget=10 method.max_evaluations=2000 seed=3",
+            "wormopt search method=ppo budget=5            # training, as wormopt train budget=5",
+            "Cost: evaluations = distinct configurations simulated, cycles = the gait cycles behind them;",
+            "the run directory gets anytime.csv, search.mcap (/search/anytime, /worm/*) and result.json.",
+            "An interrupted search is not resumed: run it again, it starts from zero.",
+        ],
+        methods=True,
+    ),
+)
+def search(overrides: Optional[List[str]] = OVERRIDES) -> None:
+    """One search method (or ppo) under a cap of evaluations; reports its best configuration, cost and gap."""
+    with user_errors():
+        from wormopt.cli import render
+        from wormopt.runs import launcher, search_task
+
+        result = launcher.launch("search", search_task.run, overrides or [], check=search_task.check)
+        render.search(result)
+        if result["status"] == "interrupted":
+            raise typer.Exit(130)
+
+
+@app.command(
+    context_settings=PASSTHROUGH,
+    epilog=reference(
+        [
             "wormopt sweep budget=1..10                       # ten runs, two at a time on a 2-core machine",
             "wormopt sweep mask=none,center2,center3,center5 seed=0..2",
+            "wormopt sweep method=ppo,ga,anneal,greedy,random,tpe dynamics.n_segments=20 budget=10 seed=0..4",
             "wormopt sweep budget=3,5 hydra/launcher=submitit_slurm hydra.launcher.partition=cpu   # a cluster",
             "a..b is an inclusive integer range; Hydra's range(), choice() and comma lists work too.",
-        ]
+        ],
+        methods=True,
     ),
 )
 def sweep(
     overrides: Optional[List[str]] = OVERRIDES,
     force: bool = typer.Option(False, "--force", help="Re-run jobs that already have a done run."),
 ) -> None:
-    """A Hydra multirun of training runs; jobs already done are skipped; a summary table at the end."""
+    """A Hydra multirun of training or search runs; jobs already done are skipped; a summary table at the end."""
     with user_errors():
         from wormopt.cli import render
         from wormopt.runs import sweep as sweeps

@@ -51,6 +51,27 @@ def train(result: dict) -> None:
     console.print(f"run: {result['run_dir']}")
 
 
+def search(result: dict) -> None:
+    if result.get("method") == "ppo" and "timesteps" in result:  # method=ppo trains
+        train(result)
+        return
+    if result["status"] != "done":
+        console.print(f"{result['status']}: a search is not resumed; run it again to start from zero")
+        return
+    found = "nothing allowed" if result["config"] is None else f"{result['config']} {result['velocity_mps']:.4f} m/s"
+    line = (
+        f"{result['constraint']}, {result['method']} seed {result['seed']}: best {found} after "
+        f"{result['evaluations']} of at most {result['max_evaluations']} evaluations ({result['cycles']} gait cycles, "
+        f"{result['wall_s']:.1f} s, stop: {result['stop']})"
+    )
+    if "oracle_config" in result:
+        gap = "n/a" if result["gap"] is None else f"{result['gap']:.2%}"
+        mark = "reached" if result["reached_optimum"] else "MISSED"
+        line += f"; oracle {result['oracle_config']} {result['oracle_velocity_mps']:.4f} m/s, gap {gap} ({mark})"
+    console.print(line)
+    console.print(f"run: {result['run_dir']}  (anytime.csv, search.mcap)")
+
+
 def sweep(sweep_dir, rows: list[dict]) -> None:
     table = Table(title=f"sweep {sweep_dir}")
     for col in ("job", "overrides", "status", "configuration", "gap", "run directory"):

@@ -1,10 +1,11 @@
 """Schemas of wormopt's MCAP topics, and the table that maps each topic to its schema.
 
-The JSON topics (``/worm/state``, ``/worm/segments``, ``/worm/forces`` and the training topics
-``/train/update``, ``/train/episode``, ``/train/eval``) carry wormopt's own jsonschema schemas, so
-Foxglove's Plot panel reads every field. ``/worm/scene`` is Foxglove's own ``foxglove.SceneUpdate``
-in protobuf, taken from ``foxglove_schemas_protobuf``; its schema is the FileDescriptorSet of that
-message and everything it imports. Units are SI: seconds, metres, metres per second, newtons.
+The JSON topics (``/worm/state``, ``/worm/segments``, ``/worm/forces``, the training topics
+``/train/update``, ``/train/episode``, ``/train/eval`` and the searches' ``/search/anytime``) carry
+wormopt's own jsonschema schemas, so Foxglove's Plot panel reads every field. ``/worm/scene`` is
+Foxglove's own ``foxglove.SceneUpdate`` in protobuf, taken from ``foxglove_schemas_protobuf``; its
+schema is the FileDescriptorSet of that message and everything it imports. Units are SI: seconds,
+metres, metres per second, newtons.
 """
 
 from __future__ import annotations
@@ -113,6 +114,20 @@ EVAL_SCHEMA: dict[str, Any] = {
     "required": ["timesteps", "configuration", "velocity_mps", "reached_optimum"],
 }
 
+ANYTIME_SCHEMA: dict[str, Any] = {
+    "type": "object",
+    "title": "wormopt.Anytime",
+    "description": "A search after its evaluations-th distinct configuration (the rows of anytime.csv)",
+    "properties": {
+        "evaluations": {"type": "integer", "description": "Distinct configurations simulated so far"},
+        "cycles": {"type": "number", "description": "Gait cycles simulated so far"},
+        "wall_s": _number("Seconds since the search started [s]"),
+        "best_velocity_mps": {"type": ["number", "null"], "description": "Best allowed velocity so far [m/s]"},
+        "best_config": {"type": "string", "description": "Its configuration, '' before the first"},
+    },
+    "required": ["evaluations", "cycles", "wall_s", "best_velocity_mps", "best_config"],
+}
+
 # JSON topic -> (schema name, jsonschema); register with McapLog.register(topic, *TOPICS[topic])
 TOPICS: dict[str, tuple[str, dict[str, Any]]] = {
     "/worm/state": ("wormopt.State", STATE_SCHEMA),
@@ -121,6 +136,7 @@ TOPICS: dict[str, tuple[str, dict[str, Any]]] = {
     "/train/update": ("wormopt.Update", UPDATE_SCHEMA),
     "/train/episode": ("wormopt.Episode", EPISODE_SCHEMA),
     "/train/eval": ("wormopt.Eval", EVAL_SCHEMA),
+    "/search/anytime": ("wormopt.Anytime", ANYTIME_SCHEMA),
 }
 
 # protobuf topic -> message type; register with McapLog.register_protobuf(topic, PROTOBUF_TOPICS[topic])

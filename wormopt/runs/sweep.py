@@ -1,4 +1,4 @@
-"""``wormopt sweep``: many training runs as one Hydra multirun that survives preemption.
+"""``wormopt sweep``: many training or search runs as one Hydra multirun that survives preemption.
 
 ``a..b`` is an inclusive integer range; Hydra's own ``range()``, ``choice()`` and comma lists work
 too. Every job is composed and validated before anything starts. Each job first claims its own
@@ -80,7 +80,7 @@ def plan(overrides: Sequence[str], force: bool = False) -> Plan:
     A sweep directory may be used again by the same sweep (to finish or resume it), never by another:
     a job directory whose run has another configuration stops the sweep before anything runs."""
     from wormopt.runs.launcher import make_dir
-    from wormopt.runs.train_task import check
+    from wormopt.runs.search_task import check  # the method's checks: training's for ppo
 
     args = [*ONE_CORE, *expand_ranges(overrides), *(["force=true"] if force else [])]
     user_dir = next((a.split("=", 1)[1] for a in args if a.startswith("hydra.sweep.dir=")), None)
@@ -137,30 +137,38 @@ def _mark(run_dir: Path, marker: Marker, key: str, existing: Path) -> dict:
 
 
 def job(cfg: WormoptConf, run_dir: Path, index: RunIndex) -> dict:
-    """One sweep job (in a launcher's worker); a failure is recorded, never raised."""
+    """One sweep job (in a launcher's worker); a failure is recorded, never raised.
+
+    ``method=ppo`` trains (resumable); any other method searches in the job directory: a done search of
+    the same configuration is skipped like a done training run, an interrupted one starts from zero."""
     from omegaconf import DictConfig, open_dict
 
+    from wormopt.runs import search_task
     from wormopt.training.train import train
 
     run_dir = Path(run_dir).absolute()
     key = settings.config_key(cfg)
+    command = "train" if search_task.is_training(cfg) else "search"
     busy = {"command": "sweep-job", "status": Marker.busy.value, "run_dir": str(run_dir)}
     with claim(run_dir) as held:
         if not held:  # another sweep runs this very job now: leave its record alone
             return busy
         own = try_read(run_dir)
         if not cfg.force:
-            if own is not None and own.command == "train" and own.status is Status.done:
+            if own is not None and own.command == command and own.status is Status.done:
                 return own.to_json()  # this very job ran before (the same sweep again)
-            done = find(index.run_dirs(), key, [Status.done])
+            done = find(index.run_dirs(), key, [Status.done], command=command)
             if done is not None and done.path.absolute() != run_dir:
                 return _mark(run_dir, Marker.skipped, key, done.path)
-        target = _resumable(run_dir, key, index)
+        target = _resumable(run_dir, key, index) if command == "train" else None
         if target is not None:
             with open_dict(cast(DictConfig, cfg)):  # the typed schema has no room for a new value
                 cfg.resume = str(target)
         try:
-            result = train(cfg, target or run_dir, progress=False, index=index)
+            if command == "train":
+                result = train(cfg, target or run_dir, progress=False, index=index)
+            else:
+                result = search_task.run(cfg, run_dir, index, progress=False)
         except RunBusy:
             return busy
         except KeyboardInterrupt:
@@ -169,7 +177,7 @@ def job(cfg: WormoptConf, run_dir: Path, index: RunIndex) -> dict:
             written = try_read(target or run_dir)
             if written is not None and written.status is Status.failed:
                 return written.to_json()  # the run's life recorded it
-            failed = records.for_run("train", cfg, run_dir)
+            failed = records.for_run(command, cfg, run_dir)
             failed.status, failed.error = Status.failed, f"{type(exc).__name__}: {exc}".splitlines()[0]
             records.write(failed)
             return failed.to_json()

@@ -1,0 +1,136 @@
+"""``wormopt search`` and search jobs in sweeps: what a search run writes, read back, and bad input."""
+
+import csv
+import io
+import json
+import math
+from pathlib import Path
+
+import pytest
+from settings import SHORT
+from typer.testing import CliRunner
+
+from wormopt.cli.main import app
+from wormopt.config.compose import compose
+from wormopt.config.method import SEARCH_METHODS
+from wormopt.config.problem import Problem
+from wormopt.mcap import read_messages, read_metadata
+from wormopt.record.index import RunIndex
+from wormopt.runs import search_task, sweep
+from wormopt.search import run as search_run
+from wormopt.search.run import ANYTIME_COLUMNS
+from wormopt.simulator import oracle
+
+CAP = {"tpe": 15, "ga": 30}  # keep Optuna and pymoo short; the others end by the preset cap or by themselves
+QUICK = {"tpe": ["method.tpe.patience=5"], "ga": ["method.ga.pop_size=10"]}
+
+
+def invoke(*args):
+    return CliRunner().invoke(app, list(args), prog_name="wormopt")
+
+
+def only_run(root: Path) -> Path:
+    (run_dir,) = [p for p in (root / "runs" / "search").iterdir() if p.is_dir()]
+    return run_dir
+
+
+@pytest.fixture(scope="module")
+def optimum_3():
+    """The oracle's answer for budget 3 of the study's worm under SHORT, enumerated independently."""
+    problem = Problem.from_cfg(compose([*SHORT, "budget=3"]))
+    return oracle.enumerate_velocities(problem.model, problem.constraint)
+
+
+@pytest.mark.parametrize("name", SEARCH_METHODS)
+def test_search_command_writes_curve_record_and_mcap_that_agree(name, tmp_path, monkeypatch, optimum_3):
+    monkeypatch.chdir(tmp_path)
+    cap = [f"method.max_evaluations={CAP[name]}"] if name in CAP else []
+    out = invoke("search", f"method={name}", "budget=3", *SHORT, *cap, *QUICK.get(name, []))
+    assert out.exit_code == 0, out.output
+    run_dir = only_run(tmp_path)
+    result = json.loads((run_dir / "result.json").read_text())
+    assert (result["command"], result["status"], result["method"], result["constraint"]) == (
+        "search",
+        "done",
+        name,
+        "budget=3",
+    )
+    # the curve: one row per distinct configuration, monotone, its last row the record's answer
+    rows = list(csv.DictReader(io.StringIO((run_dir / "anytime.csv").read_text())))
+    assert list(rows[0]) == ANYTIME_COLUMNS
+    assert [int(r["evaluations"]) for r in rows] == list(range(1, result["evaluations"] + 1))
+    assert [int(r["cycles"]) for r in rows] == [2 * int(r["evaluations"]) for r in rows]  # warmup 1 + measure 1
+    best = [float(r["best_velocity_mps"]) for r in rows if r["best_velocity_mps"]]
+    assert best == sorted(best) and [float(r["wall_s"]) for r in rows] == sorted(float(r["wall_s"]) for r in rows)
+    assert rows[-1]["best_config"] == result["config"]
+    assert float(rows[-1]["best_velocity_mps"]) == pytest.approx(result["velocity_mps"], rel=1e-8)
+    # cost and the cap
+    assert result["evaluations"] <= result["max_evaluations"] and result["cycles"] == 2 * result["evaluations"]
+    if name == "exhaustive":
+        assert (result["evaluations"], result["stop"]) == (math.comb(11, 3), "complete")
+    # the oracle's optimum and the gap, against an independent enumeration
+    best_config, v_opt = optimum_3.optimum()
+    assert (result["oracle_config"], result["oracle_velocity_mps"]) == (best_config, v_opt)
+    assert result["velocity_mps"] == optimum_3.velocities()[result["config"]]
+    assert result["gap"] == pytest.approx(1 - result["velocity_mps"] / v_opt)
+    # the MCAP log: the same rows at evaluations x 1 ms, then the best configuration's trajectory
+    mcap = run_dir / "search.mcap"
+    anytime = read_messages(mcap, "/search/anytime")
+    assert [t for _, t, _ in anytime] == [int(r["evaluations"]) * 1_000_000 for r in rows]
+    assert [m["best_config"] for _, _, m in anytime] == [r["best_config"] for r in rows]
+    assert anytime[-1][2]["best_velocity_mps"] == result["velocity_mps"]
+    states = read_messages(mcap, "/worm/state")
+    assert states and states[0][1] == result["evaluations"] * 1_000_000
+    segments = read_messages(mcap, "/worm/segments")
+    assert [s == "X" for s in result["config"]] == segments[0][2]["active"]
+    assert read_metadata(mcap)["param.method.name"] == name
+    assert result["mcap_messages"] == len(read_messages(mcap))
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["method=nope"], "method"),
+        (["method=random", "method.max_evaluations=0"], "method.max_evaluations=0 is invalid: must be >= 1"),
+        (["method=greedy", "budget=9", "mask=center5"], "budget=9"),
+    ],
+)
+def test_bad_search_input_is_one_line_exit_2_and_no_run_directory(args, message, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    out = invoke("search", *args, *SHORT)
+    assert out.exit_code == 2, out.output
+    assert len(out.stderr.strip().splitlines()) == 1 and message in out.stderr
+    assert not (tmp_path / "runs").exists()
+
+
+def test_a_sweep_of_two_methods_writes_two_search_records_and_skips_them_next_time(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    args = ["method=ga,greedy", "budget=2", *SHORT, "method.ga.pop_size=6"]
+    out = invoke("sweep", *args, "hydra.sweep.dir=runs/s1")
+    assert out.exit_code == 0, out.output
+    records = [json.loads((tmp_path / "runs/s1" / str(i) / "result.json").read_text()) for i in (0, 1)]
+    assert [(r["command"], r["status"], r["method"]) for r in records] == [
+        ("search", "done", "ga"),
+        ("search", "done", "greedy"),
+    ]
+    assert all((tmp_path / "runs/s1" / str(i) / "anytime.csv").is_file() for i in (0, 1))
+    again = invoke("sweep", *args, "hydra.sweep.dir=runs/s2")
+    assert again.exit_code == 0 and "0 done, 2 skipped" in again.output
+
+
+def test_an_interrupted_search_is_recorded_and_a_sweep_job_restarts_it_from_zero(tmp_path, monkeypatch):
+    def ctrl_c(problem, conf, seed):
+        problem.evaluate(problem.constraint.configurations()[:3])
+        raise KeyboardInterrupt
+
+    cfg = compose([*sweep.ONE_CORE, *SHORT, "method=random", "budget=2", "method.max_evaluations=10"])
+    run_dir = tmp_path / "job"
+    monkeypatch.setitem(search_run.METHODS, "random", ctrl_c)
+    interrupted = search_task.run(cfg, run_dir, progress=False)
+    assert interrupted["status"] == "interrupted" and interrupted["method"] == "random"
+    assert not (run_dir / "anytime.csv").exists()
+    monkeypatch.undo()
+    redone = sweep.job(cfg, run_dir, RunIndex(tmp_path / "runs"))
+    assert (redone["status"], redone["evaluations"], redone["stop"]) == ("done", 10, "max_evaluations")
+    rows = (run_dir / "anytime.csv").read_text().splitlines()
+    assert len(rows) == 1 + 10  # header and ten evaluations: nothing kept from the interrupted life

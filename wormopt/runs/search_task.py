@@ -1,0 +1,111 @@
+"""``wormopt search``: one method under a cap of evaluations, as a run with a record.
+
+A classical method (random, greedy, anneal, ga, tpe, exhaustive) writes in its run directory:
+
+- ``anytime.csv``: one row per distinct configuration simulated (evaluations, cycles, wall_s,
+  best_velocity_mps, best_config), written atomically;
+- ``search.mcap``: the same rows on ``/search/anytime``, logged at ``evaluations x 1 ms``
+  (:data:`NS_PER_EVALUATION`, like training's ``timesteps x 1 ms``: Foxglove plots against evaluations
+  and the file's times are the same for the same seed), then the best configuration's ``/worm/*``
+  trajectory from that time on;
+- ``result.json``: method, evaluations, cycles, max_evaluations, stop, config, velocity_mps and, when the
+  oracle can enumerate the constraint, oracle_config, oracle_velocity_mps, gap, reached_optimum.
+
+``method=ppo`` trains instead (``wormopt train`` with the same overrides). A search is not resumable:
+Ctrl-C or SIGTERM leave ``status: interrupted`` and the next run (or sweep job) starts it from zero;
+searches are short. The oracle's answer key and the best configuration's trajectory are not charged.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from wormopt.config.method import TRAINING_METHODS, from_cfg
+from wormopt.config.method import check as check_method
+from wormopt.config.problem import Problem
+from wormopt.config.schema import WormoptConf
+from wormopt.mcap import McapLog, write_trajectory
+from wormopt.mcap.schemas import TOPICS
+from wormopt.model import configuration
+from wormopt.record import record as records
+from wormopt.record.files import mcap_header, write_atomic
+from wormopt.record.index import RunIndex
+from wormopt.record.life import RunLife
+from wormopt.record.record import Status
+
+NS_PER_EVALUATION = 1_000_000  # /search/anytime log time per evaluation [ns]
+ANYTIME_FILE, MCAP_FILE = "anytime.csv", "search.mcap"
+RECORD_FIELDS = ("status", "constraint", "seed")  # in search_from_cfg's fields, but the record's own
+
+
+def is_training(cfg: WormoptConf) -> bool:
+    return from_cfg(cfg).name in TRAINING_METHODS
+
+
+def check(cfg: WormoptConf) -> None:
+    """Validate the problem and the method (training's checks for ``method=ppo``), before a run directory."""
+    from wormopt.runs import train_task
+
+    problem = Problem.from_cfg(cfg)
+    check_method(from_cfg(cfg), problem.constraint)
+    if is_training(cfg):
+        train_task.check(cfg)
+
+
+def write_mcap(cfg: WormoptConf, problem: Problem, result, path: Path) -> int:
+    """``/search/anytime`` rows and the best configuration's trajectory; returns the messages written."""
+    with McapLog(path, **mcap_header(cfg)) as log:
+        log.register("/search/anytime", *TOPICS["/search/anytime"])
+        for r in result.rows:
+            velocity = None if math.isnan(r.best_velocity_mps) else r.best_velocity_mps
+            message = {
+                "evaluations": r.evaluations,
+                "cycles": r.cycles,
+                "wall_s": r.wall_s,
+                "best_velocity_mps": velocity,
+                "best_config": r.best_config,
+            }
+            log.write("/search/anytime", r.evaluations * NS_PER_EVALUATION, message)
+        count = len(result.rows)
+        if result.best_config:
+            from wormopt.simulator.engine import Simulator
+
+            active = configuration.parse(result.best_config, problem.model.n)
+            traj, _ = Simulator(problem.model, problem.constraint.mask_vector()).trajectory(active)
+            offset = result.evaluations * NS_PER_EVALUATION
+            count += write_trajectory(log, traj, problem.model.dynamics.L0, offset_ns=offset)
+    return count
+
+
+def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None, progress: bool = True) -> dict:
+    """Search (or train, for ``method=ppo``) in ``run_dir``; returns the record as written."""
+    if is_training(cfg):
+        from wormopt.training.train import train
+
+        return train(cfg, run_dir, progress=progress, index=index)
+    from wormopt.search.run import anytime_csv
+    from wormopt.search.task import search_from_cfg
+
+    run_dir = Path(run_dir)
+    problem = Problem.from_cfg(cfg)
+    method = from_cfg(cfg)
+    with RunLife(records.for_run("search", cfg, run_dir, problem.constraint), index) as life:
+        life.update(method=method.name, max_evaluations=method.max_evaluations)
+        for stale in (
+            ANYTIME_FILE,
+            MCAP_FILE,
+            MCAP_FILE + ".part",
+        ):  # an interrupted search in this directory starts from zero
+            (run_dir / stale).unlink(missing_ok=True)
+        try:
+            result, fields = search_from_cfg(cfg)
+            write_atomic(run_dir / ANYTIME_FILE, anytime_csv(result))
+            messages = write_mcap(cfg, problem, result, run_dir / MCAP_FILE)
+        except KeyboardInterrupt:  # Ctrl-C, or SIGTERM (record.life.Preempted): nothing to resume from
+            return life.finish(Status.interrupted).to_json()
+        for key in RECORD_FIELDS:
+            fields.pop(key, None)
+        return life.finish(
+            Status.done, **fields, anytime=ANYTIME_FILE, mcap=MCAP_FILE, mcap_messages=messages
+        ).to_json()
