@@ -14,6 +14,7 @@ from typing import Any, Sequence
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
+from wormopt.config.method import from_cfg as method_from_cfg
 from wormopt.config.problem import Problem
 from wormopt.config.schema import Regularizer, WormoptConf
 from wormopt.env.factory import env_kind, make_single_env, make_vec_env
@@ -27,6 +28,7 @@ from wormopt.record.record import Status
 from wormopt.simulator import oracle
 from wormopt.simulator.engine import Simulator
 from wormopt.training import checkpoint, logs
+from wormopt.training.budget import CapReached, EvaluationBudget
 from wormopt.training.callbacks import NS_PER_TIMESTEP, McapMetrics, Progress, RegularizerSchedule, ResumePoint
 from wormopt.training.evaluate import OptimumWatch, gap
 from wormopt.training.policy import SharedLayers, TwoRateMaskablePPO, TwoRatePolicy
@@ -72,6 +74,32 @@ def _replay(earlier: list, metrics: McapMetrics, watch: OptimumWatch) -> None:
             watch.last_checked, watch.last_config = message["timesteps"], message["configuration"]
             if message["reached_optimum"] and watch.first_reached is None:
                 watch.first_reached = message["timesteps"]
+
+
+def _budget(cfg: WormoptConf, problem: Problem, env: Any, watch: OptimumWatch, resume_dir: Path | None) -> Any:
+    """The evaluation counter and cap (wormopt.training.budget), its guard in front of the training env."""
+    sim = problem.model.sim
+    budget = EvaluationBudget(
+        env_kind(cfg),
+        method_from_cfg(cfg).max_evaluations,
+        sim.warmup_cycles + sim.measure_cycles,
+        cfg.env.control_period_cycles,
+        watch,
+    )
+    guard(budget, env)
+    if resume_dir is not None:
+        budget.load(resume_dir)
+    return budget
+
+
+def guard(budget: EvaluationBudget, env: Any) -> None:
+    """Put ``budget``'s guard in front of ``env`` (a seam: the tests compare with a run without it)."""
+    budget.guard(env)
+
+
+def _saved(budget: EvaluationBudget, run_dir: Path, life: RunLife, timesteps: int) -> None:
+    budget.save(run_dir)
+    life.update(timesteps=timesteps)
 
 
 def evaluate(problem: Problem, learned: str, table: Any) -> dict:
@@ -123,15 +151,18 @@ def train(
             metrics = McapMetrics(log)
             watch = OptimumWatch(make_single_env(cfg, problem), table.velocities(), table.optimum()[1], log)
             _replay(earlier, metrics, watch)
+            budget = _budget(cfg, problem, env, watch, run_dir if resume_at is not None else None)
             bar = Progress(metrics, total, problem.constraint.label)
             schedule = (
                 []
                 if cfg.ppo.ent_coef_final is None
                 else [RegularizerSchedule(cfg.ppo.ent_coef, cfg.ppo.ent_coef_final, total)]
             )
-            resume_point = ResumePoint(run_dir, before_save=log.flush, on_saved=lambda ts: life.update(timesteps=ts))
+            resume_point = ResumePoint(
+                run_dir, before_save=log.flush, on_saved=lambda ts: _saved(budget, run_dir, life, ts)
+            )
             # the resume point after the messages it must cover (the update and evaluation logged at its timestep)
-            chain = [metrics, watch, resume_point, *schedule, *([bar] if progress else []), *callbacks]
+            chain = [metrics, watch, budget, resume_point, *schedule, *([bar] if progress else []), *callbacks]
             try:
                 algorithm.learn(
                     max(total - algorithm.num_timesteps, 0),
@@ -141,6 +172,8 @@ def train(
                 )
             except KeyboardInterrupt:  # Ctrl-C, or SIGTERM (record.life.Preempted)
                 status = Status.interrupted
+            except CapReached:  # the next step would have passed method.max_evaluations: a finished run
+                pass
             finally:
                 if bar.bar is not None:
                     bar.bar.stop()
@@ -148,9 +181,12 @@ def train(
             timesteps = algorithm.num_timesteps if status is Status.done else resume_point.saved_at
             best = metrics.best and {"return": metrics.best[0], "configuration": metrics.best[1]}
             result: dict = {"timesteps": int(timesteps), "total_timesteps": total, "best_episode": best}
+            result.update(budget.fields())
             if status is Status.done:
                 algorithm.save(run_dir / "model.zip")
                 watch.check(algorithm.num_timesteps)  # the deterministic policy's final choice
+                budget.observe(algorithm.num_timesteps)
+                budget.write_csv(run_dir)
                 assert watch.last_config is not None
                 result.update(evaluate(problem, watch.last_config, table), timesteps_to_optimum=watch.first_reached)
                 active = configuration.parse(result["config"], problem.model.n)

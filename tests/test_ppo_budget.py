@@ -1,0 +1,152 @@
+"""PPO under a cap of evaluations: what training is charged, that it stops at the cap, and that the default
+(a cap that never binds) leaves training exactly as it was."""
+
+import csv
+import io
+import json
+
+import numpy as np
+import pytest
+import torch as th
+from settings import TINY
+from stable_baselines3.common.callbacks import BaseCallback
+from typer.testing import CliRunner
+
+from wormopt.cli.main import app
+from wormopt.config.compose import compose
+from wormopt.search.run import ANYTIME_COLUMNS
+from wormopt.simulator.cache import VelocityCache
+from wormopt.training import budget as budgets
+from wormopt.training import train as training
+from wormopt.training.policy import TwoRateMaskablePPO
+
+
+class KeepEnv(BaseCallback):
+    """Keeps the training env, to read its cache after the run."""
+
+    def _on_training_start(self):
+        self.env = self.training_env
+
+    def _on_step(self):
+        return True
+
+
+class InterruptAt(BaseCallback):
+    """Ctrl-C as the n-th rollout starts (after that rollout's resume point is saved)."""
+
+    def __init__(self, n):
+        super().__init__()
+        self.n, self.seen = n, 0
+
+    def _on_rollout_start(self):
+        self.seen += 1
+        if self.seen == self.n:
+            raise KeyboardInterrupt
+
+    def _on_step(self):
+        return True
+
+
+def run(tmp_path, name, *overrides, callbacks=()):
+    keep = KeepEnv()
+    cfg = compose([*TINY, *overrides])
+    result = training.train(cfg, tmp_path / name, callbacks=[keep, *callbacks], progress=False)
+    return result, keep.env
+
+
+def curve(run_dir):
+    return list(csv.DictReader(io.StringIO((run_dir / "anytime.csv").read_text())))
+
+
+def test_placement_training_stops_at_the_cap_of_distinct_simulated_configurations(tmp_path):
+    result, env = run(tmp_path, "cap", "budget=2", "method.max_evaluations=7")
+    assert env.core.cache.simulated == 7  # the training env's cache: exactly the cap, not one more
+    assert (result["status"], result["method"], result["stop"]) == ("done", "ppo", "max_evaluations")
+    assert (result["evaluations"], result["cycles"], result["max_evaluations"]) == (7, 14, 7)  # 2 cycles each
+    assert result["timesteps"] < 96 and result["config"].count("X") == 2  # still evaluated and answered
+    rows = curve(tmp_path / "cap")
+    assert list(rows[0]) == ANYTIME_COLUMNS and rows[-1]["evaluations"] == "7"
+    assert rows[-1]["best_config"] == result["config"]
+    assert float(rows[-1]["best_velocity_mps"]) == pytest.approx(result["velocity_mps"], rel=1e-8)
+
+
+def test_paper_training_charges_distinct_applied_configurations_and_control_periods(tmp_path):
+    result, env = run(tmp_path, "paper", "method.max_evaluations=10")
+    assert result["stop"] == "max_evaluations" and result["evaluations"] <= 10
+    # every timestep is one control period of one copy, one gait cycle at control_period_cycles=1
+    assert result["cycles"] == result["timesteps"] > 0
+    # with 2^11 configurations and a random early policy nearly every control period applies a new one
+    assert result["evaluations"] >= 10 - (4 - 1)  # stopped before the step that would pass the cap
+
+
+def test_the_guard_simulates_only_what_fits_under_the_cap_then_raises():
+    class Simulator:
+        def __init__(self):
+            self.rows = 0
+
+        def steady_state(self, rows):
+            self.rows += len(rows)
+            return type("S", (), {"velocity": rows.sum(axis=1) * 0.01})()
+
+    cache = VelocityCache(Simulator())
+    b = budgets.EvaluationBudget("placement", 3, cycles_per_evaluation=10, control_period_cycles=1.0)
+    capped = b._capped_velocities(cache.velocities)
+    two = np.array([[1, 1, 0, 0], [1, 0, 1, 0]], bool)
+    assert capped(np.concatenate([two, two])).tolist() == [0.02] * 4  # repeats in a batch cost once
+    assert (b.evaluations, b.cycles, cache.simulated) == (2, 20, 2)
+    with pytest.raises(budgets.CapReached):
+        capped(np.array([[0, 1, 1, 0], [0, 0, 1, 1], [1, 0, 0, 1]], bool))
+    # of the three new ones only the first in sorted order ('.' < 'X', the cache's order) fits and is simulated
+    assert (b.evaluations, cache.simulated, b.stop, cache.simulator.rows) == (3, 3, "max_evaluations", 3)
+    assert b.seen == {"XX..", "X.X.", "..XX"}
+
+
+def test_default_training_is_unchanged_by_its_cap_and_counts_what_it_simulated(tmp_path, monkeypatch):
+    capped, env = run(tmp_path, "default", "budget=2")
+    assert (capped["max_evaluations"], capped["stop"]) == (100000, "total_timesteps")
+    assert capped["evaluations"] == env.core.cache.simulated and capped["cycles"] == 2 * capped["evaluations"]
+    monkeypatch.setattr(training, "guard", lambda budget, env: None)  # the cap disabled: nothing in front
+    free, _ = run(tmp_path, "free", "budget=2")
+    keys = ("timesteps", "config", "velocity_mps", "gap", "timesteps_to_optimum", "best_episode")
+    assert {k: capped[k] for k in keys} == {k: free[k] for k in keys}
+    a, b = (
+        TwoRateMaskablePPO.load(tmp_path / n / "model.zip", device="cpu").policy.state_dict()
+        for n in ("default", "free")
+    )
+    assert all(th.equal(a[k], b[k]) for k in a)
+    assert curve(tmp_path / "default")[-1]["evaluations"] == str(capped["evaluations"])
+
+
+@pytest.mark.parametrize("overrides", [[], ["budget=3"]])
+def test_a_resumed_run_is_charged_as_the_uninterrupted_one(tmp_path, overrides):
+    whole, _ = run(tmp_path, "whole", *overrides)
+    stopped, _ = run(tmp_path, "cut", *overrides, callbacks=[InterruptAt(3)])
+    assert stopped["status"] == "interrupted" and 0 < stopped["evaluations"] < whole["evaluations"]
+    resumed = training.train(
+        compose([*TINY, *overrides, f"resume={tmp_path / 'cut'}"]), tmp_path / "cut", progress=False
+    )
+    keys = ("evaluations", "cycles", "stop", "timesteps")
+    assert {k: resumed[k] for k in keys} == {k: whole[k] for k in keys}
+    without_wall = [
+        [{k: v for k, v in r.items() if k != "wall_s"} for r in curve(tmp_path / n)] for n in ("whole", "cut")
+    ]
+    assert without_wall[0] == without_wall[1] and len(without_wall[0]) == 3  # one row per policy check
+
+
+def test_training_and_search_curves_share_their_columns():
+    assert list(budgets.ANYTIME_COLUMNS) == ANYTIME_COLUMNS
+
+
+def test_search_method_ppo_trains_like_train(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    out = CliRunner().invoke(app, ["search", "method=ppo", "budget=2", *TINY, "method.max_evaluations=5"])
+    assert out.exit_code == 0, out.output
+    (run_dir,) = (tmp_path / "runs" / "search").iterdir()
+    result = json.loads((run_dir / "result.json").read_text())
+    assert (result["command"], result["method"], result["evaluations"], result["stop"]) == (
+        "train",
+        "ppo",
+        5,
+        "max_evaluations",
+    )
+    assert (run_dir / "model.zip").is_file() and (run_dir / "anytime.csv").is_file()
