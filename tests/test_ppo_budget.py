@@ -72,11 +72,15 @@ def test_placement_training_stops_at_the_cap_of_distinct_simulated_configuration
 
 def test_paper_training_charges_distinct_applied_configurations_and_control_periods(tmp_path):
     result, env = run(tmp_path, "paper", "method.max_evaluations=10")
-    assert result["stop"] == "max_evaluations" and result["evaluations"] <= 10
-    # every timestep is one control period of one copy, one gait cycle at control_period_cycles=1
-    assert result["cycles"] == result["timesteps"] > 0
-    # with 2^11 configurations and a random early policy nearly every control period applies a new one
-    assert result["evaluations"] >= 10 - (4 - 1)  # stopped before the step that would pass the cap
+    assert (result["status"], result["stop"]) == ("done", "max_evaluations")
+    # the untrained policy applies a new configuration in every copy: two steps of 4 copies give 8; the third
+    # step's 4 new ones would pass 10, so it is not simulated and training ends with 8 charged
+    assert (result["timesteps"], result["evaluations"]) == (8, 8)
+    # every timestep is one control period of one copy: one gait cycle at env.control_period_cycles=1
+    assert result["cycles"] == result["timesteps"]
+    half, _ = run(tmp_path, "half", "method.max_evaluations=100", "env.control_period_cycles=0.5")
+    assert (half["stop"], half["cycles"]) == ("total_timesteps", 0.5 * half["timesteps"])
+    assert half["evaluations"] <= half["timesteps"] == 96
 
 
 def test_the_guard_simulates_only_what_fits_under_the_cap_then_raises():

@@ -4,6 +4,11 @@ import csv
 import io
 import json
 import math
+import os
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -134,3 +139,29 @@ def test_an_interrupted_search_is_recorded_and_a_sweep_job_restarts_it_from_zero
     assert (redone["status"], redone["evaluations"], redone["stop"]) == ("done", 10, "max_evaluations")
     rows = (run_dir / "anytime.csv").read_text().splitlines()
     assert len(rows) == 1 + 10  # header and ten evaluations: nothing kept from the interrupted life
+
+
+def test_sigterm_ends_a_search_as_interrupted_with_exit_130(tmp_path):
+    run_dir = tmp_path / "term"
+    # about 20 s of simulation on one core: long enough to be stopped in the middle
+    args = ["method=random", "method.max_evaluations=2048", "method.random.batch_size=4", "sim.threads=1"]
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}  # this checkout's wormopt
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "wormopt.cli.main", "search", *args, f"hydra.run.dir={run_dir}"],
+        cwd=tmp_path,
+        env=env,
+        start_new_session=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        text=True,
+    )
+    deadline = time.time() + 120
+    while not (run_dir / "result.json").is_file() and time.time() < deadline:
+        time.sleep(0.1)
+    time.sleep(1.5)
+    os.killpg(proc.pid, signal.SIGTERM)
+    assert proc.wait(timeout=60) == 130
+    record = json.loads((run_dir / "result.json").read_text())
+    assert (record["command"], record["status"], record["method"]) == ("search", "interrupted", "random")
+    assert "not resumed" in proc.stdout.read()  # and how to go on: run it again
+    assert not (run_dir / "anytime.csv").exists()

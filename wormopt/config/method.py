@@ -50,7 +50,8 @@ class TPEConf:
 
 @dataclass
 class MethodConf:
-    """``name`` is one of METHOD_NAMES; ``max_evaluations`` bounds distinct configurations simulated."""
+    """``name`` is one of METHOD_NAMES; ``max_evaluations`` bounds distinct configurations simulated (for
+    ``ppo`` those simulated for rewards, counted as in wormopt.training.budget; its preset never binds)."""
 
     name: str = "ppo"
     max_evaluations: int = 100000

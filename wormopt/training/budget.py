@@ -27,12 +27,13 @@ from __future__ import annotations
 import json
 import time
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, cast
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
+from wormopt.env.vec import BatchedVecEnv
 from wormopt.model import configuration
 from wormopt.record.files import write_atomic, write_json
 
@@ -51,9 +52,11 @@ class CapReached(Exception):
 
 def _cores(env: VecEnv) -> list[Any]:
     """The MDP cores behind ``env``: one for the batched env, one per copy for a DummyVecEnv."""
+    if isinstance(env, BatchedVecEnv):
+        return [env.core]
     if isinstance(env, DummyVecEnv):
-        return [e.unwrapped.core for e in env.envs]
-    return [env.core]
+        return [cast(Any, e.unwrapped).core for e in env.envs]
+    raise TypeError(f"cannot count the simulations of a {type(env).__name__}")
 
 
 class EvaluationBudget(BaseCallback):
