@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
-from settings import SHORT
+from settings import SHORT, TINY
 from typer.testing import CliRunner
 
 from wormopt.cli.main import app
@@ -121,6 +121,21 @@ def test_a_sweep_of_two_methods_writes_two_search_records_and_skips_them_next_ti
     assert all((tmp_path / "runs/s1" / str(i) / "anytime.csv").is_file() for i in (0, 1))
     again = invoke("sweep", *args, "hydra.sweep.dir=runs/s2")
     assert again.exit_code == 0 and "0 done, 2 skipped" in again.output
+
+
+def test_a_sweep_of_ppo_and_greedy_trains_one_job_and_searches_the_other(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    out = invoke("sweep", "method=ppo,greedy", "budget=2", *TINY, "hydra.sweep.dir=runs/mix")
+    assert out.exit_code == 0, out.output
+    ppo, greedy = [json.loads((tmp_path / "runs/mix" / str(i) / "result.json").read_text()) for i in (0, 1)]
+    assert (ppo["command"], ppo["method"], ppo["timesteps"], ppo["stop"]) == ("train", "ppo", 96, "total_timesteps")
+    assert (greedy["command"], greedy["method"], greedy["stop"]) == ("search", "greedy", "converged")
+    assert greedy["cycles"] == 2 * greedy["evaluations"] and ppo["cycles"] == 2 * ppo["evaluations"]
+
+
+def test_search_help_lists_the_method_keys():
+    out = invoke("search", "--help")
+    assert out.exit_code == 0 and "method.max_evaluations=N" in out.output and "wormopt search method=ga" in out.output
 
 
 def test_an_interrupted_search_is_recorded_and_a_sweep_job_restarts_it_from_zero(tmp_path, monkeypatch):
