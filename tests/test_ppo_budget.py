@@ -109,7 +109,7 @@ def test_default_training_is_unchanged_by_its_cap_and_counts_what_it_simulated(t
     capped, env = run(tmp_path, "default", "budget=2")
     assert (capped["max_evaluations"], capped["stop"]) == (100000, "total_timesteps")
     assert capped["evaluations"] == env.core.cache.simulated and capped["cycles"] == 2 * capped["evaluations"]
-    monkeypatch.setattr(training, "guard", lambda budget, env: None)  # the cap disabled: nothing in front
+    monkeypatch.setattr(budgets.EvaluationBudget, "guard", lambda self, env: None)  # the cap disabled
     free, _ = run(tmp_path, "free", "budget=2")
     keys = ("timesteps", "config", "velocity_mps", "gap", "timesteps_to_optimum", "best_episode")
     assert {k: capped[k] for k in keys} == {k: free[k] for k in keys}
@@ -126,6 +126,8 @@ def test_a_resumed_run_is_charged_as_the_uninterrupted_one(tmp_path, overrides):
     whole, _ = run(tmp_path, "whole", *overrides)
     stopped, _ = run(tmp_path, "cut", *overrides, callbacks=[InterruptAt(3)])
     assert stopped["status"] == "interrupted" and 0 < stopped["evaluations"] < whole["evaluations"]
+    saved = json.loads((tmp_path / "cut" / budgets.FILE).read_text())
+    assert stopped["evaluations"] == len(saved["seen"])  # the cost at the resume point, like its timesteps
     resumed = training.train(
         compose([*TINY, *overrides, f"resume={tmp_path / 'cut'}"]), tmp_path / "cut", progress=False
     )

@@ -33,6 +33,10 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
+from wormopt.config.method import from_cfg
+from wormopt.config.problem import Problem
+from wormopt.config.schema import WormoptConf
+from wormopt.env.factory import env_kind
 from wormopt.env.vec import BatchedVecEnv
 from wormopt.model import configuration
 from wormopt.record.files import write_atomic, write_json
@@ -87,6 +91,26 @@ class EvaluationBudget(BaseCallback):
         self.stop = "total_timesteps"
         self.observed_at = -1  # timesteps of the last row (a resumed life must not add its resume point again)
         self.t0, self.wall_before = clock(), 0.0  # wall_before: seconds of earlier lives (resume)
+        self.saved: tuple[int, float | int] = (0, 0)  # (evaluations, cycles) at the last resume point
+
+    @classmethod
+    def for_training(
+        cls, cfg: WormoptConf, problem: Problem, env: VecEnv, watch: Any, resume_dir: Path | None
+    ) -> EvaluationBudget:
+        """The budget of a training run under ``cfg``, its guard in front of ``env``; with ``resume_dir``
+        the counts of that run's last resume point."""
+        sim = problem.model.sim
+        budget = cls(
+            env_kind(cfg),
+            from_cfg(cfg).max_evaluations,
+            sim.warmup_cycles + sim.measure_cycles,
+            cfg.env.control_period_cycles,
+            watch,
+        )
+        budget.guard(env)
+        if resume_dir is not None:
+            budget.load(resume_dir)
+        return budget
 
     # -- cost ----------------------------------------------------------------------------------
     @property
@@ -177,12 +201,14 @@ class EvaluationBudget(BaseCallback):
             lines.append(f"{evaluations},{cycles},{wall:.6f},{velocity:.9g},{config}")
         return "\n".join(lines) + "\n"
 
-    def fields(self) -> dict[str, Any]:
-        """What result.json gains: method, the cost, the cap and why training stopped."""
+    def fields(self, at_resume_point: bool = False) -> dict[str, Any]:
+        """What result.json gains: method, the cost, the cap and why training stopped. An interrupted run
+        reports the cost at its last resume point, where it will continue (like its ``timesteps``)."""
+        evaluations, cycles = self.saved if at_resume_point else (self.evaluations, self.cycles)
         return {
             "method": "ppo",
-            "evaluations": self.evaluations,
-            "cycles": self.cycles,
+            "evaluations": evaluations,
+            "cycles": cycles,
             "max_evaluations": self.max_evaluations,
             "stop": self.stop,
         }
@@ -198,6 +224,7 @@ class EvaluationBudget(BaseCallback):
             "observed_at": self.observed_at,
         }
         write_json(Path(run_dir) / FILE, state)
+        self.saved = (self.evaluations, self.cycles)
 
     def load(self, run_dir: Path) -> None:
         """Continue from the counts of the last resume point (absent: an older run, counted from here)."""
@@ -209,6 +236,7 @@ class EvaluationBudget(BaseCallback):
         self.wall_before, self.t0 = float(state["wall_s"]), self.clock()
         self.rows = [(int(e), c, float(w), float(v), str(b)) for e, c, w, v, b in state["rows"]]
         self.observed_at = int(state["observed_at"])
+        self.saved = (self.evaluations, self.cycles)
         if self.rows:
             self.best = (self.rows[-1][3], self.rows[-1][4])
 

@@ -14,7 +14,6 @@ from typing import Any, Sequence
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
-from wormopt.config.method import from_cfg as method_from_cfg
 from wormopt.config.problem import Problem
 from wormopt.config.schema import Regularizer, WormoptConf
 from wormopt.env.factory import env_kind, make_single_env, make_vec_env
@@ -76,27 +75,6 @@ def _replay(earlier: list, metrics: McapMetrics, watch: OptimumWatch) -> None:
                 watch.first_reached = message["timesteps"]
 
 
-def _budget(cfg: WormoptConf, problem: Problem, env: Any, watch: OptimumWatch, resume_dir: Path | None) -> Any:
-    """The evaluation counter and cap (wormopt.training.budget), its guard in front of the training env."""
-    sim = problem.model.sim
-    budget = EvaluationBudget(
-        env_kind(cfg),
-        method_from_cfg(cfg).max_evaluations,
-        sim.warmup_cycles + sim.measure_cycles,
-        cfg.env.control_period_cycles,
-        watch,
-    )
-    guard(budget, env)
-    if resume_dir is not None:
-        budget.load(resume_dir)
-    return budget
-
-
-def guard(budget: EvaluationBudget, env: Any) -> None:
-    """Put ``budget``'s guard in front of ``env`` (a seam: the tests compare with a run without it)."""
-    budget.guard(env)
-
-
 def _saved(budget: EvaluationBudget, run_dir: Path, life: RunLife, timesteps: int) -> None:
     budget.save(run_dir)
     life.update(timesteps=timesteps)
@@ -151,7 +129,7 @@ def train(
             metrics = McapMetrics(log)
             watch = OptimumWatch(make_single_env(cfg, problem), table.velocities(), table.optimum()[1], log)
             _replay(earlier, metrics, watch)
-            budget = _budget(cfg, problem, env, watch, run_dir if resume_at is not None else None)
+            budget = EvaluationBudget.for_training(cfg, problem, env, watch, None if resume_at is None else run_dir)
             bar = Progress(metrics, total, problem.constraint.label)
             schedule = (
                 []
@@ -181,7 +159,7 @@ def train(
             timesteps = algorithm.num_timesteps if status is Status.done else resume_point.saved_at
             best = metrics.best and {"return": metrics.best[0], "configuration": metrics.best[1]}
             result: dict = {"timesteps": int(timesteps), "total_timesteps": total, "best_episode": best}
-            result.update(budget.fields())
+            result.update(budget.fields(at_resume_point=status is not Status.done))
             if status is Status.done:
                 algorithm.save(run_dir / "model.zip")
                 watch.check(algorithm.num_timesteps)  # the deterministic policy's final choice
