@@ -92,6 +92,17 @@ def test_search_command_writes_curve_record_and_mcap_that_agree(name, tmp_path, 
     assert result["mcap_messages"] == len(read_messages(mcap))
 
 
+def test_a_space_too_large_for_the_oracle_leaves_its_fields_empty(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    # C(20, 10) = 184,756 configurations: above the oracle's limit of 2^16
+    out = invoke("search", "method=random", "dynamics.n_segments=20", "budget=10", "method.max_evaluations=4", *SHORT)
+    assert out.exit_code == 0, out.output
+    result = json.loads((only_run(tmp_path) / "result.json").read_text())
+    assert (result["evaluations"], result["cycles"], result["stop"]) == (4, 8, "max_evaluations")
+    assert result["config"].count("X") == 10 and len(result["config"]) == 20
+    assert result["oracle_config"] is None and result["gap"] is None and result["reached_optimum"] is None
+
+
 @pytest.mark.parametrize(
     "args, message",
     [

@@ -64,7 +64,9 @@ def search(result: dict) -> None:
         f"{result['evaluations']} of at most {result['max_evaluations']} evaluations ({result['cycles']} gait cycles, "
         f"{result['wall_s']:.1f} s, stop: {result['stop']})"
     )
-    if "oracle_config" in result:
+    if result.get("oracle_config") is None:
+        line += "; no oracle (too many configurations to enumerate)"
+    else:
         gap = "n/a" if result["gap"] is None else f"{result['gap']:.2%}"
         mark = "reached" if result["reached_optimum"] else "MISSED"
         line += f"; oracle {result['oracle_config']} {result['oracle_velocity_mps']:.4f} m/s, gap {gap} ({mark})"

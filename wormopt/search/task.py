@@ -21,6 +21,9 @@ from wormopt.simulator.cache import VelocityCache
 from wormopt.simulator.engine import Simulator
 
 ORACLE_LIMIT = 1 << 16  # the oracle enumerates at most this many configurations for the gap (2^11 = 2048)
+NO_ORACLE = dict.fromkeys(
+    ("oracle_config", "oracle_velocity_mps", "gap", "gap_mps", "reached_optimum", "evaluations_to_optimum")
+)
 
 
 def oracle_optimum(constraint: Constraint, cache: VelocityCache) -> tuple[str, float]:
@@ -46,4 +49,6 @@ def search_from_cfg(cfg: WormoptConf) -> tuple[SearchResult, dict[str, Any]]:
     if count_configurations(problem.constraint) <= ORACLE_LIMIT:
         optimum = oracle_optimum(problem.constraint, cache)
     fields = {"status": "done", "constraint": problem.constraint.label, **summary(result, optimum)}
+    if optimum is None:  # too many configurations to enumerate: the keys stay, empty, for readers of records
+        fields.update(NO_ORACLE)
     return result, fields
