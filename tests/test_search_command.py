@@ -92,6 +92,18 @@ def test_search_command_writes_curve_record_and_mcap_that_agree(name, tmp_path, 
     assert result["mcap_messages"] == len(read_messages(mcap))
 
 
+def test_same_seed_same_search_other_seed_other_search(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    curves = []
+    for name, seed in (("a", 1), ("b", 1), ("c", 2)):
+        args = ["method=anneal", "method.max_evaluations=30", "budget=3", f"seed={seed}", *SHORT]
+        out = invoke("search", *args, f"hydra.run.dir=runs/{name}")
+        assert out.exit_code == 0, out.output
+        rows = csv.DictReader(io.StringIO((tmp_path / "runs" / name / "anytime.csv").read_text()))
+        curves.append([(r["evaluations"], r["best_velocity_mps"], r["best_config"]) for r in rows])
+    assert curves[0] == curves[1] and curves[0] != curves[2] and len(curves[0]) == 30
+
+
 def test_a_space_too_large_for_the_oracle_leaves_its_fields_empty(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     # C(20, 10) = 184,756 configurations: above the oracle's limit of 2^16
