@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from wormopt.config.method import TRAINING_METHODS, from_cfg
 from wormopt.config.method import check as check_method
@@ -33,6 +34,9 @@ from wormopt.record.files import mcap_header, write_atomic
 from wormopt.record.index import RunIndex
 from wormopt.record.life import RunLife
 from wormopt.record.record import Status
+
+if TYPE_CHECKING:
+    from wormopt.search.run import SearchResult
 
 NS_PER_EVALUATION = 1_000_000  # /search/anytime log time per evaluation [ns]
 ANYTIME_FILE, MCAP_FILE = "anytime.csv", "search.mcap"
@@ -53,7 +57,7 @@ def check(cfg: WormoptConf) -> None:
         train_task.check(cfg)
 
 
-def write_mcap(cfg: WormoptConf, problem: Problem, result, path: Path) -> int:
+def write_mcap(cfg: WormoptConf, problem: Problem, result: SearchResult, path: Path) -> int:
     """``/search/anytime`` rows and the best configuration's trajectory; returns the messages written."""
     with McapLog(path, **mcap_header(cfg)) as log:
         log.register("/search/anytime", *TOPICS["/search/anytime"])
@@ -92,11 +96,8 @@ def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None, progress
     method = from_cfg(cfg)
     with RunLife(records.for_run("search", cfg, run_dir, problem.constraint), index) as life:
         life.update(method=method.name, max_evaluations=method.max_evaluations)
-        for stale in (
-            ANYTIME_FILE,
-            MCAP_FILE,
-            MCAP_FILE + ".part",
-        ):  # an interrupted search in this directory starts from zero
+        # an interrupted search in this directory starts from zero: nothing of its files is kept
+        for stale in (ANYTIME_FILE, MCAP_FILE, MCAP_FILE + ".part"):
             (run_dir / stale).unlink(missing_ok=True)
         try:
             result, fields = search_from_cfg(cfg)
