@@ -26,6 +26,14 @@ def _default(f: Any) -> Any:
     return value.value if isinstance(value, Enum) else value
 
 
+METHODS = [
+    "method=ppo|random|greedy|anneal|ga|tpe|exhaustive (default ppo: training); method.max_evaluations=N caps the",
+    "distinct configurations simulated (presets: 100 random, anneal, ga, tpe; 1000 greedy; 100000 ppo, exhaustive);",
+    "method.{random.batch_size, anneal.{t_start,t_end,steps}, ga.{pop_size,crossover_prob,mutation_prob,generations,",
+    "patience}, tpe.{n_startup_trials,multivariate,patience}}; see conf/method/*.yaml",
+]
+
+
 def _section(name: str) -> str:
     section = next(f for f in fields(WormoptConf) if f.name == name)
     flat = []
@@ -38,13 +46,16 @@ def _section(name: str) -> str:
     return f"{name}.{{{', '.join(flat)}}}" + NOTES.get(name, "")
 
 
-def reference(examples: list[str], sections: tuple[str, ...] = PHYSICS, extra: tuple[str, ...] = ()) -> str:
+def reference(
+    examples: list[str], sections: tuple[str, ...] = PHYSICS, extra: tuple[str, ...] = (), methods: bool = False
+) -> str:
     """Help epilog: every key of ``sections`` with its default, then ``extra`` lines and examples. Lines are
-    kept apart for Typer's formatter."""
+    kept apart for Typer's formatter. ``methods`` adds the ``method=...`` keys (search and sweep)."""
     lines = [
         "Overrides (KEY=VALUE, Hydra syntax; defaults are MODEL.md's):",
         *(_section(name) for name in sections),
         "budget=null|k (exactly k active); seed=0; mask=" + MASKS,
+        *(METHODS if methods else []),
         "hydra.run.dir=PATH chooses the run directory (default runs/COMMAND/TIME-ID); runs_root=runs holds the index.",
         *extra,
         "Examples:",
