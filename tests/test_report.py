@@ -323,3 +323,52 @@ def test_runs_that_differ_only_in_threads_are_one_group(tmp_path):
     assert result["setting_keys"] == [] and result["groups"] == 1
     row = _csv(tmp_path / "rep" / "table3.csv").set_index("actuators").loc[3]
     assert (row["n_runs"], row["n_seeds"]) == (2, 2) and row["rl_velocity_mps"] == pytest.approx(0.02)
+
+
+def test_tables_carry_the_study_check_and_the_best_calibration(tmp_path):
+    root = tmp_path / "runs"
+    write_run(root, "b5", ["budget=5"], oracle_velocity_mps=0.0663)
+    write_run(root, "c5", ["mask=center5"], oracle_velocity_mps=0.0193)
+    for name, loss, v5 in (("cal-worse", 1.5, 0.05), ("cal-best", 1.1, 0.0689)):
+        rows = [
+            {
+                "constraint": "budget=5",
+                "target_velocity_mps": 0.068,
+                "model_velocity_mps": v5,
+                "rel_error": (v5 - 0.068) / 0.068,
+            },
+            {
+                "constraint": "mask=4,5,6,7,8",
+                "target_velocity_mps": 0.070,
+                "model_velocity_mps": 0.032,
+                "rel_error": (0.032 - 0.070) / 0.070,
+            },
+        ]
+        (root / name).mkdir(parents=True)
+        (root / name / "result.json").write_text(
+            json.dumps(
+                {
+                    "command": "calibrate",
+                    "status": "done",
+                    "run_dir": str(root / name),
+                    "target": "study",
+                    "loss": loss,
+                    "start_loss": 1.8,
+                    "rows": rows,
+                    "overrides": ["gait.f=0.54"],
+                }
+            )
+        )
+    build_report([root], tmp_path / "rep")
+    t3 = _csv(tmp_path / "rep" / "table3.csv").set_index("actuators")
+    assert t3.loc[5, "study_check"] == "strains pattern-words (strict reading)"
+    assert t3.loc[3, "study_check"] == "consistent with the other rows"
+    assert t3.loc[5, "model_rel_error"] == pytest.approx((0.0663 - 0.068) / 0.068)
+    assert t3.loc[5, "calibrated_velocity_mps"] == 0.0689  # the lower-loss calibration
+    t4 = _csv(tmp_path / "rep" / "table4.csv").set_index("masked_segments")
+    assert t4.loc["4, 5, 6, 7, 8", "study_check"] == "breaks mask-pattern"
+    assert t4.loc["4, 5, 6, 7, 8", "calibrated_rel_error"] == pytest.approx((0.032 - 0.070) / 0.070)
+    md = (tmp_path / "rep" / "study_check.md").read_text()
+    assert "| mask=4,5,6,7,8 | 0.070 | breaks mask-pattern |" in md and "fitted `gait.f=0.54`" in md
+    assert "loss 1.1 (default model 1.8)" in md and "cal-best" in md
+    assert "| 0.0689 (+1.3%) | strains pattern-words (strict reading) |" in (tmp_path / "rep" / "table3.md").read_text()

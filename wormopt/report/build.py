@@ -13,8 +13,8 @@ from wormopt.errors import WormoptError
 from wormopt.model.constraint import Constraint
 from wormopt.model.params import WormModel
 from wormopt.record.files import write_atomic
-from wormopt.report import aggregate, figures, markdown
-from wormopt.report.collect import collect
+from wormopt.report import aggregate, figures, markdown, study_check
+from wormopt.report.collect import collect, read_runs
 from wormopt.simulator import oracle
 
 OUT_NAME = "report"  # default output folder, inside the first run directory
@@ -68,8 +68,11 @@ def build_report(roots: Iterable[Path], out: Path | None = None) -> dict:
     n = len(runs["config"].iloc[0])
     keys = aggregate.setting_keys(runs)
     summary = aggregate.per_constraint(runs, keys)
-    t3 = _fill_oracle(aggregate.table3(summary, n, keys), runs)
-    t4 = _fill_oracle(aggregate.table4(summary, keys), runs)
+    calibration = study_check.best_calibration(read_runs(roots, exclude=[out]))
+    t3 = study_check.with_study_check(_fill_oracle(aggregate.table3(summary, n, keys), runs), "actuators", calibration)
+    t4 = study_check.with_study_check(
+        _fill_oracle(aggregate.table4(summary, keys), runs), "masked_segments", calibration
+    )
     csv3, csv4 = t3.drop(columns=aggregate.EXTRA), t4.drop(columns=aggregate.EXTRA)
     written = [
         write_atomic(out / "table3.csv", csv3.to_csv(index=False)),
@@ -82,6 +85,7 @@ def build_report(roots: Iterable[Path], out: Path | None = None) -> dict:
             out / "table4.md",
             markdown.render(csv4, "masked_segments", "Table 4: best configuration with masked segments", keys),
         ),
+        write_atomic(out / "study_check.md", study_check.markdown(calibration)),
         figures.velocity_vs_budget(t3, out / "velocity_vs_budget.png"),
         figures.budget_map(summary, runs, n, keys, out / "budget_map.png"),
         figures.training_curves(summary, runs, keys, out / "training_curves.png"),

@@ -30,6 +30,19 @@ def _rl(row: pd.Series) -> tuple[str, str, str, str, str]:
     return f"`{row['learned_config']}`", words, v, at, near
 
 
+def _missing(value: object) -> bool:
+    return value is None or (isinstance(value, float) and math.isnan(value))
+
+
+def _signed_percent(fraction: object) -> str:
+    return "" if _missing(fraction) else f"{float(fraction):+.1%}"  # type: ignore[arg-type]
+
+
+def _calibrated(row: pd.Series) -> str:
+    v = row.get("calibrated_velocity_mps")
+    return "" if _missing(v) else f"{float(v):.4f} ({_signed_percent(row.get('calibrated_rel_error'))})"
+
+
 def _setting(value: object) -> str:
     return "" if value is None or (isinstance(value, float) and math.isnan(value)) else str(value)
 
@@ -52,6 +65,9 @@ def render(table: pd.DataFrame, first: str, title: str, keys: Sequence[str] = ()
         "study",
         "study v (m/s)",
         "RL - study (m/s)",
+        "model vs study",
+        "calibrated v (m/s)",
+        "study check",
     ]
     lines = [f"### {title}", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for _, row in table.iterrows():
@@ -71,6 +87,9 @@ def render(table: pd.DataFrame, first: str, title: str, keys: Sequence[str] = ()
             row["study_pattern"] or "",
             _num(row["study_velocity_mps"], 3),
             _num(row["rl_minus_study_mps"]),
+            _signed_percent(row.get("model_rel_error")),
+            _calibrated(row),
+            row.get("study_check") or "",
         ]
         lines.append("| " + " | ".join(cells) + " |")
     lines += [
@@ -78,7 +97,10 @@ def render(table: pd.DataFrame, first: str, title: str, keys: Sequence[str] = ()
         "Pattern: posterior bias (mean active segment relative to the middle, -1 head .. +1 tail), "
         "contiguous clusters, symmetry about the middle (1 = mirror-symmetric). Gap = 1 - v_RL / v_oracle. "
         "At optimum: runs that learned the oracle's configuration; within 1 %: runs whose velocity is within 1 % "
-        "of the oracle's (0.0005 m/s where the optimum is below 0.005 m/s).",
+        "of the oracle's (0.0005 m/s where the optimum is below 0.005 m/s). Model vs study: the oracle's "
+        "velocity (the default model's best under the row's constraint) relative to the study's; calibrated: the "
+        "best `wormopt calibrate target=study` run's; study check: whether the row agrees with the study's other "
+        "rows (study_check.md gives each argument).",
         "",
     ]
     return "\n".join(lines)

@@ -266,7 +266,7 @@ def run(overrides: Sequence[str], force: bool = False, progress: bool = True) ->
         watcher.start()
     try:
         with sigterm_as_interrupt():
-            launch("train", job, the_plan.overrides, multirun=True)
+            launch("sweep", job, the_plan.overrides, multirun=True)  # a job log is sweep.log
     finally:
         if watcher is not None:
             watcher.stop()
