@@ -6,7 +6,8 @@ Times, in one run on this machine:
     formulas, one configuration at a time, one thread), on a random sample, as configurations/s;
   * the whole warm command ``wormopt oracle`` (start-up, Hydra, the run directory, the CSV), median of 3.
 
-Usage: python bench/bench_oracle.py [--sample 96] [--repeat 5]
+Usage: python bench/bench_oracle.py [--sample 96] [--repeat 5] [--kernel-only]
+(``--kernel-only`` times the batched kernel alone, for before/after comparisons of the fast path.)
 """
 
 from __future__ import annotations
@@ -39,6 +40,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sample", type=int, default=96, help="configurations for the reference loop")
     parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--kernel-only", action="store_true", help="time only the batched kernel")
     args = parser.parse_args()
 
     model = WormModel()
@@ -49,6 +51,19 @@ def main() -> None:
     sim.steady_state(configs[:2])  # compile or load the cache
     fast = timed(lambda: sim.steady_state(configs), args.repeat)
     fast_med = statistics.median(fast)
+    if args.kernel_only:
+        # the same steps through Simulator.advance, which sums no energy: the kernel's bare cost
+        def bare() -> None:
+            x, v = sim.initial_state(len(configs))
+            sim.advance(x, v, configs, 0, n_steps, sim._marks())
+
+        plain = timed(bare, args.repeat)
+        for name, times in (("steady_state", fast), ("advance, no energy", plain)):
+            print(
+                f"oracle N={model.n}: {name:18s} median {statistics.median(times):.3f} s of {args.repeat} "
+                f"(min {min(times):.3f}, max {max(times):.3f})"
+            )
+        return
 
     sample = configs[np.random.default_rng(0).choice(len(configs), args.sample, replace=False)]
     x0, v0 = sim.initial_state(1)

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from wormopt.model.configuration import enumerate_configs
-from wormopt.simulator import kernels
+from wormopt.model.params import Dynamics
+from wormopt.simulator import engine, kernels
 from wormopt.simulator.engine import Simulator
 
 
@@ -51,42 +52,25 @@ def _two_mass_run(k, m, stretch, n_steps, dt):
     """One spring (N = 1) through the reference kernel, mu = 0, no damping, no actuator force."""
     x = np.array([stretch, -0.0385])
     v = np.zeros(2)
-    rec = {name: np.zeros((n_steps, 2)) for name in ("x", "v", "ff", "stick")}
-    seg = {name: np.zeros((n_steps, 1)) for name in ("len", "target", "S", "fd")}
+    chain = engine.chain_params(Dynamics(n_segments=1, k=k, m=m, c=0.0, mu=0.0, Kp=0.0, Kd=0.0, inactive="passive"))
+    drive = engine.drive_params(0.3, 1.0, 0.0, 0.0, 0.0, 0.0385, 1)
+    steps = engine.step_params(dt, 0, n_steps, None, None)
+    rec = engine.recording(1, n_steps)
     status, _, _ = kernels.reference_run(
         x,
         v,
         np.zeros(1, np.bool_),
-        np.ones(1, np.bool_),
-        0.0385,
-        5.0,
-        m,
-        9.8,
-        k,
-        0.0,
-        0.0,
-        0.0,
-        0.0,
-        0.3,
-        1.0,
-        0.0,
-        dt,
-        0,
-        n_steps,
-        np.zeros(0, np.int64),
+        np.zeros(1),
+        np.zeros(1, np.int64),
+        chain,
+        drive,
+        steps,
         np.zeros(0),
-        1,
-        rec["x"],
-        rec["v"],
-        seg["len"],
-        seg["target"],
-        seg["S"],
-        seg["fd"],
-        rec["ff"],
-        rec["stick"].astype(np.bool_),
+        np.zeros(4),
+        rec,
     )
     assert status == kernels.OK
-    return rec["x"], rec["v"], seg["len"][:, 0]
+    return rec.x, rec.v, rec.length[:, 0]
 
 
 def test_two_masses_on_a_spring_oscillate_at_sqrt_2k_over_m():

@@ -15,6 +15,8 @@ from wormopt.errors import PhysicsError
 
 INACTIVE_MODES = ("locked", "passive")
 MASKED_MODES = ("inactive", "passive")
+FRICTION_SEGMENTS = ("own", "prev", "mean")
+PHASE_MODES = ("index", "rank")
 
 
 @dataclass
@@ -33,6 +35,11 @@ class Dynamics:
     Kd: float = 158.9  # actuator derivative gain [N s/m]
     inactive: str = "locked"  # non-activated actuator: 'locked' holds L0, 'passive' gives no force
     masked_as: str = "inactive"  # masked segment behaves as 'inactive' or 'passive'
+    # MODEL.md 8: which segment length sets mass i's radial factor: 'own' (l_i), 'prev' (l_{i-1}) or 'mean' of both
+    friction_segment: str = "own"
+    # MODEL.md 8: gain g in [0, 1] of a non-activated actuator, Fd = g (Kp (L0 - l) - Kd l'); applies where the
+    # segment is 'locked' (inactive=locked, and masked_as=inactive for masked ones); a passive one has g = 0 regardless
+    idle_gain: float = 1.0
 
 
 @dataclass
@@ -42,6 +49,8 @@ class Gait:
     a: float = 0.3  # deformation coefficient [-]
     f: float = 1.335  # gait frequency [Hz]
     dphi: Optional[float] = None  # phase difference between segments [rad]; None = 2 pi / N
+    # MODEL.md 8: phi_j = (j-1) dphi ('index') or (r_j-1) dphi with r_j the rank among active segments ('rank')
+    phase: str = "index"
 
     def phase_step(self, n_segments: int) -> float:
         return 2.0 * math.pi / n_segments if self.dphi is None else float(self.dphi)
@@ -142,6 +151,19 @@ def validate(model: WormModel) -> None:
         _require(math.isfinite(value) and ok, f"dynamics.{name}", f"finite and {allowed}", value)
     _require(d.inactive in INACTIVE_MODES, "dynamics.inactive", " or ".join(INACTIVE_MODES), d.inactive)
     _require(d.masked_as in MASKED_MODES, "dynamics.masked_as", " or ".join(MASKED_MODES), d.masked_as)
+    _require(
+        d.friction_segment in FRICTION_SEGMENTS,
+        "dynamics.friction_segment",
+        " or ".join(FRICTION_SEGMENTS),
+        d.friction_segment,
+    )
+    _require(
+        isinstance(d.idle_gain, (int, float)) and math.isfinite(d.idle_gain) and 0 <= d.idle_gain <= 1,
+        "dynamics.idle_gain",
+        "a number in [0, 1] (0 = passive, 1 = locked)",
+        d.idle_gain,
+    )
+    _require(g.phase in PHASE_MODES, "gait.phase", " or ".join(PHASE_MODES), g.phase)
     _require(math.isfinite(g.a) and 0 <= g.a < 1, "gait.a", "0 <= a < 1 (a >= 1 collapses the segment)", g.a)
     _require(math.isfinite(g.f) and g.f > 0, "gait.f", "finite and > 0", g.f)
     _require(g.dphi is None or math.isfinite(g.dphi), "gait.dphi", "a finite angle or null", g.dphi)

@@ -13,16 +13,90 @@ import numpy as np
 
 from wormopt.errors import PhysicsError, WormoptError
 from wormopt.model import configuration
-from wormopt.model.params import WormModel
+from wormopt.model.params import Dynamics, WormModel
 from wormopt.simulator import kernels
+
+FRICTION_CODES = {"own": kernels.FRICTION_OWN, "prev": kernels.FRICTION_PREV, "mean": kernels.FRICTION_MEAN}
+NO_ENERGY = np.iinfo(np.int64).max  # energy_from that sums no energy
 
 
 @dataclass(frozen=True)
 class SteadyState:
-    """Steady-state velocity [m/s] and drift [m/s] (MODEL.md 4), each (B,)."""
+    """Steady state over the measured window (MODEL.md 4 and 9), each (B,).
+
+    velocity [m/s] and drift [m/s]; power_w: mean positive actuator power P+ [W]; abs_power_w: mean absolute
+    actuator power |P| [W]; dissipation_w: mean dissipation D in dampers and friction [W]; cost_of_transport:
+    P+ / (M g v) [-] with M = (N+1) m, NaN where M g v <= 0 (a worm that does not advance has no cost of transport).
+    """
 
     velocity: np.ndarray
     drift: np.ndarray
+    power_w: np.ndarray
+    abs_power_w: np.ndarray
+    dissipation_w: np.ndarray
+    cost_of_transport: np.ndarray
+
+
+def chain_params(d: Dynamics) -> kernels.Chain:
+    """The kernels' :data:`kernels.Chain` for these dynamics (no validation: the tests use N = 1 chains)."""
+    beta_int = int(d.beta) if float(d.beta).is_integer() and 0 <= d.beta <= 15 else -1
+    return kernels.Chain(
+        float(d.L0),
+        float(d.beta),
+        beta_int,
+        float(d.m),
+        float(d.g),
+        float(d.k),
+        float(d.c),
+        float(d.mu),
+        float(d.Kp),
+        float(d.Kd),
+        FRICTION_CODES[d.friction_segment],
+    )
+
+
+def drive_coefficients(
+    a: float, w: float, dphi: float, Kp: float, Kd: float, L0: float, phase: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Coefficients [N] of sin(w t) and cos(w t) in the drive, each shaped like ``phase`` (phase indices k_j,
+    phi_j = k_j dphi): D_j = Kp a L0 sin(wt - phi_j) + Kd a L0 w cos(wt - phi_j) = sin(wt) s_j + cos(wt) c_j."""
+    phi = np.asarray(phase, dtype=np.float64) * dphi
+    amp_p, amp_d = Kp * a * L0, Kd * a * L0 * w
+    drive_sin = np.ascontiguousarray(amp_p * np.cos(phi) + amp_d * np.sin(phi))
+    drive_cos = np.ascontiguousarray(amp_d * np.cos(phi) - amp_p * np.sin(phi))
+    return drive_sin, drive_cos
+
+
+def drive_params(a: float, w: float, dphi: float, Kp: float, Kd: float, L0: float, n_segments: int) -> kernels.Drive:
+    """The kernels' :data:`kernels.Drive` with phi_j = (j-1) dphi (gait.phase=index)."""
+    drive_sin, drive_cos = drive_coefficients(a, w, dphi, Kp, Kd, L0, np.arange(n_segments))
+    return kernels.Drive(float(a), float(w), float(dphi), drive_sin, drive_cos)
+
+
+def step_params(
+    dt: float, step0: int, n_steps: int, marks: np.ndarray | None, energy_from: int | None
+) -> kernels.Steps:
+    """The kernels' :data:`kernels.Steps`; energy_from None sums no energy."""
+    marks = np.zeros(0, dtype=np.int64) if marks is None else np.asarray(marks, dtype=np.int64)
+    start = NO_ENERGY if energy_from is None else int(energy_from)
+    return kernels.Steps(float(dt), int(step0), int(n_steps), marks, start)
+
+
+def recording(n_segments: int, n_rec: int, stride: int = 1) -> kernels.Recording:
+    """Zeroed :data:`kernels.Recording` buffers of n_rec rows for a chain of n_segments (n_rec = 0 records nothing)."""
+    n, M = n_segments, n_segments + 1
+    return kernels.Recording(
+        int(stride),
+        np.zeros((n_rec, M)),
+        np.zeros((n_rec, M)),
+        np.zeros((n_rec, n)),
+        np.zeros((n_rec, n)),
+        np.zeros((n_rec, n)),
+        np.zeros((n_rec, n)),
+        np.zeros((n_rec, M)),
+        np.zeros((n_rec, M), dtype=np.bool_),
+        np.zeros((n_rec, n)),
+    )
 
 
 @dataclass(frozen=True)
@@ -31,7 +105,8 @@ class Trajectory:
 
     time (R,) [s]; x, v (R, M) [m], [m/s]; length, target (R, N) [m]; S (R, N) radial factor [-];
     actuator (R, N) actuator force Fd [N]; friction (R, M) applied friction Ff [N] (positive opposes +x
-    motion, including static friction while stuck); stick (R, M) whether the mass is at rest after the step.
+    motion, including static friction while stuck); stick (R, M) whether the mass is at rest after the step;
+    power (R, N) actuator power Fd_j l_j' [W] with the post-step rate l_j' (MODEL.md 9).
     """
 
     active: np.ndarray
@@ -44,6 +119,7 @@ class Trajectory:
     actuator: np.ndarray
     friction: np.ndarray
     stick: np.ndarray
+    power: np.ndarray
 
 
 class Simulator:
@@ -62,16 +138,28 @@ class Simulator:
         d, gait = model.dynamics, model.gait
         self.w = 2.0 * math.pi * gait.f
         self.dphi = gait.phase_step(n)
-        phi = np.arange(n) * self.dphi
-        amp_p, amp_d = d.Kp * gait.a * d.L0, d.Kd * gait.a * d.L0 * self.w
-        # D_j = amp_p sin(wt - phi_j) + amp_d cos(wt - phi_j) = sin(wt) drive_sin_j + cos(wt) drive_cos_j
-        self.drive_sin = amp_p * np.cos(phi) + amp_d * np.sin(phi)
-        self.drive_cos = amp_d * np.cos(phi) - amp_p * np.sin(phi)
-        self.beta_int = int(d.beta) if float(d.beta).is_integer() and 0 <= d.beta <= 15 else -1
-        # segments with no actuator force when not active
-        self.passive = np.zeros(n, dtype=bool) if d.inactive == "locked" else np.ones(n, dtype=bool)
+        self.chain = chain_params(d)
+        self.beta_int = self.chain.beta_int
+        # gain g_j of each segment's actuator when not activated: passive segments have none (g = 0), locked ones
+        # dynamics.idle_gain (MODEL.md 8); inactive=passive and masked_as=passive override idle_gain
+        self.idle = np.full(n, 0.0 if d.inactive == "passive" else float(d.idle_gain))
         if d.masked_as == "passive":
-            self.passive = self.passive | self.masked
+            self.idle[self.masked] = 0.0
+        self.drive = drive_params(gait.a, self.w, self.dphi, d.Kp, d.Kd, d.L0, n)
+
+    def ranked_drive(self, active: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """Per-configuration drive coefficients (B, N) each for gait.phase=rank, None for index (shared drive)."""
+        if self.model.gait.phase != "rank":
+            return None
+        d, gait = self.model.dynamics, self.model.gait
+        return drive_coefficients(gait.a, self.w, self.dphi, d.Kp, d.Kd, d.L0, self.phase_index(active))
+
+    def phase_index(self, active: np.ndarray) -> np.ndarray:
+        """Phase indices k_j (phi_j = k_j dphi) of configurations (B, N) -> (B, N) int (MODEL.md 2 and 8)."""
+        active = np.atleast_2d(active)
+        if self.model.gait.phase == "rank":
+            return np.maximum(np.cumsum(active, axis=1) - 1, 0)  # rank among active segments, head first
+        return np.broadcast_to(np.arange(self.model.n), active.shape).copy()
 
     # -- building blocks -------------------------------------------------------------------
     def check(self, active: np.ndarray) -> np.ndarray:
@@ -85,7 +173,7 @@ class Simulator:
     def gains(self, active: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Per-segment stiffness K [N/m], damping C [N s/m] and drive gain G, each (B, N)."""
         d = self.model.dynamics
-        engaged = active | ~self.passive  # actuator holds its target or L0
+        engaged = np.where(active, 1.0, self.idle)  # PD gain: full when active, g_j when idle
         K = d.k + d.Kp * engaged
         C = d.c + d.Kd * engaged
         return K.astype(np.float64), C.astype(np.float64), active.astype(np.float64)
@@ -103,44 +191,34 @@ class Simulator:
         step0: int,
         n_steps: int,
         marks: np.ndarray | None = None,
+        energy: np.ndarray | None = None,
+        energy_from: int | None = None,
     ) -> np.ndarray:
         """Advance (B, M) states in place by ``n_steps`` from global step ``step0``.
 
         Returns the centroid [m] after each step count in ``marks`` (1..n_steps), (B, len(marks)).
+        ``energy`` (B, kernels.N_ENERGY), if given, gains the energy sums [W * steps] of the global steps
+        ``>= energy_from`` (columns kernels.E_POS, E_ABS, E_DAMP, E_FRIC; see :mod:`kernels`).
         Raises :class:`PhysicsError` if a segment collapses or the state stops being finite.
         """
         active = self.check(active)
         d, sim = self.model.dynamics, self.model.sim
-        marks = np.zeros(0, dtype=np.int64) if marks is None else np.asarray(marks, dtype=np.int64)
-        xc = np.zeros((active.shape[0], marks.size))
-        lmin = np.full(active.shape[0], np.inf)
+        steps = step_params(sim.dt, step0, n_steps, marks, energy_from if energy is not None else None)
+        B = active.shape[0]
+        out = kernels.BatchOut(
+            np.zeros((B, steps.marks.size)),
+            np.full(B, np.inf),
+            np.zeros((B, kernels.N_ENERGY)) if energy is None else energy,
+        )
         K, C, G = self.gains(active)
+        ranked = self.ranked_drive(active)
         x0, v0 = x.copy(), v.copy()
         threads = (
             numba.config.NUMBA_NUM_THREADS if sim.threads is None else min(sim.threads, numba.config.NUMBA_NUM_THREADS)
         )
         numba.set_num_threads(threads)
-        kernels.advance_batch(
-            x,
-            v,
-            K,
-            C,
-            G,
-            self.drive_sin,
-            self.drive_cos,
-            d.L0,
-            sim.dt,
-            sim.dt / d.m,
-            sim.dt * d.mu * d.g,
-            self.w,
-            float(d.beta),
-            self.beta_int,
-            int(step0),
-            int(n_steps),
-            marks,
-            xc,
-            lmin,
-        )
+        kernels.advance_batch(x, v, K, C, G, self.chain, self.drive, steps, out, ranked)
+        xc, lmin = out.xc, out.lmin
         bad = (lmin <= kernels.COLLAPSE_FRACTION * d.L0) | ~np.isfinite(x).all(axis=1) | ~np.isfinite(v).all(axis=1)
         if bad.any():
             b = int(np.flatnonzero(bad)[0])
@@ -149,7 +227,7 @@ class Simulator:
 
     def _explain_failure(self, x, v, active, step0, n_steps) -> None:
         """Re-run one failed configuration with the reference kernel to say where and when it failed."""
-        status, segment, step, _, _ = self.reference(x.copy(), v.copy(), active, step0, n_steps)
+        status, segment, step, _, _, _ = self.reference(x.copy(), v.copy(), active, step0, n_steps)
         self._raise(status, segment, step, active)
 
     def _raise(self, status: int, segment: int, step: int, active: np.ndarray) -> None:
@@ -165,55 +243,32 @@ class Simulator:
             f"the state diverged in configuration {what}: sim.dt={sim.dt:g} is too large for these gains"
         )
 
-    def reference(self, x, v, active, step0, n_steps, marks=None, stride=1, n_rec=0):
-        """Run :func:`kernels.reference_run`; returns (status, segment, step, centroid at marks, recordings)."""
-        d, g, sim = self.model.dynamics, self.model.gait, self.model.sim
-        n, M = self.model.n, self.model.n + 1
-        marks = np.zeros(0, dtype=np.int64) if marks is None else np.asarray(marks, dtype=np.int64)
-        xc = np.zeros(marks.size)
-        rec = dict(
-            x=np.zeros((n_rec, M)),
-            v=np.zeros((n_rec, M)),
-            length=np.zeros((n_rec, n)),
-            target=np.zeros((n_rec, n)),
-            S=np.zeros((n_rec, n)),
-            actuator=np.zeros((n_rec, n)),
-            friction=np.zeros((n_rec, M)),
-            stick=np.zeros((n_rec, M), dtype=np.bool_),
-        )
+    def reference(self, x, v, active, step0, n_steps, marks=None, stride=1, n_rec=0, energy_from=None):
+        """Run :func:`kernels.reference_run` on one state x, v (M,) in place.
+
+        Returns (status, segment, step, centroid at marks (len(marks),), recordings dict, energy sums (N_ENERGY,)).
+        """
+        active = np.asarray(active, dtype=np.bool_)
+        steps = step_params(self.model.sim.dt, step0, n_steps, marks, energy_from)
+        xc = np.zeros(steps.marks.size)
+        energy = np.zeros(kernels.N_ENERGY)
+        rec = recording(self.model.n, n_rec, stride)
+        phase = self.phase_index(active)[0].astype(np.int64)
         status, segment, step = kernels.reference_run(
-            x,
-            v,
-            np.asarray(active, dtype=np.bool_),
-            self.passive,
-            d.L0,
-            float(d.beta),
-            d.m,
-            d.g,
-            d.k,
-            d.c,
-            d.mu,
-            d.Kp,
-            d.Kd,
-            g.a,
-            self.w,
-            self.dphi,
-            sim.dt,
-            int(step0),
-            int(n_steps),
-            marks,
-            xc,
-            int(stride),
-            rec["x"],
-            rec["v"],
-            rec["length"],
-            rec["target"],
-            rec["S"],
-            rec["actuator"],
-            rec["friction"],
-            rec["stick"],
+            x, v, active, self.idle, phase, self.chain, self.drive, steps, xc, energy, rec
         )
-        return status, segment, step, xc, rec
+        names = dict(
+            x=rec.x,
+            v=rec.v,
+            length=rec.length,
+            target=rec.target,
+            S=rec.S,
+            actuator=rec.fd,
+            friction=rec.ff,
+            stick=rec.stick,
+            power=rec.power,
+        )
+        return status, segment, step, xc, names, energy
 
     # -- what users call -------------------------------------------------------------------
     def measurement_marks(self) -> tuple[int, int, int]:
@@ -228,13 +283,16 @@ class Simulator:
         """Steady-state velocity and drift of each configuration (B, N) -> (B,), (B,)."""
         active = self.check(active)
         x, v = self.initial_state(active.shape[0])
-        return self._window(self.advance(x, v, active, 0, self.measurement_marks()[2], self._marks()))
+        start, _, end = self.measurement_marks()
+        energy = np.zeros((active.shape[0], kernels.N_ENERGY))
+        xc = self.advance(x, v, active, 0, end, self._marks(), energy=energy, energy_from=start)
+        return self._window(xc, energy)
 
     def _marks(self) -> np.ndarray:
         # the kernel records after steps 1..n; a window starting at step 0 uses the initial centroid
         return np.array([max(s, 1) for s in self.measurement_marks()], dtype=np.int64)
 
-    def _window(self, xc: np.ndarray) -> SteadyState:
+    def _window(self, xc: np.ndarray, energy: np.ndarray) -> SteadyState:
         start, mid, end = self.measurement_marks()
         dt = self.model.sim.dt
         if start == 0:
@@ -243,7 +301,19 @@ class Simulator:
         vel = (xc[:, 2] - xc[:, 0]) / ((end - start) * dt)
         first = (xc[:, 1] - xc[:, 0]) / ((mid - start) * dt)
         last = (xc[:, 2] - xc[:, 1]) / ((end - mid) * dt)
-        return SteadyState(vel, np.abs(last - first))
+        n = end - start  # energy was summed over the window's steps
+        power = energy[:, kernels.E_POS] / n
+        weight = (self.model.n + 1) * self.model.dynamics.m * self.model.dynamics.g * vel  # M g v [W]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cot = np.where(weight > 0, power / np.where(weight > 0, weight, 1.0), np.nan)
+        return SteadyState(
+            vel,
+            np.abs(last - first),
+            power,
+            energy[:, kernels.E_ABS] / n,
+            (energy[:, kernels.E_DAMP] + energy[:, kernels.E_FRIC]) / n,
+            cot,
+        )
 
     def trajectory(self, active: np.ndarray) -> tuple[Trajectory, SteadyState]:
         """Record one configuration (N,) at ``sim.trajectory_hz`` with the reference kernel."""
@@ -252,10 +322,13 @@ class Simulator:
         end = self.measurement_marks()[2]
         stride = max(1, int(round(1.0 / (sim.trajectory_hz * sim.dt))))
         n_rec = -(-end // stride)
+        start = self.measurement_marks()[0]
         x, v = self.initial_state(1)
-        status, segment, step, xc, rec = self.reference(x[0], v[0], active, 0, end, self._marks(), stride, n_rec)
+        status, segment, step, xc, rec, energy = self.reference(
+            x[0], v[0], active, 0, end, self._marks(), stride, n_rec, energy_from=start
+        )
         if status != kernels.OK or not np.isfinite(x).all():
             self._raise(status, segment, step, active)
-        steady = self._window(xc[None, :])
+        steady = self._window(xc[None, :], energy[None, :])
         traj = Trajectory(active=active, time=np.arange(n_rec) * stride * sim.dt, **rec)
         return traj, steady

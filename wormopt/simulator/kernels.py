@@ -5,18 +5,29 @@ Two kernels integrate the same scheme:
 * :func:`advance_batch` -- the fast path. Configurations run in parallel chunks (``prange``); inside
   a chunk the state is laid out ``(mass, configuration)`` so every inner loop runs over
   configurations and vectorises. Each segment's axial force is folded into
-  ``T_j = -K_j (l_j - L0) - C_j l_j' + G_j D_j(t)`` with ``K_j = k (+Kp)``, ``C_j = c (+Kd)`` and the
-  PD drive ``D_j(t) = Kp a L0 sin(w t - phi_j) + Kd a L0 w cos(w t - phi_j)`` computed once per step
-  for all configurations, from ``sin(w t)`` and ``cos(w t)`` alone.
+  ``T_j = -K_j (l_j - L0) - C_j l_j' + G_j D_j(t)`` with ``K_j = k + e_j Kp``, ``C_j = c + e_j Kd``
+  (``e_j`` 1 if active, the idle gain otherwise) and the PD drive
+  ``D_j(t) = Kp a L0 sin(w t - phi_j) + Kd a L0 w cos(w t - phi_j)`` computed once per step from
+  ``sin(w t)`` and ``cos(w t)`` alone (shared by all configurations, or given per configuration
+  for ``gait.phase=rank``).
 * :func:`reference_run` -- one configuration, the formulas exactly as MODEL.md writes them, with
   collapse detection at every step and optional trajectory recording. It is the reference that
   tests and the benchmark compare the fast path against.
 
-Both are deterministic: no reductions cross configurations, so results do not depend on the
+Parameters come in named groups (namedtuples, built by ``wormopt.simulator.engine``): :data:`Chain`
+(physical constants), :data:`Drive` (the gait), :data:`Steps` (which steps to run and what to mark) and
+the buffers the kernels fill (:data:`BatchOut`, :data:`Recording`).
+
+Energy (MODEL.md 9) is summed over the steps ``n >= Steps.energy_from``. The work-conjugate velocity is
+the post-step one, the velocity that moves the positions (``x <- x + dt v``): ``P_j = Fd_j l_j'(n+1)``,
+damper ``c l_j'(n+1)^2``, friction ``Ff_i v_i(n+1)`` with ``Ff_i = S_i^beta mu m g sgn(v_i(n+1))``.
+Both kernels are deterministic: no reductions cross configurations, so results do not depend on the
 number of threads or the chunking.
 """
 
 from __future__ import annotations
+
+from collections import namedtuple
 
 import numba as nb
 import numpy as np
@@ -26,6 +37,31 @@ CHUNK = 64  # configurations per parallel task: (mass, chunk) rows stay in L1/L2
 # Status codes of reference_run
 OK, COLLAPSED = 0, 1
 COLLAPSE_FRACTION = 0.05  # l_j <= 0.05 L0 is a collapsed segment (MODEL.md 2)
+
+# dynamics.friction_segment as the kernels see it
+FRICTION_OWN, FRICTION_PREV, FRICTION_MEAN = 0, 1, 2
+# columns of the energy sums: sum_t sum_j max(P_j, 0), sum_t sum_j |P_j|, sum_t sum_j c l_j'^2, sum_t sum_i Ff_i x_i'
+E_POS, E_ABS, E_DAMP, E_FRIC = 0, 1, 2, 3
+N_ENERGY = 4
+
+Chain = namedtuple("Chain", "L0 beta beta_int m g k c mu Kp Kd friction")
+Chain.__doc__ = """Physical constants (SI).
+beta_int: beta if it is an integer in 0..15, else -1 (then S**beta uses pow).
+friction: FRICTION_OWN | FRICTION_PREV | FRICTION_MEAN (which segment sets a mass's radial factor)."""
+Drive = namedtuple("Drive", "a w dphi drive_sin drive_cos")
+Drive.__doc__ = """Gait: deformation a [-], w = 2 pi f [rad/s], phase step dphi [rad]; drive_sin, drive_cos (N,):
+coefficients [N] of sin(w t) and cos(w t) in the drive D_j(t) with phi_j = (j-1) dphi."""
+Steps = namedtuple("Steps", "dt step0 n_steps marks energy_from")
+Steps.__doc__ = """Run n_steps steps of dt [s] from global step step0;
+marks: sorted step counts in 1..n_steps after which
+the centroid is stored; energy is summed over global steps n >= energy_from."""
+BatchOut = namedtuple("BatchOut", "xc lmin energy")
+BatchOut.__doc__ = """xc (B, len(marks)) centroid [m]; lmin (B,) running minimum segment length [m];
+energy (B, N_ENERGY) energy sums [W * steps], all updated in place."""
+Recording = namedtuple("Recording", "stride x v length target S fd ff stick power")
+Recording.__doc__ = """Every stride steps the state before the step and the forces of that step:
+x, v, ff, stick (R, N+1);
+length, target, S, fd, power (R, N). Zero-row arrays record nothing."""
 
 
 @nb.njit(cache=True, inline="always")
@@ -52,152 +88,174 @@ def _project(vs: float, p: float) -> float:
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _advance_chunk(
-    x, v, K, C, G, drive_sin, drive_cos, L0, dt, dt_m, pf, w, beta, beta_int, step0, n_steps, marks, xc_out, lmin_out
-):
+def _advance_chunk(x, v, K, C, G, chain, drive, steps, out, ranked):
     nb_, M = x.shape
     N = M - 1
+    L0, beta, beta_int, friction = chain.L0, chain.beta, chain.beta_int, chain.friction
+    dt, k, c = steps.dt, chain.k, chain.c
+    dt_m = dt / chain.m
+    pf = dt * chain.mu * chain.g
     X = np.ascontiguousarray(x.T)  # (M, nb)
     V = np.ascontiguousarray(v.T)
     Kt = np.ascontiguousarray(K.T)  # (N, nb)
     Ct = np.ascontiguousarray(C.T)
     Gt = np.ascontiguousarray(G.T)
     T = np.zeros((M + 1, nb_))  # row j+1 is segment j; rows 0 and M are the free ends (T = 0)
-    P = np.ones((M, nb_))  # friction factor S_i**beta; the rigid tail's row stays 1
-    power = beta_int if beta_int >= 0 else 1  # non-integer beta: P holds S, raised in a second pass
+    P = np.ones((M, nb_))  # friction factor S_i**beta per mass; an end row a segment does not set stays 1
+    # S_j**beta of segment j goes to row j + off of Qa: P itself for own (off 0) and prev (off 1), a separate
+    # array for mean (averaged into P below). Whole-row access keeps every row contiguous, so the loops vectorise.
+    off = 1 if friction == FRICTION_PREV else 0
+    Qa = np.ones((M, nb_)) if friction == FRICTION_MEAN else P
+    Fd = np.zeros((N, nb_))  # actuator force, kept only while energy is summed
+    E = np.zeros((N_ENERGY, nb_))
+    power = beta_int if beta_int >= 0 else 1  # non-integer beta: Q holds S, raised in a second pass
     lmin = np.full(nb_, np.inf)
     D = np.empty(N)
     mark = 0
-    for s in range(n_steps):
-        t = (step0 + s) * dt
-        st, ct = np.sin(w * t), np.cos(w * t)
+    for s in range(steps.n_steps):
+        n = steps.step0 + s
+        t = n * dt
+        energy = n >= steps.energy_from
+        st, ct = np.sin(drive.w * t), np.cos(drive.w * t)
         for j in range(N):
-            D[j] = st * drive_sin[j] + ct * drive_cos[j]
+            D[j] = st * drive.drive_sin[j] + ct * drive.drive_cos[j]
         for j in range(N):
             # row views keep the inner loop free of index arithmetic, so it vectorises
-            Xa, Xb, Va, Vb, Tj, Pj = X[j], X[j + 1], V[j], V[j + 1], T[j + 1], P[j]
-            Kj, Cj, Gj, Dj = Kt[j], Ct[j], Gt[j], D[j]
-            for b in range(nb_):
-                l = Xa[b] - Xb[b]
-                Tj[b] = -Kj[b] * (l - L0) - Cj[b] * (Va[b] - Vb[b]) + Gj[b] * Dj
-                Pj[b] = _int_power(L0 / l, power)
-                lmin[b] = min(lmin[b], l)
+            Xa, Xb, Va, Vb, Tj, Qj = X[j], X[j + 1], V[j], V[j + 1], T[j + 1], Qa[j + off]
+            Kj, Cj, Gj = Kt[j], Ct[j], Gt[j]
+            if ranked is not None:  # pruned at compile time when None: the shared-drive loop stays as it is
+                DSj, DCj = ranked[0][j], ranked[1][j]
+                for b in range(nb_):
+                    l = Xa[b] - Xb[b]
+                    Tj[b] = -Kj[b] * (l - L0) - Cj[b] * (Va[b] - Vb[b]) + Gj[b] * (st * DSj[b] + ct * DCj[b])
+                    Qj[b] = _int_power(L0 / l, power)
+                    lmin[b] = min(lmin[b], l)
+            else:
+                Dj = D[j]
+                for b in range(nb_):
+                    l = Xa[b] - Xb[b]
+                    Tj[b] = -Kj[b] * (l - L0) - Cj[b] * (Va[b] - Vb[b]) + Gj[b] * Dj
+                    Qj[b] = _int_power(L0 / l, power)
+                    lmin[b] = min(lmin[b], l)
+            if energy:
+                # Fd = T + k d + c l': what remains of T without the segment's own spring and damper
+                Fj = Fd[j]
+                for b in range(nb_):
+                    Fj[b] = Tj[b] + k * (Xa[b] - Xb[b] - L0) + c * (Va[b] - Vb[b])
         if beta_int < 0:
             for j in range(N):
+                Qj = Qa[j + off]
                 for b in range(nb_):
-                    P[j, b] = P[j, b] ** beta
-        for i in range(M):
-            Ta, Tb, Vi, Xi, Pi = T[i + 1], T[i], V[i], X[i], P[i]
+                    Qj[b] = Qj[b] ** beta
+        if friction == FRICTION_MEAN:
             for b in range(nb_):
-                vn = _project(Vi[b] + dt_m * (Ta[b] - Tb[b]), pf * Pi[b])
-                Vi[b] = vn
-                Xi[b] += dt * vn
-        if mark < marks.size and s + 1 == marks[mark]:
+                P[0, b] = Qa[0, b]
+                P[N, b] = Qa[N - 1, b]
+            for i in range(1, N):
+                Pi, Qa_, Qb_ = P[i], Qa[i - 1], Qa[i]
+                for b in range(nb_):
+                    Pi[b] = 0.5 * (Qa_[b] + Qb_[b])
+        if energy:
+            Ef = E[E_FRIC]
+            for i in range(M):
+                Ta, Tb, Vi, Xi, Pi = T[i + 1], T[i], V[i], X[i], P[i]
+                for b in range(nb_):
+                    vn = _project(Vi[b] + dt_m * (Ta[b] - Tb[b]), pf * Pi[b])
+                    Vi[b] = vn
+                    Xi[b] += dt * vn
+                    Ef[b] += Pi[b] * abs(vn)  # times mu m g below
+            Ep, Ea, Ed = E[E_POS], E[E_ABS], E[E_DAMP]
+            for j in range(N):
+                Va, Vb, Fj = V[j], V[j + 1], Fd[j]
+                for b in range(nb_):
+                    ld = Va[b] - Vb[b]
+                    pj = Fj[b] * ld
+                    Ep[b] += max(pj, 0.0)
+                    Ea[b] += abs(pj)
+                    Ed[b] += ld * ld  # times c below
+        else:
+            for i in range(M):
+                Ta, Tb, Vi, Xi, Pi = T[i + 1], T[i], V[i], X[i], P[i]
+                for b in range(nb_):
+                    vn = _project(Vi[b] + dt_m * (Ta[b] - Tb[b]), pf * Pi[b])
+                    Vi[b] = vn
+                    Xi[b] += dt * vn
+        if mark < steps.marks.size and s + 1 == steps.marks[mark]:
             for b in range(nb_):
                 acc = 0.0
                 for i in range(M):
                     acc += X[i, b]
-                xc_out[b, mark] = acc / M
+                out.xc[b, mark] = acc / M
             mark += 1
     x[:, :] = X.T
     v[:, :] = V.T
     for b in range(nb_):
-        lmin_out[b] = min(lmin_out[b], lmin[b])
+        out.lmin[b] = min(out.lmin[b], lmin[b])
+        out.energy[b, E_POS] += E[E_POS, b]
+        out.energy[b, E_ABS] += E[E_ABS, b]
+        out.energy[b, E_DAMP] += chain.c * E[E_DAMP, b]
+        out.energy[b, E_FRIC] += chain.mu * chain.m * chain.g * E[E_FRIC, b]
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
-def advance_batch(
-    x, v, K, C, G, drive_sin, drive_cos, L0, dt, dt_m, pf, w, beta, beta_int, step0, n_steps, marks, xc_out, lmin_out
-):
-    """Advance B configurations by ``n_steps`` steps from global step ``step0``, in place.
+def advance_batch(x, v, K, C, G, chain, drive, steps, out, ranked):
+    """Advance B configurations by ``steps.n_steps`` steps from global step ``steps.step0``, in place.
 
     x, v: (B, N+1) positions [m] and velocities [m/s], head first.
     K, C, G: (B, N) per-segment stiffness [N/m], damping [N s/m] and drive gain (0 or 1).
-    drive_sin, drive_cos: (N,) coefficients of sin(w t), cos(w t) in the drive D_j(t) [N].
-    dt_m = dt/m [s/kg]; pf = dt mu g [m/s]; w = 2 pi f [rad/s].
-    beta_int: beta if it is an integer in 0..15, else -1 (then S**beta uses pow).
-    marks: sorted step counts in 1..n_steps after which the centroid is stored in xc_out (B, len(marks)).
-    lmin_out: (B,) running minimum segment length [m], updated.
+    chain: :data:`Chain`; drive: :data:`Drive`; steps: :data:`Steps`; out: :data:`BatchOut`, updated.
+    ranked: None (every configuration uses drive's rows) or a pair (drive_sin, drive_cos), each (B, N), of
+    per-configuration drive coefficients (gait.phase=rank). ``None`` is pruned when numba compiles, so the
+    shared-drive path carries no trace of the other (a runtime branch there halved the kernel's speed).
     """
     B = x.shape[0]
     n_chunks = (B + CHUNK - 1) // CHUNK
     for ci in nb.prange(n_chunks):
         lo = ci * CHUNK
         hi = min(B, lo + CHUNK)
-        _advance_chunk(
-            x[lo:hi],
-            v[lo:hi],
-            K[lo:hi],
-            C[lo:hi],
-            G[lo:hi],
-            drive_sin,
-            drive_cos,
-            L0,
-            dt,
-            dt_m,
-            pf,
-            w,
-            beta,
-            beta_int,
-            step0,
-            n_steps,
-            marks,
-            xc_out[lo:hi],
-            lmin_out[lo:hi],
-        )
+        chunk_out = BatchOut(out.xc[lo:hi], out.lmin[lo:hi], out.energy[lo:hi])
+        if ranked is None:
+            _advance_chunk(x[lo:hi], v[lo:hi], K[lo:hi], C[lo:hi], G[lo:hi], chain, drive, steps, chunk_out, None)
+        else:
+            rk = (np.ascontiguousarray(ranked[0][lo:hi].T), np.ascontiguousarray(ranked[1][lo:hi].T))
+            _advance_chunk(x[lo:hi], v[lo:hi], K[lo:hi], C[lo:hi], G[lo:hi], chain, drive, steps, chunk_out, rk)
 
 
 @nb.njit(cache=True)
-def reference_run(
-    x,
-    v,
-    active,
-    passive,
-    L0,
-    beta,
-    m,
-    g,
-    k,
-    c,
-    mu,
-    Kp,
-    Kd,
-    a,
-    w,
-    dphi,
-    dt,
-    step0,
-    n_steps,
-    marks,
-    xc_out,
-    stride,
-    rec_x,
-    rec_v,
-    rec_len,
-    rec_target,
-    rec_S,
-    rec_fd,
-    rec_ff,
-    rec_stick,
-):
+def reference_run(x, v, active, idle, phase_index, chain, drive, steps, xc_out, energy_out, rec):
     """One configuration, MODEL.md's formulas to the letter, in place on x, v (N+1,).
 
-    active, passive: (N,) booleans; a passive segment has no actuator force (Fd = 0), an inactive
-    non-passive one is locked at L0. Every ``stride`` steps the state before the step and the forces
-    of that step go to row ``r`` of the rec_* arrays (rows = ceil(n_steps/stride); pass zero-row
-    arrays to record nothing). Returns (status, segment, step): status COLLAPSED names the 1-based
-    segment and the global step at which l_j <= 0.05 L0.
+    active: (N,) booleans. idle: (N,) gain g_j of a non-activated actuator, ``Fd = g_j (Kp (L0 - l) - Kd l')``
+    (0: passive, 1: locked). phase_index: (N,) integer k_j with ``phi_j = k_j dphi``.
+    chain: :data:`Chain`; drive: :data:`Drive` (its drive_* rows are not used); steps: :data:`Steps`;
+    xc_out (len(marks),) centroid [m] after each mark; energy_out (N_ENERGY,) energy sums, updated;
+    rec: :data:`Recording`
+    (rows = ceil(n_steps/stride); zero-row arrays record nothing). Returns (status, segment, step): status
+    COLLAPSED names the 1-based segment and the global step at which l_j <= 0.05 L0.
     """
     M = x.size
     N = M - 1
+    L0, beta, m, g, k, c, mu, Kp, Kd = (
+        chain.L0,
+        chain.beta,
+        chain.m,
+        chain.g,
+        chain.k,
+        chain.c,
+        chain.mu,
+        chain.Kp,
+        chain.Kd,
+    )
+    a, w, dphi, dt = drive.a, drive.w, drive.dphi, steps.dt
     T = np.zeros(N)
     fd = np.zeros(N)
     target = np.zeros(N)
     lens = np.zeros(N)
     S = np.ones(M)
+    Sb = np.ones(N)  # S_j**beta of segment j
     mark = 0
-    for s in range(n_steps):
-        n = step0 + s
+    for s in range(steps.n_steps):
+        n = steps.step0 + s
         t = n * dt
         for j in range(N):
             l = x[j] - x[j + 1]
@@ -207,42 +265,58 @@ def reference_run(
             ld = v[j] - v[j + 1]
             d = l - L0
             if active[j]:
-                phase = w * t - j * dphi
+                phase = w * t - phase_index[j] * dphi
                 target[j] = L0 + a * L0 * np.sin(phase)
                 fd[j] = Kp * (target[j] - l) + Kd * (a * L0 * w * np.cos(phase) - ld)
-            elif passive[j]:
+            elif idle[j] == 0.0:
                 target[j] = L0
                 fd[j] = 0.0
             else:
                 target[j] = L0
-                fd[j] = Kp * (L0 - l) - Kd * ld
+                fd[j] = idle[j] * (Kp * (L0 - l) - Kd * ld)
             T[j] = -k * d - c * ld + fd[j]
             S[j] = L0 / l
-        rec = s % stride == 0 and s // stride < rec_x.shape[0]
-        r = s // stride
+            Sb[j] = S[j] ** beta
+        rec_row = s % rec.stride == 0 and s // rec.stride < rec.x.shape[0]
+        r = s // rec.stride
         for i in range(M):
             Ti = T[i] if i < N else 0.0
             Tp = T[i - 1] if i > 0 else 0.0
             vs = v[i] + dt * (Ti - Tp) / m
-            p = dt * S[i] ** beta * mu * g
-            if rec:
-                rec_x[r, i] = x[i]
-                rec_v[r, i] = v[i]
+            if chain.friction == FRICTION_PREV:
+                factor = Sb[i - 1] if i > 0 else 1.0
+            elif chain.friction == FRICTION_MEAN:
+                factor = Sb[0] if i == 0 else (Sb[N - 1] if i == N else 0.5 * (Sb[i - 1] + Sb[i]))
+            else:
+                factor = Sb[i] if i < N else 1.0
+            p = dt * factor * mu * g
+            if rec_row:
+                rec.x[r, i] = x[i]
+                rec.v[r, i] = v[i]
             if abs(vs) <= p:
                 v[i] = 0.0
             else:
                 v[i] = vs - np.sign(vs) * p
             x[i] += dt * v[i]
-            if rec:
-                rec_ff[r, i] = m * (vs - v[i]) / dt
-                rec_stick[r, i] = v[i] == 0.0
-        if rec:
-            for j in range(N):
-                rec_len[r, j] = lens[j]
-                rec_target[r, j] = target[j]
-                rec_S[r, j] = S[j]
-                rec_fd[r, j] = fd[j]
-        if mark < marks.size and s + 1 == marks[mark]:
+            if n >= steps.energy_from:
+                energy_out[E_FRIC] += factor * mu * m * g * abs(v[i])
+            if rec_row:
+                rec.ff[r, i] = m * (vs - v[i]) / dt
+                rec.stick[r, i] = v[i] == 0.0
+        for j in range(N):
+            ld_new = v[j] - v[j + 1]
+            pj = fd[j] * ld_new
+            if n >= steps.energy_from:
+                energy_out[E_POS] += max(pj, 0.0)
+                energy_out[E_ABS] += abs(pj)
+                energy_out[E_DAMP] += c * ld_new * ld_new
+            if rec_row:
+                rec.length[r, j] = lens[j]
+                rec.target[r, j] = target[j]
+                rec.S[r, j] = S[j]
+                rec.fd[r, j] = fd[j]
+                rec.power[r, j] = pj
+        if mark < steps.marks.size and s + 1 == steps.marks[mark]:
             xc_out[mark] = x.mean()
             mark += 1
-    return OK, 0, step0 + n_steps
+    return OK, 0, steps.step0 + steps.n_steps

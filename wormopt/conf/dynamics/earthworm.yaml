@@ -11,3 +11,5 @@ Kp: 2043     # proportional gain [N/m]
 Kd: 158.9    # derivative gain [N s/m]
 inactive: locked     # non-activated actuator: locked (holds L0) or passive (no force)
 masked_as: inactive  # masked segment: inactive (as above) or passive (a failed actuator)
+friction_segment: own  # MODEL.md 8: segment whose length sets a mass's radial factor: own, prev or mean
+idle_gain: 1.0         # MODEL.md 8: gain of a locked non-activated actuator, 0 (passive) .. 1 (locked)

@@ -2,3 +2,4 @@
 a: 0.3       # deformation coefficient [-]
 f: 1.335     # gait frequency [Hz]
 dphi: null   # phase difference [rad]; null = 2 pi / n_segments
+phase: index # MODEL.md 8: phase from the segment index, or rank (counts active segments only)
