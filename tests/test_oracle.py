@@ -10,12 +10,24 @@ from wormopt.model.constraint import Constraint
 from wormopt.simulator import oracle
 
 
+def test_columns_are_in_the_documented_order():
+    assert oracle.COLUMNS == [
+        "config",
+        "n_active",
+        "velocity_mps",
+        "drift",
+        "power_w",
+        "abs_power_w",
+        "cost_of_transport",
+    ]
+
+
 @pytest.mark.parametrize("k", [1, 3, 10])
 def test_budget_gives_n_choose_k_rows(short_model, k):
     table = oracle.enumerate_velocities(short_model, Constraint(11, budget=k)).to_frame()
     assert len(table) == comb(11, k) and set(table["n_active"]) == {k}
     assert table["config"].is_unique and np.isfinite(table["velocity_mps"]).all()
-    assert list(table.columns) == ["config", "n_active", "velocity_mps", "drift"]
+    assert list(table.columns) == oracle.COLUMNS
 
 
 def test_mask_is_honoured_and_counts_are_powers_of_two(short_model):
@@ -45,7 +57,7 @@ def test_full_oracle_best_is_full_activation(model):
     assert abs(best[1]) < 1e-6  # one actuator alone cannot crawl
     assert (table.drift < 1e-4).all()  # every configuration reached its steady state
     frame = table.to_frame()
-    assert list(frame.columns) == ["config", "n_active", "velocity_mps", "drift"] and len(frame) == 2048
+    assert list(frame.columns) == oracle.COLUMNS and len(frame) == 2048
 
 
 def test_configuration_strings_round_trip_and_reject_bad_text():

@@ -15,17 +15,21 @@ from wormopt.model.constraint import Constraint
 from wormopt.model.params import WormModel
 from wormopt.simulator.engine import Simulator
 
-COLUMNS = ["config", "n_active", "velocity_mps", "drift"]
+COLUMNS = ["config", "n_active", "velocity_mps", "drift", "power_w", "abs_power_w", "cost_of_transport"]
 
 
 @dataclass(frozen=True)
 class OracleTable:
-    """One row per allowed configuration, in enumeration order; velocities and drifts in m/s, (R,)."""
+    """One row per allowed configuration, in enumeration order, each column (R,): velocities and drifts [m/s],
+    mean positive and mean absolute actuator power [W], cost of transport [-] (NaN where v <= 0; MODEL.md 9)."""
 
     config: list[str]
     n_active: np.ndarray
     velocity_mps: np.ndarray
     drift: np.ndarray
+    power_w: np.ndarray
+    abs_power_w: np.ndarray
+    cost_of_transport: np.ndarray
 
     def __len__(self) -> int:
         return len(self.config)
@@ -59,17 +63,15 @@ class OracleTable:
     def to_csv(self) -> str:
         out = io.StringIO()
         out.write(",".join(COLUMNS) + "\n")
-        for c, k, v, d in zip(self.config, self.n_active.tolist(), self.velocity_mps.tolist(), self.drift.tolist()):
-            out.write(f"{c},{k},{v:.9g},{d:.9g}\n")
+        numbers = zip(*(getattr(self, name).tolist() for name in COLUMNS[2:]))
+        for c, k, row in zip(self.config, self.n_active.tolist(), numbers):
+            out.write(f"{c},{k}," + ",".join(f"{x:.9g}" for x in row) + "\n")  # NaN is written as nan
         return out.getvalue()
 
     def to_frame(self):  # -> pandas.DataFrame
         import pandas as pd
 
-        return pd.DataFrame(
-            {"config": self.config, "n_active": self.n_active, "velocity_mps": self.velocity_mps, "drift": self.drift},
-            columns=COLUMNS,
-        )
+        return pd.DataFrame({name: getattr(self, name) for name in COLUMNS}, columns=COLUMNS)
 
 
 def enumerate_velocities(model: WormModel, constraint: Constraint) -> OracleTable:
@@ -77,5 +79,11 @@ def enumerate_velocities(model: WormModel, constraint: Constraint) -> OracleTabl
     active = constraint.configurations()
     steady = Simulator(model, constraint.mask_vector()).steady_state(active)
     return OracleTable(
-        [configuration.format(row) for row in active], active.sum(axis=1).astype(int), steady.velocity, steady.drift
+        [configuration.format(row) for row in active],
+        active.sum(axis=1).astype(int),
+        steady.velocity,
+        steady.drift,
+        steady.power_w,
+        steady.abs_power_w,
+        steady.cost_of_transport,
     )
