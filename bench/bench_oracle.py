@@ -7,7 +7,9 @@ Times, in one run on this machine:
   * the whole warm command ``wormopt oracle`` (start-up, Hydra, the run directory, the CSV), median of 3.
 
 Usage: python bench/bench_oracle.py [--sample 96] [--repeat 5] [--kernel-only]
-(``--kernel-only`` times the batched kernel alone, for before/after comparisons of the fast path.)
+(``--kernel-only`` times the batched kernel alone, for before/after comparisons of the fast path: ``steady_state``
+with the energy sums, ``advance`` without; ``--cpu`` with ``NUMBA_NUM_THREADS=1`` measures process time, which other
+jobs on a shared machine disturb less than wall time.)
 """
 
 from __future__ import annotations
@@ -26,13 +28,15 @@ from wormopt.model.configuration import enumerate_configs
 from wormopt.model.params import WormModel
 from wormopt.simulator.engine import Simulator
 
+CLOCK = time.perf_counter  # wall time; --cpu switches to process time (steadier on a shared machine, one thread)
+
 
 def timed(fn, repeat: int) -> list[float]:
     out = []
     for _ in range(repeat):
-        start = time.perf_counter()
+        start = CLOCK()
         fn()
-        out.append(time.perf_counter() - start)
+        out.append(CLOCK() - start)
     return out
 
 
@@ -41,7 +45,11 @@ def main() -> None:
     parser.add_argument("--sample", type=int, default=96, help="configurations for the reference loop")
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--kernel-only", action="store_true", help="time only the batched kernel")
+    parser.add_argument("--cpu", action="store_true", help="process time instead of wall time (use with 1 thread)")
     args = parser.parse_args()
+    global CLOCK
+    if args.cpu:
+        CLOCK = time.process_time
 
     model = WormModel()
     sim = Simulator(model)

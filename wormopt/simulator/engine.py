@@ -205,11 +205,7 @@ class Simulator:
         d, sim = self.model.dynamics, self.model.sim
         steps = step_params(sim.dt, step0, n_steps, marks, energy_from if energy is not None else None)
         B = active.shape[0]
-        out = kernels.BatchOut(
-            np.zeros((B, steps.marks.size)),
-            np.full(B, np.inf),
-            np.zeros((B, kernels.N_ENERGY)) if energy is None else energy,
-        )
+        out = kernels.BatchOut(np.zeros((B, steps.marks.size)), np.full(B, np.inf))
         K, C, G = self.gains(active)
         ranked = self.ranked_drive(active)
         x0, v0 = x.copy(), v.copy()
@@ -217,7 +213,7 @@ class Simulator:
             numba.config.NUMBA_NUM_THREADS if sim.threads is None else min(sim.threads, numba.config.NUMBA_NUM_THREADS)
         )
         numba.set_num_threads(threads)
-        kernels.advance_batch(x, v, K, C, G, self.chain, self.drive, steps, out, ranked)
+        kernels.advance_batch(x, v, K, C, G, self.chain, self.drive, steps, out, ranked, energy)
         xc, lmin = out.xc, out.lmin
         bad = (lmin <= kernels.COLLAPSE_FRACTION * d.L0) | ~np.isfinite(x).all(axis=1) | ~np.isfinite(v).all(axis=1)
         if bad.any():

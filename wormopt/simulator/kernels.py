@@ -55,9 +55,10 @@ Steps = namedtuple("Steps", "dt step0 n_steps marks energy_from")
 Steps.__doc__ = """Run n_steps steps of dt [s] from global step step0;
 marks: sorted step counts in 1..n_steps after which
 the centroid is stored; energy is summed over global steps n >= energy_from."""
-BatchOut = namedtuple("BatchOut", "xc lmin energy")
-BatchOut.__doc__ = """xc (B, len(marks)) centroid [m]; lmin (B,) running minimum segment length [m];
-energy (B, N_ENERGY) energy sums [W * steps], all updated in place."""
+BatchOut = namedtuple("BatchOut", "xc lmin")
+BatchOut.__doc__ = (
+    """xc (B, len(marks)) centroid [m]; lmin (B,) running minimum segment length [m], updated in place."""
+)
 Recording = namedtuple("Recording", "stride x v length target S fd ff stick power")
 Recording.__doc__ = """Every stride steps the state before the step and the forces of that step:
 x, v, ff, stick (R, N+1);
@@ -87,61 +88,76 @@ def _project(vs: float, p: float) -> float:
     return np.sign(vs) * max(abs(vs) - p, 0.0)
 
 
-@nb.njit(cache=True, error_model="numpy")
-def _advance_chunk(x, v, K, C, G, chain, drive, steps, out, ranked):
-    nb_, M = x.shape
+Chunk = namedtuple("Chunk", "X V K C G T P Qa off D Dr Fd lmin")
+Chunk.__doc__ = """One chunk's working state, laid out (row, configuration): X, V (M, nb); K, C, G, Fd (N, nb);
+T (M+1, nb); P (M, nb) friction factors; Qa[j + off] the row receiving S_j**beta; D (N,) shared drive;
+Dr (nb,) a drive row;
+lmin (nb,) running minimum length."""
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def _run_steps(ch, chain, drive, steps, s_from, s_to, mark, xc, ranked, energy):
+    """Steps s_from..s_to-1 of one chunk; returns the next mark index. ranked, energy: None or arrays.
+
+    Inlined into the chunk. ``None`` arguments are pruned when numba compiles, so the plain path (shared drive,
+    no energy) is the bare loop and the others are separate specialisations: a runtime branch between loop
+    variants halved the kernel's speed.
+    energy (N_ENERGY, nb), summed over these steps: the power of step n uses the rate after it, which is the rate
+    the next step's segment loop reads anyway, so it is summed there, and the last step's after the loop.
+    """
+    X, V, T, P, Qa, off, D, Dr, Fd, lmin = ch.X, ch.V, ch.T, ch.P, ch.Qa, ch.off, ch.D, ch.Dr, ch.Fd, ch.lmin
+    M, nb_ = X.shape
     N = M - 1
-    L0, beta, beta_int, friction = chain.L0, chain.beta, chain.beta_int, chain.friction
-    dt, k, c = steps.dt, chain.k, chain.c
+    L0, beta, beta_int, friction, k, c = chain.L0, chain.beta, chain.beta_int, chain.friction, chain.k, chain.c
+    dt = steps.dt
     dt_m = dt / chain.m
     pf = dt * chain.mu * chain.g
-    X = np.ascontiguousarray(x.T)  # (M, nb)
-    V = np.ascontiguousarray(v.T)
-    Kt = np.ascontiguousarray(K.T)  # (N, nb)
-    Ct = np.ascontiguousarray(C.T)
-    Gt = np.ascontiguousarray(G.T)
-    T = np.zeros((M + 1, nb_))  # row j+1 is segment j; rows 0 and M are the free ends (T = 0)
-    P = np.ones((M, nb_))  # friction factor S_i**beta per mass; an end row a segment does not set stays 1
-    # S_j**beta of segment j goes to row j + off of Qa: P itself for own (off 0) and prev (off 1), a separate
-    # array for mean (averaged into P below). Whole-row access keeps every row contiguous, so the loops vectorise.
-    off = 1 if friction == FRICTION_PREV else 0
-    Qa = np.ones((M, nb_)) if friction == FRICTION_MEAN else P
-    Fd = np.zeros((N, nb_))  # actuator force, kept only while energy is summed
-    E = np.zeros((N_ENERGY, nb_))
-    power = beta_int if beta_int >= 0 else 1  # non-integer beta: Q holds S, raised in a second pass
-    lmin = np.full(nb_, np.inf)
-    D = np.empty(N)
-    mark = 0
-    for s in range(steps.n_steps):
-        n = steps.step0 + s
-        t = n * dt
-        energy = n >= steps.energy_from
+    power = beta_int if beta_int >= 0 else 1  # non-integer beta: Qa holds S, raised in a second pass
+    for s in range(s_from, s_to):
+        t = (steps.step0 + s) * dt
         st, ct = np.sin(drive.w * t), np.cos(drive.w * t)
         for j in range(N):
             D[j] = st * drive.drive_sin[j] + ct * drive.drive_cos[j]
         for j in range(N):
             # row views keep the inner loop free of index arithmetic, so it vectorises
             Xa, Xb, Va, Vb, Tj, Qj = X[j], X[j + 1], V[j], V[j + 1], T[j + 1], Qa[j + off]
-            Kj, Cj, Gj = Kt[j], Ct[j], Gt[j]
-            if ranked is not None:  # pruned at compile time when None: the shared-drive loop stays as it is
-                DSj, DCj = ranked[0][j], ranked[1][j]
-                for b in range(nb_):
-                    l = Xa[b] - Xb[b]
-                    Tj[b] = -Kj[b] * (l - L0) - Cj[b] * (Va[b] - Vb[b]) + Gj[b] * (st * DSj[b] + ct * DCj[b])
-                    Qj[b] = _int_power(L0 / l, power)
-                    lmin[b] = min(lmin[b], l)
-            else:
+            Kj, Cj, Gj = ch.K[j], ch.C[j], ch.G[j]
+            if ranked is None and energy is None:
                 Dj = D[j]
                 for b in range(nb_):
                     l = Xa[b] - Xb[b]
                     Tj[b] = -Kj[b] * (l - L0) - Cj[b] * (Va[b] - Vb[b]) + Gj[b] * Dj
                     Qj[b] = _int_power(L0 / l, power)
                     lmin[b] = min(lmin[b], l)
-            if energy:
-                # Fd = T + k d + c l': what remains of T without the segment's own spring and damper
-                Fj = Fd[j]
+                continue
+            # the drive row: the same numbers the plain path multiplies by G, so T is bitwise the same
+            if ranked is None:
+                Dr[:] = D[j]
+            else:
+                RSj, RCj = ranked[0][j], ranked[1][j]
                 for b in range(nb_):
-                    Fj[b] = Tj[b] + k * (Xa[b] - Xb[b] - L0) + c * (Va[b] - Vb[b])
+                    Dr[b] = st * RSj[b] + ct * RCj[b]
+            if energy is None:
+                for b in range(nb_):
+                    l = Xa[b] - Xb[b]
+                    Tj[b] = -Kj[b] * (l - L0) - Cj[b] * (Va[b] - Vb[b]) + Gj[b] * Dr[b]
+                    Qj[b] = _int_power(L0 / l, power)
+                    lmin[b] = min(lmin[b], l)
+            else:
+                Ep, Ea, Ed, Fj = energy[E_POS], energy[E_ABS], energy[E_DAMP], Fd[j]
+                prev = 1.0 if s > s_from else 0.0  # the first step has no earlier step of this window to close
+                for b in range(nb_):
+                    l = Xa[b] - Xb[b]
+                    ld = Va[b] - Vb[b]
+                    tj = -Kj[b] * (l - L0) - Cj[b] * ld + Gj[b] * Dr[b]
+                    Tj[b] = tj
+                    Qj[b] = _int_power(L0 / l, power)
+                    lmin[b] = min(lmin[b], l)
+                    pj = Fj[b] * ld  # the previous step's force at its post-step rate (0 before the window)
+                    Ep[b] += max(pj, 0.0)
+                    Ea[b] += abs(pj)
+                    Ed[b] += prev * ld * ld  # times c at the end
+                    Fj[b] = tj + k * (l - L0) + c * ld  # Fd: T without the segment's own spring and damper
         if beta_int < 0:
             for j in range(N):
                 Qj = Qa[j + off]
@@ -155,70 +171,112 @@ def _advance_chunk(x, v, K, C, G, chain, drive, steps, out, ranked):
                 Pi, Qa_, Qb_ = P[i], Qa[i - 1], Qa[i]
                 for b in range(nb_):
                     Pi[b] = 0.5 * (Qa_[b] + Qb_[b])
-        if energy:
-            Ef = E[E_FRIC]
-            for i in range(M):
-                Ta, Tb, Vi, Xi, Pi = T[i + 1], T[i], V[i], X[i], P[i]
+        for i in range(M):
+            Ta, Tb, Vi, Xi, Pi = T[i + 1], T[i], V[i], X[i], P[i]
+            if energy is None:
                 for b in range(nb_):
                     vn = _project(Vi[b] + dt_m * (Ta[b] - Tb[b]), pf * Pi[b])
                     Vi[b] = vn
                     Xi[b] += dt * vn
-                    Ef[b] += Pi[b] * abs(vn)  # times mu m g below
-            Ep, Ea, Ed = E[E_POS], E[E_ABS], E[E_DAMP]
-            for j in range(N):
-                Va, Vb, Fj = V[j], V[j + 1], Fd[j]
-                for b in range(nb_):
-                    ld = Va[b] - Vb[b]
-                    pj = Fj[b] * ld
-                    Ep[b] += max(pj, 0.0)
-                    Ea[b] += abs(pj)
-                    Ed[b] += ld * ld  # times c below
-        else:
-            for i in range(M):
-                Ta, Tb, Vi, Xi, Pi = T[i + 1], T[i], V[i], X[i], P[i]
+            else:
+                Ef = energy[E_FRIC]
                 for b in range(nb_):
                     vn = _project(Vi[b] + dt_m * (Ta[b] - Tb[b]), pf * Pi[b])
                     Vi[b] = vn
                     Xi[b] += dt * vn
+                    Ef[b] += Pi[b] * abs(vn)  # times mu m g at the end
         if mark < steps.marks.size and s + 1 == steps.marks[mark]:
             for b in range(nb_):
                 acc = 0.0
                 for i in range(M):
                     acc += X[i, b]
-                out.xc[b, mark] = acc / M
+                xc[b, mark] = acc / M
             mark += 1
-    x[:, :] = X.T
-    v[:, :] = V.T
+    if energy is not None and s_to > s_from:
+        # close the last step: its force at the final rate
+        for j in range(N):
+            Va, Vb, Fj = V[j], V[j + 1], Fd[j]
+            Ep, Ea, Ed = energy[E_POS], energy[E_ABS], energy[E_DAMP]
+            for b in range(nb_):
+                ld = Va[b] - Vb[b]
+                pj = Fj[b] * ld
+                Ep[b] += max(pj, 0.0)
+                Ea[b] += abs(pj)
+                Ed[b] += ld * ld
+    return mark
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _advance_chunk(x, v, K, C, G, chain, drive, steps, out, ranked, energy):
+    nb_, M = x.shape
+    N = M - 1
+    P = np.ones((M, nb_))  # friction factor S_i**beta per mass; an end row a segment does not set stays 1
+    # S_j**beta of segment j goes to row j + off of Qa: P itself for own (off 0) and prev (off 1), a separate
+    # array for mean (averaged into P). Whole-row access keeps every row contiguous, so the loops vectorise.
+    ch = Chunk(
+        np.ascontiguousarray(x.T),
+        np.ascontiguousarray(v.T),
+        np.ascontiguousarray(K.T),
+        np.ascontiguousarray(C.T),
+        np.ascontiguousarray(G.T),
+        np.zeros((M + 1, nb_)),  # T: row j+1 is segment j; rows 0 and M are the free ends (T = 0)
+        P,
+        np.ones((M, nb_)) if chain.friction == FRICTION_MEAN else P,
+        1 if chain.friction == FRICTION_PREV else 0,
+        np.empty(N),
+        np.empty(nb_),
+        np.zeros((N, nb_)),
+        np.full(nb_, np.inf),
+    )
+    # steps before energy_from run without energy sums, the rest with them
+    split = min(max(steps.energy_from - steps.step0, 0), steps.n_steps)
+    mark = _run_steps(ch, chain, drive, steps, 0, split, 0, out.xc, ranked, None)
+    if energy is not None and split < steps.n_steps:
+        E = np.zeros((N_ENERGY, nb_))
+        _run_steps(ch, chain, drive, steps, split, steps.n_steps, mark, out.xc, ranked, E)
+        for b in range(nb_):
+            energy[b, E_POS] += E[E_POS, b]
+            energy[b, E_ABS] += E[E_ABS, b]
+            energy[b, E_DAMP] += chain.c * E[E_DAMP, b]
+            energy[b, E_FRIC] += chain.mu * chain.m * chain.g * E[E_FRIC, b]
+    else:
+        _run_steps(ch, chain, drive, steps, split, steps.n_steps, mark, out.xc, ranked, None)
+    x[:, :] = ch.X.T
+    v[:, :] = ch.V.T
     for b in range(nb_):
-        out.lmin[b] = min(out.lmin[b], lmin[b])
-        out.energy[b, E_POS] += E[E_POS, b]
-        out.energy[b, E_ABS] += E[E_ABS, b]
-        out.energy[b, E_DAMP] += chain.c * E[E_DAMP, b]
-        out.energy[b, E_FRIC] += chain.mu * chain.m * chain.g * E[E_FRIC, b]
+        out.lmin[b] = min(out.lmin[b], ch.lmin[b])
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
-def advance_batch(x, v, K, C, G, chain, drive, steps, out, ranked):
+def advance_batch(x, v, K, C, G, chain, drive, steps, out, ranked, energy):
     """Advance B configurations by ``steps.n_steps`` steps from global step ``steps.step0``, in place.
 
     x, v: (B, N+1) positions [m] and velocities [m/s], head first.
     K, C, G: (B, N) per-segment stiffness [N/m], damping [N s/m] and drive gain (0 or 1).
     chain: :data:`Chain`; drive: :data:`Drive`; steps: :data:`Steps`; out: :data:`BatchOut`, updated.
     ranked: None (every configuration uses drive's rows) or a pair (drive_sin, drive_cos), each (B, N), of
-    per-configuration drive coefficients (gait.phase=rank). ``None`` is pruned when numba compiles, so the
-    shared-drive path carries no trace of the other (a runtime branch there halved the kernel's speed).
+    per-configuration drive coefficients (gait.phase=rank).
+    energy: None or (B, N_ENERGY) energy sums over the steps n >= steps.energy_from, updated.
     """
     B = x.shape[0]
     n_chunks = (B + CHUNK - 1) // CHUNK
     for ci in nb.prange(n_chunks):
         lo = ci * CHUNK
         hi = min(B, lo + CHUNK)
-        chunk_out = BatchOut(out.xc[lo:hi], out.lmin[lo:hi], out.energy[lo:hi])
+        o = BatchOut(out.xc[lo:hi], out.lmin[lo:hi])
+        xs, vs, Ks, Cs, Gs = x[lo:hi], v[lo:hi], K[lo:hi], C[lo:hi], G[lo:hi]
+        # one call per combination: each None stays a compile-time constant
         if ranked is None:
-            _advance_chunk(x[lo:hi], v[lo:hi], K[lo:hi], C[lo:hi], G[lo:hi], chain, drive, steps, chunk_out, None)
+            if energy is None:
+                _advance_chunk(xs, vs, Ks, Cs, Gs, chain, drive, steps, o, None, None)
+            else:
+                _advance_chunk(xs, vs, Ks, Cs, Gs, chain, drive, steps, o, None, energy[lo:hi])
         else:
             rk = (np.ascontiguousarray(ranked[0][lo:hi].T), np.ascontiguousarray(ranked[1][lo:hi].T))
-            _advance_chunk(x[lo:hi], v[lo:hi], K[lo:hi], C[lo:hi], G[lo:hi], chain, drive, steps, chunk_out, rk)
+            if energy is None:
+                _advance_chunk(xs, vs, Ks, Cs, Gs, chain, drive, steps, o, rk, None)
+            else:
+                _advance_chunk(xs, vs, Ks, Cs, Gs, chain, drive, steps, o, rk, energy[lo:hi])
 
 
 @nb.njit(cache=True)
