@@ -6,14 +6,22 @@ Plain numpy, no pandas: ``wormopt oracle`` stays quick to start (``OracleTable.t
 from __future__ import annotations
 
 import io
+import math
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
+from itertools import chain, combinations, islice
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from wormopt.errors import ConfigError
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
 from wormopt.model.params import WormModel
 from wormopt.simulator.engine import Simulator
+
+if TYPE_CHECKING:
+    from wormopt.simulator.store import OracleStore
 
 COLUMNS = ["config", "n_active", "velocity_mps", "drift", "power_w", "abs_power_w", "cost_of_transport"]
 
@@ -74,16 +82,120 @@ class OracleTable:
         return pd.DataFrame({name: getattr(self, name) for name in COLUMNS}, columns=COLUMNS)
 
 
-def enumerate_velocities(model: WormModel, constraint: Constraint) -> OracleTable:
-    """Simulate every configuration ``constraint`` allows (MODEL.md 4)."""
-    active = constraint.configurations()
-    steady = Simulator(model, constraint.mask_vector()).steady_state(active)
+DEFAULT_LIMIT = 2**21  # configurations the oracle enumerates before it refuses
+CHUNK_ROWS = 65536  # configurations simulated per batch: bounds memory for any N (about 100 MB of state at N = 40)
+
+
+def count_configurations(constraint: Constraint) -> int:
+    """How many configurations ``constraint`` allows, without enumerating them."""
+    free = constraint.n_segments - len(constraint.masked)
+    return 2**free if constraint.budget is None else math.comb(free, constraint.budget)
+
+
+def check_count(constraint: Constraint, limit: int = DEFAULT_LIMIT) -> int:
+    """The count of :func:`count_configurations`; a one-line ConfigError when it exceeds ``limit``."""
+    count = count_configurations(constraint)
+    if count > limit:
+        raise ConfigError(
+            f"constraint {constraint.label} with n_segments={constraint.n_segments} allows {count:,} configurations, "
+            f"over the oracle's limit of {limit:,}: use a search method, a budget, or a higher limit"
+        )
+    return count
+
+
+def _shard_range(total: int, shard: tuple[int, int] | None) -> tuple[int, int]:
+    if shard is None:
+        return 0, total
+    i, n = shard
+    if not (isinstance(i, int) and isinstance(n, int) and n >= 1 and 0 <= i < n):
+        raise ConfigError(f"shard={shard!r} is not a shard: allowed (i, n) with 0 <= i < n")
+    return i * total // n, (i + 1) * total // n
+
+
+def iter_configurations(constraint: Constraint, lo: int, hi: int, chunk: int = CHUNK_ROWS) -> Iterator[np.ndarray]:
+    """Rows lo..hi-1 of ``constraint.configurations()`` (same order), as boolean (<= chunk, N) arrays, streamed."""
+    n = constraint.n_segments
+    free = [j for j in range(n) if j + 1 not in constraint.masked]
+    counts = range(len(free) + 1) if constraint.budget is None else [constraint.budget]
+    pieces = []  # per number of active segments, the slice of its combinations inside lo..hi (whole blocks skipped)
+    start = 0
+    for k in counts:
+        size = math.comb(len(free), k)
+        a, b = max(lo, start), min(hi, start + size)
+        if a < b:
+            pieces.append(islice(combinations(free, k), a - start, b - start))
+        start += size
+    chosen = chain.from_iterable(pieces)
+    while True:
+        block = list(islice(chosen, chunk))
+        if not block:
+            return
+        rows = np.zeros((len(block), n), dtype=bool)
+        for r, segments in enumerate(block):
+            rows[r, list(segments)] = True
+        yield rows
+
+
+def enumerate_velocities(
+    model: WormModel,
+    constraint: Constraint,
+    *,
+    limit: int = DEFAULT_LIMIT,
+    shard: tuple[int, int] | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    store: OracleStore | None = None,
+    chunk: int = CHUNK_ROWS,
+) -> OracleTable:
+    """Simulate every configuration ``constraint`` allows (MODEL.md 4), streamed in chunks of ``chunk`` rows.
+
+    Refuses (ConfigError) when the constraint allows more than ``limit`` configurations. ``shard=(i, n)``
+    computes only the i-th of n disjoint, contiguous slices of the enumeration order (:func:`merge` joins them).
+    ``progress(done, total)`` is called after each chunk, with counts of this shard's configurations.
+    ``store``: an :class:`OracleStore`; a table it holds for the same physics, constraint and shard is read
+    instead of simulated, and a simulated one is written to it.
+    """
+    total = check_count(constraint, limit)
+    lo, hi = _shard_range(total, shard)
+    if store is not None:
+        cached = store.load(model, constraint, shard)
+        if cached is not None:
+            return cached
+    sim = Simulator(model, constraint.mask_vector())
+    parts: list[OracleTable] = []
+    done = 0
+    for active in iter_configurations(constraint, lo, hi, chunk):
+        steady = sim.steady_state(active)
+        parts.append(
+            OracleTable(
+                [configuration.format(row) for row in active],
+                active.sum(axis=1).astype(int),
+                steady.velocity,
+                steady.drift,
+                steady.power_w,
+                steady.abs_power_w,
+                steady.cost_of_transport,
+            )
+        )
+        done += len(active)
+        if progress is not None:
+            progress(done, hi - lo)
+    table = merge(parts) if parts else _empty()
+    if store is not None:
+        store.simulated += len(table)
+        store.save(table, model, constraint, shard)
+    return table
+
+
+def _empty() -> OracleTable:
+    return OracleTable([], np.zeros(0, dtype=int), *(np.zeros(0) for _ in COLUMNS[2:]))
+
+
+def merge(tables: Sequence[OracleTable]) -> OracleTable:
+    """Concatenate tables in the given order: shards 0..n-1 of one enumeration give the unsharded table."""
+    if not tables:
+        return _empty()
     return OracleTable(
-        [configuration.format(row) for row in active],
-        active.sum(axis=1).astype(int),
-        steady.velocity,
-        steady.drift,
-        steady.power_w,
-        steady.abs_power_w,
-        steady.cost_of_transport,
+        [c for t in tables for c in t.config],
+        np.concatenate([t.n_active for t in tables]),
+        *(np.concatenate([getattr(t, name) for t in tables]) for name in COLUMNS[2:]),
     )

@@ -1,0 +1,82 @@
+"""An on-disk store of oracle tables, keyed by the physics that decides a velocity (MODEL.md 6: exact reuse).
+
+The key hashes every parameter that changes a velocity: the dynamics (including how idle and masked segments
+behave), the gait, ``sim.dt`` / ``warmup_cycles`` / ``measure_cycles`` and the masked set; not ``sim.threads`` or
+``sim.trajectory_hz``, which change no number. Files are written atomically (temporary file, then ``os.replace``)
+with mode 0644, so concurrent training, search and report jobs can share one root directory.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+from wormopt.model.constraint import Constraint
+from wormopt.model.params import WormModel
+from wormopt.simulator.oracle import COLUMNS, OracleTable
+
+FORMAT = 1  # bump when the stored columns or the scheme change
+
+
+def physics_key(model: WormModel, masked: frozenset[int]) -> str:
+    """Hex SHA-256 of every parameter that changes a velocity (see the module docstring)."""
+    sim = model.sim
+    content = {
+        "format": FORMAT,
+        "dynamics": asdict(model.dynamics),
+        "gait": {**asdict(model.gait), "dphi": model.gait.phase_step(model.n)},
+        "sim": {"dt": sim.dt, "warmup_cycles": sim.warmup_cycles, "measure_cycles": sim.measure_cycles},
+        "masked": sorted(masked),
+    }
+    return hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest()
+
+
+class OracleStore:
+    """Oracle tables under ``root``, one ``.npz`` per (physics, constraint, shard). ``simulated`` counts the
+    configurations simulated by enumerations that missed the store."""
+
+    def __init__(self, root: str | os.PathLike[str]) -> None:
+        self.root = Path(root)
+        self.simulated = 0
+
+    def path(self, model: WormModel, constraint: Constraint, shard: tuple[int, int] | None = None) -> Path:
+        budget = "all" if constraint.budget is None else f"k{constraint.budget}"
+        part = "" if shard is None else f"-shard{shard[0]}of{shard[1]}"
+        return self.root / f"{physics_key(model, constraint.masked)[:32]}-n{model.n}-{budget}{part}.npz"
+
+    def load(
+        self, model: WormModel, constraint: Constraint, shard: tuple[int, int] | None = None
+    ) -> OracleTable | None:
+        path = self.path(model, constraint, shard)
+        if not path.exists():
+            return None
+        with np.load(path) as data:
+            return OracleTable(
+                [c.decode() for c in data["config"].tolist()],
+                data["n_active"].astype(int),
+                *(data[name].astype(np.float64) for name in COLUMNS[2:]),
+            )
+
+    def save(
+        self, table: OracleTable, model: WormModel, constraint: Constraint, shard: tuple[int, int] | None = None
+    ) -> Path:
+        path = self.path(model, constraint, shard)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        columns = {name: getattr(table, name) for name in COLUMNS[2:]}
+        config = np.array([c.encode() for c in table.config], dtype=f"S{model.n}")
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".npz")
+        try:
+            with os.fdopen(fd, "wb") as f:
+                np.savez(f, config=config, n_active=table.n_active, **columns)
+            os.chmod(tmp, 0o644)
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return path
