@@ -100,6 +100,7 @@ def test_physics_key_covers_what_changes_a_velocity_only(short_model):
         short_model.with_(dynamics={"inactive": "passive"}),
         short_model.with_(gait={"f": 1.0}),
         short_model.with_(gait={"phase": "rank"}),
+        short_model.with_(sim={"steady": "detect"}),
     ]
     keys = {physics_key(m, frozenset()) for m in changed} | {physics_key(short_model, frozenset({3}))}
     assert len(keys) == len(changed) + 1 and key not in keys

@@ -17,6 +17,7 @@ INACTIVE_MODES = ("locked", "passive")
 MASKED_MODES = ("inactive", "passive")
 FRICTION_SEGMENTS = ("own", "prev", "mean")
 PHASE_MODES = ("index", "rank")
+STEADY_MODES = ("fixed", "detect")
 
 
 @dataclass
@@ -65,6 +66,11 @@ class SimSettings:
     measure_cycles: int = 4  # gait periods over which the velocity is averaged
     trajectory_hz: float = 100.0  # sample rate of recorded trajectories [Hz]
     threads: Optional[int] = None  # numba threads for batched runs; None = all cores
+    # steady state: 'fixed' (MODEL.md 4's warm-up + measured window, the reference) or 'detect' (stop each
+    # configuration once two successive cycle-to-cycle velocity changes are <= steady_rtol |v| + steady_atol)
+    steady: str = "fixed"
+    steady_rtol: float = 3e-4  # relative tolerance of the detector [-]
+    steady_atol: float = 1e-7  # absolute tolerance of the detector [m/s]
 
 
 @dataclass(frozen=True)
@@ -172,6 +178,9 @@ def validate(model: WormModel) -> None:
     _require(s.measure_cycles >= 1, "sim.measure_cycles", ">= 1", s.measure_cycles)
     _require(math.isfinite(s.trajectory_hz) and s.trajectory_hz > 0, "sim.trajectory_hz", "> 0", s.trajectory_hz)
     _require(s.threads is None or s.threads >= 1, "sim.threads", ">= 1 or null", s.threads)
+    _require(s.steady in STEADY_MODES, "sim.steady", " or ".join(STEADY_MODES), s.steady)
+    _require(math.isfinite(s.steady_rtol) and s.steady_rtol >= 0, "sim.steady_rtol", "finite and >= 0", s.steady_rtol)
+    _require(math.isfinite(s.steady_atol) and s.steady_atol >= 0, "sim.steady_atol", "finite and >= 0", s.steady_atol)
     _require(s.dt <= s.measure_cycles / g.f / 2, "sim.dt", "at most half the measured window", s.dt)
     limit = critical_dt(model)
     if s.dt >= limit:

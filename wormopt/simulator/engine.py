@@ -26,7 +26,8 @@ class SteadyState:
 
     velocity [m/s] and drift [m/s]; power_w: mean positive actuator power P+ [W]; abs_power_w: mean absolute
     actuator power |P| [W]; dissipation_w: mean dissipation D in dampers and friction [W]; cost_of_transport:
-    P+ / (M g v) [-] with M = (N+1) m, NaN where M g v <= 0 (a worm that does not advance has no cost of transport).
+    P+ / (M g v) [-] with M = (N+1) m, NaN where M g v <= 0 (a worm that does not advance has no cost of transport);
+    cycles: gait cycles simulated for each configuration (``sim.steady``: fixed window or detector).
     """
 
     velocity: np.ndarray
@@ -35,6 +36,12 @@ class SteadyState:
     abs_power_w: np.ndarray
     dissipation_w: np.ndarray
     cost_of_transport: np.ndarray
+    cycles: np.ndarray
+
+
+def sim_cycles(model: WormModel) -> int:
+    """Gait cycles of the fixed window: warm-up plus measured (MODEL.md 4)."""
+    return model.sim.warmup_cycles + model.sim.measure_cycles
 
 
 def chain_params(d: Dynamics) -> kernels.Chain:
@@ -276,8 +283,16 @@ class Simulator:
         return start, mid, end
 
     def steady_state(self, active: np.ndarray) -> SteadyState:
-        """Steady-state velocity and drift of each configuration (B, N) -> (B,), (B,)."""
+        """Steady state of each configuration (B, N) -> :class:`SteadyState` of (B,) arrays.
+
+        ``sim.steady=fixed`` (default): MODEL.md 4's fixed window; ``detect``: the per-configuration detector of
+        :mod:`wormopt.simulator.steady`, which stops each configuration once its cycle velocity has settled.
+        """
         active = self.check(active)
+        if self.model.sim.steady == "detect":
+            from wormopt.simulator.steady import detect_steady_state  # it builds on this class
+
+            return detect_steady_state(self, active)
         x, v = self.initial_state(active.shape[0])
         start, _, end = self.measurement_marks()
         energy = np.zeros((active.shape[0], kernels.N_ENERGY))
@@ -297,18 +312,25 @@ class Simulator:
         vel = (xc[:, 2] - xc[:, 0]) / ((end - start) * dt)
         first = (xc[:, 1] - xc[:, 0]) / ((mid - start) * dt)
         last = (xc[:, 2] - xc[:, 1]) / ((end - mid) * dt)
-        n = end - start  # energy was summed over the window's steps
-        power = energy[:, kernels.E_POS] / n
+        cycles = np.full(vel.shape, float(sim_cycles(self.model)))
+        return self.summarise(vel, np.abs(last - first), energy, np.full(vel.shape, end - start), cycles)
+
+    def summarise(
+        self, vel: np.ndarray, drift: np.ndarray, energy: np.ndarray, n_steps: np.ndarray, cycles: np.ndarray
+    ) -> SteadyState:
+        """SteadyState from (B,) velocity and drift [m/s], (B, N_ENERGY) energy sums over n_steps (B,) steps."""
+        power = energy[:, kernels.E_POS] / n_steps
         weight = (self.model.n + 1) * self.model.dynamics.m * self.model.dynamics.g * vel  # M g v [W]
         with np.errstate(divide="ignore", invalid="ignore"):
             cot = np.where(weight > 0, power / np.where(weight > 0, weight, 1.0), np.nan)
         return SteadyState(
             vel,
-            np.abs(last - first),
+            drift,
             power,
-            energy[:, kernels.E_ABS] / n,
-            (energy[:, kernels.E_DAMP] + energy[:, kernels.E_FRIC]) / n,
+            energy[:, kernels.E_ABS] / n_steps,
+            (energy[:, kernels.E_DAMP] + energy[:, kernels.E_FRIC]) / n_steps,
             cot,
+            cycles,
         )
 
     def trajectory(self, active: np.ndarray) -> tuple[Trajectory, SteadyState]:

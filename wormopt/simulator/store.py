@@ -1,9 +1,9 @@
 """An on-disk store of oracle tables, keyed by the physics that decides a velocity (MODEL.md 6: exact reuse).
 
 The key hashes every parameter that changes a velocity: the dynamics (including how idle and masked segments
-behave), the gait, ``sim.dt`` / ``warmup_cycles`` / ``measure_cycles`` and the masked set; not ``sim.threads`` or
-``sim.trajectory_hz``, which change no number. Files are written atomically (temporary file, then ``os.replace``)
-with mode 0644, so concurrent training, search and report jobs can share one root directory.
+behave), the gait, ``sim.dt`` / ``warmup_cycles`` / ``measure_cycles`` / ``steady*`` and the masked set;
+not ``sim.threads`` or ``sim.trajectory_hz``, which change no number. Files are written atomically (temporary
+file, then ``os.replace``) with mode 0644, so concurrent training, search and report jobs can share one root directory.
 """
 
 from __future__ import annotations
@@ -31,7 +31,12 @@ def physics_key(model: WormModel, masked: frozenset[int]) -> str:
         "format": FORMAT,
         "dynamics": asdict(model.dynamics),
         "gait": {**asdict(model.gait), "dphi": model.gait.phase_step(model.n)},
-        "sim": {"dt": sim.dt, "warmup_cycles": sim.warmup_cycles, "measure_cycles": sim.measure_cycles},
+        "sim": {
+            "dt": sim.dt,
+            "warmup_cycles": sim.warmup_cycles,
+            "measure_cycles": sim.measure_cycles,
+            "steady": [sim.steady, sim.steady_rtol, sim.steady_atol],  # the detector moves velocities slightly
+        },
         "masked": sorted(masked),
     }
     return hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest()
