@@ -88,9 +88,9 @@ def _project(vs: float, p: float) -> float:
     return np.sign(vs) * max(abs(vs) - p, 0.0)
 
 
-Chunk = namedtuple("Chunk", "X V K C G T P Qa off D Dr Fd lmin")
+Chunk = namedtuple("Chunk", "X V K C G T P off D Dr Fd lmin")
 Chunk.__doc__ = """One chunk's working state, laid out (row, configuration): X, V (M, nb); K, C, G, Fd (N, nb);
-T (M+1, nb); P (M, nb) friction factors; Qa[j + off] the row receiving S_j**beta; D (N,) shared drive;
+T (M+1, nb); P (M, nb) friction factors, row j + off receiving S_j**beta; D (N,) shared drive;
 Dr (nb,) a drive row;
 lmin (nb,) running minimum length."""
 
@@ -105,14 +105,14 @@ def _run_steps(ch, chain, drive, steps, s_from, s_to, mark, xc, ranked, energy):
     energy (N_ENERGY, nb), summed over these steps: the power of step n uses the rate after it, which is the rate
     the next step's segment loop reads anyway, so it is summed there, and the last step's after the loop.
     """
-    X, V, T, P, Qa, off, D, Dr, Fd, lmin = ch.X, ch.V, ch.T, ch.P, ch.Qa, ch.off, ch.D, ch.Dr, ch.Fd, ch.lmin
+    X, V, T, P, off, D, Dr, Fd, lmin = ch.X, ch.V, ch.T, ch.P, ch.off, ch.D, ch.Dr, ch.Fd, ch.lmin
     M, nb_ = X.shape
     N = M - 1
     L0, beta, beta_int, friction, k, c = chain.L0, chain.beta, chain.beta_int, chain.friction, chain.k, chain.c
     dt = steps.dt
     dt_m = dt / chain.m
     pf = dt * chain.mu * chain.g
-    power = beta_int if beta_int >= 0 else 1  # non-integer beta: Qa holds S, raised in a second pass
+    power = beta_int if beta_int >= 0 else 1  # non-integer beta: P holds S, raised in a second pass
     for s in range(s_from, s_to):
         t = (steps.step0 + s) * dt
         st, ct = np.sin(drive.w * t), np.cos(drive.w * t)
@@ -120,7 +120,7 @@ def _run_steps(ch, chain, drive, steps, s_from, s_to, mark, xc, ranked, energy):
             D[j] = st * drive.drive_sin[j] + ct * drive.drive_cos[j]
         for j in range(N):
             # row views keep the inner loop free of index arithmetic, so it vectorises
-            Xa, Xb, Va, Vb, Tj, Qj = X[j], X[j + 1], V[j], V[j + 1], T[j + 1], Qa[j + off]
+            Xa, Xb, Va, Vb, Tj, Qj = X[j], X[j + 1], V[j], V[j + 1], T[j + 1], P[j + off]
             Kj, Cj, Gj = ch.K[j], ch.C[j], ch.G[j]
             if ranked is None and energy is None:
                 Dj = D[j]
@@ -160,17 +160,18 @@ def _run_steps(ch, chain, drive, steps, s_from, s_to, mark, xc, ranked, energy):
                     Fj[b] = tj + k * (l - L0) + c * ld  # Fd: T without the segment's own spring and damper
         if beta_int < 0:
             for j in range(N):
-                Qj = Qa[j + off]
+                Qj = P[j + off]
                 for b in range(nb_):
                     Qj[b] = Qj[b] ** beta
         if friction == FRICTION_MEAN:
+            # P holds S_j**beta in rows 0..N-1; average in place from the tail, so row i-1 is still S_{i-1}**beta
+            PN, PL = P[N], P[N - 1]
             for b in range(nb_):
-                P[0, b] = Qa[0, b]
-                P[N, b] = Qa[N - 1, b]
-            for i in range(1, N):
-                Pi, Qa_, Qb_ = P[i], Qa[i - 1], Qa[i]
+                PN[b] = PL[b]
+            for i in range(N - 1, 0, -1):
+                Pi, Pp = P[i], P[i - 1]
                 for b in range(nb_):
-                    Pi[b] = 0.5 * (Qa_[b] + Qb_[b])
+                    Pi[b] = 0.5 * (Pp[b] + Pi[b])
         for i in range(M):
             Ta, Tb, Vi, Xi, Pi = T[i + 1], T[i], V[i], X[i], P[i]
             if energy is None:
@@ -210,9 +211,8 @@ def _run_steps(ch, chain, drive, steps, s_from, s_to, mark, xc, ranked, energy):
 def _advance_chunk(x, v, K, C, G, chain, drive, steps, out, ranked, energy):
     nb_, M = x.shape
     N = M - 1
-    P = np.ones((M, nb_))  # friction factor S_i**beta per mass; an end row a segment does not set stays 1
-    # S_j**beta of segment j goes to row j + off of Qa: P itself for own (off 0) and prev (off 1), a separate
-    # array for mean (averaged into P). Whole-row access keeps every row contiguous, so the loops vectorise.
+    # P: friction factor per mass. Segment j writes S_j**beta to row j + off (own and mean: 0, prev: 1); an end row
+    # no segment writes stays 1 (mean overwrites the tail row each step). Whole rows keep the loops vectorised.
     ch = Chunk(
         np.ascontiguousarray(x.T),
         np.ascontiguousarray(v.T),
@@ -220,18 +220,19 @@ def _advance_chunk(x, v, K, C, G, chain, drive, steps, out, ranked, energy):
         np.ascontiguousarray(C.T),
         np.ascontiguousarray(G.T),
         np.zeros((M + 1, nb_)),  # T: row j+1 is segment j; rows 0 and M are the free ends (T = 0)
-        P,
-        np.ones((M, nb_)) if chain.friction == FRICTION_MEAN else P,
+        np.ones((M, nb_)),
         1 if chain.friction == FRICTION_PREV else 0,
         np.empty(N),
         np.empty(nb_),
         np.zeros((N, nb_)),
         np.full(nb_, np.inf),
     )
-    # steps before energy_from run without energy sums, the rest with them
-    split = min(max(steps.energy_from - steps.step0, 0), steps.n_steps)
-    mark = _run_steps(ch, chain, drive, steps, 0, split, 0, out.xc, ranked, None)
-    if energy is not None and split < steps.n_steps:
+    if energy is None:  # pruned: the plain chunk holds one copy of the step loop
+        _run_steps(ch, chain, drive, steps, 0, steps.n_steps, 0, out.xc, ranked, None)
+    else:
+        # steps before energy_from run without energy sums, the rest with them
+        split = min(max(steps.energy_from - steps.step0, 0), steps.n_steps)
+        mark = _run_steps(ch, chain, drive, steps, 0, split, 0, out.xc, ranked, None)
         E = np.zeros((N_ENERGY, nb_))
         _run_steps(ch, chain, drive, steps, split, steps.n_steps, mark, out.xc, ranked, E)
         for b in range(nb_):
@@ -239,8 +240,6 @@ def _advance_chunk(x, v, K, C, G, chain, drive, steps, out, ranked, energy):
             energy[b, E_ABS] += E[E_ABS, b]
             energy[b, E_DAMP] += chain.c * E[E_DAMP, b]
             energy[b, E_FRIC] += chain.mu * chain.m * chain.g * E[E_FRIC, b]
-    else:
-        _run_steps(ch, chain, drive, steps, split, steps.n_steps, mark, out.xc, ranked, None)
     x[:, :] = ch.X.T
     v[:, :] = ch.V.T
     for b in range(nb_):
