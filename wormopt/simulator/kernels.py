@@ -130,14 +130,12 @@ def _run_steps(ch, chain, drive, steps, s_from, s_to, mark, xc, ranked, energy):
                     Qj[b] = _int_power(L0 / l, power)
                     lmin[b] = min(lmin[b], l)
                 continue
-            # the drive row: the same numbers the plain path multiplies by G, so T is bitwise the same
-            if ranked is None:
-                Dr[:] = D[j]
-            else:
+            # the drive: the same numbers the plain path multiplies by G, so T is bitwise the same
+            if ranked is not None:
                 RSj, RCj = ranked[0][j], ranked[1][j]
                 for b in range(nb_):
                     Dr[b] = st * RSj[b] + ct * RCj[b]
-            if energy is None:
+            if energy is None:  # then ranked is not None
                 for b in range(nb_):
                     l = Xa[b] - Xb[b]
                     Tj[b] = -Kj[b] * (l - L0) - Cj[b] * (Va[b] - Vb[b]) + Gj[b] * Dr[b]
@@ -146,10 +144,14 @@ def _run_steps(ch, chain, drive, steps, s_from, s_to, mark, xc, ranked, energy):
             else:
                 Ep, Ea, Ed, Fj = energy[E_POS], energy[E_ABS], energy[E_DAMP], Fd[j]
                 prev = 1.0 if s > s_from else 0.0  # the first step has no earlier step of this window to close
+                Dj = D[j]
                 for b in range(nb_):
                     l = Xa[b] - Xb[b]
                     ld = Va[b] - Vb[b]
-                    tj = -Kj[b] * (l - L0) - Cj[b] * ld + Gj[b] * Dr[b]
+                    if ranked is None:
+                        tj = -Kj[b] * (l - L0) - Cj[b] * ld + Gj[b] * Dj
+                    else:
+                        tj = -Kj[b] * (l - L0) - Cj[b] * ld + Gj[b] * Dr[b]
                     Tj[b] = tj
                     Qj[b] = _int_power(L0 / l, power)
                     lmin[b] = min(lmin[b], l)
