@@ -6,7 +6,10 @@ Times, in one run on this machine:
     formulas, one configuration at a time, one thread), on a random sample, as configurations/s;
   * the whole warm command ``wormopt oracle`` (start-up, Hydra, the run directory, the CSV), median of 3.
 
-Usage: python bench/bench_oracle.py [--sample 96] [--repeat 5]
+Usage: python bench/bench_oracle.py [--sample 96] [--repeat 5] [--kernel-only]
+(``--kernel-only`` times the batched kernel alone, for before/after comparisons of the fast path: ``steady_state``
+with the energy sums, ``advance`` without; ``--cpu`` with ``NUMBA_NUM_THREADS=1`` measures process time, which other
+jobs on a shared machine disturb less than wall time.)
 """
 
 from __future__ import annotations
@@ -25,13 +28,15 @@ from wormopt.model.configuration import enumerate_configs
 from wormopt.model.params import WormModel
 from wormopt.simulator.engine import Simulator
 
+CLOCK = time.perf_counter  # wall time; --cpu switches to process time (steadier on a shared machine, one thread)
+
 
 def timed(fn, repeat: int) -> list[float]:
     out = []
     for _ in range(repeat):
-        start = time.perf_counter()
+        start = CLOCK()
         fn()
-        out.append(time.perf_counter() - start)
+        out.append(CLOCK() - start)
     return out
 
 
@@ -39,7 +44,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sample", type=int, default=96, help="configurations for the reference loop")
     parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--kernel-only", action="store_true", help="time only the batched kernel")
+    parser.add_argument("--cpu", action="store_true", help="process time instead of wall time (use with 1 thread)")
     args = parser.parse_args()
+    global CLOCK
+    if args.cpu:
+        CLOCK = time.process_time
 
     model = WormModel()
     sim = Simulator(model)
@@ -49,6 +59,19 @@ def main() -> None:
     sim.steady_state(configs[:2])  # compile or load the cache
     fast = timed(lambda: sim.steady_state(configs), args.repeat)
     fast_med = statistics.median(fast)
+    if args.kernel_only:
+        # the same steps through Simulator.advance, which sums no energy: the kernel's bare cost
+        def bare() -> None:
+            x, v = sim.initial_state(len(configs))
+            sim.advance(x, v, configs, 0, n_steps, sim._marks())
+
+        plain = timed(bare, args.repeat)
+        for name, times in (("steady_state", fast), ("advance, no energy", plain)):
+            print(
+                f"oracle N={model.n}: {name:18s} median {statistics.median(times):.3f} s of {args.repeat} "
+                f"(min {min(times):.3f}, max {max(times):.3f})"
+            )
+        return
 
     sample = configs[np.random.default_rng(0).choice(len(configs), args.sample, replace=False)]
     x0, v0 = sim.initial_state(1)

@@ -16,6 +16,9 @@ from wormopt.errors import PhysicsError
 
 INACTIVE_MODES = ("locked", "passive")
 MASKED_MODES = ("inactive", "passive")
+FRICTION_SEGMENTS = ("own", "prev", "mean")
+PHASE_MODES = ("index", "rank")
+STEADY_MODES = ("fixed", "detect")
 
 
 @dataclass
@@ -34,6 +37,11 @@ class Dynamics:
     Kd: float = 158.9  # actuator derivative gain [N s/m]
     inactive: str = "locked"  # non-activated actuator: 'locked' holds L0, 'passive' gives no force
     masked_as: str = "inactive"  # masked segment behaves as 'inactive' or 'passive'
+    # MODEL.md 8: which segment length sets mass i's radial factor: 'own' (l_i), 'prev' (l_{i-1}) or 'mean' of both
+    friction_segment: str = "own"
+    # MODEL.md 8: gain g in [0, 1] of a non-activated actuator, Fd = g (Kp (L0 - l) - Kd l'); applies where the
+    # segment is 'locked' (inactive=locked, and masked_as=inactive for masked ones); a passive one has g = 0 regardless
+    idle_gain: float = 1.0
 
 
 @dataclass
@@ -43,6 +51,8 @@ class Gait:
     a: float = 0.3  # deformation coefficient [-]
     f: float = 1.335  # gait frequency [Hz]
     dphi: Optional[float] = None  # phase difference between segments [rad]; None = 2 pi / N
+    # MODEL.md 8: phi_j = (j-1) dphi ('index') or (r_j-1) dphi with r_j the rank among active segments ('rank')
+    phase: str = "index"
 
     def phase_step(self, n_segments: int) -> float:
         return 2.0 * math.pi / n_segments if self.dphi is None else float(self.dphi)
@@ -57,6 +67,11 @@ class SimSettings:
     measure_cycles: int = 4  # gait periods over which the velocity is averaged
     trajectory_hz: float = 100.0  # sample rate of recorded trajectories [Hz]
     threads: Optional[int] = None  # numba threads for batched runs; None = all cores
+    # steady state: 'fixed' (MODEL.md 4's warm-up + measured window, the reference) or 'detect' (stop each
+    # configuration once two successive cycle-to-cycle velocity changes are <= steady_rtol |v| + steady_atol)
+    steady: str = "fixed"
+    steady_rtol: float = 3e-4  # relative tolerance of the detector [-]
+    steady_atol: float = 1e-7  # absolute tolerance of the detector [m/s]
 
 
 class PhysicsSections(Protocol):
@@ -156,6 +171,19 @@ def validate(model: WormModel) -> None:
         _require(math.isfinite(value) and ok, f"dynamics.{name}", f"finite and {allowed}", value)
     _require(d.inactive in INACTIVE_MODES, "dynamics.inactive", " or ".join(INACTIVE_MODES), d.inactive)
     _require(d.masked_as in MASKED_MODES, "dynamics.masked_as", " or ".join(MASKED_MODES), d.masked_as)
+    _require(
+        d.friction_segment in FRICTION_SEGMENTS,
+        "dynamics.friction_segment",
+        " or ".join(FRICTION_SEGMENTS),
+        d.friction_segment,
+    )
+    _require(
+        isinstance(d.idle_gain, (int, float)) and math.isfinite(d.idle_gain) and 0 <= d.idle_gain <= 1,
+        "dynamics.idle_gain",
+        "a number in [0, 1] (0 = passive, 1 = locked)",
+        d.idle_gain,
+    )
+    _require(g.phase in PHASE_MODES, "gait.phase", " or ".join(PHASE_MODES), g.phase)
     _require(math.isfinite(g.a) and 0 <= g.a < 1, "gait.a", "0 <= a < 1 (a >= 1 collapses the segment)", g.a)
     _require(math.isfinite(g.f) and g.f > 0, "gait.f", "finite and > 0", g.f)
     _require(g.dphi is None or math.isfinite(g.dphi), "gait.dphi", "a finite angle or null", g.dphi)
@@ -164,6 +192,9 @@ def validate(model: WormModel) -> None:
     _require(s.measure_cycles >= 1, "sim.measure_cycles", ">= 1", s.measure_cycles)
     _require(math.isfinite(s.trajectory_hz) and s.trajectory_hz > 0, "sim.trajectory_hz", "> 0", s.trajectory_hz)
     _require(s.threads is None or s.threads >= 1, "sim.threads", ">= 1 or null", s.threads)
+    _require(s.steady in STEADY_MODES, "sim.steady", " or ".join(STEADY_MODES), s.steady)
+    _require(math.isfinite(s.steady_rtol) and s.steady_rtol >= 0, "sim.steady_rtol", "finite and >= 0", s.steady_rtol)
+    _require(math.isfinite(s.steady_atol) and s.steady_atol >= 0, "sim.steady_atol", "finite and >= 0", s.steady_atol)
     _require(s.dt <= s.measure_cycles / g.f / 2, "sim.dt", "at most half the measured window", s.dt)
     limit = critical_dt(model)
     if s.dt >= limit:
