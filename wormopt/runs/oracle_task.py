@@ -15,7 +15,8 @@ from wormopt.simulator import oracle
 
 
 def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None) -> dict:
-    """Writes ``oracle.csv`` (config, n_active, velocity_mps, drift) and ``result.json``; returns the
+    """Writes ``oracle.csv`` (config, n_active, velocity_mps, drift, power_w, abs_power_w, cost_of_transport)
+    and ``result.json``; returns the
     record, with the best configuration per number of active segments."""
     problem = Problem.from_cfg(cfg)
     with RunLife(records.for_run("oracle", cfg, run_dir, problem.constraint), index) as life:

@@ -216,10 +216,8 @@ class Simulator:
         K, C, G = self.gains(active)
         ranked = self.ranked_drive(active)
         x0, v0 = x.copy(), v.copy()
-        threads = (
-            numba.config.NUMBA_NUM_THREADS if sim.threads is None else min(sim.threads, numba.config.NUMBA_NUM_THREADS)
-        )
-        numba.set_num_threads(threads)
+        cores = numba.config.NUMBA_NUM_THREADS  # type: ignore[attr-defined]  # set at import, untyped
+        numba.set_num_threads(cores if sim.threads is None else min(sim.threads, cores))
         kernels.advance_batch(x, v, K, C, G, self.chain, self.drive, steps, out, ranked, energy)
         xc, lmin = out.xc, out.lmin
         bad = (lmin <= kernels.COLLAPSE_FRACTION * d.L0) | ~np.isfinite(x).all(axis=1) | ~np.isfinite(v).all(axis=1)
