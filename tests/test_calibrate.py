@@ -164,7 +164,6 @@ def test_a_run_directory_of_other_settings_is_refused_and_more_evaluations_conti
         (["calibrate.params=[gait.zz]"], "calibrate.params has unknown key 'gait.zz'"),
         (["calibrate.params=[dynamics.inactive]"], "it is categorical"),
         (["calibrate.options=[dynamics.colour]"], "calibrate.options has unknown key 'dynamics.colour'"),
-        (["calibrate.options=[dynamics.friction_segment]"], "this version of the model has no such option"),
         (["calibrate.bounds.gait.f=[-1,2]"], r"calibrate.bounds.gait.f=\[-1, 2\] is not physical"),
         (["calibrate.bounds.gait.a=[0.1,1.5]"], r"calibrate.bounds.gait.a=\[0.1, 1.5\] is not physical"),
         (["calibrate.params=[dynamics.k]", "+calibrate.bounds.dynamics.k=[300,200]"], "is not physical"),

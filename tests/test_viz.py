@@ -43,6 +43,7 @@ def synthetic(
         target=np.full((samples, n), L0),
         S=L0 / length,
         actuator=np.zeros((samples, n)),
+        power=np.zeros((samples, n)),
         friction=np.zeros((samples, n + 1)),
         stick=stick,
     )

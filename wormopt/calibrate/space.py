@@ -93,10 +93,8 @@ def build_space(cfg: Any) -> Space:
             allowed = ", ".join(k for k in PHYSICAL if k in known)
             raise ConfigError(f"calibrate.params has unknown key {key!r}: allowed {allowed}")
     for key in options:
-        if key not in OPTIONS:
+        if key not in OPTIONS or key not in known:
             raise ConfigError(f"calibrate.options has unknown key {key!r}: allowed {', '.join(OPTIONS)}")
-        if key not in known:
-            raise ConfigError(f"calibrate.options has {key!r}: this version of the model has no such option")
     if len(set(params)) < len(params) or len(set(options)) < len(options):
         raise ConfigError(f"calibrate.params={list(params)} calibrate.options={list(options)}: a key is repeated")
     bounds = tuple(_bounds(cfg, key) for key in params)
