@@ -12,17 +12,20 @@ import wormopt.env  # noqa: F401 - registers the envs
 from wormopt.config.compose import compose
 from wormopt.config.problem import Problem
 from wormopt.env.factory import make_vec_env
-from wormopt.env.paper import EarthwormEnv, Reward
+from wormopt.env.paper import EarthwormEnv
 from wormopt.env.placement import PlacementEnv
+from wormopt.env.reward import Reward
 from wormopt.model.constraint import Constraint
 
 SHORT = ["sim.warmup_cycles=1", "sim.measure_cycles=1"]
 
 
-@pytest.mark.parametrize("env_id", ["wormopt/Earthworm-v0", "wormopt/EarthwormPlacement-v0"])
-def test_registered_envs_pass_gymnasium_and_sb3_checks(env_id):
-    env = gym.make(env_id)
-    assert env.spec.max_episode_steps == (20 if "Placement" not in env_id else 11)
+@pytest.mark.parametrize(
+    "env_id, kwargs", [("wormopt/Earthworm-v0", {}), ("wormopt/EarthwormPlacement-v0", {"budget": 5})]
+)
+def test_registered_envs_pass_gymnasium_and_sb3_checks(env_id, kwargs):
+    env = gym.make(env_id, **kwargs)
+    assert env.unwrapped.time_limit == (20 if "Placement" not in env_id else 11)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # unbounded Box warnings: positions and velocities are unbounded
         gym_check_env(env.unwrapped)

@@ -22,7 +22,10 @@ class MaskConf:
 
 @dataclass
 class EnvConf:
-    """MODEL.md 5 and 6. kind: auto (placement when a budget is set, else paper), paper, placement."""
+    """MODEL.md 5 and 6. kind: auto (placement when a budget or budgets are set, else paper), paper, placement.
+
+    budgets: one placement policy trained across these budgets (each episode draws its k from the list,
+    seeded); [] trains the one ``budget``. Set one of ``budget`` and ``budgets``."""
 
     kind: str = "auto"
     horizon: int = 20  # control periods per paper episode
@@ -30,6 +33,7 @@ class EnvConf:
     n_envs: int = 32  # copies stepped together in one simulator call
     vectorized: bool = True  # false: a DummyVecEnv of single envs (same transitions, slower)
     exploring_starts: float = 0.8  # placement, training only: chance an episode starts with one random pick
+    budgets: List[int] = field(default_factory=list)  # placement across budgets, e.g. [1, 2, ..., 10]
 
 
 @dataclass

@@ -1,14 +1,10 @@
 """Gymnasium environments of the study, registered as ``wormopt/Earthworm-v0`` (MODEL.md 5) and
-``wormopt/EarthwormPlacement-v0`` (MODEL.md 6), with their time limits."""
+``wormopt/EarthwormPlacement-v0`` (MODEL.md 6). Each truncates its own episodes (paper after
+``horizon`` periods, placement after N steps, N from the env's own model), so the registrations
+carry no time limit. ``gym.make(id, budget=3, mask=[6, 7], n_segments=11)`` takes plain keywords."""
 
 import gymnasium as gym
 
-HORIZON = 20  # control periods per episode (MODEL.md 5)
-N_SEGMENTS = 11
-
 if "wormopt/Earthworm-v0" not in gym.registry:
-    gym.register("wormopt/Earthworm-v0", entry_point="wormopt.env.paper:EarthwormEnv", max_episode_steps=HORIZON)
-    # k picks end an episode; N steps is a bound no valid episode reaches
-    gym.register(
-        "wormopt/EarthwormPlacement-v0", entry_point="wormopt.env.placement:PlacementEnv", max_episode_steps=N_SEGMENTS
-    )
+    gym.register("wormopt/Earthworm-v0", entry_point="wormopt.env.paper:EarthwormEnv")
+    gym.register("wormopt/EarthwormPlacement-v0", entry_point="wormopt.env.placement:PlacementEnv")

@@ -8,10 +8,13 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
 from wormopt.config.problem import Problem
 from wormopt.config.schema import WormoptConf
-from wormopt.env.paper import EarthwormEnv, PaperCore, Reward
-from wormopt.env.placement import PlacementCore, PlacementEnv
-from wormopt.env.vec import BatchedVecEnv
+from wormopt.env.core import BatchedCore
+from wormopt.env.paper import EarthwormEnv, PaperCore
+from wormopt.env.placement import PlacementCore, PlacementEnv, episode_budgets
+from wormopt.env.reward import Reward
+from wormopt.env.vec import BatchedVecEnv, EpisodeMonitor
 from wormopt.errors import ConfigError
+from wormopt.model.constraint import Constraint
 from wormopt.simulator.cache import VelocityCache
 from wormopt.simulator.engine import Simulator
 
@@ -19,21 +22,30 @@ KINDS = ("auto", "paper", "placement")
 
 
 def env_kind(cfg: WormoptConf) -> str:
-    """``paper`` without a budget, ``placement`` with one (MODEL.md 5, 6), unless env.kind says."""
+    """``paper`` without a budget, ``placement`` with one or with ``env.budgets`` (MODEL.md 5, 6),
+    unless env.kind says."""
     kind = cfg.env.kind
     if kind not in KINDS:
         raise ConfigError(f"env.kind={kind!r} is not known: choose one of {', '.join(KINDS)}")
+    has_budget = cfg.budget is not None or len(cfg.env.budgets) > 0
     if kind == "auto":
-        return "placement" if cfg.budget is not None else "paper"
-    if kind == "paper" and cfg.budget is not None:
+        return "placement" if has_budget else "paper"
+    if kind == "paper" and has_budget:
         raise ConfigError("env.kind=paper cannot hold an exact budget: use env.kind=placement (or auto) with budget=k")
-    if kind == "placement" and cfg.budget is None:
+    if kind == "placement" and not has_budget:
         raise ConfigError("env.kind=placement needs budget=k")
     return kind
 
 
+def multi_budgets(cfg: WormoptConf) -> list[int]:
+    """``env.budgets`` (one policy trained across them), or [] for a run of one budget (or none)."""
+    return [int(k) for k in cfg.env.budgets]
+
+
 def check_env_cfg(cfg: WormoptConf) -> None:
-    env_kind(cfg)
+    """Validate the env section (and its budgets against the mask); one-line ConfigErrors."""
+    if env_kind(cfg) == "placement":
+        episode_budgets(Problem.from_cfg(cfg).constraint, multi_budgets(cfg))
     for key, low in (("horizon", 1), ("n_envs", 1)):
         value = getattr(cfg.env, key)
         if value < low:
@@ -44,40 +56,56 @@ def check_env_cfg(cfg: WormoptConf) -> None:
         raise ConfigError(f"env.exploring_starts={cfg.env.exploring_starts} must be in [0, 1)")
 
 
-def time_limit(cfg: WormoptConf, problem: Problem) -> int:
-    return cfg.env.horizon if env_kind(cfg) == "paper" else problem.model.n
-
-
 def _reward(cfg: WormoptConf) -> Reward:
     return Reward(cfg.reward.alpha, cfg.reward.beta)
 
 
-def _raw_env(cfg: WormoptConf, problem: Problem, cache: VelocityCache | None, training: bool) -> gym.Env:
+def _raw_env(
+    cfg: WormoptConf, problem: Problem, cache: VelocityCache | None, training: bool, budget: int | None = None
+) -> gym.Env:
     if env_kind(cfg) == "paper":
-        return EarthwormEnv(problem.model, problem.constraint, _reward(cfg), cfg.env.control_period_cycles)
-    return PlacementEnv(
-        problem.model, problem.constraint, _reward(cfg), cache, cfg.env.exploring_starts if training else 0.0
-    )
+        return EarthwormEnv(
+            problem.model, problem.constraint, _reward(cfg), cfg.env.control_period_cycles, horizon=cfg.env.horizon
+        )
+    constraint, budgets = problem.constraint, multi_budgets(cfg) or None
+    if budget is not None:  # one budget of a multi-budget run, for its evaluation
+        constraint, budgets = Constraint(constraint.n_segments, budget, constraint.masked), None
+    exploring = cfg.env.exploring_starts if training else 0.0
+    return PlacementEnv(problem.model, constraint, _reward(cfg), cache, exploring, budgets=budgets)
 
 
 def make_single_env(
-    cfg: WormoptConf, problem: Problem, cache: VelocityCache | None = None, training: bool = False
+    cfg: WormoptConf,
+    problem: Problem,
+    cache: VelocityCache | None = None,
+    training: bool = False,
+    budget: int | None = None,
 ) -> gym.Env:
-    """One env with its time limit and SB3's Monitor, as ``gym.make`` of the registered id would give;
-    ``training`` turns on placement's exploring starts (evaluation always starts at the true start)."""
-    return Monitor(gym.wrappers.TimeLimit(_raw_env(cfg, problem, cache, training), time_limit(cfg, problem)))
+    """One env with SB3's Monitor, as ``gym.make`` of the registered id would give (the env truncates
+    itself); ``training`` turns on placement's exploring starts (evaluation always starts at the true
+    start); ``budget`` fixes the episodes' budget of a multi-budget (``env.budgets``) config."""
+    return Monitor(_raw_env(cfg, problem, cache, training, budget))
+
+
+def make_core(cfg: WormoptConf, problem: Problem, cache: VelocityCache | None = None) -> BatchedCore:
+    """The batched core of ``env.n_envs`` training copies (placement: seeded by ``seed``)."""
+    n, model, constraint = cfg.env.n_envs, problem.model, problem.constraint
+    if env_kind(cfg) == "paper":
+        return PaperCore(model, constraint, _reward(cfg), n, cfg.env.control_period_cycles, cfg.env.horizon)
+    budgets = multi_budgets(cfg) or None
+    return PlacementCore(model, constraint, _reward(cfg), n, cache, cfg.env.exploring_starts, cfg.seed, budgets)
 
 
 def make_vec_env(cfg: WormoptConf, problem: Problem) -> VecEnv:
-    """``env.n_envs`` copies: one :class:`BatchedVecEnv` (one simulator call per step), or with
-    ``env.vectorized=false`` a DummyVecEnv of single envs with the same transitions."""
-    n, model, constraint = cfg.env.n_envs, problem.model, problem.constraint
-    cache = None if env_kind(cfg) == "paper" else VelocityCache(Simulator(model, constraint.mask_vector()))
+    """``env.n_envs`` copies: one :class:`BatchedVecEnv` (one simulator call per step) under an
+    :class:`EpisodeMonitor`, or with ``env.vectorized=false`` a DummyVecEnv of single envs with the same
+    transitions. Placement copies share one velocity cache (``.cache``, its ``simulated`` count)."""
+    cache = (
+        None if env_kind(cfg) == "paper" else VelocityCache(Simulator(problem.model, problem.constraint.mask_vector()))
+    )
     if not cfg.env.vectorized:
-        return DummyVecEnv([lambda: make_single_env(cfg, problem, cache, training=True)] * n)
-    if env_kind(cfg) == "paper":
-        core: PaperCore | PlacementCore = PaperCore(model, constraint, _reward(cfg), n, cfg.env.control_period_cycles)
+        vec: VecEnv = DummyVecEnv([lambda: make_single_env(cfg, problem, cache, training=True)] * cfg.env.n_envs)
     else:
-        core = PlacementCore(model, constraint, _reward(cfg), n, cache, cfg.env.exploring_starts, cfg.seed)
-    probe = _raw_env(cfg, problem, cache, training=False)
-    return BatchedVecEnv(core, probe.observation_space, probe.action_space, time_limit(cfg, problem))
+        vec = EpisodeMonitor(BatchedVecEnv(make_core(cfg, problem, cache)))
+    vec.cache = cache  # type: ignore[attr-defined]  # read by the training result (configurations simulated)
+    return vec

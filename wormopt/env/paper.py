@@ -2,25 +2,21 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Iterable, Mapping
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
-from wormopt.env.core import StepResult, step_info
+from wormopt.env.core import StepResult
+from wormopt.env.reward import Reward
+from wormopt.env.single import CoreEnv, build_constraint, build_model, build_reward
+from wormopt.errors import ConfigError
 from wormopt.model.constraint import Constraint
 from wormopt.model.params import WormModel
 from wormopt.simulator.engine import Simulator
 
-
-@dataclass(frozen=True)
-class Reward:
-    """``r = alpha v + beta n``: alpha [s/m] weighs velocity, beta the number of active actuators
-    (positive as the study prints it, which rewards activation; negative makes it a cost)."""
-
-    alpha: float = 10.0
-    beta: float = 0.33
+HORIZON = 20  # control periods per episode (MODEL.md 5)
 
 
 class PaperCore:
@@ -30,13 +26,26 @@ class PaperCore:
     """
 
     STATE = ("x", "v", "step_count")  # what a checkpoint saves
+    rng = None  # the paper MDP draws nothing
 
     def __init__(
-        self, model: WormModel, constraint: Constraint, reward: Reward, n: int, control_period_cycles: float = 1.0
+        self,
+        model: WormModel,
+        constraint: Constraint,
+        reward: Reward,
+        n: int,
+        control_period_cycles: float = 1.0,
+        horizon: int = HORIZON,
     ) -> None:
         if control_period_cycles <= 0:
-            raise ValueError(f"env.control_period_cycles must be > 0, got {control_period_cycles}")
-        self.model, self.constraint, self.reward, self.n = model, constraint, reward, n
+            raise ConfigError(f"env.control_period_cycles={control_period_cycles} must be > 0")
+        if horizon < 1:
+            raise ConfigError(f"env.horizon={horizon} must be >= 1")
+        self.model = model
+        self.constraint = constraint
+        self.reward = reward
+        self.n = n
+        self.time_limit = horizon
         self.masked = constraint.mask_vector()
         self.sim = Simulator(model, self.masked)
         self.period_steps = max(1, model.steps(control_period_cycles))
@@ -45,14 +54,21 @@ class PaperCore:
         self.x_init = x[0] - x[0].mean()  # initial offsets from the centroid
         self.x, self.v = self.sim.initial_state(n)
         self.step_count = np.zeros(n, dtype=np.int64)
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (2 * (model.n + 1) + 1,), np.float32)
+        self.action_space = gym.spaces.MultiDiscrete([2] * model.n)
 
     @property
     def obs_size(self) -> int:
-        return 2 * (self.model.n + 1) + 1
+        return int(self.observation_space.shape[0])
 
-    def reset(self, index: np.ndarray) -> None:
+    def reset(self, index: np.ndarray, rng: np.random.Generator | None = None) -> None:
         x, v = self.sim.initial_state(len(index))
-        self.x[index], self.v[index], self.step_count[index] = x, v, 0
+        self.x[index] = x
+        self.v[index] = v
+        self.step_count[index] = 0
+
+    def seed(self, seed: int | None) -> None:
+        pass  # nothing to draw
 
     def observe(self) -> np.ndarray:
         """(B, 2M+1) float32: u_i = (x_i - xc) - (x_i(0) - xc(0)) [m], x_i' [m/s], centroid velocity [m/s]."""
@@ -67,7 +83,7 @@ class PaperCore:
 
     def step(self, actions: np.ndarray) -> StepResult:
         """actions (B, N) in {0, 1}. velocity: the centroid's over the period [m/s]; invalid: a masked
-        segment was asked for (it stays off). Never terminates: the time limit truncates."""
+        segment was asked for (it stays off). Never terminates: truncated after ``horizon`` periods."""
         wanted = np.asarray(actions).reshape(self.n, self.model.n).astype(bool)
         invalid = (wanted & self.masked).any(axis=1)
         active = wanted & ~self.masked
@@ -80,15 +96,21 @@ class PaperCore:
             xc = self.sim.advance(
                 x, v, active[idx], int(step) * self.period_steps, self.period_steps, np.array([self.period_steps])
             )
-            self.x[idx], self.v[idx] = x, v
+            self.x[idx] = x
+            self.v[idx] = v
             velocity[idx] = (xc[:, 0] - xc0) / self.period
         self.step_count += 1
-        reward = self.reward.alpha * velocity + self.reward.beta * active.sum(axis=1)
-        return StepResult(reward, np.zeros(self.n, dtype=bool), velocity, invalid, active)
+        reward = (self.reward.alpha * velocity + self.reward.beta * active.sum(axis=1)).astype(np.float32)
+        terminated = np.zeros(self.n, dtype=bool)
+        return StepResult(reward, terminated, self.step_count >= self.time_limit, velocity, invalid, active)
 
 
-class EarthwormEnv(gym.Env):
+class EarthwormEnv(CoreEnv):
     """The earthworm robot choosing its active actuators every control period (MODEL.md 5).
+
+    ``gym.make("wormopt/Earthworm-v0", mask=[6, 7], n_segments=11, horizon=20, alpha=10, beta=0.33,
+    control_period_cycles=1.0, sim={"warmup_cycles": 1})``: plain keywords, each optional (MODEL.md's
+    defaults); ``model``, ``constraint`` and ``reward`` objects are accepted instead, for internal use.
 
     ## Observation: ``Box(2(N+1)+1,)`` float32, 25 for N = 11
 
@@ -106,10 +128,8 @@ class EarthwormEnv(gym.Env):
 
     ## Start: the chain at rest at its rest lengths (MODEL.md 1); there is no randomness.
 
-    ## Episode end: none of its own; registration adds a time limit of ``H = 20`` periods (truncation).
+    ## Episode end: never terminated; truncated after ``horizon`` periods (default 20).
     """
-
-    metadata = {"render_modes": []}
 
     def __init__(
         self,
@@ -117,20 +137,21 @@ class EarthwormEnv(gym.Env):
         constraint: Constraint | None = None,
         reward: Reward | None = None,
         control_period_cycles: float = 1.0,
+        *,
+        horizon: int = HORIZON,
+        n_segments: int | None = None,
+        mask: Iterable[int] | None = None,
+        alpha: float | None = None,
+        beta: float | None = None,
+        dynamics: Mapping[str, Any] | None = None,
+        gait: Mapping[str, Any] | None = None,
+        sim: Mapping[str, Any] | None = None,
     ) -> None:
-        model = model or WormModel()
-        self.core = PaperCore(model, constraint or Constraint(model.n), reward or Reward(), 1, control_period_cycles)
-        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (self.core.obs_size,), np.float32)
-        self.action_space = gym.spaces.MultiDiscrete([2] * model.n)
-
-    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
-        super().reset(seed=seed)
-        self.core.reset(np.array([0]))
-        return self.core.observe()[0], {}
-
-    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
-        result = self.core.step(np.asarray(action)[None])
-        return self.core.observe()[0], float(result.reward[0]), False, False, step_info(result, 0)
-
-    def action_masks(self) -> np.ndarray:
-        return self.core.action_masks()[0]
+        model = build_model(model, n_segments, dynamics, gait, sim)
+        constraint = build_constraint(constraint, model.n, mask, None)
+        if constraint.budget is not None:
+            raise ConfigError(
+                f"the paper env cannot hold budget={constraint.budget}: use wormopt/EarthwormPlacement-v0"
+            )
+        reward = build_reward(reward, alpha, beta)
+        super().__init__(PaperCore(model, constraint, reward, 1, control_period_cycles, horizon))

@@ -1,30 +1,58 @@
-"""Exact budgets by masked sequential selection (MODEL.md 6): pick k segments, one per step."""
+"""Exact budgets by masked sequential selection (MODEL.md 6): pick k segments, one per step.
+
+One policy can be trained across budgets: with ``budgets=[1, ..., 10]`` every episode draws its own
+k from the list, and the observation's remaining-budget entry tells the policy which k it has.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
-from wormopt.env.core import StepResult, step_info
-from wormopt.env.paper import Reward
+from wormopt.env.core import StepResult
+from wormopt.env.reward import Reward
+from wormopt.env.single import CoreEnv, build_constraint, build_model, build_reward
+from wormopt.errors import ConfigError
 from wormopt.model.constraint import Constraint
 from wormopt.model.params import WormModel
 from wormopt.simulator.cache import VelocityCache
 from wormopt.simulator.engine import Simulator
 
 
+def episode_budgets(constraint: Constraint, budgets: Sequence[int] | None = None) -> tuple[int, ...]:
+    """The budgets episodes draw from: ``budgets``, or the constraint's one budget. Each must be
+    feasible under the mask; one line naming the key otherwise."""
+    if budgets is not None and len(budgets) > 0:
+        if constraint.budget is not None:
+            raise ConfigError(f"env.budgets={list(budgets)} and budget={constraint.budget}: set one of them")
+        free = constraint.n_segments - len(constraint.masked)
+        if len(set(budgets)) != len(budgets) or any(not 1 <= int(k) <= free for k in budgets):
+            raise ConfigError(
+                f"env.budgets={list(budgets)} must be distinct budgets in 1..{free} "
+                f"(segments free of mask.segments={sorted(constraint.masked)})"
+            )
+        return tuple(int(k) for k in budgets)
+    if constraint.budget is None:
+        raise ConfigError("the placement env needs a budget: budget=k (or env.budgets=[k1, k2, ...])")
+    return (constraint.budget,)
+
+
 class PlacementCore:
     """B copies of the placement MDP. Segments are picked in increasing order (one ordering per set).
 
-    ``exploring_starts``: the probability that a training episode begins with one random allowed pick
-    already made (Monte Carlo exploring starts, budgets >= 2 only). Every state stays one of the MDP's;
-    only the start distribution widens, so continuations after rarely chosen first picks get trained.
-    Evaluation uses 0: the true start.
+    ``budgets``: each episode's budget k is drawn (uniformly, from ``rng``) from this list; with one
+    budget nothing is drawn. ``exploring_starts``: the probability that a training episode begins with
+    one random allowed pick already made (Monte Carlo exploring starts, budgets >= 2 only). Every state
+    stays one of the MDP's; only the start distribution widens, so continuations after rarely chosen
+    first picks get trained. Evaluation uses 0: the true start.
     """
 
-    STATE = ("chosen", "last", "remaining")  # arrays a checkpoint saves, with the random state
+    # arrays a checkpoint saves, with the random state: picks so far, the last pick, picks left,
+    # the episode's budget and its steps so far
+    STATE = ("chosen", "last", "remaining", "budget", "steps")
 
     def __init__(
         self,
@@ -35,38 +63,53 @@ class PlacementCore:
         cache: VelocityCache | None = None,
         exploring_starts: float = 0.0,
         seed: int | None = None,
+        budgets: Sequence[int] | None = None,
     ) -> None:
-        if constraint.budget is None:
-            raise ValueError("the placement env needs budget=k")
-        self.budget: int = constraint.budget
+        self.budgets = np.array(episode_budgets(constraint, budgets))
         if not 0.0 <= exploring_starts < 1.0:
-            raise ValueError(f"env.exploring_starts must be in [0, 1), got {exploring_starts}")
+            raise ConfigError(f"env.exploring_starts={exploring_starts} must be in [0, 1)")
         self.exploring_starts = exploring_starts
         self.rng = np.random.default_rng(seed)
-        self.model, self.constraint, self.reward, self.n = model, constraint, reward, n
+        self.model = model
+        self.constraint = constraint
+        self.reward = reward
+        self.n = n
         self.masked = constraint.mask_vector()
         self.cache = cache or VelocityCache(Simulator(model, self.masked))
         N = model.n
+        self.time_limit = N  # k picks end an episode; N steps is a bound no valid episode reaches
         # free_after[j]: unmasked segments after j (0-based), to know whether a pick can still complete k
         self.free_after = np.array([np.count_nonzero(~self.masked[j + 1 :]) for j in range(N)])
         self.chosen = np.zeros((n, N), dtype=bool)
         self.last = np.full(n, -1)
-        self.remaining = np.full(n, self.budget)
+        self.budget = np.full(n, self.budgets[0])
+        self.remaining = self.budget.copy()
+        self.steps = np.zeros(n, dtype=np.int64)
+        self.observation_space = gym.spaces.Box(0.0, 1.0, (2 * N + 1,), np.float32)
+        self.action_space = gym.spaces.Discrete(N)
 
     @property
     def obs_size(self) -> int:
-        return 2 * self.model.n + 1
+        return int(self.observation_space.shape[0])
 
     def reset(self, index: np.ndarray, rng: np.random.Generator | None = None) -> None:
-        self.chosen[index], self.last[index], self.remaining[index] = False, -1, self.budget
-        if self.exploring_starts == 0.0 or self.budget < 2:
-            return
+        index = np.atleast_1d(index)
         rng = self.rng if rng is None else rng
+        if len(self.budgets) > 1:
+            self.budget[index] = rng.choice(self.budgets, size=len(index))
+        self.chosen[index] = False
+        self.last[index] = -1
+        self.remaining[index] = self.budget[index]
+        self.steps[index] = 0
+        if self.exploring_starts == 0.0:
+            return
         allowed = self.action_masks()  # rows are independent: one copy's pick leaves the others' rows as they are
-        for b in np.atleast_1d(index):
+        for b in index[self.budget[index] >= 2]:  # one pick would end a budget-1 episode
             if rng.random() < self.exploring_starts:
                 j = int(rng.choice(np.flatnonzero(allowed[b])))
-                self.chosen[b, j], self.last[b], self.remaining[b] = True, j, self.remaining[b] - 1
+                self.chosen[b, j] = True
+                self.last[b] = j
+                self.remaining[b] -= 1
 
     def seed(self, seed: int | None) -> None:
         self.rng = np.random.default_rng(seed)
@@ -89,7 +132,7 @@ class PlacementCore:
 
     def step(self, actions: np.ndarray) -> StepResult:
         """actions (B,) segment indices. velocity is NaN until the k-th pick; invalid: the pick was not
-        allowed (it is ignored)."""
+        allowed (it is ignored). Terminated at the k-th pick, truncated after N steps without it."""
         actions = np.asarray(actions, dtype=np.int64).reshape(self.n)
         rows = np.arange(self.n)
         invalid = ~self.action_masks()[rows, actions]
@@ -97,17 +140,24 @@ class PlacementCore:
         self.chosen[rows[ok], actions[ok]] = True
         self.last[ok] = actions[ok]
         self.remaining[ok] -= 1
+        self.steps += 1
         terminated = ok & (self.remaining == 0)
+        truncated = ~terminated & (self.steps >= self.time_limit)
         velocity = np.full(self.n, np.nan)
         reward = np.zeros(self.n)
         if terminated.any():
             velocity[terminated] = self.cache.velocities(self.chosen[terminated])
-            reward[terminated] = self.reward.alpha * velocity[terminated] + self.reward.beta * self.budget
-        return StepResult(reward, terminated, velocity, invalid, self.chosen.copy())
+            reward[terminated] = self.reward.alpha * velocity[terminated] + self.reward.beta * self.budget[terminated]
+        return StepResult(reward.astype(np.float32), terminated, truncated, velocity, invalid, self.chosen.copy())
 
 
-class PlacementEnv(gym.Env):
+class PlacementEnv(CoreEnv):
     """Choose exactly ``k`` actuators, one per step (MODEL.md 6).
+
+    ``gym.make("wormopt/EarthwormPlacement-v0", budget=3, mask=[6, 7], n_segments=11, alpha=10,
+    beta=0.33, exploring_starts=0.0, sim={"warmup_cycles": 1})``, or ``budgets=[1, ..., 10]`` instead of
+    ``budget`` (one policy across budgets). There is no default budget: without one it is a ConfigError.
+    ``model``, ``constraint``, ``reward`` and ``cache`` objects are accepted instead, for internal use.
 
     ## Observation: ``Box(2N+1,)`` float32 in [0, 1]: chosen bitmap (N), masked bitmap (N),
     remaining budget divided by N.
@@ -119,12 +169,12 @@ class PlacementEnv(gym.Env):
     ## Reward: 0 until the k-th pick, then ``alpha v + beta k`` with v the steady-state velocity
     (MODEL.md 4) of the chosen configuration, cached per configuration.
 
-    ## Start: nothing chosen, k remaining (with probability ``exploring_starts``, for training, one
-    random allowed pick already made, drawn from ``self.np_random``). ## Episode end: terminated at the
-    k-th pick; registration adds a time limit of N steps.
-    """
+    ## Start: nothing chosen, k remaining (k drawn from ``budgets`` if several; with probability
+    ``exploring_starts``, for training, one random allowed pick already made), every draw from
+    ``self.np_random``.
 
-    metadata = {"render_modes": []}
+    ## Episode end: terminated at the k-th pick; truncated after N steps (only disallowed picks get there).
+    """
 
     def __init__(
         self,
@@ -133,21 +183,18 @@ class PlacementEnv(gym.Env):
         reward: Reward | None = None,
         cache: VelocityCache | None = None,
         exploring_starts: float = 0.0,
+        *,
+        budget: int | None = None,
+        budgets: Sequence[int] | None = None,
+        n_segments: int | None = None,
+        mask: Iterable[int] | None = None,
+        alpha: float | None = None,
+        beta: float | None = None,
+        dynamics: Mapping[str, Any] | None = None,
+        gait: Mapping[str, Any] | None = None,
+        sim: Mapping[str, Any] | None = None,
     ) -> None:
-        model = model or WormModel()
-        constraint = constraint or Constraint(model.n, budget=model.n // 2)
-        self.core = PlacementCore(model, constraint, reward or Reward(), 1, cache, exploring_starts)
-        self.observation_space = gym.spaces.Box(0.0, 1.0, (self.core.obs_size,), np.float32)
-        self.action_space = gym.spaces.Discrete(model.n)
-
-    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
-        super().reset(seed=seed)
-        self.core.reset(np.array([0]), self.np_random)
-        return self.core.observe()[0], {}
-
-    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
-        result = self.core.step(np.asarray(action))
-        return self.core.observe()[0], float(result.reward[0]), bool(result.terminated[0]), False, step_info(result, 0)
-
-    def action_masks(self) -> np.ndarray:
-        return self.core.action_masks()[0]
+        model = build_model(model, n_segments, dynamics, gait, sim)
+        constraint = build_constraint(constraint, model.n, mask, budget)
+        reward = build_reward(reward, alpha, beta)
+        super().__init__(PlacementCore(model, constraint, reward, 1, cache, exploring_starts, budgets=budgets))

@@ -1,40 +1,33 @@
-"""A stable-baselines3 VecEnv over a batched core: all copies step in one simulator call.
+"""A stable-baselines3 VecEnv over a batched core (all copies step in one simulator call), and the
+VecMonitor that keeps its episode statistics.
 
-It behaves like ``DummyVecEnv([Monitor(TimeLimit(single_env, limit))] * n)``: on a finished
-episode the info has ``terminal_observation``, ``TimeLimit.truncated`` and ``episode`` (r, l, t),
-and the copy is reset at once (the tests hold the two to the same transitions).
+``EpisodeMonitor(BatchedVecEnv(core))`` behaves like ``DummyVecEnv([Monitor(single_env)] * n)``: on a
+finished episode the info has ``terminal_observation``, ``TimeLimit.truncated`` and ``episode`` (r, l, t),
+and the copy is reset at once (the tests hold the two to the same transitions and infos).
 """
 
 from __future__ import annotations
 
-import time
 from typing import Any, Sequence
 
-import gymnasium as gym
 import numpy as np
-from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
+from stable_baselines3.common.vec_env import VecMonitor
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
-from wormopt.env.core import step_info
+from wormopt.env.core import BatchedCore, step_info
 
 
 class BatchedVecEnv(VecEnv):
-    """``core`` is a :class:`~wormopt.env.paper.PaperCore` or :class:`~wormopt.env.placement.PlacementCore`."""
+    """The copies of ``core``; its spaces are the core's (one copy's), its time limit the core's."""
 
-    def __init__(self, core: Any, observation_space: gym.Space, action_space: gym.Space, time_limit: int) -> None:
-        if time_limit < 1:
-            raise ValueError(f"time_limit must be >= 1, got {time_limit}")
+    def __init__(self, core: BatchedCore) -> None:
         self.render_mode = None  # read by VecEnv.__init__
-        super().__init__(core.n, observation_space, action_space)
-        self.core, self.time_limit = core, time_limit
+        super().__init__(core.n, core.observation_space, core.action_space)
+        self.core = core
         self._actions: np.ndarray | None = None
-        self.episode_return = np.zeros(core.n)
-        self.episode_length = np.zeros(core.n, dtype=np.int64)
-        self.t_start = time.time()
 
     def reset(self) -> np.ndarray:
-        everyone = np.arange(self.num_envs)
-        self.core.reset(everyone)
-        self.episode_return[:], self.episode_length[:] = 0.0, 0
+        self.core.reset(np.arange(self.num_envs))
         self._reset_seeds()
         self._reset_options()
         return self.core.observe()
@@ -43,46 +36,36 @@ class BatchedVecEnv(VecEnv):
         self._actions = np.asarray(actions)
 
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict]]:
+        assert self._actions is not None, "step_async first"
         result = self.core.step(self._actions)
-        self.episode_return += result.reward
-        self.episode_length += 1
-        truncated = (self.episode_length >= self.time_limit) & ~result.terminated
-        done = result.terminated | truncated
+        done = result.terminated | result.truncated
         obs = self.core.observe()
-        infos = [{**step_info(result, b), "TimeLimit.truncated": bool(truncated[b])} for b in range(self.num_envs)]
-        for b in np.flatnonzero(done):
+        infos = [
+            {**step_info(result, b), "TimeLimit.truncated": bool(result.truncated[b])} for b in range(self.num_envs)
+        ]
+        finished = np.flatnonzero(done)
+        for b in finished:
             infos[b]["terminal_observation"] = obs[b]
-            infos[b]["episode"] = {
-                "r": round(float(self.episode_return[b]), 6),
-                "l": int(self.episode_length[b]),
-                "t": round(time.time() - self.t_start, 6),
-            }
-        if done.any():
-            finished = np.flatnonzero(done)
+        if len(finished):
             self.core.reset(finished)
-            self.episode_return[finished], self.episode_length[finished] = 0.0, 0
             obs = self.core.observe()
-        return obs, result.reward.astype(np.float32), done, infos
+        return obs, result.reward, done, infos
 
     def action_masks(self) -> np.ndarray:
         return self.core.action_masks()
 
     def get_state(self) -> dict[str, Any]:
-        """Everything that determines the next transitions (for exact resume)."""
-        state = {name: getattr(self.core, name).copy() for name in self.core.STATE}
-        rng = getattr(self.core, "rng", None)
+        """Everything of the core that determines the next transitions (for exact resume)."""
+        rng = self.core.rng
         return {
-            **state,
-            "episode_return": self.episode_return.copy(),
-            "episode_length": self.episode_length.copy(),
+            **{name: getattr(self.core, name).copy() for name in self.core.STATE},
             "rng": None if rng is None else rng.bit_generator.state,
         }
 
     def set_state(self, state: dict[str, Any]) -> None:
         for name in self.core.STATE:
             getattr(self.core, name)[...] = state[name]
-        self.episode_return[...], self.episode_length[...] = state["episode_return"], state["episode_length"]
-        if state.get("rng") is not None:
+        if self.core.rng is not None and state.get("rng") is not None:
             self.core.rng.bit_generator.state = state["rng"]
 
     # -- VecEnv plumbing -------------------------------------------------------------------
@@ -106,9 +89,49 @@ class BatchedVecEnv(VecEnv):
 
     def seed(self, seed: int | None = None) -> Sequence[None]:
         self.action_space.seed(seed)
-        if hasattr(self.core, "seed"):  # placement's exploring starts
-            self.core.seed(seed)
+        self.core.seed(seed)
         return [None] * self.num_envs
 
     def get_images(self) -> Sequence[np.ndarray | None]:
         return [None] * self.num_envs
+
+
+class EpisodeMonitor(VecMonitor):
+    """SB3's VecMonitor, writing ``episode`` as SB3's Monitor does (``r`` the float64 sum of the
+    rewards rounded to 6 digits, ``l`` an int), and saving its running returns and lengths with the
+    wrapped env's state, so a resumed run continues every unfinished episode exactly."""
+
+    venv: BatchedVecEnv
+    episode_returns: np.ndarray  # (B,) float64, the precision Monitor sums in
+
+    def __init__(self, venv: BatchedVecEnv) -> None:
+        super().__init__(venv)
+        self.episode_returns = np.zeros(self.num_envs)
+
+    def reset(self) -> VecEnvObs:
+        obs = super().reset()
+        self.episode_returns = np.zeros(self.num_envs)
+        return obs
+
+    def step_wait(self) -> VecEnvStepReturn:
+        obs, rewards, dones, infos = super().step_wait()
+        for b in np.flatnonzero(dones):
+            episode = infos[b]["episode"]
+            episode["r"] = round(float(episode["r"]), 6)
+            episode["l"] = int(episode["l"])
+        return obs, rewards, dones, infos
+
+    def get_state(self) -> dict[str, Any]:
+        """The wrapped env's state (:meth:`BatchedVecEnv.get_state`) and the running episode statistics."""
+        return {
+            **self.venv.get_state(),
+            "episode_returns": self.episode_returns.copy(),
+            "episode_lengths": self.episode_lengths.copy(),
+            "episode_count": self.episode_count,
+        }
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        self.venv.set_state(state)
+        self.episode_returns = np.array(state["episode_returns"], dtype=np.float64)
+        self.episode_lengths = np.array(state["episode_lengths"], dtype=np.int32)
+        self.episode_count = int(state["episode_count"])

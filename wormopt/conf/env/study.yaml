@@ -6,3 +6,5 @@ n_envs: 32                  # copies stepped together in one simulator call
 vectorized: true            # false: DummyVecEnv of single envs (same transitions, slower)
 exploring_starts: 0.8       # placement, training only: 80 % of episodes start with one random allowed pick
                             # (exploring starts; budget 8 needs them: with 0 it misses its optimum in 3 of 3 seeds)
+budgets: []                 # one placement policy across budgets, e.g. env.budgets=[1,2,3,4,5,6,7,8,9,10]:
+                            # each episode draws its k (seeded); result.json's per_budget holds one row per k
