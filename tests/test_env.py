@@ -15,7 +15,9 @@ from wormopt.env.factory import make_vec_env
 from wormopt.env.paper import EarthwormEnv
 from wormopt.env.placement import PlacementEnv
 from wormopt.env.reward import Reward
+from wormopt.errors import ConfigError
 from wormopt.model.constraint import Constraint
+from wormopt.model.params import WormModel
 
 SHORT = ["sim.warmup_cycles=1", "sim.measure_cycles=1"]
 
@@ -127,3 +129,79 @@ def test_exploring_starts_begin_with_one_allowed_pick_and_are_seeded(short_model
     env = PlacementEnv(short_model, Constraint(11, budget=3))  # evaluation env: the true start
     env.reset(seed=0)
     assert env.core.chosen.sum() == 0
+
+
+def test_gym_make_takes_plain_keywords_and_has_no_default_budget():
+    short = {"sim": {"warmup_cycles": 1, "measure_cycles": 1}}
+    env = gym.make("wormopt/EarthwormPlacement-v0", budget=3, mask=[6, 7], n_segments=11, alpha=5.0, **short)
+    obs, _ = env.reset(seed=0)
+    assert obs[11:22].tolist() == [0, 0, 0, 0, 0, 1, 1, 0, 0, 0, 0] and obs[22] == pytest.approx(3 / 11)
+    assert not env.unwrapped.action_masks()[[5, 6]].any()
+    for pick in (0, 1):
+        env.step(pick)
+    _, reward, terminated, truncated, info = env.step(2)
+    assert terminated and not truncated and info["configuration"] == "XXX........"
+    assert reward == pytest.approx(5.0 * info["velocity"] + 0.33 * 3, rel=1e-6)
+    with pytest.raises(ConfigError, match="the placement env needs a budget"):
+        gym.make("wormopt/EarthwormPlacement-v0")
+    with pytest.raises(ConfigError, match="either model= or plain"):
+        PlacementEnv(WormModel(), budget=2, n_segments=11)
+    with pytest.raises(ConfigError, match="budget=12 is out of range"):
+        gym.make("wormopt/EarthwormPlacement-v0", budget=12)
+    paper = gym.make("wormopt/Earthworm-v0", mask=[1], n_segments=6, horizon=3, **short)
+    paper.reset(seed=0)
+    assert paper.unwrapped.action_masks().reshape(6, 2)[:, 1].tolist() == [False] + [True] * 5
+    ends = [paper.step(np.ones(6, int))[2:4] for _ in range(3)]
+    assert ends == [(False, False), (False, False), (False, True)]  # truncated after horizon = 3 periods
+
+
+@pytest.mark.parametrize("n", [4, 20, 40])
+def test_envs_have_spaces_masks_and_time_limits_for_n_segments(n):
+    short = {"sim": {"warmup_cycles": 1, "measure_cycles": 1}}
+    paper = EarthwormEnv(n_segments=n, mask=[2], horizon=2, **short)
+    obs, _ = paper.reset(seed=0)
+    assert paper.observation_space.shape == obs.shape == (2 * (n + 1) + 1,)
+    assert paper.action_space.nvec.tolist() == [2] * n and paper.action_masks().shape == (2 * n,)
+    obs, reward, _, truncated, info = paper.step(np.ones(n, int))
+    assert info["invalid_action"] and info["configuration"] == "X." + "X" * (n - 2)
+    assert reward == pytest.approx(10.0 * info["velocity"] + 0.33 * (n - 1), rel=1e-5, abs=1e-5)
+    assert abs(obs[: n + 1].sum()) < 1e-6 and not truncated and paper.step(np.zeros(n, int))[3]
+    place = PlacementEnv(n_segments=n, budget=2, mask=[n], **short)
+    obs, _ = place.reset(seed=0)
+    assert place.observation_space.shape == obs.shape == (2 * n + 1,) and place.action_space.n == n
+    assert place.time_limit == n and np.flatnonzero(place.action_masks()).tolist() == list(range(n - 2))
+    for step in range(1, n + 1):  # a masked pick is ignored every time: truncated after N steps
+        _, _, terminated, truncated, info = place.step(n - 1)
+        assert info["invalid_action"] and not terminated and truncated == (step == n)
+    place.reset()
+    place.step(0)
+    _, reward, terminated, _, info = place.step(n - 2)
+    assert terminated and info["configuration"] == "X" + "." * (n - 3) + "X."
+    assert reward == pytest.approx(10.0 * info["velocity"] + 0.33 * 2, rel=1e-6)
+
+
+def test_vec_env_state_holds_the_running_episode_statistics_for_exact_resume():
+    cfg = compose([*SHORT, "budget=3", "env.n_envs=3", "env.exploring_starts=0.5"])
+    problem = Problem.from_cfg(cfg)
+    first, second = make_vec_env(cfg, problem), make_vec_env(cfg, problem)
+    first.seed(7)
+    first.reset()
+    second.reset()
+    first.step(np.array([0, 1, 2]))
+    state = first.get_state()
+    assert state["episode_lengths"].tolist() == [1, 1, 1] and state["episode_returns"].dtype == np.float64
+    assert {"chosen", "last", "remaining", "budget", "steps", "rng"} <= set(state)
+    second.set_state(state)
+    for _ in range(3):  # every copy finishes its episode, whatever its start
+        masks = first.action_masks()
+        np.testing.assert_array_equal(masks, second.action_masks())
+        actions = masks.argmax(axis=1)
+        (oa, ra, da, ia), (ob, rb, db, ib) = first.step(actions), second.step(actions)
+        np.testing.assert_array_equal(oa, ob)
+        np.testing.assert_array_equal(ra, rb)
+        np.testing.assert_array_equal(da, db)
+        for a, b in zip(ia, ib):
+            assert ("episode" in a) == ("episode" in b)
+            if "episode" in a:
+                assert (a["episode"]["r"], a["episode"]["l"]) == (b["episode"]["r"], b["episode"]["l"])
+    assert first.get_state()["episode_count"] == second.get_state()["episode_count"] >= 3  # all finished once
