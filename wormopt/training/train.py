@@ -16,7 +16,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
 from wormopt.config.problem import Problem
 from wormopt.config.schema import Regularizer, WormoptConf
-from wormopt.env.factory import env_kind, make_single_env, make_vec_env
+from wormopt.env.factory import env_kind, make_single_env, make_vec_env, multi_budgets
 from wormopt.mcap import McapLog, write_trajectory
 from wormopt.model import configuration
 from wormopt.record import record as records
@@ -29,6 +29,7 @@ from wormopt.simulator.engine import Simulator
 from wormopt.training import checkpoint, logs
 from wormopt.training.callbacks import NS_PER_TIMESTEP, McapMetrics, Progress, RegularizerSchedule, ResumePoint
 from wormopt.training.evaluate import OptimumWatch, gap
+from wormopt.training.multibudget import BudgetsWatch, budget_tables
 from wormopt.training.policy import SharedLayers, TwoRateMaskablePPO, TwoRatePolicy
 
 
@@ -62,13 +63,15 @@ def build_algorithm(cfg: WormoptConf, env: Any, run_dir: Path) -> TwoRateMaskabl
     )
 
 
-def _replay(earlier: list, metrics: McapMetrics, watch: OptimumWatch) -> None:
+def _replay(earlier: list, metrics: McapMetrics, watch: OptimumWatch | BudgetsWatch) -> None:
     """On resume, feed the earlier lives' messages up to the resume point to the best-episode tracker and
     the optimum watch (the messages stay in their own segments; ``logs.merge`` joins them at the end)."""
     for topic, _, message in earlier:
         if topic == "/train/episode":
             metrics.track(message)
-        elif topic == "/train/eval":
+        elif topic == "/train/eval" and isinstance(watch, BudgetsWatch):
+            watch.replay(message)
+        elif topic == "/train/eval" and isinstance(watch, OptimumWatch):
             watch.last_checked, watch.last_config = message["timesteps"], message["configuration"]
             if message["reached_optimum"] and watch.first_reached is None:
                 watch.first_reached = message["timesteps"]
@@ -106,7 +109,10 @@ def train(
     th.set_num_threads(cfg.ppo.torch_threads)
     start = time.perf_counter()
     with RunLife(records.for_run("train", cfg, run_dir, problem.constraint), index) as life:
-        table = oracle.enumerate_velocities(problem.model, problem.constraint)  # the answer key
+        budgets = multi_budgets(cfg)  # [] unless one policy is trained across budgets (env.budgets)
+        # the answer key: per budget for a multi-budget run
+        tables = budget_tables(problem, budgets) if budgets else {}
+        table = None if budgets else oracle.enumerate_velocities(problem.model, problem.constraint)
         env = make_vec_env(cfg, problem)
         algorithm = build_algorithm(cfg, env, run_dir)
         resume_at = None
@@ -121,7 +127,10 @@ def train(
         status = Status.done
         with McapLog(logs.segment_path(run_dir, resume_at), **mcap_header(cfg)) as log:
             metrics = McapMetrics(log)
-            watch = OptimumWatch(make_single_env(cfg, problem), table.velocities(), table.optimum()[1], log)
+            if table is None:
+                watch: OptimumWatch | BudgetsWatch = BudgetsWatch(cfg, problem, tables, log)
+            else:
+                watch = OptimumWatch(make_single_env(cfg, problem), table.velocities(), table.optimum()[1], log)
             _replay(earlier, metrics, watch)
             bar = Progress(metrics, total, problem.constraint.label)
             schedule = (
@@ -148,10 +157,16 @@ def train(
             timesteps = algorithm.num_timesteps if status is Status.done else resume_point.saved_at
             best = metrics.best and {"return": metrics.best[0], "configuration": metrics.best[1]}
             result: dict = {"timesteps": int(timesteps), "total_timesteps": total, "best_episode": best}
-            if status is Status.done:
+            cache = getattr(env, "cache", None)  # placement: distinct configurations simulated in training
+            result["configurations_simulated"] = None if cache is None else cache.simulated
+            if status is Status.done and isinstance(watch, BudgetsWatch):
+                algorithm.save(run_dir / "model.zip")
+                watch.check(algorithm.num_timesteps)  # the deterministic policy's final choice per budget
+                result.update(watch.result())
+            elif status is Status.done:
                 algorithm.save(run_dir / "model.zip")
                 watch.check(algorithm.num_timesteps)  # the deterministic policy's final choice
-                assert watch.last_config is not None
+                assert isinstance(watch, OptimumWatch) and watch.last_config is not None and table is not None
                 result.update(evaluate(problem, watch.last_config, table), timesteps_to_optimum=watch.first_reached)
                 active = configuration.parse(result["config"], problem.model.n)
                 traj, _ = Simulator(problem.model, problem.constraint.mask_vector()).trajectory(active)

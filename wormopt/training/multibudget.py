@@ -1,0 +1,132 @@
+"""One placement policy across budgets (``env.budgets``, MODEL.md 6): the oracle per budget, and the
+deterministic policy evaluated per budget after every update and at the end.
+
+A run's ``result.json`` then holds ``per_budget``, one row per budget k in ``env.budgets`` order::
+
+    {"budget": k, "config": "..XXXXXXXX.", "pattern": {...}, "velocity_mps": v, "oracle_config": ...,
+     "oracle_velocity_mps": v_opt, "gap": 1 - v/v_opt (None where v_opt <= 0), "gap_mps": v_opt - v,
+     "reached_optimum": bool, "timesteps_to_optimum": first update at the optimum (None: never)}
+
+(``config`` is the deterministic policy's choice at the true start with k remaining; velocities [m/s]
+are MODEL.md 4's, looked up in the oracle's table: the same simulator), with ``budgets``,
+``budgets_at_optimum`` (how many rows reached it) and ``timesteps_to_optimum``, the first update at
+which every budget was at its optimum.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from stable_baselines3.common.callbacks import BaseCallback
+
+from wormopt.config.problem import Problem
+from wormopt.config.schema import WormoptConf
+from wormopt.env.factory import make_single_env
+from wormopt.mcap.schemas import TOPICS
+from wormopt.model import configuration
+from wormopt.model.constraint import Constraint
+from wormopt.simulator import oracle
+from wormopt.simulator.cache import VelocityCache
+from wormopt.simulator.engine import Simulator
+from wormopt.simulator.oracle import OracleTable
+from wormopt.training.callbacks import NS_PER_TIMESTEP
+from wormopt.training.evaluate import gap, learned_configuration
+
+
+def budget_tables(problem: Problem, budgets: list[int]) -> dict[int, OracleTable]:
+    """The exhaustive oracle of each budget under the problem's mask."""
+    c = problem.constraint
+    return {k: oracle.enumerate_velocities(problem.model, Constraint(c.n_segments, k, c.masked)) for k in budgets}
+
+
+class BudgetsWatch(BaseCallback):
+    """After every update, the deterministic policy's configuration for each budget, logged as one
+    ``/train/eval`` message per budget (with its ``budget``); remembers when each budget, and when all
+    of them at once, first reached the optimum. Evaluation episodes read velocities from a cache filled
+    with the oracle's tables, so they simulate nothing."""
+
+    def __init__(self, cfg: WormoptConf, problem: Problem, tables: dict[int, OracleTable], log: Any) -> None:
+        super().__init__()
+        self.problem, self.tables, self.log = problem, tables, log
+        self.budgets = list(tables)
+        known = VelocityCache(Simulator(problem.model, problem.constraint.mask_vector()))
+        for table in tables.values():
+            known.values.update(table.velocities())
+        self.envs = {k: make_single_env(cfg, problem, known, budget=k) for k in self.budgets}
+        self.last_checked = -1  # a resumed run has checked its resume point already
+        self.latest: dict[int, tuple[int, str, bool]] = {}  # budget -> (timesteps, configuration, reached)
+        self.first_reached: dict[int, int | None] = {k: None for k in self.budgets}
+        self.first_all: int | None = None
+        log.register("/train/eval", *TOPICS["/train/eval"])
+
+    def _note(self, timesteps: int, budget: int, config: str, reached: bool) -> None:
+        self.last_checked = timesteps
+        self.latest[budget] = (timesteps, config, reached)
+        if reached and self.first_reached[budget] is None:
+            self.first_reached[budget] = timesteps
+        now = [self.latest.get(k) for k in self.budgets]
+        if self.first_all is None and all(e is not None and e[0] == timesteps and e[2] for e in now):
+            self.first_all = timesteps
+
+    def replay(self, message: dict) -> None:
+        """Feed one earlier life's ``/train/eval`` message (on resume)."""
+        self._note(message["timesteps"], message["budget"], message["configuration"], message["reached_optimum"])
+
+    def check(self, timesteps: int) -> None:
+        if timesteps == self.last_checked:
+            return
+        for k in self.budgets:
+            config, ret = learned_configuration(self.model, self.envs[k])
+            velocity = self.tables[k].velocities()[config]
+            verdict = gap(velocity, self.tables[k].optimum()[1])
+            self.log.write(
+                "/train/eval",
+                timesteps * NS_PER_TIMESTEP,
+                {
+                    "timesteps": timesteps,
+                    "budget": k,
+                    "configuration": config,
+                    "return": ret,
+                    "velocity_mps": velocity,
+                    **verdict,
+                },
+            )
+            self._note(timesteps, k, config, verdict["reached_optimum"])
+
+    def _on_rollout_start(self) -> None:
+        if self.model._n_updates > 0:
+            self.check(self.num_timesteps)
+
+    def _on_step(self) -> bool:
+        return True
+
+    def per_budget(self) -> list[dict[str, Any]]:
+        """One row per budget from the last check (the module docstring lists the fields)."""
+        rows = []
+        for k in self.budgets:
+            config = self.latest[k][1]
+            velocity = self.tables[k].velocities()[config]
+            best_config, best_velocity = self.tables[k].optimum()
+            rows.append(
+                {
+                    "budget": k,
+                    "config": config,
+                    "pattern": configuration.pattern(configuration.parse(config, self.problem.model.n)).words(),
+                    "velocity_mps": velocity,
+                    "oracle_config": best_config,
+                    "oracle_velocity_mps": best_velocity,
+                    **gap(velocity, best_velocity),
+                    "timesteps_to_optimum": self.first_reached[k],
+                }
+            )
+        return rows
+
+    def result(self) -> dict[str, Any]:
+        """The multi-budget fields of the run's result."""
+        rows = self.per_budget()
+        return {
+            "budgets": list(self.budgets),
+            "per_budget": rows,
+            "budgets_at_optimum": sum(r["reached_optimum"] for r in rows),
+            "timesteps_to_optimum": self.first_all,
+        }
