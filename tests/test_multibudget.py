@@ -148,3 +148,23 @@ def test_an_interrupted_multi_budget_run_resumes_exactly(tmp_path):
         assert read_messages(tmp_path / "whole" / "training.mcap", topic) == read_messages(
             tmp_path / "cut" / "training.mcap", topic
         )
+
+
+def test_gym_make_with_budgets_draws_k_from_its_seeded_generator():
+    import gymnasium as gym
+
+    import wormopt.env  # noqa: F401 - registers the envs
+
+    env = gym.make("wormopt/EarthwormPlacement-v0", budgets=[2, 5], mask=[6, 7])
+
+    def drawn(seed):
+        obs, _ = env.reset(seed=seed)
+        ks = [round(float(obs[22]) * 11)]
+        ks += [round(float(env.reset()[0][22]) * 11) for _ in range(39)]
+        return ks
+
+    ks = drawn(3)
+    # the first pick must leave k - 1 free segments after it: 9 free, so 9 - (k - 1) first picks
+    assert env.unwrapped.core.budget[0] == ks[-1] and env.unwrapped.action_masks().sum() == 9 - (ks[-1] - 1)
+    assert set(ks) == {2, 5} and 10 < ks.count(2) < 30
+    assert ks == drawn(3) and ks != drawn(4)
