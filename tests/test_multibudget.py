@@ -12,13 +12,14 @@ from stable_baselines3.common.callbacks import BaseCallback
 from tests.settings import SHORT, TINY
 from wormopt.config.compose import compose
 from wormopt.config.problem import Problem
-from wormopt.env.factory import check_env_cfg, make_vec_env
+from wormopt.env.factory import check_env_cfg, make_single_env, make_vec_env
 from wormopt.env.placement import PlacementCore
 from wormopt.env.reward import Reward
 from wormopt.errors import ConfigError
 from wormopt.mcap import read_messages
 from wormopt.model.constraint import Constraint
 from wormopt.simulator import oracle
+from wormopt.training.evaluate import learned_configuration
 from wormopt.training.policy import TwoRateMaskablePPO
 from wormopt.training.train import train
 
@@ -115,6 +116,11 @@ def test_a_multi_budget_run_evaluates_each_budget_against_its_oracle(tmp_path):
     assert [m["configuration"] for _, _, m in evals[-3:]] == [r["config"] for r in rows]
     on_disk = json.loads((tmp_path / "multi" / "result.json").read_text())
     assert on_disk["per_budget"] == rows
+    # the batched rollout of all budgets picks what sb3-contrib's masked evaluation picks, budget by budget
+    cfg, policy = compose(MULTI), TwoRateMaskablePPO.load(tmp_path / "multi" / "model.zip", device="cpu")
+    for row in rows:
+        env = make_single_env(cfg, Problem.from_cfg(cfg), budget=row["budget"])
+        assert learned_configuration(policy, env)[0] == row["config"]
 
 
 class InterruptAt(BaseCallback):

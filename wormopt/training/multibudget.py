@@ -17,11 +17,13 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from wormopt.config.problem import Problem
 from wormopt.config.schema import WormoptConf
-from wormopt.env.factory import make_single_env
+from wormopt.env.placement import PlacementCore
+from wormopt.env.reward import Reward
 from wormopt.mcap.schemas import TOPICS
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
@@ -30,7 +32,7 @@ from wormopt.simulator.cache import VelocityCache
 from wormopt.simulator.engine import Simulator
 from wormopt.simulator.oracle import OracleTable
 from wormopt.training.callbacks import NS_PER_TIMESTEP
-from wormopt.training.evaluate import gap, learned_configuration
+from wormopt.training.evaluate import gap
 
 
 def budget_tables(problem: Problem, budgets: list[int]) -> dict[int, OracleTable]:
@@ -39,11 +41,30 @@ def budget_tables(problem: Problem, budgets: list[int]) -> dict[int, OracleTable
     return {k: oracle.enumerate_velocities(problem.model, Constraint(c.n_segments, k, c.masked)) for k in budgets}
 
 
+def greedy_configurations(model: Any, core: PlacementCore) -> list[tuple[str, float]]:
+    """The deterministic masked policy's configuration and episode return for each copy of ``core``,
+    all copies rolled out together from the true start (copy b with budget ``core.budget[b]``).
+
+    A copy whose episode ended gets an all-allowed mask for the policy (a masked-out row would have no
+    action); its pick is not allowed by the core, so it is ignored."""
+    done: dict[int, tuple[str, float]] = {}
+    for _ in range(core.time_limit):
+        masks = core.action_masks()
+        masks[list(done)] = True
+        actions, _ = model.predict(core.observe(), action_masks=masks, deterministic=True)
+        result = core.step(actions)
+        for b in np.flatnonzero(result.terminated):
+            done[int(b)] = (configuration.format(result.active[b]), float(result.reward[b]))
+        if len(done) == core.n:
+            break
+    return [done[b] for b in range(core.n)]
+
+
 class BudgetsWatch(BaseCallback):
     """After every update, the deterministic policy's configuration for each budget, logged as one
     ``/train/eval`` message per budget (with its ``budget``); remembers when each budget, and when all
-    of them at once, first reached the optimum. Evaluation episodes read velocities from a cache filled
-    with the oracle's tables, so they simulate nothing."""
+    of them at once, first reached the optimum. The budgets are rolled out together, one policy call
+    per pick, and read their velocities from a cache filled with the oracle's tables (no simulation)."""
 
     def __init__(self, cfg: WormoptConf, problem: Problem, tables: dict[int, OracleTable], log: Any) -> None:
         super().__init__()
@@ -52,12 +73,23 @@ class BudgetsWatch(BaseCallback):
         known = VelocityCache(Simulator(problem.model, problem.constraint.mask_vector()))
         for table in tables.values():
             known.values.update(table.velocities())
-        self.envs = {k: make_single_env(cfg, problem, known, budget=k) for k in self.budgets}
+        reward = Reward(cfg.reward.alpha, cfg.reward.beta)
+        self.core = PlacementCore(
+            problem.model, problem.constraint, reward, len(self.budgets), known, 0.0, 0, self.budgets
+        )
         self.last_checked = -1  # a resumed run has checked its resume point already
         self.latest: dict[int, tuple[int, str, bool]] = {}  # budget -> (timesteps, configuration, reached)
         self.first_reached: dict[int, int | None] = {k: None for k in self.budgets}
         self.first_all: int | None = None
         log.register("/train/eval", *TOPICS["/train/eval"])
+
+    def learned(self) -> list[tuple[str, float]]:
+        """Per budget (in ``budgets`` order): the deterministic policy's configuration and return."""
+        everyone = np.arange(self.core.n)
+        self.core.reset(everyone)
+        self.core.budget[:] = self.budgets  # every budget once, from the true start
+        self.core.remaining[:] = self.budgets
+        return greedy_configurations(self.model, self.core)
 
     def _note(self, timesteps: int, budget: int, config: str, reached: bool) -> None:
         self.last_checked = timesteps
@@ -75,8 +107,7 @@ class BudgetsWatch(BaseCallback):
     def check(self, timesteps: int) -> None:
         if timesteps == self.last_checked:
             return
-        for k in self.budgets:
-            config, ret = learned_configuration(self.model, self.envs[k])
+        for k, (config, ret) in zip(self.budgets, self.learned()):
             velocity = self.tables[k].velocities()[config]
             verdict = gap(velocity, self.tables[k].optimum()[1])
             self.log.write(
