@@ -68,7 +68,9 @@ class BudgetsWatch(BaseCallback):
 
     def __init__(self, cfg: WormoptConf, problem: Problem, tables: dict[int, OracleTable], log: Any) -> None:
         super().__init__()
-        self.problem, self.tables, self.log = problem, tables, log
+        self.problem = problem
+        self.tables = tables
+        self.log = log
         self.budgets = list(tables)
         known = VelocityCache(Simulator(problem.model, problem.constraint.mask_vector()))
         for table in tables.values():
