@@ -132,7 +132,10 @@ def train(
             else:
                 watch = OptimumWatch(make_single_env(cfg, problem), table.velocities(), table.optimum()[1], log)
             _replay(earlier, metrics, watch)
-            bar = Progress(metrics, total, problem.constraint.label)
+            label = problem.constraint.label
+            if table is None:  # a multi-budget run: its budgets, then the mask if any
+                label = f"budgets={','.join(map(str, budgets))}" + ("" if label == "full" else f",{label}")
+            bar = Progress(metrics, total, label)
             schedule = (
                 []
                 if cfg.ppo.ent_coef_final is None
