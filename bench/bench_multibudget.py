@@ -5,8 +5,8 @@ one core. Per budget: how many seeds reached the oracle optimum, and the median 
 distinct configurations simulated in training (the velocity cache's ``simulated``, summed over the ten
 single runs), training timesteps and wall time (each run's, oracle enumeration included).
 
-Usage: python bench/bench_multibudget.py [--seeds 3] [--jobs 2] [--multi OVERRIDES] [OVERRIDES...]
-e.g.   python bench/bench_multibudget.py --multi "ppo.total_timesteps=200000"
+Usage: python bench/bench_multibudget.py [--seeds 3] [--jobs 2] [--multi OVERRIDES]... [OVERRIDES...]
+e.g.   python bench/bench_multibudget.py --multi "" --multi "ppo.total_timesteps=200000 ppo.shared_layers=[128]"
 """
 
 from __future__ import annotations
@@ -27,8 +27,9 @@ BUDGETS = list(range(1, 11))
 ONE_CORE = ["sim.threads=1", "ppo.torch_threads=1"]
 
 
-def one_run(overrides: list[str]) -> list[dict]:
-    """One training run; one row per budget it answers (ten for a multi-budget run)."""
+def one_run(job: tuple[str, list[str]]) -> list[dict]:
+    """One training run (kind label, overrides); one row per budget it answers (ten for a multi-budget run)."""
+    kind, overrides = job
     from wormopt.config.compose import compose
     from wormopt.training.train import train
 
@@ -37,7 +38,7 @@ def one_run(overrides: list[str]) -> list[dict]:
     rows = r.get("per_budget") or [r]
     run = {
         "run": " ".join(overrides),
-        "kind": "multi" if "per_budget" in r else "single",
+        "kind": kind,
         "seed": r["seed"],
         "simulated": r["configurations_simulated"],
         "timesteps": r["timesteps"],
@@ -51,14 +52,21 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--multi", default="", help="space-separated overrides for the multi-budget runs only")
+    parser.add_argument(
+        "--multi",
+        action="append",
+        help='space-separated overrides of one multi-budget variant (repeatable; default: "" = default settings)',
+    )
     parser.add_argument("--out", type=Path, default=Path("runs/bench_multibudget.csv"))
     parser.add_argument("overrides", nargs="*", help="extra overrides for every run")
     args = parser.parse_args()
     budgets = "env.budgets=[" + ",".join(map(str, BUDGETS)) + "]"
     seeds = range(args.seeds)
-    multi = [[budgets, f"seed={s}", *args.multi.split(), *args.overrides] for s in seeds]
-    single = [[f"budget={k}", f"seed={s}", *args.overrides] for s in seeds for k in BUDGETS]
+    variants = args.multi or [""]
+    multi = [
+        (f"multi {v}".strip(), [budgets, f"seed={s}", *v.split(), *args.overrides]) for v in variants for s in seeds
+    ]
+    single = [("single", [f"budget={k}", f"seed={s}", *args.overrides]) for s in seeds for k in BUDGETS]
     start = time.perf_counter()
     # spawn, not fork: numba's OpenMP threading layer does not survive a fork
     with ProcessPoolExecutor(args.jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
