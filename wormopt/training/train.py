@@ -103,7 +103,10 @@ def train(
 ) -> dict:
     """Train under ``cfg`` in ``run_dir``; returns (and writes) the record. ``cfg.resume`` continues from the
     run directory's checkpoint. Ctrl-C or SIGTERM leave a checkpoint and ``status: interrupted``; a killed
-    run leaves ``status: running`` with no live owner, resumed the same way."""
+    run leaves ``status: running`` with no live owner, resumed the same way. With ``env.budgets`` (one policy
+    across budgets) the record holds ``budgets``, ``per_budget`` and ``budgets_at_optimum``
+    (:mod:`wormopt.training.multibudget`) instead of one learned configuration, and no trajectory is logged.
+    ``configurations_simulated``: distinct configurations this life's training simulated (placement; else None)."""
     run_dir = Path(run_dir)
     problem = Problem.from_cfg(cfg)
     th.set_num_threads(cfg.ppo.torch_threads)
