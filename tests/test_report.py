@@ -372,3 +372,35 @@ def test_tables_carry_the_study_check_and_the_best_calibration(tmp_path):
     assert "| mask=4,5,6,7,8 | 0.070 | breaks mask-pattern |" in md and "fitted `gait.f=0.54`" in md
     assert "loss 1.1 (default model 1.8)" in md and "cal-best" in md
     assert "| 0.0689 (+1.3%) | strains pattern-words (strict reading) |" in (tmp_path / "rep" / "table3.md").read_text()
+
+
+def test_one_policy_for_every_budget_fills_table3_in_a_group_of_its_own(tmp_path):
+    root = tmp_path / "runs"
+    write_run(root, "single", ["budget=3"], config="XXX........", velocity_mps=0.03, oracle_config="XXX........")
+    per_budget = [
+        {
+            "budget": k,
+            "config": "X" * k + "." * (11 - k),
+            "velocity_mps": v,
+            "oracle_config": "X" * k + "." * (11 - k),
+            "oracle_velocity_mps": v,
+            "gap": 0.0,
+            "gap_mps": 0.0,
+            "reached_optimum": True,
+            "timesteps_to_optimum": 32,
+        }
+        for k, v in ((2, 0.016), (3, 0.031))
+    ]
+    multi = write_run(root, "multi", ["env.budgets=[2,3]"], per_budget=per_budget)
+    record = json.loads((multi / "result.json").read_text())
+    for key in ("config", "velocity_mps", "oracle_config", "oracle_velocity_mps", "gap", "reached_optimum"):
+        record.pop(key)  # a multi-budget run has no single answer, only its per-budget rows
+    (multi / "result.json").write_text(json.dumps({**record, "constraint": "full", "budget": None}))
+    result = build_report([root], tmp_path / "rep")
+    assert result["runs"] == 3 and result["setting_keys"] == ["env.budgets"]
+    t3 = _csv(tmp_path / "rep" / "table3.csv")
+    from_multi = t3[t3["env.budgets"] == "[2,3]"].set_index("actuators")
+    assert list(from_multi.index) == [2, 3] and list(from_multi["rl_velocity_mps"]) == [0.016, 0.031]
+    assert list(from_multi["constraint"]) == ["budget=2", "budget=3"]
+    single = t3[(t3["actuators"] == 3) & (t3["env.budgets"] == "[]")]
+    assert list(single["rl_velocity_mps"]) == [0.03]

@@ -44,14 +44,15 @@ def train(result: dict) -> None:
             f"wormopt train resume={result['run_dir']}"
         )
         return
-    mark = "reached" if result["reached_optimum"] else "MISSED"
-    gap = "n/a" if result["gap"] is None else f"{result['gap']:.2%}"
-    console.print(
-        f"{result['constraint']}: learned {result['config']} {result['velocity_mps']:.4f} m/s; "
-        f"oracle {result['oracle_config']} {result['oracle_velocity_mps']:.4f} m/s; "
-        f"gap {gap} ({mark}) after {result['timesteps']} timesteps, {result['wall_s']:.1f} s"
-    )
-    console.print(f"run: {result['run_dir']}")
+    for row in result.get("per_budget") or [result]:  # one line, or one per budget of a multi-budget run
+        label = f"budget={row['budget']}" if "per_budget" in result else result["constraint"]
+        mark = "reached" if row["reached_optimum"] else "MISSED"
+        gap = "n/a" if row["gap"] is None else f"{row['gap']:.2%}"
+        console.print(
+            f"{label}: learned {row['config']} {row['velocity_mps']:.4f} m/s; "
+            f"oracle {row['oracle_config']} {row['oracle_velocity_mps']:.4f} m/s; gap {gap} ({mark})"
+        )
+    console.print(f"after {result['timesteps']} timesteps, {result['wall_s']:.1f} s; run: {result['run_dir']}")
 
 
 def search(result: dict) -> None:

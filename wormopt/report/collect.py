@@ -150,11 +150,29 @@ def _absent(value: Any) -> bool:
     return value is None or (isinstance(value, float) and pd.isna(value))
 
 
+def _per_budget_rows(runs: pd.DataFrame) -> pd.DataFrame:
+    """A run of one policy across budgets (``per_budget``) as one row per budget, as if each budget had
+    been its own run: it fills Table 3 by itself, in a group of its own (its setting has ``env.budgets``)."""
+    if "per_budget" not in runs:
+        return runs
+    rows = []
+    for _, run in runs.iterrows():
+        per_budget = run["per_budget"]
+        if not isinstance(per_budget, list) or run["status"] != "done":
+            rows.append(run.to_dict())
+            continue
+        n = int(run.get("n_segments") or (run["options"] or {}).get("dynamics.n_segments") or 11)
+        for entry in per_budget:
+            label = Constraint(n, int(entry["budget"]), frozenset(run["masked"] or ())).label
+            rows.append({**run.to_dict(), **entry, "constraint": label, "per_budget": None})
+    return pd.DataFrame(rows, columns=runs.columns, dtype=object).reset_index(drop=True)
+
+
 def collect(roots: Iterable[Path], exclude: Iterable[Path] = ()) -> tuple[pd.DataFrame, list[Excluded]]:
     """The finished training runs under ``roots`` (result.json's fields, ``run_dir``, ``setting``, ``physics``),
     every one kept, repeats of a seed included; and the runs left out, with a reason."""
     roots = list(roots)
-    runs = read_runs(roots, exclude)
+    runs = _per_budget_rows(read_runs(roots, exclude))
     excluded, keep = [], []
     for i, row in runs.iterrows():
         if row["command"] == MARKER:  # still a row: the run it points to is gone

@@ -31,7 +31,7 @@ from typing import Any, Callable, cast
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper
 
 from wormopt.config.method import from_cfg
 from wormopt.config.problem import Problem
@@ -56,6 +56,8 @@ class CapReached(Exception):
 
 def _cores(env: VecEnv) -> list[Any]:
     """The MDP cores behind ``env``: one for the batched env, one per copy for a DummyVecEnv."""
+    while isinstance(env, VecEnvWrapper):  # the episode monitor over the batched env
+        env = env.venv
     if isinstance(env, BatchedVecEnv):
         return [env.core]
     if isinstance(env, DummyVecEnv):

@@ -16,7 +16,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
 from wormopt.config.problem import Problem
 from wormopt.config.schema import Regularizer, WormoptConf
-from wormopt.env.factory import env_kind, make_single_env, make_vec_env
+from wormopt.env.factory import env_kind, make_single_env, make_vec_env, multi_budgets
 from wormopt.mcap import McapLog, write_trajectory
 from wormopt.model import configuration
 from wormopt.record import record as records
@@ -30,6 +30,7 @@ from wormopt.training import checkpoint, logs
 from wormopt.training.budget import CapReached, EvaluationBudget
 from wormopt.training.callbacks import NS_PER_TIMESTEP, McapMetrics, Progress, RegularizerSchedule, ResumePoint
 from wormopt.training.evaluate import OptimumWatch, gap
+from wormopt.training.multibudget import BudgetsWatch, budget_tables
 from wormopt.training.policy import SharedLayers, TwoRateMaskablePPO, TwoRatePolicy
 
 
@@ -63,13 +64,15 @@ def build_algorithm(cfg: WormoptConf, env: Any, run_dir: Path) -> TwoRateMaskabl
     )
 
 
-def _replay(earlier: list, metrics: McapMetrics, watch: OptimumWatch) -> None:
+def _replay(earlier: list, metrics: McapMetrics, watch: OptimumWatch | BudgetsWatch) -> None:
     """On resume, feed the earlier lives' messages up to the resume point to the best-episode tracker and
     the optimum watch (the messages stay in their own segments; ``logs.merge`` joins them at the end)."""
     for topic, _, message in earlier:
         if topic == "/train/episode":
             metrics.track(message)
-        elif topic == "/train/eval":
+        elif topic == "/train/eval" and isinstance(watch, BudgetsWatch):
+            watch.replay(message)
+        elif topic == "/train/eval" and isinstance(watch, OptimumWatch):
             watch.last_checked, watch.last_config = message["timesteps"], message["configuration"]
             if message["reached_optimum"] and watch.first_reached is None:
                 watch.first_reached = message["timesteps"]
@@ -106,13 +109,19 @@ def train(
 ) -> dict:
     """Train under ``cfg`` in ``run_dir``; returns (and writes) the record. ``cfg.resume`` continues from the
     run directory's checkpoint. Ctrl-C or SIGTERM leave a checkpoint and ``status: interrupted``; a killed
-    run leaves ``status: running`` with no live owner, resumed the same way."""
+    run leaves ``status: running`` with no live owner, resumed the same way. With ``env.budgets`` (one policy
+    across budgets) the record holds ``budgets``, ``per_budget`` and ``budgets_at_optimum``
+    (:mod:`wormopt.training.multibudget`) instead of one learned configuration, and no trajectory is logged.
+    ``evaluations``: distinct configurations training simulated for rewards (placement), across lives."""
     run_dir = Path(run_dir)
     problem = Problem.from_cfg(cfg)
     th.set_num_threads(cfg.ppo.torch_threads)
     start = time.perf_counter()
     with RunLife(records.for_run("train", cfg, run_dir, problem.constraint), index) as life:
-        table = oracle.enumerate_velocities(problem.model, problem.constraint)  # the answer key
+        budgets = multi_budgets(cfg)  # [] unless one policy is trained across budgets (env.budgets)
+        # the answer key: per budget for a multi-budget run
+        tables = budget_tables(problem, budgets) if budgets else {}
+        table = None if budgets else oracle.enumerate_velocities(problem.model, problem.constraint)
         env = make_vec_env(cfg, problem)
         algorithm = build_algorithm(cfg, env, run_dir)
         resume_at = None
@@ -127,10 +136,18 @@ def train(
         status = Status.done
         with McapLog(logs.segment_path(run_dir, resume_at), **mcap_header(cfg)) as log:
             metrics = McapMetrics(log)
-            watch = OptimumWatch(make_single_env(cfg, problem), table.velocities(), table.optimum()[1], log)
+            if table is None:
+                watch: OptimumWatch | BudgetsWatch = BudgetsWatch(cfg, problem, tables, log)
+            else:
+                watch = OptimumWatch(make_single_env(cfg, problem), table.velocities(), table.optimum()[1], log)
             _replay(earlier, metrics, watch)
-            budget = EvaluationBudget.for_training(cfg, problem, env, watch, None if resume_at is None else run_dir)
-            bar = Progress(metrics, total, problem.constraint.label)
+            # a multi-budget run has no single answer to draw an anytime curve from: its budget only counts
+            anytime = watch if table is not None else None
+            budget = EvaluationBudget.for_training(cfg, problem, env, anytime, None if resume_at is None else run_dir)
+            label = problem.constraint.label
+            if table is None:  # a multi-budget run: its budgets, then the mask if any
+                label = f"budgets={','.join(map(str, budgets))}" + ("" if label == "full" else f",{label}")
+            bar = Progress(metrics, total, label)
             schedule = (
                 []
                 if cfg.ppo.ent_coef_final is None
@@ -160,12 +177,16 @@ def train(
             best = metrics.best and {"return": metrics.best[0], "configuration": metrics.best[1]}
             result: dict = {"timesteps": int(timesteps), "total_timesteps": total, "best_episode": best}
             result.update(budget.fields(at_resume_point=status is not Status.done))
-            if status is Status.done:
+            if status is Status.done and isinstance(watch, BudgetsWatch):
+                algorithm.save(run_dir / "model.zip")
+                watch.check(algorithm.num_timesteps)  # the deterministic policy's final choice per budget
+                result.update(watch.result())
+            elif status is Status.done:
                 algorithm.save(run_dir / "model.zip")
                 watch.check(algorithm.num_timesteps)  # the deterministic policy's final choice
                 budget.observe(algorithm.num_timesteps)
                 budget.write_csv(run_dir)
-                assert watch.last_config is not None
+                assert isinstance(watch, OptimumWatch) and watch.last_config is not None and table is not None
                 result.update(evaluate(problem, watch.last_config, table), timesteps_to_optimum=watch.first_reached)
                 active = configuration.parse(result["config"], problem.model.n)
                 traj, _ = Simulator(problem.model, problem.constraint.mask_vector()).trajectory(active)

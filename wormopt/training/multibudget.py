@@ -1,0 +1,165 @@
+"""One placement policy across budgets (``env.budgets``, MODEL.md 6): the oracle per budget, and the
+deterministic policy evaluated per budget after every update and at the end.
+
+A run's ``result.json`` then holds ``per_budget``, one row per budget k in ``env.budgets`` order::
+
+    {"budget": k, "config": "..XXXXXXXX.", "pattern": {...}, "velocity_mps": v, "oracle_config": ...,
+     "oracle_velocity_mps": v_opt, "gap": 1 - v/v_opt (None where v_opt <= 0), "gap_mps": v_opt - v,
+     "reached_optimum": bool, "timesteps_to_optimum": first update at the optimum (None: never)}
+
+(``config`` is the deterministic policy's choice at the true start with k remaining; velocities [m/s]
+are MODEL.md 4's, looked up in the oracle's table: the same simulator), with ``budgets``,
+``budgets_at_optimum`` (how many rows reached it) and ``timesteps_to_optimum``, the first update at
+which every budget was at its optimum.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+
+from wormopt.config.problem import Problem
+from wormopt.config.schema import WormoptConf
+from wormopt.env.placement import PlacementCore
+from wormopt.env.reward import Reward
+from wormopt.mcap.schemas import TOPICS
+from wormopt.model import configuration
+from wormopt.model.constraint import Constraint
+from wormopt.simulator import oracle
+from wormopt.simulator.cache import VelocityCache
+from wormopt.simulator.engine import Simulator
+from wormopt.simulator.oracle import OracleTable
+from wormopt.training.callbacks import NS_PER_TIMESTEP
+from wormopt.training.evaluate import gap
+
+
+def budget_tables(problem: Problem, budgets: list[int]) -> dict[int, OracleTable]:
+    """The exhaustive oracle of each budget under the problem's mask."""
+    c = problem.constraint
+    return {k: oracle.enumerate_velocities(problem.model, Constraint(c.n_segments, k, c.masked)) for k in budgets}
+
+
+def greedy_configurations(model: Any, core: PlacementCore) -> list[tuple[str, float]]:
+    """The deterministic masked policy's configuration and episode return for each copy of ``core``,
+    all copies rolled out together from the true start (copy b with budget ``core.budget[b]``).
+
+    A copy whose episode ended gets an all-allowed mask for the policy (a masked-out row would have no
+    action); its pick is not allowed by the core, so it is ignored."""
+    done: dict[int, tuple[str, float]] = {}
+    for _ in range(core.time_limit):
+        masks = core.action_masks()
+        masks[list(done)] = True
+        actions, _ = model.predict(core.observe(), action_masks=masks, deterministic=True)
+        result = core.step(actions)
+        for b in np.flatnonzero(result.terminated):
+            done[int(b)] = (configuration.format(result.active[b]), float(result.reward[b]))
+        if len(done) == core.n:
+            break
+    return [done[b] for b in range(core.n)]
+
+
+class BudgetsWatch(BaseCallback):
+    """After every update, the deterministic policy's configuration for each budget, logged as one
+    ``/train/eval`` message per budget (with its ``budget``); remembers when each budget, and when all
+    of them at once, first reached the optimum. The budgets are rolled out together, one policy call
+    per pick, and read their velocities from a cache filled with the oracle's tables (no simulation)."""
+
+    def __init__(self, cfg: WormoptConf, problem: Problem, tables: dict[int, OracleTable], log: Any) -> None:
+        super().__init__()
+        self.problem = problem
+        self.tables = tables
+        self.log = log
+        self.budgets = list(tables)
+        known = VelocityCache(Simulator(problem.model, problem.constraint.mask_vector()))
+        for table in tables.values():
+            known.values.update(table.velocities())
+        reward = Reward(cfg.reward.alpha, cfg.reward.beta)
+        self.core = PlacementCore(
+            problem.model, problem.constraint, reward, len(self.budgets), known, 0.0, 0, self.budgets
+        )
+        self.last_checked = -1  # a resumed run has checked its resume point already
+        self.latest: dict[int, tuple[int, str, bool]] = {}  # budget -> (timesteps, configuration, reached)
+        self.first_reached: dict[int, int | None] = {k: None for k in self.budgets}
+        self.first_all: int | None = None
+        log.register("/train/eval", *TOPICS["/train/eval"])
+
+    def learned(self) -> list[tuple[str, float]]:
+        """Per budget (in ``budgets`` order): the deterministic policy's configuration and return."""
+        everyone = np.arange(self.core.n)
+        self.core.reset(everyone)
+        self.core.budget[:] = self.budgets  # every budget once, from the true start
+        self.core.remaining[:] = self.budgets
+        return greedy_configurations(self.model, self.core)
+
+    def _note(self, timesteps: int, budget: int, config: str, reached: bool) -> None:
+        self.last_checked = timesteps
+        self.latest[budget] = (timesteps, config, reached)
+        if reached and self.first_reached[budget] is None:
+            self.first_reached[budget] = timesteps
+        now = [self.latest.get(k) for k in self.budgets]
+        if self.first_all is None and all(e is not None and e[0] == timesteps and e[2] for e in now):
+            self.first_all = timesteps
+
+    def replay(self, message: dict) -> None:
+        """Feed one earlier life's ``/train/eval`` message (on resume)."""
+        self._note(message["timesteps"], message["budget"], message["configuration"], message["reached_optimum"])
+
+    def check(self, timesteps: int) -> None:
+        if timesteps == self.last_checked:
+            return
+        for k, (config, ret) in zip(self.budgets, self.learned()):
+            velocity = self.tables[k].velocities()[config]
+            verdict = gap(velocity, self.tables[k].optimum()[1])
+            self.log.write(
+                "/train/eval",
+                timesteps * NS_PER_TIMESTEP,
+                {
+                    "timesteps": timesteps,
+                    "budget": k,
+                    "configuration": config,
+                    "return": ret,
+                    "velocity_mps": velocity,
+                    **verdict,
+                },
+            )
+            self._note(timesteps, k, config, verdict["reached_optimum"])
+
+    def _on_rollout_start(self) -> None:
+        if self.model._n_updates > 0:
+            self.check(self.num_timesteps)
+
+    def _on_step(self) -> bool:
+        return True
+
+    def per_budget(self) -> list[dict[str, Any]]:
+        """One row per budget from the last check (the module docstring lists the fields)."""
+        rows = []
+        for k in self.budgets:
+            config = self.latest[k][1]
+            velocity = self.tables[k].velocities()[config]
+            best_config, best_velocity = self.tables[k].optimum()
+            rows.append(
+                {
+                    "budget": k,
+                    "config": config,
+                    "pattern": configuration.pattern(configuration.parse(config, self.problem.model.n)).words(),
+                    "velocity_mps": velocity,
+                    "oracle_config": best_config,
+                    "oracle_velocity_mps": best_velocity,
+                    **gap(velocity, best_velocity),
+                    "timesteps_to_optimum": self.first_reached[k],
+                }
+            )
+        return rows
+
+    def result(self) -> dict[str, Any]:
+        """The multi-budget fields of the run's result."""
+        rows = self.per_budget()
+        return {
+            "budgets": list(self.budgets),
+            "per_budget": rows,
+            "budgets_at_optimum": sum(r["reached_optimum"] for r in rows),
+            "timesteps_to_optimum": self.first_all,
+        }
