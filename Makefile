@@ -32,10 +32,12 @@ demo: $(STAMP)
 	$(BIN)/wormopt oracle mask=center5 hydra.run.dir=runs/demo/oracle-center5
 	$(BIN)/wormopt simulate config=XXXXXXXXXXX hydra.run.dir=runs/demo/full-activation
 
-# The study's Tables 3 and 4 with RL, 3 seeds each, checked against the oracle; done jobs are skipped
+# The study's Tables 3 and 4 with RL, 3 seeds each, checked against the oracle and against a calibration of the
+# model to the study's own numbers; done jobs are skipped, a finished calibration is kept
 reproduce: $(STAMP)
 	$(BIN)/wormopt sweep budget=1..10 seed=0..2 hydra.sweep.dir=runs/reproduce/table3
 	$(BIN)/wormopt sweep mask=none,center2,center3,center5 seed=0..2 hydra.sweep.dir=runs/reproduce/table4
+	$(BIN)/wormopt calibrate target=study hydra.run.dir=runs/reproduce/calibration
 	$(BIN)/wormopt report runs/reproduce --out reports
 
 bench: $(STAMP)
