@@ -182,6 +182,7 @@ def test_train_command_writes_model_result_and_mcap(tmp_path):
         (["ppo.batch_size=0"], "ppo.batch_size=0 must be > 0"),
         (["ppo.gamma=1.5"], "ppo.gamma"),
         (["ppo.regularizer=magic"], "expected one of [entropy, log_barrier]"),
+        (["env.vectorized=false"], "env.vectorized=false cannot train: resume points need"),
         (["resume=/nonexistent/run"], "not a wormopt run directory"),
     ],
 )

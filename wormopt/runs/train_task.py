@@ -41,6 +41,8 @@ def check(cfg: WormoptConf) -> None:
             raise ConfigError(f"ppo.{key}={value} must be > 0")
     if not (0 < p.gamma <= 1 and 0 <= p.gae_lambda <= 1 and p.clip_range > 0):
         raise ConfigError("ppo.gamma must be in (0, 1], ppo.gae_lambda in [0, 1], ppo.clip_range > 0")
+    if not cfg.env.vectorized:  # the DummyVecEnv path exists to hold the batched env to single envs (tests)
+        raise ConfigError("env.vectorized=false cannot train: resume points need the batched env's state; use true")
     rollout = p.n_steps * cfg.env.n_envs
     if rollout < 2 or p.batch_size < 2:
         raise ConfigError("ppo.n_steps x env.n_envs and ppo.batch_size must be at least 2")
@@ -67,8 +69,6 @@ def _check_resumable(run_dir: Path, cfg: WormoptConf) -> None:
         raise ConfigError(f"resume={run_dir}: that run is already done")
     if is_alive(run_dir):
         raise ConfigError(f"resume={run_dir}: the run is still running in another process")
-    if not cfg.env.vectorized:
-        raise ConfigError("resume needs env.vectorized=true (the batched env saves its state)")
     saved = settings.configuration(OmegaConf.load(run_dir / ".hydra" / "config.yaml"))
     now = settings.configuration(cfg)
     for key in sorted(set(saved) | set(now)):
