@@ -1,4 +1,0 @@
-# MODEL.md section 3: one contraction wave per body, f calibrated to 0.120 m/s at full activation.
-a: 0.3       # deformation coefficient [-]
-f: 1.335     # gait frequency [Hz]
-dphi: null   # phase difference [rad]; null = 2 pi / n_segments

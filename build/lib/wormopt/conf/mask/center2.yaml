@@ -1,2 +1,0 @@
-# masked (unavailable) segments, 1-based; custom sets: mask.segments=[2,9]
-segments: [6, 7]
