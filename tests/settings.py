@@ -21,3 +21,23 @@ def train_tiny(tmp_path: Path, name: str, *overrides: str, callbacks=()) -> dict
     from wormopt.training.train import train
 
     return train(compose([*TINY, *overrides]), tmp_path / name, callbacks=callbacks, progress=False)
+
+
+def interrupt_at(n: int):
+    """A callback that raises Ctrl-C as the n-th rollout starts (after that rollout's resume point is saved)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class InterruptAt(BaseCallback):
+        def __init__(self) -> None:
+            super().__init__()
+            self.seen = 0
+
+        def _on_rollout_start(self) -> None:
+            self.seen += 1
+            if self.seen == n:
+                raise KeyboardInterrupt
+
+        def _on_step(self) -> bool:
+            return True
+
+    return InterruptAt()

@@ -7,7 +7,7 @@ from math import comb
 import numpy as np
 import pytest
 import torch as th
-from stable_baselines3.common.callbacks import BaseCallback
+from settings import interrupt_at
 
 from tests.settings import SHORT, TINY
 from wormopt.config.compose import compose
@@ -123,25 +123,9 @@ def test_a_multi_budget_run_evaluates_each_budget_against_its_oracle(tmp_path):
         assert learned_configuration(policy, env)[0] == row["config"]
 
 
-class InterruptAt(BaseCallback):
-    """Ctrl-C as the n-th rollout starts (after that rollout's resume point is saved)."""
-
-    def __init__(self, n):
-        super().__init__()
-        self.n, self.seen = n, 0
-
-    def _on_rollout_start(self):
-        self.seen += 1
-        if self.seen == self.n:
-            raise KeyboardInterrupt
-
-    def _on_step(self):
-        return True
-
-
 def test_an_interrupted_multi_budget_run_resumes_exactly(tmp_path):
     whole = run(tmp_path, "whole")
-    assert run(tmp_path, "cut", callbacks=[InterruptAt(3)])["status"] == "interrupted"
+    assert run(tmp_path, "cut", callbacks=[interrupt_at(3)])["status"] == "interrupted"
     resumed = train(compose([*MULTI, f"resume={tmp_path / 'cut'}"]), tmp_path / "cut", progress=False)
     assert resumed["status"] == "done" and resumed["timesteps"] == 96
     for key in ("per_budget", "budgets_at_optimum", "timesteps_to_optimum", "best_episode"):

@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 import torch as th
-from settings import TINY
+from settings import TINY, interrupt_at
 from stable_baselines3.common.callbacks import BaseCallback
 from typer.testing import CliRunner
 
@@ -26,22 +26,6 @@ class KeepEnv(BaseCallback):
 
     def _on_training_start(self):
         self.env = self.training_env
-
-    def _on_step(self):
-        return True
-
-
-class InterruptAt(BaseCallback):
-    """Ctrl-C as the n-th rollout starts (after that rollout's resume point is saved)."""
-
-    def __init__(self, n):
-        super().__init__()
-        self.n, self.seen = n, 0
-
-    def _on_rollout_start(self):
-        self.seen += 1
-        if self.seen == self.n:
-            raise KeyboardInterrupt
 
     def _on_step(self):
         return True
@@ -124,7 +108,7 @@ def test_default_training_is_unchanged_by_its_cap_and_counts_what_it_simulated(t
 @pytest.mark.parametrize("overrides", [[], ["budget=3"]])
 def test_a_resumed_run_is_charged_as_the_uninterrupted_one(tmp_path, overrides):
     whole, _ = run(tmp_path, "whole", *overrides)
-    stopped, _ = run(tmp_path, "cut", *overrides, callbacks=[InterruptAt(3)])
+    stopped, _ = run(tmp_path, "cut", *overrides, callbacks=[interrupt_at(3)])
     assert stopped["status"] == "interrupted" and 0 < stopped["evaluations"] < whole["evaluations"]
     saved = json.loads((tmp_path / "cut" / budgets.FILE).read_text())
     assert stopped["evaluations"] == len(saved["seen"])  # the cost at the resume point, like its timesteps

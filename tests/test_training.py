@@ -10,7 +10,7 @@ import time
 import numpy as np
 import pytest
 import torch as th
-from settings import TINY, train_tiny
+from settings import TINY, interrupt_at, train_tiny
 from stable_baselines3.common.callbacks import BaseCallback
 from typer.testing import CliRunner
 
@@ -91,26 +91,10 @@ def test_same_seed_same_numbers_other_seed_other_numbers(tmp_path):
     assert episodes[0] == episodes[1] and len(episodes[0]) == 96 // 4
 
 
-class InterruptAt(BaseCallback):
-    """Ctrl-C as the n-th rollout starts (after the resume point of that rollout is saved)."""
-
-    def __init__(self, n):
-        super().__init__()
-        self.n, self.seen = n, 0
-
-    def _on_rollout_start(self):
-        self.seen += 1
-        if self.seen == self.n:
-            raise KeyboardInterrupt
-
-    def _on_step(self):
-        return True
-
-
 @pytest.mark.parametrize("overrides", [[], ["budget=3"]])
 def test_interrupted_run_resumes_exactly(tmp_path, overrides):
     whole = run(tmp_path, "whole", *overrides)
-    stopped = run(tmp_path, "cut", *overrides, callbacks=[InterruptAt(3)])
+    stopped = run(tmp_path, "cut", *overrides, callbacks=[interrupt_at(3)])
     assert stopped["status"] == "interrupted" and stopped["timesteps"] == 64
     assert json.loads((tmp_path / "cut" / "result.json").read_text())["status"] == "interrupted"
     resumed = train(compose([*TINY, *overrides, f"resume={tmp_path / 'cut'}"]), tmp_path / "cut", progress=False)

@@ -12,8 +12,8 @@ import os
 from pathlib import Path
 from typing import Any
 
-from wormopt.calibrate.files import write_atomic
 from wormopt.errors import ConfigError
+from wormopt.record.files import write_atomic
 
 LOG_NAME = "calibration_log.jsonl"
 

@@ -9,8 +9,8 @@ from typing import Any
 
 import yaml
 
-from wormopt.calibrate.files import write_atomic
 from wormopt.calibrate.space import nested
+from wormopt.record.files import write_atomic
 
 CSV_COLUMNS = [
     "constraint",
