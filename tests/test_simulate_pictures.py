@@ -4,6 +4,7 @@ import json
 
 import imageio.v3 as iio
 import numpy as np
+import pytest
 from settings import SHORT
 from typer.testing import CliRunner
 
@@ -52,3 +53,22 @@ def test_an_animation_that_cannot_be_written_is_a_warning_and_the_run_stands(tmp
     assert record["warnings"] == ["animation not written: trajectory.mp4: ffmpeg is not available"]
     assert "wormopt: warning: animation not written" in out.stderr
     assert np.isfinite(record["velocity_mps"]) and (run_dir / "trajectory.mcap").is_file()
+
+
+def test_simulate_reports_the_energy_the_oracle_table_has_and_no_cost_without_motion(tmp_path):
+    from wormopt.config.compose import compose
+    from wormopt.config.problem import Problem
+    from wormopt.simulator import oracle
+
+    out = invoke("simulate", "--no-animation", "config=....XXXXX..", *SHORT, f"hydra.run.dir={tmp_path / 's'}")
+    assert out.exit_code == 0, out.output
+    record = json.loads((tmp_path / "s" / "result.json").read_text())
+    problem = Problem.from_cfg(compose(SHORT))
+    table = oracle.enumerate_velocities(problem.model, problem.constraint)
+    row = table.config.index("....XXXXX..")
+    # the reference kernel (simulate) and the batched one (oracle) sum in another order: equal to rounding
+    for key in ("power_w", "abs_power_w", "cost_of_transport"):
+        assert record[key] == pytest.approx(float(getattr(table, key)[row]), rel=1e-12) and record[key] > 0
+    assert record["dissipation_w"] > 0 and f"power P+ {record['power_w']:.3f} W" in out.output
+    still = invoke("simulate", "--no-animation", "config=...........", *SHORT, f"hydra.run.dir={tmp_path / 'z'}")
+    assert json.loads((tmp_path / "z" / "result.json").read_text())["cost_of_transport"] is None, still.output

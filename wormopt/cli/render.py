@@ -31,6 +31,11 @@ def simulate(result: dict) -> None:
         f"{result['config']}  velocity {result['velocity_mps']:.4f} m/s  drift {result['drift']:.1e} m/s  "
         f"({result['pattern']})"
     )
+    cot = result["cost_of_transport"]
+    console.print(
+        f"power P+ {result['power_w']:.3f} W, |P| {result['abs_power_w']:.3f} W, cost of transport "
+        + ("undefined (no advance)" if cot is None else f"{cot:.2f}")
+    )
     console.print(f"trajectory: {result['run_dir']}/{result['trajectory']} ({result['trajectory_messages']} messages)")
     console.print("pictures: " + ", ".join(result["pictures"]))
     for warning in result["warnings"]:

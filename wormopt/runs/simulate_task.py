@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 from wormopt.config.problem import Problem
@@ -13,8 +14,20 @@ from wormopt.record import record as records
 from wormopt.record.files import mcap_header
 from wormopt.record.index import RunIndex
 from wormopt.record.life import RunLife
-from wormopt.simulator.engine import Simulator
+from wormopt.simulator.engine import Simulator, SteadyState
 from wormopt.viz import AnimationError, animate, kymograph
+
+
+def energy(steady: SteadyState, i: int = 0) -> dict[str, float | None]:
+    """MODEL.md 9 of configuration ``i``: P+ and |P| [W], dissipation [W], cost of transport (None where the
+    worm does not advance: JSON has no NaN)."""
+    cot = float(steady.cost_of_transport[i])
+    return {
+        "power_w": float(steady.power_w[i]),
+        "abs_power_w": float(steady.abs_power_w[i]),
+        "dissipation_w": float(steady.dissipation_w[i]),
+        "cost_of_transport": cot if math.isfinite(cot) else None,
+    }
 
 
 def check(cfg: WormoptConf) -> None:
@@ -50,6 +63,7 @@ def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None) -> dict:
             pattern=configuration.pattern(active).words(),
             velocity_mps=float(steady.velocity[0]),
             drift=float(steady.drift[0]),
+            **energy(steady),
             trajectory="trajectory.mcap",
             trajectory_messages=n_messages,
             pictures=[p.name for p in pictures],

@@ -47,6 +47,16 @@ class OracleTable:
         i = int(np.argmax(self.velocity_mps))
         return self.config[i], float(self.velocity_mps[i])
 
+    def energy(self, config: str) -> dict[str, float | None]:
+        """MODEL.md 9 of one configuration: P+ and |P| [W], cost of transport (None where it does not advance)."""
+        i = self.config.index(config)
+        cot = float(self.cost_of_transport[i])
+        return {
+            "power_w": float(self.power_w[i]),
+            "abs_power_w": float(self.abs_power_w[i]),
+            "cost_of_transport": cot if np.isfinite(cot) else None,
+        }
+
     def velocities(self) -> dict[str, float]:
         return dict(zip(self.config, self.velocity_mps.tolist()))
 

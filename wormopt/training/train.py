@@ -96,6 +96,7 @@ def evaluate(problem: Problem, learned: str, table: Any) -> dict:
         "velocity_mps": velocity,
         "oracle_config": best_config,
         "oracle_velocity_mps": best_velocity,
+        **table.energy(learned),
         **gap(velocity, best_velocity),
     }
 
