@@ -83,9 +83,10 @@ def test_tables_read_back_to_the_runs(runs_root, tmp_path):
     assert t4.loc[1, "masked_segments"] == "6, 7" and t4.loc[1, "learned_config"][5:7] == ".."
     md = (tmp_path / "rep" / "table4.md").read_text()
     assert "| 6, 7 |" in md and "posterior clusters with anterior fill" in md and "not run" in md
-    for png in ("velocity_vs_budget.png", "budget_map.png", "training_curves.png"):
+    for png in ("velocity_vs_budget.png", "budget_map.png", "training_curves.png", "kymographs.png"):
         data = (tmp_path / "rep" / png).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
+    assert result["written"][-1].name == "kymographs.png"  # the gaits of Table 3's best configurations
 
 
 def test_report_does_not_depend_on_the_order_runs_finished_in(runs_root, tmp_path):
@@ -95,7 +96,14 @@ def test_report_does_not_depend_on_the_order_runs_finished_in(runs_root, tmp_pat
     for i, result in enumerate(sorted(reordered.glob("*/result.json"), reverse=True)):  # reverse finish order
         os.utime(result, (1e9 + i, 1e9 + i))
     build_report([reordered], tmp_path / "second")
-    for name in ("table3.csv", "table4.csv", "training_curves.png", "budget_map.png", "velocity_vs_budget.png"):
+    for name in (
+        "table3.csv",
+        "table4.csv",
+        "training_curves.png",
+        "budget_map.png",
+        "velocity_vs_budget.png",
+        "kymographs.png",
+    ):
         assert (tmp_path / "first" / name).read_bytes() == (tmp_path / "second" / name).read_bytes(), name
 
 

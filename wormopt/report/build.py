@@ -10,12 +10,15 @@ import pandas as pd
 from omegaconf import OmegaConf
 
 from wormopt.errors import WormoptError
+from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
 from wormopt.model.params import WormModel
 from wormopt.record.files import write_atomic
 from wormopt.report import aggregate, figures, markdown, study_check
 from wormopt.report.collect import collect, read_runs
 from wormopt.simulator import oracle
+from wormopt.simulator.engine import Simulator
+from wormopt.viz import kymographs
 
 OUT_NAME = "report"  # default output folder, inside the first run directory
 
@@ -56,6 +59,21 @@ def _fill_oracle(table: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
     return table
 
 
+def _kymographs(table3: pd.DataFrame, runs: pd.DataFrame, path: Path) -> Path | None:
+    """Strain kymographs of the best configuration (the oracle's) of every budget in Table 3, the last three
+    seconds of each: the gaits side by side. None where the runs' physics differ."""
+    model = _shared_model(runs)
+    if model is None:
+        return None
+    panels = []
+    for _, row in table3.drop_duplicates("actuators").iterrows():
+        config = row["oracle_config"]
+        if isinstance(config, str):
+            traj, _ = Simulator(model).trajectory(configuration.parse(config, model.n))
+            panels.append((f"{int(row['actuators'])} actuators", traj))  # the panel names the configuration
+    return kymographs(panels, model.dynamics.L0, path, seconds=3.0) if panels else None
+
+
 def build_report(roots: Iterable[Path], out: Path | None = None) -> dict:
     """Write ``table3.{csv,md}``, ``table4.{csv,md}`` and the PNG figures into ``out`` (default
     :func:`default_out`). ``out`` itself is never collected as runs. Returns counts, what was left
@@ -89,6 +107,7 @@ def build_report(roots: Iterable[Path], out: Path | None = None) -> dict:
         figures.velocity_vs_budget(t3, out / "velocity_vs_budget.png"),
         figures.budget_map(summary, runs, n, keys, out / "budget_map.png"),
         figures.training_curves(summary, runs, keys, out / "training_curves.png"),
+        *([k] if (k := _kymographs(t3, runs, out / "kymographs.png")) is not None else []),
     ]
     return {
         "runs": len(runs),

@@ -5,6 +5,7 @@ calibration's (a ``wormopt calibrate`` run among the collected ones)."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any
 
 import pandas as pd
@@ -53,6 +54,16 @@ def with_study_check(table: pd.DataFrame, first: str, calibration: dict[str, Any
     return table
 
 
+def _shown(run_dir: str) -> str:
+    """A run directory as the report shows it: relative to the working directory when below it, else its name
+    (a report committed with a project names no folder outside it)."""
+    path = Path(run_dir)
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return path.name
+
+
 def markdown(calibration: dict[str, Any] | None) -> str:
     """``study_check.md``: the verdict of every study row with its argument, and the calibration used."""
     lines = ["### The study checked against itself", "", consistency.markdown(study.TABLE3, study.TABLE4)]
@@ -61,7 +72,7 @@ def markdown(calibration: dict[str, Any] | None) -> str:
     else:
         fitted = " ".join(calibration.get("overrides") or []) or "(the defaults)"
         lines.append(
-            f"Best calibration (`{calibration['run_dir']}`): loss {float(calibration['loss']):.4g} "
+            f"Best calibration (`{_shown(calibration['run_dir'])}`): loss {float(calibration['loss']):.4g} "
             f"(default model {float(calibration['start_loss']):.4g}), fitted `{fitted}`.\n"
         )
     return "\n".join(lines)
