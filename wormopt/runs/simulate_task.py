@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 from wormopt.config.problem import Problem
 from wormopt.config.schema import WormoptConf
@@ -18,7 +19,7 @@ from wormopt.simulator.engine import Simulator, SteadyState
 from wormopt.viz import AnimationError, animate, kymograph
 
 
-def energy(steady: SteadyState, i: int = 0) -> dict[str, float | None]:
+def energy(steady: SteadyState, i: int = 0) -> dict[str, Any]:
     """MODEL.md 9 of configuration ``i``: P+ and |P| [W], dissipation [W], cost of transport (None where the
     worm does not advance: JSON has no NaN)."""
     cot = float(steady.cost_of_transport[i])
