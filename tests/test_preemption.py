@@ -20,6 +20,8 @@ from wormopt.training.logs import segments
 from wormopt.training.policy import TwoRateMaskablePPO
 
 LONG = [*TINY, "ppo.total_timesteps=960"]  # 30 rollouts: long enough to be killed in the middle
+LONGER = [*TINY, "ppo.total_timesteps=2400"]  # 75 rollouts: a kill after the 10th lands mid-run on any machine
+EARLY = 320  # timesteps of the resume point after which a run is killed (the 10th rollout's start)
 SWEEP = ["budget=2,3", *LONG]
 COMPARED = ("status", "config", "velocity_mps", "timesteps", "timesteps_to_optimum", "best_episode", "gap_mps")
 
@@ -45,6 +47,19 @@ def wait_for(path_glob, root, timeout=300.0):
     return False
 
 
+def wait_for_resume_point(run_dir, at_least=EARLY, timeout=300.0):
+    """Until the run's record says it has a resume point at ``at_least`` timesteps or later."""
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        try:
+            if json.loads((Path(run_dir) / "result.json").read_text()).get("timesteps", 0) >= at_least:
+                return True
+        except (OSError, ValueError):
+            pass
+        time.sleep(0.02)
+    return False
+
+
 def outcome(run_dir):
     result = json.loads((Path(run_dir) / "result.json").read_text())
     params = TwoRateMaskablePPO.load(Path(run_dir) / "model.zip", device="cpu").policy.state_dict()
@@ -65,23 +80,21 @@ def log_messages(run_dir, topic):
 
 def test_sigterm_ends_a_run_as_interrupted_with_a_resume_point_and_exit_130(tmp_path):
     run_dir = tmp_path / "term"
-    proc = wormopt("train", *LONG, "budget=3", f"hydra.run.dir={run_dir}", cwd=tmp_path)
-    assert wait_for("checkpoint.pt", run_dir)
-    time.sleep(0.5)
+    proc = wormopt("train", *LONGER, "budget=3", f"hydra.run.dir={run_dir}", cwd=tmp_path)
+    assert wait_for_resume_point(run_dir)
     os.killpg(proc.pid, signal.SIGTERM)
     assert proc.wait(timeout=60) == 130
     record = json.loads((run_dir / "result.json").read_text())
-    assert record["status"] == "interrupted" and 0 <= record["timesteps"] < 960
+    assert record["status"] == "interrupted" and EARLY <= record["timesteps"] < 2400
     assert not is_alive(run_dir) and (run_dir / "checkpoint.pt").is_file()
 
 
 def test_a_killed_run_resumes_through_the_cli_to_the_uninterrupted_numbers(tmp_path):
     whole, cut = tmp_path / "whole", tmp_path / "cut"
     runner = CliRunner()
-    assert runner.invoke(app, ["train", *LONG, "budget=3", f"hydra.run.dir={whole}"]).exit_code == 0
-    proc = wormopt("train", *LONG, "budget=3", f"hydra.run.dir={cut}", cwd=tmp_path)
-    assert wait_for("checkpoint.pt", cut)
-    time.sleep(1.0)
+    assert runner.invoke(app, ["train", *LONGER, "budget=3", f"hydra.run.dir={whole}"]).exit_code == 0
+    proc = wormopt("train", *LONGER, "budget=3", f"hydra.run.dir={cut}", cwd=tmp_path)
+    assert wait_for_resume_point(cut)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait(timeout=60)
     killed = json.loads((cut / "result.json").read_text())
@@ -173,13 +186,12 @@ def test_a_submitit_job_killed_and_requeued_resumes_to_the_uninterrupted_result(
     failure or a time limit without grace does, and the job is submitted again, as a requeue does."""
     (tmp_path / "calm").mkdir()
     (tmp_path / "cluster").mkdir()
-    job = ["budget=3", *LONG, "hydra.sweep.dir=runs/s"]
+    job = ["budget=3", *LONGER, "hydra.sweep.dir=runs/s"]
     assert wormopt("sweep", *job, cwd=tmp_path / "calm").wait(timeout=600) == 0
     submitit = [*job, "hydra/launcher=submitit_local"]
     first = wormopt("sweep", *submitit, cwd=tmp_path / "cluster")
     run_dir = tmp_path / "cluster" / "runs" / "s" / "0"
-    assert wait_for("checkpoint.pt", run_dir)
-    time.sleep(0.5)
+    assert wait_for_resume_point(run_dir)
     worker = json.loads((run_dir / "result.json").read_text())["pid"]
     assert worker != first.pid  # the job runs in submitit's own process
     os.kill(worker, signal.SIGKILL)
