@@ -118,7 +118,7 @@ def test_incomplete_interrupted_and_corrupt_runs_are_listed_not_fatal(runs_root,
     result = build_report([root], tmp_path / "rep")
     reasons = {ex.run_dir.name: ex.reason for ex in result["excluded"]}
     assert reasons["killed"].startswith("incomplete") and reasons["corrupt"] == "corrupt result.json"
-    assert reasons["0-0"].startswith("incomplete") and result["runs"] == 7
+    assert reasons["0-0"].startswith("dead: killed while running") and result["runs"] == 7  # no live owner
     out = CliRunner().invoke(app, ["report", str(root), "--out", str(tmp_path / "cli")], prog_name="wormopt")
     assert out.exit_code == 0 and "left out" in out.output and (tmp_path / "cli" / "table3.md").is_file()
 

@@ -118,3 +118,19 @@ def test_a_sweep_job_whose_run_is_gone_is_listed_with_where_it_pointed(tmp_path)
     rows = _csv(root, "command=sweep-job")
     assert list(rows["status"]) == ["skipped"]
     assert list(rows["result"]) == [f"skipped: points to {root / 'train' / 'a'}, which is gone"]
+
+
+def test_a_running_record_is_listed_running_while_its_owner_lives_and_dead_after(tmp_path):
+    from wormopt.record.life import claim
+
+    run_dir = write_run(tmp_path / "runs", "train/r", ["budget=3"], status="running")
+    runner = CliRunner()
+
+    def status():
+        out = runner.invoke(app, ["runs", str(tmp_path / "runs"), "--json"], prog_name="wormopt")
+        assert out.exit_code == 0, out.output
+        return [row["status"] for row in json.loads(out.output)]
+
+    with claim(run_dir) as held:  # this process owns the run, as a live trainer does
+        assert held and status() == ["running"]
+    assert status() == ["dead"]  # nobody holds its lock: killed

@@ -14,6 +14,7 @@ import yaml
 from wormopt.errors import WormoptError
 from wormopt.model.constraint import Constraint
 from wormopt.record import record as records
+from wormopt.record.life import is_alive
 from wormopt.report.settings import flatten, setting_of
 
 REQUIRED = (
@@ -59,7 +60,7 @@ def _row(run_dir: Path) -> dict[str, Any]:
     """One run as a record: result.json's fields, the constraint and seed (from the config where the
     result lacks them), ``options`` (the whole config as dotted keys), ``setting`` (see
     :mod:`settings`), ``physics`` (the model's config sections) and ``status`` ``incomplete`` (no
-    result.json) or ``corrupt`` (unreadable)."""
+    result.json), ``corrupt`` (unreadable) or ``dead`` (``running`` with no live owner: killed)."""
     try:
         rec = records.read(run_dir)
         result = {"status": "incomplete"} if rec is None else rec.to_json()
@@ -68,6 +69,8 @@ def _row(run_dir: Path) -> dict[str, Any]:
             result["run_dir"] = str(run_dir)
     except records.RecordError:
         result = {"status": "corrupt"}
+    if result["status"] == "running" and not is_alive(run_dir):
+        result["status"] = "dead"  # killed or preempted; resume=RUN_DIR or the same sweep continues it
     config = _config(run_dir)
     row: dict[str, Any] = {
         **result,
@@ -134,7 +137,8 @@ def _reason(row: pd.Series) -> str | None:
         return "corrupt result.json"
     if status != "done":
         return {
-            "running": "incomplete: still running, or killed",
+            "running": "incomplete: still running",
+            "dead": "dead: killed while running (resume it, or run its sweep again)",
             "interrupted": "interrupted (resume it)",
             "failed": f"failed: {row.get('error', '')}",
         }.get(status, f"status {status!r}")
