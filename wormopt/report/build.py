@@ -82,11 +82,12 @@ def build_report(roots: Iterable[Path], out: Path | None = None) -> dict:
     out = default_out(roots) if out is None else Path(out)
     if out.exists() and not out.is_dir():
         raise WormoptError(f"--out {out}: is a file; the report needs a directory")
-    runs, excluded = collect(roots, exclude=[out])
+    everything = read_runs(roots, exclude=[out])  # every command's runs, read once
+    runs, excluded = collect(roots, read=everything)
     n = len(runs["config"].iloc[0])
     keys = aggregate.setting_keys(runs)
     summary = aggregate.per_constraint(runs, keys)
-    calibration = study_check.best_calibration(read_runs(roots, exclude=[out]))
+    calibration = study_check.best_calibration(everything)
     t3 = study_check.with_study_check(_fill_oracle(aggregate.table3(summary, n, keys), runs), "actuators", calibration)
     t4 = study_check.with_study_check(
         _fill_oracle(aggregate.table4(summary, keys), runs), "masked_segments", calibration

@@ -172,11 +172,14 @@ def _per_budget_rows(runs: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=runs.columns, dtype=object).reset_index(drop=True)
 
 
-def collect(roots: Iterable[Path], exclude: Iterable[Path] = ()) -> tuple[pd.DataFrame, list[Excluded]]:
+def collect(
+    roots: Iterable[Path], exclude: Iterable[Path] = (), read: pd.DataFrame | None = None
+) -> tuple[pd.DataFrame, list[Excluded]]:
     """The finished training runs under ``roots`` (result.json's fields, ``run_dir``, ``setting``, ``physics``),
-    every one kept, repeats of a seed included; and the runs left out, with a reason."""
+    every one kept, repeats of a seed included; and the runs left out, with a reason. ``read``: what
+    :func:`read_runs` already returned for ``roots``, so a caller that needs every command reads once."""
     roots = list(roots)
-    runs = _per_budget_rows(read_runs(roots, exclude))
+    runs = _per_budget_rows(read_runs(roots, exclude) if read is None else read)
     excluded, keep = [], []
     for i, row in runs.iterrows():
         if row["command"] == MARKER:  # still a row: the run it points to is gone
