@@ -22,7 +22,7 @@ import signal
 import socket
 import threading
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from dataclasses import replace
 from datetime import datetime, timezone
 from pathlib import Path
@@ -97,7 +97,7 @@ class RunLife:
         self.record = record
         self.index = index  # a RunIndex to register the run in, or None
         self._held = False
-        self._old_handler: Any = None
+        self._signals = ExitStack()  # SIGTERM as an interrupt for the life of the run
         self.finished = False
 
     @property
@@ -121,8 +121,7 @@ class RunLife:
         self._write()
         if self.index is not None:
             self.index.register(self.record)
-        if threading.current_thread() is threading.main_thread():
-            self._old_handler = signal.signal(signal.SIGTERM, _raise_preempted)
+        self._signals.enter_context(sigterm_as_interrupt())
         return self
 
     def update(self, **result: Any) -> None:
@@ -152,8 +151,7 @@ class RunLife:
                     line = (str(exc).strip().splitlines() or [""])[0]
                     self.finish(Status.failed, error=f"{type(exc).__name__}: {line}")
         finally:
-            if self._old_handler is not None:
-                signal.signal(signal.SIGTERM, self._old_handler)
+            self._signals.close()
             if self._held:
                 release(self.run_dir)
                 self._held = False
