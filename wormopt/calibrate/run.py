@@ -16,6 +16,7 @@ from wormopt.calibrate.space import build_space, model_at, nested, start_point
 from wormopt.calibrate.targets import load_targets
 from wormopt.errors import PhysicsError
 from wormopt.model.params import WormModel
+from wormopt.record.settings import flatten
 
 # loss of a point whose model is not physical or collapses (finite, so every optimiser can compare it)
 PENALTY = 1e6
@@ -30,17 +31,7 @@ def fingerprint(cfg: Any) -> dict[str, Any]:
     tree["sim"].pop("threads", None)
     tree["calibrate"].pop("max_evals", None)
     tree["seed"] = int(cfg["seed"])
-    flat: dict[str, Any] = {}
-
-    def walk(node: Any, prefix: str) -> None:
-        if isinstance(node, dict):
-            for k, v in node.items():
-                walk(v, f"{prefix}{k}.")
-        else:
-            flat[prefix[:-1]] = node
-
-    walk(tree, "")
-    return flat
+    return flatten(tree)
 
 
 class _Objective:

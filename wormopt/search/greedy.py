@@ -10,6 +10,8 @@ while that strictly improves the score, so it ends at a swap-local optimum.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from wormopt.config.method import MethodConf
@@ -22,17 +24,8 @@ def forward_selection(problem: SearchProblem) -> np.ndarray:
     c = problem.constraint
     free = problem.free
     current = np.zeros(c.n_segments, dtype=bool)
-    if c.budget is None:
-        score = float(problem.evaluate(current)[0])
-        while True:
-            cand = flips(current, free & ~current) if (free & ~current).any() else np.zeros((0, c.n_segments), bool)
-            if len(cand) == 0:
-                return current
-            scores = problem.evaluate(cand)
-            i = int(np.argmax(scores))
-            if scores[i] <= score:
-                return current
-            current, score = cand[i], float(scores[i])
+    if c.budget is None:  # add while adding helps: a climb whose moves only switch segments on
+        return _climb(problem, current, lambda x: flips(x, free & ~x))
     for step in range(c.budget):
         cand = flips(current, free & ~current)  # each idle free segment switched on
         scores = problem.evaluate(cand, partial=step < c.budget - 1)
@@ -42,9 +35,14 @@ def forward_selection(problem: SearchProblem) -> np.ndarray:
 
 def local_search(problem: SearchProblem, current: np.ndarray) -> np.ndarray:
     """Best-improvement descent from ``current`` (allowed) to a configuration no neighbour beats."""
+    return _climb(problem, current, lambda x: neighbours(x, problem.constraint))
+
+
+def _climb(problem: SearchProblem, current: np.ndarray, moves: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+    """Move to the best of ``moves(current)`` (M, N) while it strictly beats ``current``; stop when none does."""
     score = float(problem.evaluate(current)[0])
     while True:
-        cand = neighbours(current, problem.constraint)
+        cand = moves(current)
         if len(cand) == 0:
             return current
         scores = problem.evaluate(cand)
