@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from typing import Any, Iterable, Mapping, Sequence
 
+from wormopt.record import settings as record_settings
 from wormopt.record.settings import CONSTRAINT_KEYS, HOW_KEYS, ONLY_FOR
 
 # Where or how to run (the run record's rule, plus torch's threads, which the report does not group by),
@@ -18,14 +19,10 @@ MISSING = "-"  # a key a run's config does not have (an older config)
 
 
 def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-    """``{"ppo": {"n_steps": 20}}`` -> ``{"ppo.n_steps": 20}``; lists become tuples (hashable)."""
-    out: dict[str, Any] = {}
-    for key, value in tree.items():
-        if isinstance(value, Mapping):
-            out.update(flatten(value, f"{prefix}{key}."))
-        else:
-            out[f"{prefix}{key}"] = tuple(value) if isinstance(value, list) else value
-    return out
+    """``{"ppo": {"n_steps": 20}}`` -> ``{"ppo.n_steps": 20}`` (the run record's flattening); lists become
+    tuples (hashable, for grouping)."""
+    flat = record_settings.flatten(dict(tree), prefix)
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in flat.items()}
 
 
 def setting_of(config: Mapping[str, Any]) -> dict[str, Any]:
