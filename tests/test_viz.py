@@ -256,7 +256,7 @@ def test_disk_full_while_writing_the_gif_is_an_animation_error(tmp_path, monkeyp
     def full(*_):
         raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr("wormopt.viz.animation.write_bytes_atomic", full)
+    monkeypatch.setattr("wormopt.viz.animation.write_atomic", full)
     with pytest.raises(AnimationError, match=r"^cannot write animation .*No space left on device$"):
         animate(synthetic(samples=10), L0, None, tmp_path / "trajectory.gif", gif_size=(320, 80))
 

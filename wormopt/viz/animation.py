@@ -13,9 +13,10 @@ from pathlib import Path
 import numpy as np
 
 from wormopt.errors import ConfigError
+from wormopt.record.files import write_atomic
 from wormopt.simulator.engine import Trajectory
 from wormopt.viz import scene
-from wormopt.viz.files import AnimationError, atomic_target, write_bytes_atomic
+from wormopt.viz.files import AnimationError, atomic_target
 
 GIF_MAX_BYTES = 2_000_000  # the GIF drops every other frame until it fits
 
@@ -178,7 +179,7 @@ def animate(
         images = list(frames(traj, L0, rows, *gif_size, camera_window, masked))
         try:
             data, _ = gif_bytes(images, gif_fps)
-            written.append(write_bytes_atomic(Path(gif_path), data))
+            written.append(write_atomic(Path(gif_path), data))
         except (OSError, ValueError, ImportError) as err:
             failures.append(f"cannot write animation {gif_path}: {_one_line(err)}")
     if failures:

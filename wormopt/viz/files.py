@@ -14,7 +14,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from wormopt.errors import WormoptError
-from wormopt.record.files import file_mode, write_atomic
+from wormopt.record.files import file_mode
 
 
 class AnimationError(WormoptError):
@@ -43,8 +43,3 @@ def atomic_target(path: Path) -> Iterator[Path]:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
-
-
-def write_bytes_atomic(path: Path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` atomically and durably; returns ``path``."""
-    return write_atomic(path, data)

@@ -21,8 +21,8 @@ from matplotlib.gridspec import SubplotSpec  # noqa: E402
 from matplotlib.image import AxesImage  # noqa: E402
 
 from wormopt.model import configuration  # noqa: E402
+from wormopt.record.files import write_atomic  # noqa: E402
 from wormopt.simulator.engine import Trajectory  # noqa: E402
-from wormopt.viz.files import write_bytes_atomic  # noqa: E402
 
 ACTIVE_COLOR = "#e8772e"  # the orange of active segments, here and in the animation
 IDLE_COLOR = "#c8c8c8"
@@ -125,7 +125,7 @@ def _save(fig: plt.Figure, path: Path) -> Path:
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=120, bbox_inches="tight")
     plt.close(fig)
-    return write_bytes_atomic(Path(path), buffer.getvalue())
+    return write_atomic(Path(path), buffer.getvalue())
 
 
 def kymograph(
