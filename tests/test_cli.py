@@ -9,6 +9,7 @@ from settings import SHORT
 from typer.testing import CliRunner
 
 from wormopt.cli.main import app
+from wormopt.simulator import oracle
 
 runner = CliRunner()
 
@@ -43,15 +44,7 @@ def test_oracle_writes_csv_and_prints_best(tmp_path):
     result = invoke("oracle", "budget=2", *SHORT, f"hydra.run.dir={run_dir}")
     assert result.exit_code == 0, result.output
     table = pd.read_csv(run_dir / "oracle.csv", dtype={"config": str})
-    assert len(table) == comb(11, 2) and list(table.columns) == [
-        "config",
-        "n_active",
-        "velocity_mps",
-        "drift",
-        "power_w",
-        "abs_power_w",
-        "cost_of_transport",
-    ]
+    assert len(table) == comb(11, 2) and list(table.columns) == oracle.COLUMNS  # test_oracle pins the order
     assert (table["power_w"] > 0).all() and (table["abs_power_w"] >= table["power_w"]).all()
     saved = json.loads((run_dir / "result.json").read_text())
     best = table.loc[table["velocity_mps"].idxmax()]
