@@ -277,28 +277,16 @@ def _check_problem(cfg) -> None:
     Problem.from_cfg(cfg)
 
 
-# Commands that leave no writer behind may skip interpreter teardown (about 0.2 s, mostly LLVM's
-# static destructors after numba); train and sweep keep it for TensorBoard's and joblib's atexit work.
-FAST_EXIT = {"oracle", "simulate", "config", "mcap", "report"}
-
-
 def main() -> None:
-    import sys
+    import gc
 
-    code: int | str | None = 0
     try:
         app(prog_name="wormopt")
-    except SystemExit as exc:
-        code = exc.code
-    if len(sys.argv) > 1 and sys.argv[1] in FAST_EXIT and isinstance(code, (int, type(None))):
-        import logging
-        import os
-
-        sys.stdout.flush()
-        sys.stderr.flush()
-        logging.shutdown()
-        os._exit(code or 0)
-    raise SystemExit(code)
+    finally:
+        # numba's type system leaves about 100,000 objects; frozen, the interpreter's exit does not walk them
+        # in its last collections (about 0.1 s of a quick command). Files, atexit handlers and exit codes are
+        # untouched: this is not os._exit.
+        gc.freeze()
 
 
 if __name__ == "__main__":

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import re
 import secrets
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -46,16 +48,29 @@ def one_line(exc: BaseException) -> str:
     return f"{head} ({extra})" if extra else head
 
 
+@contextmanager
+def session() -> Iterator[None]:
+    """Hydra initialised on ``conf/`` for the block: :func:`compose` inside it reuses that, and a run
+    composed in it can be handed to Hydra's ``run_job`` (``runs/launcher.py``) without composing again."""
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    setup()
+    if GlobalHydra.instance().is_initialized():
+        yield
+        return
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        yield
+
+
 def compose(overrides: Sequence[str] = (), *, with_hydra: bool = False) -> Any:
     """The composed config for ``overrides``; raises :class:`ConfigError` with one line on failure."""
     from hydra import compose as hydra_compose
-    from hydra import initialize_config_dir
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
-    setup()
     try:
-        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        with session():
             return hydra_compose(config_name=PRIMARY, overrides=list(overrides), return_hydra_config=with_hydra)
     except (HydraException, OmegaConfBaseException, ValueError) as exc:
         raise ConfigError(one_line(exc)) from exc

@@ -2,9 +2,9 @@
 
 A task is ``task(cfg, run_dir, index) -> dict``. :func:`launch` composes and validates first, then makes
 the run directory (bad input, including a directory that cannot be made, never leaves one behind),
-then hands the overrides to ``hydra.main``, the one public entry that gives Hydra's run directories,
-job logging and launchers. A task that raises a :class:`WormoptError` has its fresh run directory
-removed, and the error is re-raised to the CLI.
+then runs the task through Hydra's ``run_job`` (a single run: ``.hydra/``, the job log) or ``hydra.main``
+(a sweep: Hydra's sweeper and launchers). A task that raises a :class:`WormoptError` has its fresh run
+directory removed, and the error is re-raised to the CLI.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from typing import Any
 
 from omegaconf import DictConfig
 
-from wormopt.config.compose import CONF_DIR, PRIMARY, compose, setup
+from wormopt.config.compose import CONF_DIR, PRIMARY, compose, session, setup
 from wormopt.config.schema import WormoptConf
 from wormopt.errors import ConfigError, WormoptError
 from wormopt.record.files import start_provenance
@@ -62,25 +62,19 @@ def launch(
     """Compose, validate with ``check``, run ``task`` in a new run directory; returns its result
     with ``run_dir`` added. Raises :class:`WormoptError` (one line) for bad input or bad physics.
 
-    ``multirun``: a Hydra sweep through the configured launcher; the caller has validated every job
-    and made the sweep directory, each job writes its own record, and the return value is empty.
+    A single run is composed once and handed to Hydra's ``run_job`` (what ``hydra.main`` does after composing
+    twice more: once for the mode, once for the run), which writes ``.hydra/`` and the job log and calls the
+    task. ``multirun``: a Hydra sweep through ``hydra.main`` and the configured launcher; the caller has
+    validated every job and made the sweep directory, each job writes its own record, and the return value
+    is empty.
     """
     start_provenance()
     overrides = [*overrides, f"hydra.job.name={command}"]
-    run_dir: Path | None = None
-    if not multirun:
-        cfg = compose(overrides, with_hydra=True)
-        if check is not None:
-            check(cfg)
-        existed = run_dir_of(cfg).exists()
-        run_dir = make_dir(run_dir_of(cfg), "hydra.run.dir")
-        overrides = [*overrides, f"hydra.run.dir={run_dir}"]
-    import hydra
-    from hydra.core.hydra_config import HydraConfig
-
     outcome: dict[str, Any] = {}
 
     def job(cfg: WormoptConf) -> None:
+        from hydra.core.hydra_config import HydraConfig
+
         job_dir = Path(HydraConfig.get().runtime.output_dir)
         fresh = _fresh(job_dir)
         index = RunIndex(Path(cfg.runs_root))
@@ -91,18 +85,54 @@ def launch(
             if fresh:
                 outcome["remove"] = job_dir
 
-    setup()
-    app = hydra.main(config_path=str(CONF_DIR), config_name=PRIMARY, version_base="1.3")(job)
-    argv = sys.argv
-    sys.argv = [command, *(["--multirun"] if multirun else []), *overrides]
-    try:
-        app()
-    finally:
-        sys.argv = argv
-        if run_dir is not None and not existed and not any(run_dir.iterdir()):
-            run_dir.rmdir()  # Hydra failed before writing anything
+    if multirun:
+        _multirun(command, job, overrides)
+    else:
+        with session():
+            cfg = compose(overrides, with_hydra=True)
+            if check is not None:
+                check(cfg)
+            existed = run_dir_of(cfg).exists()
+            run_dir = make_dir(run_dir_of(cfg), "hydra.run.dir")
+            try:
+                _run_once(cfg, run_dir, job)
+            finally:
+                if not existed and not any(run_dir.iterdir()):
+                    run_dir.rmdir()  # Hydra failed before writing anything
     if "remove" in outcome:
         shutil.rmtree(outcome["remove"], ignore_errors=True)
     if "error" in outcome:
         raise outcome["error"]
     return outcome.get("result", {})
+
+
+def _run_once(cfg: DictConfig, run_dir: Path, job: Callable[[Any], None]) -> None:
+    """``Hydra.run`` without its compositions: the run directory fixed, Hydra's callbacks, ``run_job``."""
+    from hydra._internal.callbacks import Callbacks  # hydra-core 1.3 (pinned): what Hydra.run builds
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.core.utils import run_job
+    from hydra.types import HydraContext, RunMode
+    from omegaconf import open_dict
+
+    with open_dict(cfg):
+        cfg.hydra.run.dir = str(run_dir)
+        cfg.hydra.mode = RunMode.RUN
+    callbacks = Callbacks(cfg)
+    context = HydraContext(config_loader=GlobalHydra.instance().config_loader(), callbacks=callbacks)
+    callbacks.on_run_start(config=cfg, config_name=PRIMARY)
+    ret = run_job(job, cfg, "hydra.run.dir", None, hydra_context=context)
+    callbacks.on_run_end(config=cfg, config_name=PRIMARY, job_return=ret)
+    _ = ret.return_value  # re-raises what the task raised beyond a WormoptError
+
+
+def _multirun(command: str, job: Callable[[Any], None], overrides: list[str]) -> None:
+    import hydra
+
+    setup()
+    app = hydra.main(config_path=str(CONF_DIR), config_name=PRIMARY, version_base="1.3")(job)
+    argv = sys.argv
+    sys.argv = [command, "--multirun", *overrides]  # hydra.main reads its overrides from the command line
+    try:
+        app()
+    finally:
+        sys.argv = argv
