@@ -104,10 +104,11 @@ def test_same_seed_same_search_other_seed_other_search(tmp_path, monkeypatch):
     assert curves[0] == curves[1] and curves[0] != curves[2] and len(curves[0]) == 30
 
 
-def test_a_space_too_large_for_the_oracle_leaves_its_fields_empty(tmp_path, monkeypatch):
+def test_a_space_over_the_oracle_limit_leaves_its_fields_empty(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    # C(20, 10) = 184,756 configurations: above the oracle's limit of 2^16
-    out = invoke("search", "method=random", "dynamics.n_segments=20", "budget=10", "method.max_evaluations=4", *SHORT)
+    # C(20, 10) = 184,756 configurations: above an oracle limit of 2^16
+    args = ["method=random", "dynamics.n_segments=20", "budget=10", "method.max_evaluations=4", "oracle.limit=65536"]
+    out = invoke("search", *args, *SHORT)
     assert out.exit_code == 0, out.output
     result = json.loads((only_run(tmp_path) / "result.json").read_text())
     assert (result["evaluations"], result["cycles"], result["stop"]) == (4, 8, "max_evaluations")

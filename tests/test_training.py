@@ -185,12 +185,12 @@ def test_killed_run_is_incomplete_its_log_recovers_and_it_resumes(tmp_path):
         [sys.executable, "-m", "wormopt.cli.main", "train", *args], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
     )
     deadline = time.time() + 120
-    while time.time() < deadline:  # wait until a few updates reached the disk
-        part = run_dir / "training.mcap.part"
+    part = run_dir / "training.mcap.part"
+    while time.time() < deadline:  # wait until a checkpoint and episodes reached the disk (not a fixed time)
         if part.exists() and part.stat().st_size > 4000 and (run_dir / "checkpoint.pt").exists():
-            break
+            if read_messages(recover(part, tmp_path / "probe.mcap").path, "/train/episode"):
+                break
         time.sleep(0.2)
-    time.sleep(1.0)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     assert json.loads((run_dir / "result.json").read_text())["status"] == "running"

@@ -8,7 +8,7 @@ from typing import Iterator, List, Optional
 
 import typer
 
-from wormopt.cli.overrides_help import RESUME_HELP, TRAINING, reference
+from wormopt.cli.overrides_help import PHYSICS, RESUME_HELP, TRAINING, reference
 from wormopt.errors import WormoptError
 
 app = typer.Typer(
@@ -48,7 +48,10 @@ def user_errors() -> Iterator[None]:
             "wormopt oracle                  # all 2^N configurations, best per budget",
             "wormopt oracle budget=3         # the C(N,3) configurations with 3 actuators",
             "wormopt oracle mask=center5 dynamics.inactive=passive",
-        ]
+            "wormopt sweep method=exhaustive dynamics.n_segments=22 oracle.shards=4 oracle.shard=0..3",
+            "wormopt oracle dynamics.n_segments=22 oracle.shards=4   # merge the 4 stored shards into oracle.csv",
+        ],
+        sections=(*PHYSICS, "oracle"),
     ),
 )
 def oracle(overrides: Optional[List[str]] = OVERRIDES) -> None:
@@ -57,7 +60,7 @@ def oracle(overrides: Optional[List[str]] = OVERRIDES) -> None:
         from wormopt.cli import render
         from wormopt.runs import launcher, oracle_task
 
-        render.oracle(launcher.launch("oracle", oracle_task.run, overrides or [], check=_check_problem))
+        render.oracle(launcher.launch("oracle", oracle_task.run, overrides or [], check=oracle_task.check))
 
 
 @app.command(

@@ -18,6 +18,9 @@ RESUME_HELP = (  # the keys are runs/train_task.RESUME_MAY_CHANGE (a test holds 
 NOTES = {
     "gait": "  (dphi null = 2 pi / N)",
     "env": "  (exploring_starts: share of placement episodes begun with one pick)",
+    "oracle": "  (limit: configurations enumerated, per shard, before the oracle refuses; store null = "
+    "RUNS_ROOT/oracle-store, answer keys by physics, read back by oracle, train, search and report; shards=n "
+    "shard=i computes shard i of n (a sweep job); shards=n with shard null merges the n stored shards)",
 }
 
 

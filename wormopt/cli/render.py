@@ -9,9 +9,11 @@ console = Console()
 
 
 def oracle(result: dict) -> None:
+    part = f"shard {result['shard']} of {result['shards']}, " if "shard" in result else ""
+    source = "read from the store" if result.get("from_store") else f"{result['wall_s']:.2f} s"
     table = Table(
         title=f"Oracle, {result['constraint']}: best configuration per number of actuators "
-        f"({result['n_configs']} configurations, {result['wall_s']:.2f} s)"
+        f"({part}{result['n_configs']} configurations, {source})"
     )
     for col in ("actuators", "configuration", "velocity (m/s)", "drift (m/s)", "pattern"):
         table.add_column(col, justify="right" if col != "pattern" else "left")
@@ -20,6 +22,9 @@ def oracle(result: dict) -> None:
             str(row["n_active"]), row["config"], f"{row['velocity_mps']:.4f}", f"{row['drift']:.1e}", row["pattern"]
         )
     console.print(table)
+    if "shard" in result:
+        console.print(f"shard stored in {result['stored']}; merge the shards with oracle.shards={result['shards']}")
+        return
     console.print(
         f"optimum {result['oracle_config']} at {result['oracle_velocity_mps']:.4f} m/s; "
         f"all rows in {result['run_dir']}/oracle.csv"
@@ -51,11 +56,14 @@ def train(result: dict) -> None:
         return
     for row in result.get("per_budget") or [result]:  # one line, or one per budget of a multi-budget run
         label = f"budget={row['budget']}" if "per_budget" in result else result["constraint"]
+        learned = f"{label}: learned {row['config']} {row['velocity_mps']:.4f} m/s; "
+        if row["oracle_config"] is None:  # over oracle.limit with nothing stored
+            console.print(learned + "oracle unknown (too many configurations to enumerate), gap unknown")
+            continue
         mark = "reached" if row["reached_optimum"] else "MISSED"
         gap = "n/a" if row["gap"] is None else f"{row['gap']:.2%}"
         console.print(
-            f"{label}: learned {row['config']} {row['velocity_mps']:.4f} m/s; "
-            f"oracle {row['oracle_config']} {row['oracle_velocity_mps']:.4f} m/s; gap {gap} ({mark})"
+            learned + f"oracle {row['oracle_config']} {row['oracle_velocity_mps']:.4f} m/s; gap {gap} ({mark})"
         )
     console.print(f"after {result['timesteps']} timesteps, {result['wall_s']:.1f} s; run: {result['run_dir']}")
 

@@ -11,6 +11,7 @@ from typing import List, Optional
 
 from wormopt.config.calibrate import CalibrateConf, TargetConf
 from wormopt.config.method import MethodConf
+from wormopt.config.oracle import OracleConf
 from wormopt.model.params import Dynamics, Gait, SimSettings
 
 
@@ -87,6 +88,7 @@ class WormoptConf:
     reward: RewardConf = field(default_factory=RewardConf)
     ppo: PPOConf = field(default_factory=PPOConf)
     method: MethodConf = field(default_factory=MethodConf)  # ppo trains; the others search (wormopt/search)
+    oracle: OracleConf = field(default_factory=OracleConf)  # the answer key: limit, disk store, shards
     resume: Optional[str] = None  # train: a run directory to continue
     force: bool = False  # sweep: run a job even if a done run with the same configuration exists
     animation: bool = True  # simulate: also write trajectory.mp4 and trajectory.gif (--no-animation: false)

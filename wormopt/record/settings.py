@@ -16,10 +16,23 @@ from omegaconf import DictConfig, OmegaConf
 # where or how a run runs, not what it computes (threads do not change a number: tests hold it)
 Config = Any  # a composed config (a DictConfig typed by WormoptConf) or the same as plain nested dicts
 
-HOW_KEYS = ("hydra", "force", "resume", "runs_root", "animation", "sim.threads", "sim.trajectory_hz")
+# oracle.limit only decides whether an answer key is enumerated or left unknown, never its numbers, and
+# oracle.store only where it is kept (every key of the physics is in its file name)
+HOW_KEYS = (
+    "hydra",
+    "force",
+    "resume",
+    "runs_root",
+    "animation",
+    "sim.threads",
+    "sim.trajectory_hz",
+    "oracle.limit",
+    "oracle.store",
+)
 CONSTRAINT_KEYS = ("budget", "mask.segments", "seed")
-# sections only one command reads: they are no part of what any other command computes
-ONLY_FOR = {"target": "calibrate", "calibrate": "calibrate"}
+# keys only one command reads: they are no part of what any other command computes. The shard is what an
+# oracle run (a sweep's shard job included) computes: shard i of n is another table than the whole one
+ONLY_FOR = {"target": "calibrate", "calibrate": "calibrate", "oracle.shard": "oracle", "oracle.shards": "oracle"}
 
 
 def flatten(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:

@@ -9,6 +9,7 @@ from typing import Iterable
 import pandas as pd
 from omegaconf import OmegaConf
 
+from wormopt.config import oracle as oracle_conf
 from wormopt.errors import WormoptError
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
@@ -16,8 +17,9 @@ from wormopt.model.params import WormModel
 from wormopt.record.files import write_atomic
 from wormopt.report import aggregate, figures, markdown, study_check
 from wormopt.report.collect import collect, read_runs
-from wormopt.simulator import oracle
+from wormopt.simulator.answer import answer_key
 from wormopt.simulator.engine import Simulator
+from wormopt.simulator.store import OracleStore
 from wormopt.viz import kymographs
 
 OUT_NAME = "report"  # default output folder, inside the first run directory
@@ -41,21 +43,35 @@ def _shared_model(runs: pd.DataFrame) -> WormModel | None:
     return models[0] if all(m == models[0] for m in models) else None
 
 
+def _oracle_settings(runs: pd.DataFrame) -> tuple[OracleStore, int]:
+    """The store and limit of the runs' answer keys: the first run's (by directory) ``oracle.store`` or its
+    ``<runs_root>/oracle-store``, and its ``oracle.limit`` (the defaults for runs made before the section)."""
+    options = runs["options"].iloc[0] if len(runs) else {}
+    options = options if isinstance(options, dict) else {}
+    section = {k[len("oracle.") :]: v for k, v in options.items() if k.startswith("oracle.")}
+    cfg = {"oracle": section, "runs_root": options.get("runs_root", "runs")}
+    return OracleStore(oracle_conf.store_root(cfg)), oracle_conf.from_cfg(cfg).limit
+
+
 def _fill_oracle(table: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
-    """Rows the study has but no run covered get the oracle of their constraint (the row's budget
-    and mask), with the runs' own physics; left empty if the runs' physics differ."""
+    """Rows the study has but no run covered (or whose runs' optimum was unknown) get the answer key of their
+    constraint (the row's budget and mask) with the runs' own physics, from the runs' oracle store (enumerated
+    and stored there within the runs' ``oracle.limit``); left empty if the runs' physics differ, or over the
+    limit with nothing stored."""
     missing = table["oracle_velocity_mps"].isna()
     if not missing.any():
         return table
     model = _shared_model(runs)
     if model is None:
         return table
+    store, limit = _oracle_settings(runs)
     table = table.copy()
     for i in table.index[missing]:
         budget = table.at[i, "budget"]
         constraint = Constraint(model.n, None if pd.isna(budget) else int(budget), frozenset(table.at[i, "masked"]))
-        config, velocity = oracle.enumerate_velocities(model, constraint).optimum()
-        table.at[i, "oracle_config"], table.at[i, "oracle_velocity_mps"] = config, velocity
+        key = answer_key(model, constraint, store, limit)
+        if key is not None:
+            table.at[i, "oracle_config"], table.at[i, "oracle_velocity_mps"] = key.optimum()
     return table
 
 

@@ -1,34 +1,145 @@
-"""``wormopt oracle``: enumerate every allowed configuration, write ``oracle.csv``, rank per budget."""
+"""``wormopt oracle``: enumerate every allowed configuration, write ``oracle.csv``, rank per budget.
+
+Backed by the oracle's disk store (:mod:`wormopt.simulator.store`): a physics and constraint enumerated once
+(by this command, a training run, a search or a report) is read back, and the record says ``from_store``.
+Three forms, by ``oracle.shards`` and ``oracle.shard``:
+
+- ``shards=1``: the whole table, enumerated in chunks (a progress bar on a terminal) within ``oracle.limit``;
+- ``shards=n, shard=i``: shard i of n only (a sweep job, ``method=exhaustive``): stored, no ``oracle.csv``;
+- ``shards=n``, no shard: the n stored shards merged, in order, into the whole table, which is stored as the
+  unsharded entry (so training, search and report reuse it) and written as ``oracle.csv``.
+
+``oracle.limit`` applies per shard: a 4-shard N = 22 enumeration runs when each shard is within it.
+"""
 
 from __future__ import annotations
 
+import os
+import tempfile
 import time
 from pathlib import Path
 
+from wormopt.config import oracle as oracle_conf
 from wormopt.config.problem import Problem
 from wormopt.config.schema import WormoptConf
+from wormopt.errors import ConfigError
+from wormopt.model.constraint import Constraint
+from wormopt.model.params import WormModel
 from wormopt.record import record as records
-from wormopt.record.files import write_atomic
+from wormopt.record.files import file_mode
 from wormopt.record.index import RunIndex
 from wormopt.record.life import RunLife
 from wormopt.simulator import oracle
+from wormopt.simulator.answer import progress_bar
+from wormopt.simulator.oracle import OracleTable
+from wormopt.simulator.store import OracleStore
+
+CSV = "oracle.csv"
 
 
-def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None) -> dict:
-    """Writes ``oracle.csv`` (config, n_active, velocity_mps, drift, power_w, abs_power_w, cost_of_transport)
-    and ``result.json``; returns the
-    record, with the best configuration per number of active segments."""
+def _store(cfg: WormoptConf) -> OracleStore:
+    return OracleStore(oracle_conf.store_root(cfg))
+
+
+def missing_shards(store: OracleStore, model: WormModel, constraint: Constraint, shards: int) -> list[int]:
+    """Indices of the ``shards`` shards of ``constraint``'s enumeration that ``store`` does not hold."""
+    return [i for i in range(shards) if not store.path(model, constraint, (i, shards)).is_file()]
+
+
+def check(cfg: WormoptConf) -> None:
+    """Refuse bad input before a run directory exists (one line): the problem, the oracle settings, a count
+    over ``oracle.limit`` (per shard) with nothing stored, shards missing from the store for a merge."""
     problem = Problem.from_cfg(cfg)
+    conf = oracle_conf.from_cfg(cfg)
+    model, constraint, store = problem.model, problem.constraint, _store(cfg)
+    if store.path(model, constraint).is_file():
+        return  # stored whole: read back whatever its size
+    if oracle_conf.is_sharded(conf):
+        assert conf.shard is not None
+        if not store.path(model, constraint, (conf.shard, conf.shards)).is_file():
+            oracle.check_shard(constraint, conf.limit, (conf.shard, conf.shards))
+    elif conf.shards > 1:
+        missing = missing_shards(store, model, constraint, conf.shards)
+        if missing:
+            raise ConfigError(
+                f"oracle.shards={conf.shards}: the store {store.root} lacks shard(s) {', '.join(map(str, missing))} "
+                f"of {constraint.label} with n_segments={constraint.n_segments}: run them first "
+                f"(wormopt sweep method=exhaustive oracle.shards={conf.shards} oracle.shard=0..{conf.shards - 1})"
+            )
+    else:
+        oracle.check_count(constraint, conf.limit)
+
+
+def write_csv(table: OracleTable, path: Path) -> Path:
+    """``table`` as CSV at ``path``, streamed in blocks through a temporary file then ``os.replace``: readers
+    never see half a file, and a million rows never sit in memory as one string."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        os.fchmod(fd, file_mode())
+        with os.fdopen(fd, "w") as f:
+            for block in table.csv_blocks():
+                f.write(block)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def _whole(cfg: WormoptConf, problem: Problem, store: OracleStore, progress: bool) -> tuple[OracleTable, bool]:
+    """The whole table and whether it came from the store (merged from shards when ``oracle.shards > 1``)."""
+    conf = oracle_conf.from_cfg(cfg)
+    model, constraint = problem.model, problem.constraint
+    stored = store.load(model, constraint)
+    if stored is not None:
+        return stored, True
+    if conf.shards > 1:
+        shards = [store.load(model, constraint, (i, conf.shards)) for i in range(conf.shards)]
+        missing = [i for i, s in enumerate(shards) if s is None]
+        if missing:  # check() saw them; another process removed them since
+            raise ConfigError(f"oracle.shards={conf.shards}: shard(s) {', '.join(map(str, missing))} left the store")
+        merged = oracle.merge([s for s in shards if s is not None])
+        store.save(merged, model, constraint)
+        return merged, True
+    with progress_bar(f"oracle {constraint.label}", progress) as bar:
+        table = oracle.enumerate_velocities(model, constraint, limit=conf.limit, progress=bar, store=store)
+    return table, False
+
+
+def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None, progress: bool = True) -> dict:
+    """Writes ``oracle.csv`` (config, n_active, velocity_mps, drift, power_w, abs_power_w, cost_of_transport)
+    and ``result.json``; returns the record, with the best configuration per number of active segments,
+    ``from_store`` (nothing simulated) and ``stored`` (the store's file). One shard writes no oracle.csv and
+    records ``shard``, ``shards`` and its own best (``shard_best_config``, ``shard_best_velocity_mps``)."""
+    problem = Problem.from_cfg(cfg)
+    conf = oracle_conf.from_cfg(cfg)
+    store = _store(cfg)
     with RunLife(records.for_run("oracle", cfg, run_dir, problem.constraint), index) as life:
         start = time.perf_counter()
-        table = oracle.enumerate_velocities(problem.model, problem.constraint)
-        wall = time.perf_counter() - start
-        write_atomic(run_dir / "oracle.csv", table.to_csv())
-        config, velocity = table.optimum()
+        if not oracle_conf.is_sharded(conf):
+            table, from_store = _whole(cfg, problem, store, progress)
+            write_csv(table, Path(run_dir) / CSV)
+            config, velocity = table.optimum()
+            fields = {"oracle_config": config, "oracle_velocity_mps": velocity, "csv": CSV}
+            stored = store.path(problem.model, problem.constraint)
+        else:  # one shard: its best is not the oracle's, so it is not called so
+            assert conf.shard is not None
+            shard = (conf.shard, conf.shards)
+            from_store = store.path(problem.model, problem.constraint, shard).is_file()
+            with progress_bar(f"oracle {problem.constraint.label} shard {shard[0]}/{shard[1]}", progress) as bar:
+                table = oracle.enumerate_velocities(
+                    problem.model, problem.constraint, limit=conf.limit, shard=shard, progress=bar, store=store
+                )
+            config, velocity = table.optimum() if len(table) else (None, None)
+            fields = {"shard": shard[0], "shards": shard[1], "shard_best_config": config}
+            fields["shard_best_velocity_mps"] = velocity
+            stored = store.path(problem.model, problem.constraint, shard)
         return life.finish(
             n_configs=len(table),
-            oracle_config=config,
-            oracle_velocity_mps=velocity,
             best_per_budget=table.best_per_budget(),
-            wall_s=wall,
+            from_store=from_store,
+            stored=str(stored),
+            wall_s=time.perf_counter() - start,
+            **fields,
         ).to_json()

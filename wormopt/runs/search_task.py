@@ -22,6 +22,7 @@ import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from wormopt.config import oracle as oracle_conf
 from wormopt.config.method import TRAINING_METHODS, from_cfg
 from wormopt.config.method import check as check_method
 from wormopt.config.problem import Problem
@@ -53,6 +54,7 @@ def check(cfg: WormoptConf) -> None:
 
     problem = Problem.from_cfg(cfg)
     check_method(from_cfg(cfg), problem.constraint)
+    oracle_conf.from_cfg(cfg)  # the oracle's settings (every command reads the answer key)
     if is_training(cfg):
         train_task.check(cfg)
 

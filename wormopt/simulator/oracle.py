@@ -24,6 +24,7 @@ if TYPE_CHECKING:
     from wormopt.simulator.store import OracleStore
 
 COLUMNS = ["config", "n_active", "velocity_mps", "drift", "power_w", "abs_power_w", "cost_of_transport"]
+CSV_ROWS = 65536  # lines formatted at a time when a table is written as CSV
 
 
 @dataclass(frozen=True)
@@ -78,13 +79,20 @@ class OracleTable:
             )
         return rows
 
+    def csv_blocks(self, rows: int = CSV_ROWS) -> Iterator[str]:
+        """The table as CSV (header, then one line per row), in pieces of at most ``rows`` lines, so a file
+        of a million rows is written without holding all of its text."""
+        yield ",".join(COLUMNS) + "\n"
+        for lo in range(0, len(self), rows):
+            out = io.StringIO()
+            hi = min(lo + rows, len(self))
+            numbers = zip(*(getattr(self, name)[lo:hi].tolist() for name in COLUMNS[2:]))
+            for c, k, row in zip(self.config[lo:hi], self.n_active[lo:hi].tolist(), numbers):
+                out.write(f"{c},{k}," + ",".join(f"{x:.9g}" for x in row) + "\n")  # NaN is written as nan
+            yield out.getvalue()
+
     def to_csv(self) -> str:
-        out = io.StringIO()
-        out.write(",".join(COLUMNS) + "\n")
-        numbers = zip(*(getattr(self, name).tolist() for name in COLUMNS[2:]))
-        for c, k, row in zip(self.config, self.n_active.tolist(), numbers):
-            out.write(f"{c},{k}," + ",".join(f"{x:.9g}" for x in row) + "\n")  # NaN is written as nan
-        return out.getvalue()
+        return "".join(self.csv_blocks())
 
     def to_frame(self):  # -> pandas.DataFrame
         import pandas as pd
@@ -113,13 +121,31 @@ def check_count(constraint: Constraint, limit: int = DEFAULT_LIMIT) -> int:
     return count
 
 
-def _shard_range(total: int, shard: tuple[int, int] | None) -> tuple[int, int]:
+def shard_range(total: int, shard: tuple[int, int] | None) -> tuple[int, int]:
+    """Rows ``lo..hi-1`` of an enumeration of ``total`` configurations that shard ``(i, n)`` computes: the
+    i-th of n contiguous slices, sizes differing by at most one (None: all of them)."""
     if shard is None:
         return 0, total
     i, n = shard
     if not (isinstance(i, int) and isinstance(n, int) and n >= 1 and 0 <= i < n):
         raise ConfigError(f"shard={shard!r} is not a shard: allowed (i, n) with 0 <= i < n")
     return i * total // n, (i + 1) * total // n
+
+
+def check_shard(constraint: Constraint, limit: int, shard: tuple[int, int] | None) -> tuple[int, int]:
+    """:func:`shard_range` of ``constraint``'s enumeration; the limit applies per shard, so a one-line
+    ConfigError when the shard (the whole enumeration for None) holds more than ``limit`` configurations."""
+    if shard is None:
+        return 0, check_count(constraint, limit)
+    total = count_configurations(constraint)
+    lo, hi = shard_range(total, shard)
+    if hi - lo > limit:
+        raise ConfigError(
+            f"shard {shard[0]} of {shard[1]} of constraint {constraint.label} with n_segments={constraint.n_segments} "
+            f"holds {hi - lo:,} of {total:,} configurations, over the oracle's limit of {limit:,} per shard: "
+            "use more oracle.shards, a budget, or a higher limit"
+        )
+    return lo, hi
 
 
 def iter_configurations(constraint: Constraint, lo: int, hi: int, chunk: int = CHUNK_ROWS) -> Iterator[np.ndarray]:
@@ -158,14 +184,14 @@ def enumerate_velocities(
 ) -> OracleTable:
     """Simulate every configuration ``constraint`` allows (MODEL.md 4), streamed in chunks of ``chunk`` rows.
 
-    Refuses (ConfigError) when the constraint allows more than ``limit`` configurations. ``shard=(i, n)``
-    computes only the i-th of n disjoint, contiguous slices of the enumeration order (:func:`merge` joins them).
+    Refuses (ConfigError) when the constraint allows more than ``limit`` configurations (with ``shard``: when
+    the shard holds more). ``shard=(i, n)`` computes only the i-th of n disjoint, contiguous slices of the
+    enumeration order (:func:`merge` joins them).
     ``progress(done, total)`` is called after each chunk, with counts of this shard's configurations.
     ``store``: an :class:`OracleStore`; a table it holds for the same physics, constraint and shard is read
     instead of simulated, and a simulated one is written to it.
     """
-    total = check_count(constraint, limit)
-    lo, hi = _shard_range(total, shard)
+    lo, hi = check_shard(constraint, limit, shard)
     if store is not None:
         cached = store.load(model, constraint, shard)
         if cached is not None:

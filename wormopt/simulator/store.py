@@ -2,7 +2,8 @@
 
 The key hashes every parameter that changes a velocity: the dynamics (including how idle and masked segments
 behave), the gait, ``sim.dt`` / ``warmup_cycles`` / ``measure_cycles`` / ``steady*`` and the masked set;
-not ``sim.threads`` or ``sim.trajectory_hz``, which change no number. Files are written atomically (temporary
+not ``sim.threads`` or ``sim.trajectory_hz``, which change no number; and the simulator's source, so tables
+of an edited kernel are never read back. Files are written atomically (temporary
 file, then ``os.replace``) with mode 0644, so concurrent training, search and report jobs can share one root directory.
 """
 
@@ -13,6 +14,7 @@ import json
 import os
 import tempfile
 from dataclasses import asdict
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -22,13 +24,26 @@ from wormopt.model.params import WormModel
 from wormopt.simulator.oracle import COLUMNS, OracleTable
 
 FORMAT = 1  # bump when the stored columns or the scheme change
+# the code that turns parameters into velocities: an edited kernel must not read tables of the old one
+SIMULATOR_SOURCES = ("kernels.py", "engine.py", "steady.py")
+
+
+@lru_cache(maxsize=1)
+def simulator_digest() -> str:
+    """Hex SHA-256 of the simulator's source files (:data:`SIMULATOR_SOURCES`)."""
+    digest = hashlib.sha256()
+    for name in SIMULATOR_SOURCES:
+        digest.update((Path(__file__).parent / name).read_bytes())
+    return digest.hexdigest()
 
 
 def physics_key(model: WormModel, masked: frozenset[int]) -> str:
-    """Hex SHA-256 of every parameter that changes a velocity (see the module docstring)."""
+    """Hex SHA-256 of every parameter that changes a velocity, and of the simulator's code (see the module
+    docstring)."""
     sim = model.sim
     content = {
         "format": FORMAT,
+        "simulator": simulator_digest(),
         "dynamics": asdict(model.dynamics),
         "gait": {**asdict(model.gait), "dphi": model.gait.phase_step(model.n)},
         "sim": {

@@ -1,5 +1,6 @@
 """The learned configuration (MODEL.md 7) by sb3-contrib's masked evaluation, and a callback that
-watches when training first reaches the oracle's optimum."""
+watches when training first reaches the oracle's optimum (or, with the optimum unknown, only logs the
+learned configuration's velocity)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,8 @@ from sb3_contrib.common.maskable.evaluation import evaluate_policy
 from stable_baselines3.common.callbacks import BaseCallback
 
 from wormopt.mcap.schemas import TOPICS
+from wormopt.model import configuration
+from wormopt.simulator.cache import VelocityCache
 from wormopt.training.callbacks import NS_PER_TIMESTEP
 
 NEAR_ZERO_MPS = 0.0005  # where the optimum is near zero, "reached" means within this of it
@@ -57,17 +60,43 @@ def gap(velocity: float, optimum: float) -> dict[str, Any]:
     return {"gap": relative, "gap_mps": gap_mps, "reached_optimum": bool(reached)}
 
 
-class OptimumWatch(BaseCallback):
-    """After every update, the deterministic policy's configuration, looked up in the oracle's table
-    (exact: the same simulator), logged as ``/train/eval``; remembers the first timestep that reached it."""
+def unknown_gap() -> dict[str, Any]:
+    """The gap fields of a run whose optimum is unknown (over the oracle's limit, nothing stored)."""
+    return {"gap": None, "gap_mps": None, "reached_optimum": None}
 
-    def __init__(self, env: gym.Env, velocities: dict[str, float], optimum: float, log: Any) -> None:
+
+class OptimumWatch(BaseCallback):
+    """After every update, the deterministic policy's configuration and its velocity, logged as ``/train/eval``;
+    remembers the first timestep that reached the optimum.
+
+    ``velocities``: configuration -> m/s, the oracle table's (exact: the same simulator); ``optimum``: its best
+    velocity, or None when the answer key is unknown: then ``cache`` simulates the configurations the policy
+    picks (its own cache, not charged to training), each message leaves out the gap and says
+    ``reached_optimum: false`` (never known to be reached) and ``first_reached`` stays None."""
+
+    def __init__(
+        self,
+        env: gym.Env,
+        velocities: dict[str, float],
+        optimum: float | None,
+        log: Any,
+        cache: VelocityCache | None = None,
+    ) -> None:
         super().__init__()
-        self.env, self.velocities, self.optimum, self.log = env, velocities, optimum, log
+        self.env, self.velocities, self.optimum, self.log, self.cache = env, velocities, optimum, log, cache
         self.first_reached: int | None = None
         self.last_checked = -1  # a resumed run has checked its resume point already
         self.last_config: str | None = None  # the deterministic policy's configuration at last_checked
         log.register("/train/eval", *TOPICS["/train/eval"])
+
+    def velocity(self, config: str) -> float:
+        """The steady-state velocity [m/s] of ``config``: the table's, else simulated once by the cache."""
+        if config not in self.velocities:
+            if self.cache is None:
+                raise KeyError(f"{config} is not in the oracle's table and the watch has no simulator")
+            n = len(config)
+            self.velocities[config] = float(self.cache.velocities(configuration.parse(config, n)[None])[0])
+        return self.velocities[config]
 
     def check(self, timesteps: int) -> None:
         if timesteps == self.last_checked:
@@ -75,8 +104,9 @@ class OptimumWatch(BaseCallback):
         self.last_checked = timesteps
         config, ret = learned_configuration(self.model, self.env)
         self.last_config = config
-        velocity = self.velocities[config]
-        verdict = gap(velocity, self.optimum)
+        velocity = self.velocity(config)
+        # the schema's reached_optimum is a boolean: with no optimum the policy is never known to be at it
+        verdict = {"reached_optimum": False} if self.optimum is None else gap(velocity, self.optimum)
         if verdict["reached_optimum"] and self.first_reached is None:
             self.first_reached = timesteps
         self.log.write(

@@ -8,7 +8,8 @@ A run's ``result.json`` then holds ``per_budget``, one row per budget k in ``env
      "reached_optimum": bool, "timesteps_to_optimum": first update at the optimum (None: never)}
 
 (``config`` is the deterministic policy's choice at the true start with k remaining; velocities [m/s]
-are MODEL.md 4's, looked up in the oracle's table: the same simulator), with ``budgets``,
+are MODEL.md 4's, looked up in the oracle's table: the same simulator; a budget over ``oracle.limit`` with
+nothing stored has its oracle fields, gap and reached_optimum None), with ``budgets``,
 ``budgets_at_optimum`` (how many rows reached it) and ``timesteps_to_optimum``, the first update at
 which every budget was at its optimum.
 """
@@ -27,18 +28,27 @@ from wormopt.env.reward import Reward
 from wormopt.mcap.schemas import TOPICS
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
-from wormopt.simulator import oracle
+from wormopt.simulator.answer import answer_key, progress_bar
 from wormopt.simulator.cache import VelocityCache
 from wormopt.simulator.engine import Simulator
-from wormopt.simulator.oracle import OracleTable
+from wormopt.simulator.oracle import DEFAULT_LIMIT, OracleTable
+from wormopt.simulator.store import OracleStore
 from wormopt.training.callbacks import NS_PER_TIMESTEP
-from wormopt.training.evaluate import gap
+from wormopt.training.evaluate import gap, unknown_gap
 
 
-def budget_tables(problem: Problem, budgets: list[int]) -> dict[int, OracleTable]:
-    """The exhaustive oracle of each budget under the problem's mask."""
+def budget_tables(
+    problem: Problem, budgets: list[int], store: OracleStore | None, limit: int = DEFAULT_LIMIT, progress: bool = False
+) -> dict[int, OracleTable | None]:
+    """The answer key of each budget under the problem's mask (:func:`answer_key`: stored, else enumerated
+    within ``limit``, else None); ``progress`` shows a bar per enumeration on a terminal."""
     c = problem.constraint
-    return {k: oracle.enumerate_velocities(problem.model, Constraint(c.n_segments, k, c.masked)) for k in budgets}
+    tables: dict[int, OracleTable | None] = {}
+    for k in budgets:
+        constraint = Constraint(c.n_segments, k, c.masked)
+        with progress_bar(f"oracle {constraint.label}", progress) as bar:
+            tables[k] = answer_key(problem.model, constraint, store, limit, bar)
+    return tables
 
 
 def greedy_configurations(model: Any, core: PlacementCore) -> list[tuple[str, float]]:
@@ -66,15 +76,19 @@ class BudgetsWatch(BaseCallback):
     of them at once, first reached the optimum. The budgets are rolled out together, one policy call
     per pick, and read their velocities from a cache filled with the oracle's tables (no simulation)."""
 
-    def __init__(self, cfg: WormoptConf, problem: Problem, tables: dict[int, OracleTable], log: Any) -> None:
+    def __init__(self, cfg: WormoptConf, problem: Problem, tables: dict[int, OracleTable | None], log: Any) -> None:
         super().__init__()
         self.problem = problem
         self.tables = tables
         self.log = log
         self.budgets = list(tables)
+        # a budget whose answer key is unknown (None) simulates its picks here, once each, not charged
         known = VelocityCache(Simulator(problem.model, problem.constraint.mask_vector()))
         for table in tables.values():
-            known.values.update(table.velocities())
+            if table is not None:
+                known.values.update(table.velocities())
+        self.known = known
+        self.optima = {k: None if t is None else t.optimum() for k, t in tables.items()}
         reward = Reward(cfg.reward.alpha, cfg.reward.beta)
         self.core = PlacementCore(
             problem.model, problem.constraint, reward, len(self.budgets), known, 0.0, 0, self.budgets
@@ -110,8 +124,10 @@ class BudgetsWatch(BaseCallback):
         if timesteps == self.last_checked:
             return
         for k, (config, ret) in zip(self.budgets, self.learned()):
-            velocity = self.tables[k].velocities()[config]
-            verdict = gap(velocity, self.tables[k].optimum()[1])
+            velocity = self.velocity(config)
+            optimum = self.optima[k]
+            # the schema's reached_optimum is a boolean: with no optimum a budget is never known to be at it
+            verdict = {"reached_optimum": False} if optimum is None else gap(velocity, optimum[1])
             self.log.write(
                 "/train/eval",
                 timesteps * NS_PER_TIMESTEP,
@@ -126,6 +142,10 @@ class BudgetsWatch(BaseCallback):
             )
             self._note(timesteps, k, config, verdict["reached_optimum"])
 
+    def velocity(self, config: str) -> float:
+        """The steady-state velocity [m/s] of ``config``: its budget's table, else simulated once."""
+        return float(self.known.velocities(configuration.parse(config, self.problem.model.n)[None])[0])
+
     def _on_rollout_start(self) -> None:
         if self.model._n_updates > 0:
             self.check(self.num_timesteps)
@@ -138,8 +158,9 @@ class BudgetsWatch(BaseCallback):
         rows = []
         for k in self.budgets:
             config = self.latest[k][1]
-            velocity = self.tables[k].velocities()[config]
-            best_config, best_velocity = self.tables[k].optimum()
+            velocity = self.velocity(config)
+            optimum = self.optima[k]
+            best_config, best_velocity = (None, None) if optimum is None else optimum
             rows.append(
                 {
                     "budget": k,
@@ -148,7 +169,7 @@ class BudgetsWatch(BaseCallback):
                     "velocity_mps": velocity,
                     "oracle_config": best_config,
                     "oracle_velocity_mps": best_velocity,
-                    **gap(velocity, best_velocity),
+                    **(unknown_gap() if optimum is None else gap(velocity, optimum[1])),
                     "timesteps_to_optimum": self.first_reached[k],
                 }
             )
@@ -160,6 +181,6 @@ class BudgetsWatch(BaseCallback):
         return {
             "budgets": list(self.budgets),
             "per_budget": rows,
-            "budgets_at_optimum": sum(r["reached_optimum"] for r in rows),
+            "budgets_at_optimum": sum(bool(r["reached_optimum"]) for r in rows),  # None: unknown, not counted
             "timesteps_to_optimum": self.first_all,
         }

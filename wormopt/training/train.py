@@ -14,6 +14,7 @@ from typing import Any, Sequence
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
+from wormopt.config import oracle as oracle_conf
 from wormopt.config.problem import Problem
 from wormopt.config.schema import Regularizer, WormoptConf
 from wormopt.env.factory import env_kind, make_single_env, make_vec_env, multi_budgets
@@ -24,12 +25,15 @@ from wormopt.record.files import mcap_header
 from wormopt.record.index import RunIndex
 from wormopt.record.life import RunLife
 from wormopt.record.record import Status
-from wormopt.simulator import oracle
+from wormopt.simulator.answer import answer_key, progress_bar
+from wormopt.simulator.cache import VelocityCache
 from wormopt.simulator.engine import Simulator
+from wormopt.simulator.oracle import OracleTable
+from wormopt.simulator.store import OracleStore
 from wormopt.training import checkpoint, logs
 from wormopt.training.budget import CapReached, EvaluationBudget
 from wormopt.training.callbacks import NS_PER_TIMESTEP, McapMetrics, Progress, RegularizerSchedule, ResumePoint
-from wormopt.training.evaluate import OptimumWatch, gap
+from wormopt.training.evaluate import OptimumWatch, gap, unknown_gap
 from wormopt.training.multibudget import BudgetsWatch, budget_tables
 from wormopt.training.policy import SharedLayers, TwoRateMaskablePPO, TwoRatePolicy
 
@@ -74,6 +78,7 @@ def _replay(earlier: list, metrics: McapMetrics, watch: OptimumWatch | BudgetsWa
             watch.replay(message)
         elif topic == "/train/eval" and isinstance(watch, OptimumWatch):
             watch.last_checked, watch.last_config = message["timesteps"], message["configuration"]
+            watch.velocities.setdefault(message["configuration"], message["velocity_mps"])  # no table: no re-run
             if message["reached_optimum"] and watch.first_reached is None:
                 watch.first_reached = message["timesteps"]
 
@@ -83,22 +88,46 @@ def _saved(budget: EvaluationBudget, run_dir: Path, life: RunLife, timesteps: in
     life.update(timesteps=timesteps)
 
 
-def evaluate(problem: Problem, learned: str, table: Any) -> dict:
+def evaluate(problem: Problem, learned: str, table: OracleTable | None) -> dict:
     """The learned configuration, its velocity by MODEL.md 4, the oracle optimum and the gap. The
     velocity is the oracle table's: the same steady-state simulation, already run for every allowed
-    configuration (a test holds it equal to a fresh one)."""
+    configuration (a test holds it equal to a fresh one). With no table (the answer key unknown) the
+    configuration is simulated alone and the oracle's fields and the gap are None."""
     active = configuration.parse(learned, problem.model.n)
-    velocity = table.velocities()[learned]
+    fields = {"config": learned, "pattern": configuration.pattern(active).words()}
+    if table is None:
+        steady = Simulator(problem.model, problem.constraint.mask_vector()).steady_state(active[None])
+        alone = OracleTable(
+            [learned],
+            active[None].sum(axis=1),
+            steady.velocity,
+            steady.drift,
+            steady.power_w,
+            steady.abs_power_w,
+            steady.cost_of_transport,
+        )
+        velocity = float(alone.velocity_mps[0])
+        unknown = {"oracle_config": None, "oracle_velocity_mps": None, **unknown_gap()}
+        return {**fields, "velocity_mps": velocity, **unknown, **alone.energy(learned)}
+    i = table.config.index(learned)
+    velocity = float(table.velocity_mps[i])
     best_config, best_velocity = table.optimum()
     return {
-        "config": learned,
-        "pattern": configuration.pattern(active).words(),
+        **fields,
         "velocity_mps": velocity,
         "oracle_config": best_config,
         "oracle_velocity_mps": best_velocity,
         **table.energy(learned),
         **gap(velocity, best_velocity),
     }
+
+
+def answer_key_of(cfg: WormoptConf, problem: Problem, progress: bool) -> OracleTable | None:
+    """The oracle table training compares with, from the store under ``cfg`` (enumerated and stored when
+    within ``oracle.limit``), or None when it is unknown. Not charged to training's budget of evaluations."""
+    conf = oracle_conf.from_cfg(cfg)
+    with progress_bar(f"oracle {problem.constraint.label}", progress) as bar:
+        return answer_key(problem.model, problem.constraint, OracleStore(oracle_conf.store_root(cfg)), conf.limit, bar)
 
 
 def train(
@@ -116,13 +145,15 @@ def train(
     ``evaluations``: distinct configurations training simulated for rewards (placement), across lives."""
     run_dir = Path(run_dir)
     problem = Problem.from_cfg(cfg)
+    oracle_conf.from_cfg(cfg)  # bad oracle settings fail before the run starts
     th.set_num_threads(cfg.ppo.torch_threads)
     start = time.perf_counter()
     with RunLife(records.for_run("train", cfg, run_dir, problem.constraint), index) as life:
         budgets = multi_budgets(cfg)  # [] unless one policy is trained across budgets (env.budgets)
-        # the answer key: per budget for a multi-budget run
-        tables = budget_tables(problem, budgets) if budgets else {}
-        table = None if budgets else oracle.enumerate_velocities(problem.model, problem.constraint)
+        # the answer key (per budget for a multi-budget run), from the store; None where over oracle.limit
+        store, limit = OracleStore(oracle_conf.store_root(cfg)), oracle_conf.from_cfg(cfg).limit
+        tables = budget_tables(problem, budgets, store, limit, progress) if budgets else {}
+        table = None if budgets else answer_key_of(cfg, problem, progress)
         env = make_vec_env(cfg, problem)
         algorithm = build_algorithm(cfg, env, run_dir)
         resume_at = None
@@ -137,16 +168,19 @@ def train(
         status = Status.done
         with McapLog(logs.segment_path(run_dir, resume_at), **mcap_header(cfg)) as log:
             metrics = McapMetrics(log)
-            if table is None:
+            if budgets:
                 watch: OptimumWatch | BudgetsWatch = BudgetsWatch(cfg, problem, tables, log)
+            elif table is None:  # the optimum unknown: the watch simulates the policy's picks itself
+                cache = VelocityCache(Simulator(problem.model, problem.constraint.mask_vector()))
+                watch = OptimumWatch(make_single_env(cfg, problem), {}, None, log, cache)
             else:
                 watch = OptimumWatch(make_single_env(cfg, problem), table.velocities(), table.optimum()[1], log)
             _replay(earlier, metrics, watch)
             # a multi-budget run has no single answer to draw an anytime curve from: its budget only counts
-            anytime = watch if table is not None else None
+            anytime = watch if isinstance(watch, OptimumWatch) else None
             budget = EvaluationBudget.for_training(cfg, problem, env, anytime, None if resume_at is None else run_dir)
             label = problem.constraint.label
-            if table is None:  # a multi-budget run: its budgets, then the mask if any
+            if budgets:  # a multi-budget run: its budgets, then the mask if any
                 label = f"budgets={','.join(map(str, budgets))}" + ("" if label == "full" else f",{label}")
             bar = Progress(metrics, total, label)
             schedule = (
@@ -187,7 +221,7 @@ def train(
                 watch.check(algorithm.num_timesteps)  # the deterministic policy's final choice
                 budget.observe(algorithm.num_timesteps)
                 budget.write_csv(run_dir)
-                assert isinstance(watch, OptimumWatch) and watch.last_config is not None and table is not None
+                assert isinstance(watch, OptimumWatch) and watch.last_config is not None
                 result.update(evaluate(problem, watch.last_config, table), timesteps_to_optimum=watch.first_reached)
                 active = configuration.parse(result["config"], problem.model.n)
                 traj, _ = Simulator(problem.model, problem.constraint.mask_vector()).trajectory(active)

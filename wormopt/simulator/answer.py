@@ -1,0 +1,67 @@
+"""The answer key every command compares with: the oracle's table of a constraint, from the disk store when
+it holds one, else enumerated (and stored) when the constraint allows at most ``limit`` configurations, else
+unknown (None). Training, search, the report and ``wormopt oracle`` all go through :func:`answer_key`, so one
+physics is enumerated once per store (MODEL.md 6: the simulator is deterministic, a stored velocity is exact).
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+
+from wormopt.model.constraint import Constraint
+from wormopt.model.params import WormModel
+from wormopt.simulator import oracle
+from wormopt.simulator.oracle import DEFAULT_LIMIT, OracleTable
+from wormopt.simulator.store import OracleStore
+
+Progress = Callable[[int, int], None]  # (configurations done, of total), after each chunk
+
+
+def answer_key(
+    model: WormModel,
+    constraint: Constraint,
+    store: OracleStore | None,
+    limit: int = DEFAULT_LIMIT,
+    progress: Progress | None = None,
+) -> OracleTable | None:
+    """The oracle table of ``constraint`` under ``model``: ``store``'s if it has one (whatever its size: a
+    merged sharded enumeration counts), else enumerated, saved in ``store`` and returned when the constraint
+    allows at most ``limit`` configurations, else None (the optimum is unknown)."""
+    if store is not None:
+        stored = store.load(model, constraint)
+        if stored is not None:
+            return stored
+    if oracle.count_configurations(constraint) > limit:
+        return None
+    return oracle.enumerate_velocities(model, constraint, limit=limit, progress=progress, store=store)
+
+
+@contextmanager
+def progress_bar(label: str, enabled: bool = True) -> Iterator[Progress | None]:
+    """A tqdm bar on stderr for an enumeration, as a ``progress(done, total)`` callback; None (no bar) when
+    ``enabled`` is false or stderr is not a terminal. The bar appears only once a first chunk is done, so an
+    enumeration of one chunk shows none."""
+    if not enabled or not sys.stderr.isatty():
+        yield None
+        return
+    from tqdm import tqdm
+
+    bar: tqdm | None = None
+    last = 0
+
+    def update(done: int, total: int) -> None:
+        nonlocal bar, last
+        if bar is None:
+            if done >= total:  # finished in one chunk: nothing to watch
+                return
+            bar = tqdm(total=total, desc=label, unit="config", file=sys.stderr)
+        bar.update(done - last)
+        last = done
+
+    try:
+        yield update
+    finally:
+        if bar is not None:
+            bar.close()
