@@ -72,6 +72,9 @@ def search(result: dict) -> None:
     if result.get("method") == "ppo" and "timesteps" in result:  # method=ppo trains
         train(result)
         return
+    if result.get("command") == "oracle":  # method=exhaustive oracle.shards=n: the oracle's shard or merge
+        oracle(result)
+        return
     if result["status"] != "done":
         console.print(f"{result['status']}: a search is not resumed; run it again to start from zero")
         return

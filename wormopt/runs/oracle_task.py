@@ -18,6 +18,7 @@ import os
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 from wormopt.config import oracle as oracle_conf
 from wormopt.config.problem import Problem
@@ -121,7 +122,7 @@ def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None, progress
             table, from_store = _whole(cfg, problem, store, progress)
             write_csv(table, Path(run_dir) / CSV)
             config, velocity = table.optimum()
-            fields = {"oracle_config": config, "oracle_velocity_mps": velocity, "csv": CSV}
+            fields: dict[str, Any] = {"oracle_config": config, "oracle_velocity_mps": velocity, "csv": CSV}
             stored = store.path(problem.model, problem.constraint)
         else:  # one shard: its best is not the oracle's, so it is not called so
             assert conf.shard is not None
@@ -131,9 +132,9 @@ def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None, progress
                 table = oracle.enumerate_velocities(
                     problem.model, problem.constraint, limit=conf.limit, shard=shard, progress=bar, store=store
                 )
-            config, velocity = table.optimum() if len(table) else (None, None)
-            fields = {"shard": shard[0], "shards": shard[1], "shard_best_config": config}
-            fields["shard_best_velocity_mps"] = velocity
+            best = table.optimum() if len(table) else None  # a shard may be empty (more shards than rows)
+            fields = {"shard": shard[0], "shards": shard[1], "shard_best_config": best and best[0]}
+            fields["shard_best_velocity_mps"] = best and best[1]
             stored = store.path(problem.model, problem.constraint, shard)
         return life.finish(
             n_configs=len(table),

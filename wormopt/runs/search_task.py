@@ -11,7 +11,10 @@ A classical method (random, greedy, anneal, ga, tpe, exhaustive) writes in its r
 - ``result.json``: method, evaluations, cycles, max_evaluations, stop, config, velocity_mps and, when the
   oracle can enumerate the constraint, oracle_config, oracle_velocity_mps, gap, reached_optimum.
 
-``method=ppo`` trains instead (``wormopt train`` with the same overrides). A search is not resumable:
+``method=ppo`` trains instead (``wormopt train`` with the same overrides); ``method=exhaustive`` with
+``oracle.shards=n`` runs the oracle's shard ``oracle.shard`` of n instead, through the oracle's store (a
+sweep over ``oracle.shard=0..n-1`` enumerates a large constraint on a cluster; ``wormopt oracle
+oracle.shards=n`` merges the shards). A search is not resumable:
 Ctrl-C or SIGTERM leave ``status: interrupted`` and the next run (or sweep job) starts it from zero;
 searches are short. The oracle's answer key and the best configuration's trajectory are not charged.
 """
@@ -48,6 +51,17 @@ def is_training(cfg: WormoptConf) -> bool:
     return from_cfg(cfg).name in TRAINING_METHODS
 
 
+def is_oracle_shards(cfg: WormoptConf) -> bool:
+    """``method=exhaustive`` with ``oracle.shards > 1``: the oracle's sharded enumeration, not a search
+    (a shard with ``oracle.shard=i``, else the merge of the stored shards); its record is an oracle run's."""
+    return from_cfg(cfg).name == "exhaustive" and oracle_conf.from_cfg(cfg).shards > 1
+
+
+def command_of(cfg: WormoptConf) -> str:
+    """The record's command of a job under ``cfg``: train, search, or oracle (sharded exhaustive)."""
+    return "train" if is_training(cfg) else "oracle" if is_oracle_shards(cfg) else "search"
+
+
 def check(cfg: WormoptConf) -> None:
     """Validate the problem and the method (training's checks for ``method=ppo``), before a run directory."""
     from wormopt.runs import train_task
@@ -57,6 +71,10 @@ def check(cfg: WormoptConf) -> None:
     oracle_conf.from_cfg(cfg)  # the oracle's settings (every command reads the answer key)
     if is_training(cfg):
         train_task.check(cfg)
+    elif is_oracle_shards(cfg):
+        from wormopt.runs import oracle_task
+
+        oracle_task.check(cfg)
 
 
 def write_mcap(cfg: WormoptConf, problem: Problem, result: SearchResult, path: Path) -> int:
@@ -85,11 +103,16 @@ def write_mcap(cfg: WormoptConf, problem: Problem, result: SearchResult, path: P
 
 
 def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None, progress: bool = True) -> dict:
-    """Search (or train, for ``method=ppo``) in ``run_dir``; returns the record as written."""
+    """Search (or train, for ``method=ppo``; or the oracle's shard or merge, for ``method=exhaustive`` with
+    ``oracle.shards > 1``) in ``run_dir``; returns the record as written."""
     if is_training(cfg):
         from wormopt.training.train import train
 
         return train(cfg, run_dir, progress=progress, index=index)
+    if is_oracle_shards(cfg):
+        from wormopt.runs import oracle_task
+
+        return oracle_task.run(cfg, Path(run_dir), index, progress=progress)
     from wormopt.search.run import anytime_csv
     from wormopt.search.task import search_from_cfg
 

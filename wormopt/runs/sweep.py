@@ -80,7 +80,7 @@ def plan(overrides: Sequence[str], force: bool = False) -> Plan:
     A sweep directory may be used again by the same sweep (to finish or resume it), never by another:
     a job directory whose run has another configuration stops the sweep before anything runs."""
     from wormopt.runs.launcher import make_dir
-    from wormopt.runs.search_task import check  # the method's checks: training's for ppo
+    from wormopt.runs.search_task import check, command_of  # the method's checks: training's for ppo
 
     args = [*ONE_CORE, *expand_ranges(overrides), *(["force=true"] if force else [])]
     user_dir = next((a.split("=", 1)[1] for a in args if a.startswith("hydra.sweep.dir=")), None)
@@ -102,7 +102,7 @@ def plan(overrides: Sequence[str], force: bool = False) -> Plan:
         cfgs.append(cfg)
     for number, cfg in enumerate(cfgs):
         earlier = try_read(sweep_dir / str(number))
-        if earlier is not None and earlier.config_key not in (None, settings.config_key(cfg)):
+        if earlier is not None and earlier.config_key not in (None, settings.config_key(cfg, command_of(cfg))):
             raise ConfigError(
                 f"hydra.sweep.dir={sweep_dir} holds another sweep (job {number} there has another configuration): "
                 "choose a new directory"
@@ -140,15 +140,17 @@ def job(cfg: WormoptConf, run_dir: Path, index: RunIndex) -> dict:
     """One sweep job (in a launcher's worker); a failure is recorded, never raised.
 
     ``method=ppo`` trains (resumable); any other method searches in the job directory: a done search of
-    the same configuration is skipped like a done training run, an interrupted one starts from zero."""
+    the same configuration is skipped like a done training run, an interrupted one starts from zero.
+    ``method=exhaustive`` with ``oracle.shards=n`` computes shard ``oracle.shard`` through the oracle's store
+    (an oracle run: skipped when done, as a search)."""
     from omegaconf import DictConfig, open_dict
 
     from wormopt.runs import search_task
     from wormopt.training.train import train
 
     run_dir = Path(run_dir).absolute()
-    key = settings.config_key(cfg)
-    command = "train" if search_task.is_training(cfg) else "search"
+    command = search_task.command_of(cfg)  # train, search, or oracle (method=exhaustive oracle.shards=n)
+    key = settings.config_key(cfg, command)
     busy = {"command": "sweep-job", "status": Marker.busy.value, "run_dir": str(run_dir)}
     with claim(run_dir) as held:
         if not held:  # another sweep runs this very job now: leave its record alone
