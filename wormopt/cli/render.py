@@ -78,7 +78,7 @@ def search(result: dict) -> None:
     if result["status"] != "done":
         console.print(f"{result['status']}: a search is not resumed; run it again to start from zero")
         return
-    found = "nothing allowed" if result["config"] is None else f"{result['config']} {result['velocity_mps']:.4f} m/s"
+    found = "nothing allowed" if not result["config"] else f"{result['config']} {result['velocity_mps']:.4f} m/s"
     line = (
         f"{result['constraint']}, {result['method']} seed {result['seed']}: best {found} after "
         f"{result['evaluations']} of at most {result['max_evaluations']} evaluations ({result['cycles']} gait cycles, "
