@@ -3,6 +3,7 @@ search, the report and ``wormopt oracle``, unknown optima over the limit, the pr
 
 import io
 import json
+import threading
 from math import comb
 
 import numpy as np
@@ -117,6 +118,24 @@ def test_answer_key_reads_the_store_enumerates_within_the_limit_and_is_none_over
     assert len(answer_key(model, within, store, limit=1)) == 15 and store.simulated == 15
     # without a store it still enumerates within the limit
     assert answer_key(model, within, None, limit=15).config == first.config
+
+
+def test_a_job_waits_for_the_one_enumerating_its_entry_and_reads_its_table(short_model, tmp_path):
+    """Concurrent jobs of one physics (a sweep's): the second waits on the entry's lock, then reads the first's."""
+    model = short_model.with_(dynamics={"n_segments": 5})
+    constraint = Constraint(5, budget=2)
+    first, second = OracleStore(tmp_path), OracleStore(tmp_path)
+    answers = []
+    with first.lock(model, constraint):  # the first job is enumerating
+        waiting = threading.Thread(target=lambda: answers.append(answer_key(model, constraint, second)))
+        waiting.start()
+        waiting.join(timeout=1.0)
+        assert waiting.is_alive() and answers == []  # blocked on the lock, not simulating
+        table = oracle.enumerate_velocities(model, constraint)
+        first.save(table, model, constraint)
+    waiting.join(timeout=60)
+    assert second.simulated == 0 and answers[0].config == table.config
+    np.testing.assert_array_equal(answers[0].velocity_mps, table.velocity_mps)
 
 
 def test_a_second_training_and_a_search_on_the_same_physics_simulate_nothing_for_the_oracle(tmp_path, enumerations):

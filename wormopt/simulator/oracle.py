@@ -189,13 +189,31 @@ def enumerate_velocities(
     enumeration order (:func:`merge` joins them).
     ``progress(done, total)`` is called after each chunk, with counts of this shard's configurations.
     ``store``: an :class:`OracleStore`; a table it holds for the same physics, constraint and shard is read
-    instead of simulated, and a simulated one is written to it.
+    instead of simulated, and a simulated one is written to it. The entry is locked while it is simulated,
+    so concurrent jobs of one physics (a sweep's) wait for the first and read its table.
     """
     lo, hi = check_shard(constraint, limit, shard)
-    if store is not None:
+    if store is None:
+        return _simulate(model, constraint, lo, hi, progress, chunk)
+    with store.lock(model, constraint, shard):
         cached = store.load(model, constraint, shard)
         if cached is not None:
             return cached
+        table = _simulate(model, constraint, lo, hi, progress, chunk)
+        store.simulated += len(table)
+        store.save(table, model, constraint, shard)
+    return table
+
+
+def _simulate(
+    model: WormModel,
+    constraint: Constraint,
+    lo: int,
+    hi: int,
+    progress: Callable[[int, int], None] | None,
+    chunk: int,
+) -> OracleTable:
+    """Rows lo..hi-1 of the enumeration, simulated chunk by chunk (MODEL.md 4)."""
     sim = Simulator(model, constraint.mask_vector())
     parts: list[OracleTable] = []
     done = 0
@@ -215,11 +233,7 @@ def enumerate_velocities(
         done += len(active)
         if progress is not None:
             progress(done, hi - lo)
-    table = merge(parts) if parts else _empty()
-    if store is not None:
-        store.simulated += len(table)
-        store.save(table, model, constraint, shard)
-    return table
+    return merge(parts) if parts else _empty()
 
 
 def _empty() -> OracleTable:

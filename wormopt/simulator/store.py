@@ -9,10 +9,13 @@ file, then ``os.replace``) with mode 0644, so concurrent training, search and re
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import json
 import os
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import asdict
 from functools import lru_cache
 from pathlib import Path
@@ -69,6 +72,19 @@ class OracleStore:
         budget = "all" if constraint.budget is None else f"k{constraint.budget}"
         part = "" if shard is None else f"-shard{shard[0]}of{shard[1]}"
         return self.root / f"{physics_key(model, constraint.masked)[:32]}-n{model.n}-{budget}{part}.npz"
+
+    @contextmanager
+    def lock(self, model: WormModel, constraint: Constraint, shard: tuple[int, int] | None = None) -> Iterator[None]:
+        """Hold the entry's exclusive lock (``flock`` on a ``.lock`` file beside it, released by the system if
+        the process dies): whoever enumerates an entry holds it, and the others wait, then read the table."""
+        path = self.path(model, constraint, shard).with_suffix(".lock")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX)
+            yield
+        finally:
+            os.close(fd)  # closing the descriptor releases the lock
 
     def load(
         self, model: WormModel, constraint: Constraint, shard: tuple[int, int] | None = None
