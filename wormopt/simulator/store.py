@@ -94,7 +94,7 @@ class OracleStore:
             return None
         with np.load(path) as data:
             return OracleTable(
-                [c.decode() for c in data["config"].tolist()],
+                [c.decode() for c in data["config"]],  # one bytes object at a time, not a list of them
                 data["n_active"].astype(int),
                 *(data[name].astype(np.float64) for name in COLUMNS[2:]),
             )
@@ -105,7 +105,7 @@ class OracleStore:
         path = self.path(model, constraint, shard)
         path.parent.mkdir(parents=True, exist_ok=True)
         columns = {name: getattr(table, name) for name in COLUMNS[2:]}
-        config = np.array([c.encode() for c in table.config], dtype=f"S{model.n}")
+        config = np.array(table.config, dtype=f"S{model.n}")  # ASCII, N bytes a row, no list of bytes on the way
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".npz")
         try:
             with os.fdopen(fd, "wb") as f:

@@ -122,12 +122,11 @@ def evaluate(problem: Problem, learned: str, table: OracleTable | None) -> dict:
     }
 
 
-def answer_key_of(cfg: WormoptConf, problem: Problem, progress: bool) -> OracleTable | None:
-    """The oracle table training compares with, from the store under ``cfg`` (enumerated and stored when
-    within ``oracle.limit``), or None when it is unknown. Not charged to training's budget of evaluations."""
-    conf = oracle_conf.from_cfg(cfg)
+def answer_key_of(problem: Problem, store: OracleStore, limit: int, progress: bool) -> OracleTable | None:
+    """The oracle table training compares with: ``store``'s, else enumerated (and stored) within ``limit``,
+    else None (unknown); a bar on a terminal while it enumerates. Not charged to training's evaluations."""
     with progress_bar(f"oracle {problem.constraint.label}", progress) as bar:
-        return answer_key(problem.model, problem.constraint, OracleStore(oracle_conf.store_root(cfg)), conf.limit, bar)
+        return answer_key(problem.model, problem.constraint, store, limit, bar)
 
 
 def train(
@@ -145,15 +144,15 @@ def train(
     ``evaluations``: distinct configurations training simulated for rewards (placement), across lives."""
     run_dir = Path(run_dir)
     problem = Problem.from_cfg(cfg)
-    oracle_conf.from_cfg(cfg)  # bad oracle settings fail before the run starts
+    limit = oracle_conf.from_cfg(cfg).limit  # bad oracle settings fail before the run starts
     th.set_num_threads(cfg.ppo.torch_threads)
     start = time.perf_counter()
     with RunLife(records.for_run("train", cfg, run_dir, problem.constraint), index) as life:
         budgets = multi_budgets(cfg)  # [] unless one policy is trained across budgets (env.budgets)
         # the answer key (per budget for a multi-budget run), from the store; None where over oracle.limit
-        store, limit = OracleStore(oracle_conf.store_root(cfg)), oracle_conf.from_cfg(cfg).limit
+        store = OracleStore(oracle_conf.store_root(cfg))
         tables = budget_tables(problem, budgets, store, limit, progress) if budgets else {}
-        table = None if budgets else answer_key_of(cfg, problem, progress)
+        table = None if budgets else answer_key_of(problem, store, limit, progress)
         env = make_vec_env(cfg, problem)
         algorithm = build_algorithm(cfg, env, run_dir)
         resume_at = None
