@@ -2,17 +2,22 @@
 
 The key hashes every parameter that changes a velocity: the dynamics (including how idle and masked segments
 behave), the gait, ``sim.dt`` / ``warmup_cycles`` / ``measure_cycles`` / ``steady*`` and the masked set;
-not ``sim.threads`` or ``sim.trajectory_hz``, which change no number. Files are written atomically (temporary
+not ``sim.threads`` or ``sim.trajectory_hz``, which change no number; and the simulator's source, so tables
+of an edited kernel are never read back. Files are written atomically (temporary
 file, then ``os.replace``) with mode 0644, so concurrent training, search and report jobs can share one root directory.
 """
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import json
 import os
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import asdict
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -22,13 +27,26 @@ from wormopt.model.params import WormModel
 from wormopt.simulator.oracle import COLUMNS, OracleTable
 
 FORMAT = 1  # bump when the stored columns or the scheme change
+# the code that turns parameters into velocities: an edited kernel must not read tables of the old one
+SIMULATOR_SOURCES = ("kernels.py", "engine.py", "steady.py")
+
+
+@lru_cache(maxsize=1)
+def simulator_digest() -> str:
+    """Hex SHA-256 of the simulator's source files (:data:`SIMULATOR_SOURCES`)."""
+    digest = hashlib.sha256()
+    for name in SIMULATOR_SOURCES:
+        digest.update((Path(__file__).parent / name).read_bytes())
+    return digest.hexdigest()
 
 
 def physics_key(model: WormModel, masked: frozenset[int]) -> str:
-    """Hex SHA-256 of every parameter that changes a velocity (see the module docstring)."""
+    """Hex SHA-256 of every parameter that changes a velocity, and of the simulator's code (see the module
+    docstring)."""
     sim = model.sim
     content = {
         "format": FORMAT,
+        "simulator": simulator_digest(),
         "dynamics": asdict(model.dynamics),
         "gait": {**asdict(model.gait), "dphi": model.gait.phase_step(model.n)},
         "sim": {
@@ -55,6 +73,19 @@ class OracleStore:
         part = "" if shard is None else f"-shard{shard[0]}of{shard[1]}"
         return self.root / f"{physics_key(model, constraint.masked)[:32]}-n{model.n}-{budget}{part}.npz"
 
+    @contextmanager
+    def lock(self, model: WormModel, constraint: Constraint, shard: tuple[int, int] | None = None) -> Iterator[None]:
+        """Hold the entry's exclusive lock (``flock`` on a ``.lock`` file beside it, released by the system if
+        the process dies): whoever enumerates an entry holds it, and the others wait, then read the table."""
+        path = self.path(model, constraint, shard).with_suffix(".lock")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX)
+            yield
+        finally:
+            os.close(fd)  # closing the descriptor releases the lock
+
     def load(
         self, model: WormModel, constraint: Constraint, shard: tuple[int, int] | None = None
     ) -> OracleTable | None:
@@ -63,7 +94,7 @@ class OracleStore:
             return None
         with np.load(path) as data:
             return OracleTable(
-                [c.decode() for c in data["config"].tolist()],
+                [c.decode() for c in data["config"]],  # one bytes object at a time, not a list of them
                 data["n_active"].astype(int),
                 *(data[name].astype(np.float64) for name in COLUMNS[2:]),
             )
@@ -74,7 +105,7 @@ class OracleStore:
         path = self.path(model, constraint, shard)
         path.parent.mkdir(parents=True, exist_ok=True)
         columns = {name: getattr(table, name) for name in COLUMNS[2:]}
-        config = np.array([c.encode() for c in table.config], dtype=f"S{model.n}")
+        config = np.array(table.config, dtype=f"S{model.n}")  # ASCII, N bytes a row, no list of bytes on the way
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".npz")
         try:
             with os.fdopen(fd, "wb") as f:
