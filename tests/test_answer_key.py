@@ -176,7 +176,7 @@ def test_training_over_the_limit_runs_with_the_gap_unknown(tmp_path, monkeypatch
     # each update still logs the policy's configuration and velocity, never a gap
     evals = [m for _, _, m in read_messages(tmp_path / "t" / "training.mcap", "/train/eval")]
     assert [m["timesteps"] for m in evals] == [32, 64, 96]
-    assert all("gap" not in m and m["reached_optimum"] is False for m in evals)
+    assert all("gap" not in m and m["reached_optimum"] is None for m in evals)
     assert evals[-1]["configuration"] == result["config"] and evals[-1]["velocity_mps"] == result["velocity_mps"]
     assert not (tmp_path / "runs" / "oracle-store").exists()  # nothing enumerated, nothing stored
 

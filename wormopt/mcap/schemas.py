@@ -109,7 +109,7 @@ EVAL_SCHEMA: dict[str, Any] = {
         "velocity_mps": {"type": "number"},
         "gap": {"type": ["number", "null"]},
         "gap_mps": {"type": "number"},
-        "reached_optimum": {"type": "boolean"},
+        "reached_optimum": {"type": ["boolean", "null"]},  # null: no answer key (over the oracle's limit)
     },
     "required": ["timesteps", "configuration", "velocity_mps", "reached_optimum"],
 }

@@ -103,7 +103,7 @@ def per_constraint(runs: pd.DataFrame, keys: Sequence[str] | None = None) -> pd.
                 # two rules, both shown: the oracle's very configuration, and within 1 % of its velocity
                 # (0.0005 m/s where the optimum is near zero or negative; training.evaluate.gap)
                 "runs_at_optimum": int((group["config"] == group["oracle_config"]).sum()),
-                "runs_within_1pct": int(group["reached_optimum"].astype(bool).sum()),
+                "runs_within_1pct": int(group["reached_optimum"].fillna(False).astype(bool).sum()),
                 "learned_config": learned,
                 "posterior_bias": words.posterior_bias,
                 "clusters": words.clusters,

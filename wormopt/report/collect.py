@@ -22,9 +22,6 @@ REQUIRED = (
     "seed",
     "config",
     "velocity_mps",
-    "oracle_config",
-    "oracle_velocity_mps",
-    "reached_optimum",
     "timesteps",
     "masked",
 )

@@ -22,9 +22,11 @@ RESUME_MAY_CHANGE = ("ppo.total_timesteps",)
 
 def check(cfg: WormoptConf) -> None:
     """Validate physics, constraint, env and PPO settings, and a resume target."""
+    from wormopt.config import oracle
     from wormopt.env.factory import check_env_cfg
 
     Problem.from_cfg(cfg)
+    oracle.from_cfg(cfg)
     check_env_cfg(cfg)
     p = cfg.ppo
     for key in (

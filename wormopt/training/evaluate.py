@@ -72,7 +72,7 @@ class OptimumWatch(BaseCallback):
     ``velocities``: configuration -> m/s, the oracle table's (exact: the same simulator); ``optimum``: its best
     velocity, or None when the answer key is unknown: then ``cache`` simulates the configurations the policy
     picks (its own cache, not charged to training), each message leaves out the gap and says
-    ``reached_optimum: false`` (never known to be reached) and ``first_reached`` stays None."""
+    ``reached_optimum: null`` (unknown) and ``first_reached`` stays None."""
 
     def __init__(
         self,
@@ -105,8 +105,7 @@ class OptimumWatch(BaseCallback):
         config, ret = learned_configuration(self.model, self.env)
         self.last_config = config
         velocity = self.velocity(config)
-        # the schema's reached_optimum is a boolean: with no optimum the policy is never known to be at it
-        verdict = {"reached_optimum": False} if self.optimum is None else gap(velocity, self.optimum)
+        verdict = {"reached_optimum": None} if self.optimum is None else gap(velocity, self.optimum)
         if verdict["reached_optimum"] and self.first_reached is None:
             self.first_reached = timesteps
         self.log.write(

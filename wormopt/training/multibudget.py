@@ -127,7 +127,7 @@ class BudgetsWatch(BaseCallback):
             velocity = self.velocity(config)
             optimum = self.optima[k]
             # the schema's reached_optimum is a boolean: with no optimum a budget is never known to be at it
-            verdict = {"reached_optimum": False} if optimum is None else gap(velocity, optimum[1])
+            verdict = {"reached_optimum": None} if optimum is None else gap(velocity, optimum[1])
             self.log.write(
                 "/train/eval",
                 timesteps * NS_PER_TIMESTEP,
