@@ -118,7 +118,7 @@ class BudgetsWatch(BaseCallback):
 
     def replay(self, message: dict) -> None:
         """Feed one earlier life's ``/train/eval`` message (on resume)."""
-        self._note(message["timesteps"], message["budget"], message["configuration"], message["reached_optimum"])
+        self._note(message["timesteps"], message["budget"], message["configuration"], bool(message["reached_optimum"]))
 
     def check(self, timesteps: int) -> None:
         if timesteps == self.last_checked:
@@ -126,7 +126,7 @@ class BudgetsWatch(BaseCallback):
         for k, (config, ret) in zip(self.budgets, self.learned()):
             velocity = self.velocity(config)
             optimum = self.optima[k]
-            # the schema's reached_optimum is a boolean: with no optimum a budget is never known to be at it
+            # reached_optimum null: no answer key for this budget, never counted as reached
             verdict = {"reached_optimum": None} if optimum is None else gap(velocity, optimum[1])
             self.log.write(
                 "/train/eval",
@@ -140,7 +140,7 @@ class BudgetsWatch(BaseCallback):
                     **verdict,
                 },
             )
-            self._note(timesteps, k, config, verdict["reached_optimum"])
+            self._note(timesteps, k, config, bool(verdict["reached_optimum"]))
 
     def velocity(self, config: str) -> float:
         """The steady-state velocity [m/s] of ``config``: its budget's table, else simulated once."""
