@@ -72,6 +72,9 @@ class PPOConf:
     critic_layers: List[int] = field(default_factory=lambda: [64])
     total_timesteps: int = 40000
     torch_threads: int = 1
+    policy: str = "mlp"  # mlp: dense layers over the observation; segments: per-segment features (placement)
+    segment_channels: int = 32  # segments policy: channels per segment
+    init_from: Optional[str] = None  # a run directory (or model.zip) whose policy weights start this run
 
 
 @dataclass

@@ -51,8 +51,27 @@ def check(cfg: WormoptConf) -> None:
             f"ppo.batch_size={p.batch_size} does not divide the rollout of ppo.n_steps x env.n_envs = "
             f"{p.n_steps} x {cfg.env.n_envs} = {rollout}: choose a divisor, e.g. {_divisor_near(rollout, p.batch_size)}"
         )
+    _check_policy(cfg)
     if cfg.resume is not None:
         _check_resumable(Path(cfg.resume), cfg)
+
+
+def _check_policy(cfg: WormoptConf) -> None:
+    from wormopt.env.factory import env_kind
+
+    p = cfg.ppo
+    if p.policy not in ("mlp", "segments"):
+        raise ConfigError(f"ppo.policy={p.policy!r} is unknown: choose mlp or segments")
+    if p.policy == "segments" and env_kind(cfg) != "placement":
+        raise ConfigError("ppo.policy=segments scores segments to pick: it needs the placement env (a budget)")
+    if p.segment_channels < 1:
+        raise ConfigError(f"ppo.segment_channels={p.segment_channels} must be >= 1")
+    if p.init_from is not None:
+        if cfg.resume is not None:
+            raise ConfigError("ppo.init_from and resume: a resumed run keeps its own weights; drop ppo.init_from")
+        source = Path(p.init_from)
+        if not (source / "model.zip").is_file() and not (source.is_file() and source.suffix == ".zip"):
+            raise ConfigError(f"ppo.init_from={source}: no model.zip there (a finished training run directory)")
 
 
 def _divisor_near(n: int, want: int) -> int:

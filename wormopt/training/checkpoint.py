@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 import torch as th
 
+from wormopt.errors import ConfigError
 from wormopt.record.files import write_atomic
 
 FILE = "checkpoint.pt"
@@ -60,3 +61,20 @@ def save(run_dir: Path, state: dict[str, Any]) -> Path:
 
 def load(run_dir: Path) -> dict[str, Any]:
     return th.load(Path(run_dir) / FILE, weights_only=False)
+
+
+def warm_start(model: Any, source: Path) -> None:
+    """Start ``model``'s policy from the weights in ``source`` (a run directory or its ``model.zip``); the
+    optimizer, counters and random streams stay fresh. One line (ConfigError) if there are none or they do
+    not fit: the segments policy fits any N, the mlp policy only its own."""
+    from stable_baselines3.common.save_util import load_from_zip_file
+
+    path = source / "model.zip" if source.is_dir() else source
+    if not path.is_file():
+        raise ConfigError(f"ppo.init_from={source}: no model.zip there (a finished training run directory)")
+    _, params, _ = load_from_zip_file(path, device="cpu", load_data=False)
+    try:
+        model.policy.load_state_dict(params["policy"])
+    except (KeyError, RuntimeError) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise ConfigError(f"ppo.init_from={source}: its policy does not fit this run's ({first})") from None

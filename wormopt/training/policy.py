@@ -50,6 +50,7 @@ class TwoRatePolicy(MaskableActorCriticPolicy):
     def _build(self, lr_schedule: Schedule) -> None:
         self.action_dist = regularized(self.action_dist, self.regularizer)  # before the action net is made
         super()._build(lr_schedule)
+        self._build_heads()
         critic = [*self.mlp_extractor.value_net.parameters(), *self.value_net.parameters()]
         critic_ids = {id(p) for p in critic}
         actor = [p for p in self.parameters() if id(p) not in critic_ids]
@@ -63,6 +64,9 @@ class TwoRatePolicy(MaskableActorCriticPolicy):
             lr=lr,
             **self.optimizer_kwargs,
         )
+
+    def _build_heads(self) -> None:
+        """Replace ``action_net`` / ``value_net`` before the optimizer groups are made (default: SB3's)."""
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         return {

@@ -32,12 +32,27 @@ from wormopt.training.callbacks import NS_PER_TIMESTEP, McapMetrics, Progress, R
 from wormopt.training.evaluate import OptimumWatch, gap
 from wormopt.training.multibudget import BudgetsWatch, budget_tables
 from wormopt.training.policy import SharedLayers, TwoRateMaskablePPO, TwoRatePolicy
+from wormopt.training.segments import SegmentPolicy
+
+
+def policy_setup(cfg: WormoptConf) -> tuple[type[TwoRatePolicy], dict[str, Any]]:
+    """The policy class and its architecture keywords: dense layers (``ppo.policy=mlp``) or per-segment
+    features (``segments``, :mod:`wormopt.training.segments`)."""
+    p = cfg.ppo
+    if p.policy == "segments":
+        return SegmentPolicy, {"features_extractor_kwargs": {"channels": p.segment_channels}}
+    return TwoRatePolicy, {
+        "features_extractor_class": SharedLayers,
+        "features_extractor_kwargs": {"layers": list(p.shared_layers)},
+        "net_arch": {"pi": list(p.actor_layers), "vf": list(p.critic_layers)},
+    }
 
 
 def build_algorithm(cfg: WormoptConf, env: Any, run_dir: Path) -> TwoRateMaskablePPO:
     p = cfg.ppo
+    policy, architecture = policy_setup(cfg)
     return TwoRateMaskablePPO(
-        TwoRatePolicy,
+        policy,
         env,
         learning_rate=p.learning_rate,
         n_steps=p.n_steps,
@@ -56,10 +71,8 @@ def build_algorithm(cfg: WormoptConf, env: Any, run_dir: Path) -> TwoRateMaskabl
         policy_kwargs={
             "critic_lr_ratio": p.critic_learning_rate / p.learning_rate,
             "regularizer": Regularizer(p.regularizer).value,
-            "features_extractor_class": SharedLayers,
-            "features_extractor_kwargs": {"layers": list(p.shared_layers)},
-            "net_arch": {"pi": list(p.actor_layers), "vf": list(p.critic_layers)},
             "activation_fn": th.nn.Tanh,
+            **architecture,
         },
     )
 
@@ -129,6 +142,8 @@ def train(
         if cfg.resume is not None:
             checkpoint.restore(algorithm, checkpoint.load(run_dir))
             resume_at = algorithm.num_timesteps
+        elif cfg.ppo.init_from is not None:
+            checkpoint.warm_start(algorithm, Path(cfg.ppo.init_from))
         total = cfg.ppo.total_timesteps
         life.update(env=env_kind(cfg), timesteps=algorithm.num_timesteps, total_timesteps=total)
         if resume_at is None:

@@ -20,3 +20,8 @@ critic_layers: [64]            # critic head after the shared layers
 total_timesteps: 40000         # every Table 3/4 constraint reaches its optimum (bench/bench_training.py);
                                # budget 8, the slowest, by 19,840-33,280
 torch_threads: 1               # one core per run; sweeps run one run per core
+policy: mlp                    # mlp: the study's dense layers; segments: per-segment features along the body
+                               # (wormopt/training/segments.py), the same weights for any N (placement env only)
+segment_channels: 32           # segments policy: channels per segment
+init_from: null                # a run directory or model.zip whose policy weights start this run (a warm start;
+                               # with the segments policy it may come from another N)
