@@ -103,6 +103,7 @@ class SegmentPolicy(TwoRatePolicy):
         super().__init__(*args, **kwargs)
 
     def _build_heads(self) -> None:
+        assert isinstance(self.features_extractor, SegmentFeatures)
         channels = self.features_extractor.channels
         self.action_net = SegmentLogits(channels)
-        self.value_net = SegmentValue(channels)
+        self.value_net = SegmentValue(channels)  # type: ignore[assignment]  # SB3 annotates it nn.Linear
