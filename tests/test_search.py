@@ -14,9 +14,10 @@ from wormopt.config.problem import Problem
 from wormopt.errors import ConfigError
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
+from wormopt.model.objective import Objective
 from wormopt.search.moves import swaps
 from wormopt.search.problem import SearchProblem, StopSearch, count_configurations, velocity_problem
-from wormopt.search.run import ANYTIME_COLUMNS, anytime_csv, search, summary
+from wormopt.search.run import SEARCH_ANYTIME_COLUMNS, anytime_csv, search, summary
 from wormopt.search.task import search_from_cfg
 from wormopt.simulator import oracle
 
@@ -143,7 +144,7 @@ def test_method_finds_the_unique_optimum_within_budget(name, max_evaluations):
 def test_anytime_curve_is_monotone_and_its_csv_reads_back(name):
     result, _ = run(name, Constraint(N, masked=frozenset({5, 6})), 50)
     table = list(csv.DictReader(io.StringIO(anytime_csv(result))))
-    assert list(table[0].keys()) == ANYTIME_COLUMNS and len(table) == result.evaluations
+    assert list(table[0].keys()) == SEARCH_ANYTIME_COLUMNS and len(table) == result.evaluations
     evals = [int(r["evaluations"]) for r in table]
     assert evals == list(range(1, result.evaluations + 1))
     assert [int(r["cycles"]) for r in table] == [3 * e for e in evals]
@@ -152,6 +153,7 @@ def test_anytime_curve_is_monotone_and_its_csv_reads_back(name):
     assert all(w2 >= w1 for w1, w2 in zip([float(r["wall_s"]) for r in table], [float(r["wall_s"]) for r in table][1:]))
     assert table[-1]["best_config"] == result.best_config
     assert float(table[-1]["best_velocity_mps"]) == pytest.approx(value(configuration.parse(result.best_config, N))[0])
+    assert [r["best_score"] for r in table] == [r["best_velocity_mps"] for r in table]  # the default scores v
 
 
 def test_greedy_partial_sets_leave_the_curve_blank_until_the_first_allowed_configuration():
@@ -186,7 +188,7 @@ def test_problem_counts_distinct_configurations_and_truncates_the_last_batch():
 
 def test_objective_hook_changes_what_is_best():
     c = Constraint(N, masked=frozenset({5, 6}))
-    problem = SearchProblem(c, Landscape(), 10_000, objective=lambda v, n: v - 0.016 * n)
+    problem = SearchProblem(c, Landscape(), 10_000, objective=Objective(alpha=1.0, beta=-0.016))  # v - 0.016 n
     result = search(problem, MethodConf(name="exhaustive", max_evaluations=10_000), 0)
     configs = c.configurations()
     score = value(configs) - 0.016 * configs.sum(axis=1)

@@ -23,7 +23,7 @@ from wormopt.mcap import read_messages, read_metadata
 from wormopt.record.index import RunIndex
 from wormopt.runs import search_task, sweep
 from wormopt.search import run as search_run
-from wormopt.search.run import ANYTIME_COLUMNS
+from wormopt.search.run import SEARCH_ANYTIME_COLUMNS
 from wormopt.simulator import oracle
 
 CAP = {"tpe": 15, "ga": 30}  # keep Optuna and pymoo short; the others end by the preset cap or by themselves
@@ -62,7 +62,7 @@ def test_search_command_writes_curve_record_and_mcap_that_agree(name, tmp_path, 
     )
     # the curve: one row per distinct configuration, monotone, its last row the record's answer
     rows = list(csv.DictReader(io.StringIO((run_dir / "anytime.csv").read_text())))
-    assert list(rows[0]) == ANYTIME_COLUMNS
+    assert list(rows[0]) == SEARCH_ANYTIME_COLUMNS
     assert [int(r["evaluations"]) for r in rows] == list(range(1, result["evaluations"] + 1))
     assert [int(r["cycles"]) for r in rows] == [2 * int(r["evaluations"]) for r in rows]  # warmup 1 + measure 1
     best = [float(r["best_velocity_mps"]) for r in rows if r["best_velocity_mps"]]

@@ -42,6 +42,8 @@ class EnvConf:
 class RewardConf:
     alpha: float = 10.0  # weight of the velocity [s/m]
     beta: float = 0.33  # weight of the number of active actuators (the study's sign)
+    objective: str = "study"  # what is maximised: study, speed, cost_of_transport, speed_per_watt, speed_minus_power
+    weight: float = 0.0  # lambda of speed_minus_power [m/s per W] (wormopt/model/objective.py)
 
 
 class Regularizer(str, Enum):

@@ -43,7 +43,7 @@ def multi_budgets(cfg: WormoptConf) -> list[int]:
 
 
 def check_env_cfg(cfg: WormoptConf) -> None:
-    """Validate the env section (and its budgets against the mask); one-line ConfigErrors."""
+    """Validate the env section (and its budgets against the mask) and the reward; one-line ConfigErrors."""
     if env_kind(cfg) == "placement":
         episode_budgets(Problem.from_cfg(cfg).constraint, multi_budgets(cfg))
     for key, low in (("horizon", 1), ("n_envs", 1)):
@@ -54,10 +54,12 @@ def check_env_cfg(cfg: WormoptConf) -> None:
         raise ConfigError(f"env.control_period_cycles={cfg.env.control_period_cycles} must be > 0")
     if not 0 <= cfg.env.exploring_starts < 1:
         raise ConfigError(f"env.exploring_starts={cfg.env.exploring_starts} must be in [0, 1)")
+    _reward(cfg)  # the objective validates itself
 
 
 def _reward(cfg: WormoptConf) -> Reward:
-    return Reward(cfg.reward.alpha, cfg.reward.beta)
+    """The config's objective (reward.objective, .weight, .alpha, .beta); one-line ConfigError if invalid."""
+    return Reward.from_conf(cfg.reward)
 
 
 def _raw_env(

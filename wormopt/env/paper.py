@@ -13,7 +13,9 @@ from wormopt.env.reward import Reward
 from wormopt.env.single import CoreEnv, build_constraint, build_model, build_reward
 from wormopt.errors import ConfigError
 from wormopt.model.constraint import Constraint
+from wormopt.model.objective import cost_of_transport
 from wormopt.model.params import WormModel
+from wormopt.simulator import kernels
 from wormopt.simulator.engine import Simulator
 
 HORIZON = 20  # control periods per episode (MODEL.md 5)
@@ -88,19 +90,26 @@ class PaperCore:
         invalid = (wanted & self.masked).any(axis=1)
         active = wanted & ~self.masked
         velocity = np.empty(self.n)
+        power = np.full(self.n, np.nan)  # P+ over the period [W], only where the objective reads it
         # copies at the same control step share the gait phase: one call per distinct step
         for step in np.unique(self.step_count):
             idx = np.flatnonzero(self.step_count == step)
             x, v = self.x[idx], self.v[idx]
             xc0 = x.mean(axis=1)
+            step0 = int(step) * self.period_steps
+            energy = np.zeros((idx.size, kernels.N_ENERGY)) if self.reward.needs_energy else None
             xc = self.sim.advance(
-                x, v, active[idx], int(step) * self.period_steps, self.period_steps, np.array([self.period_steps])
+                x, v, active[idx], step0, self.period_steps, np.array([self.period_steps]), energy, step0
             )
             self.x[idx] = x
             self.v[idx] = v
             velocity[idx] = (xc[:, 0] - xc0) / self.period
+            if energy is not None:
+                power[idx] = energy[:, kernels.E_POS] / self.period_steps
         self.step_count += 1
-        reward = (self.reward.alpha * velocity + self.reward.beta * active.sum(axis=1)).astype(np.float32)
+        d = self.model.dynamics
+        cot = cost_of_transport(power, velocity, (self.model.n + 1) * d.m, d.g)
+        reward = self.reward.score(velocity, power, active.sum(axis=1), cot).astype(np.float32)
         terminated = np.zeros(self.n, dtype=bool)
         return StepResult(reward, terminated, self.step_count >= self.time_limit, velocity, invalid, active)
 
@@ -109,8 +118,9 @@ class EarthwormEnv(CoreEnv):
     """The earthworm robot choosing its active actuators every control period (MODEL.md 5).
 
     ``gym.make("wormopt/Earthworm-v0", mask=[6, 7], n_segments=11, horizon=20, alpha=10, beta=0.33,
-    control_period_cycles=1.0, sim={"warmup_cycles": 1})``: plain keywords, each optional (MODEL.md's
-    defaults); ``model``, ``constraint`` and ``reward`` objects are accepted instead, for internal use.
+    objective="study", weight=0.0, control_period_cycles=1.0, sim={"warmup_cycles": 1})``: plain keywords,
+    each optional (MODEL.md's defaults); ``model``, ``constraint`` and ``reward`` objects are accepted
+    instead, for internal use.
 
     ## Observation: ``Box(2(N+1)+1,)`` float32, 25 for N = 11
 
@@ -124,7 +134,9 @@ class EarthwormEnv(CoreEnv):
     Masked segments may only take 0 (``action_masks()``); if asked for 1 they stay off and the step's
     info has ``invalid_action: True``.
 
-    ## Reward: ``alpha v_t + beta n_t``, v_t the centroid velocity over the period, n_t active actuators.
+    ## Reward: the objective's score of the period (:mod:`wormopt.model.objective`): by default ``alpha v_t +
+    beta n_t``, v_t the centroid velocity over the period, n_t active actuators; the energy objectives read
+    the period's mean positive actuator power P+ and its cost of transport P+ / (M g v_t) (MODEL.md 9).
 
     ## Start: the chain at rest at its rest lengths (MODEL.md 1); there is no randomness.
 
@@ -143,6 +155,8 @@ class EarthwormEnv(CoreEnv):
         mask: Iterable[int] | None = None,
         alpha: float | None = None,
         beta: float | None = None,
+        objective: str | None = None,
+        weight: float | None = None,
         dynamics: Mapping[str, Any] | None = None,
         gait: Mapping[str, Any] | None = None,
         sim: Mapping[str, Any] | None = None,
@@ -153,5 +167,5 @@ class EarthwormEnv(CoreEnv):
             raise ConfigError(
                 f"the paper env cannot hold budget={constraint.budget}: use wormopt/EarthwormPlacement-v0"
             )
-        reward = build_reward(reward, alpha, beta)
+        reward = build_reward(reward, alpha, beta, objective, weight)
         super().__init__(PaperCore(model, constraint, reward, 1, control_period_cycles, horizon))

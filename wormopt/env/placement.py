@@ -146,8 +146,14 @@ class PlacementCore:
         velocity = np.full(self.n, np.nan)
         reward = np.zeros(self.n)
         if terminated.any():
-            velocity[terminated] = self.cache.velocities(self.chosen[terminated])
-            reward[terminated] = self.reward.alpha * velocity[terminated] + self.reward.beta * self.budget[terminated]
+            chosen, k = self.chosen[terminated], self.budget[terminated]
+            if self.reward.needs_energy:  # the steady state's power and COT too, from the same one simulation
+                steady = self.cache.states(chosen)
+                velocity[terminated] = steady.velocity
+                reward[terminated] = self.reward.score(steady.velocity, steady.power_w, k, steady.cost_of_transport)
+            else:
+                velocity[terminated] = self.cache.velocities(chosen)
+                reward[terminated] = self.reward.score(velocity[terminated], np.nan, k, np.nan)
         return StepResult(reward.astype(np.float32), terminated, truncated, velocity, invalid, self.chosen.copy())
 
 
@@ -155,9 +161,10 @@ class PlacementEnv(CoreEnv):
     """Choose exactly ``k`` actuators, one per step (MODEL.md 6).
 
     ``gym.make("wormopt/EarthwormPlacement-v0", budget=3, mask=[6, 7], n_segments=11, alpha=10,
-    beta=0.33, exploring_starts=0.0, sim={"warmup_cycles": 1})``, or ``budgets=[1, ..., 10]`` instead of
-    ``budget`` (one policy across budgets). There is no default budget: without one it is a ConfigError.
-    ``model``, ``constraint``, ``reward`` and ``cache`` objects are accepted instead, for internal use.
+    beta=0.33, objective="study", weight=0.0, exploring_starts=0.0, sim={"warmup_cycles": 1})``, or
+    ``budgets=[1, ..., 10]`` instead of ``budget`` (one policy across budgets). There is no default budget:
+    without one it is a ConfigError. ``model``, ``constraint``, ``reward`` and ``cache`` objects are accepted
+    instead, for internal use.
 
     ## Observation: ``Box(2N+1,)`` float32 in [0, 1]: chosen bitmap (N), masked bitmap (N),
     remaining budget divided by N.
@@ -166,8 +173,9 @@ class PlacementEnv(CoreEnv):
     it is unmasked, comes after the last pick, and leaves enough segments to complete k. A disallowed
     pick is ignored (info ``invalid_action: True``).
 
-    ## Reward: 0 until the k-th pick, then ``alpha v + beta k`` with v the steady-state velocity
-    (MODEL.md 4) of the chosen configuration, cached per configuration.
+    ## Reward: 0 until the k-th pick, then the objective's score of the chosen configuration's steady state
+    (MODEL.md 4, 9), cached per configuration: by default ``alpha v + beta k`` (``objective=`` and ``weight=``
+    choose another, :mod:`wormopt.model.objective`).
 
     ## Start: nothing chosen, k remaining (k drawn from ``budgets`` if several; with probability
     ``exploring_starts``, for training, one random allowed pick already made), every draw from
@@ -190,11 +198,13 @@ class PlacementEnv(CoreEnv):
         mask: Iterable[int] | None = None,
         alpha: float | None = None,
         beta: float | None = None,
+        objective: str | None = None,
+        weight: float | None = None,
         dynamics: Mapping[str, Any] | None = None,
         gait: Mapping[str, Any] | None = None,
         sim: Mapping[str, Any] | None = None,
     ) -> None:
         model = build_model(model, n_segments, dynamics, gait, sim)
         constraint = build_constraint(constraint, model.n, mask, budget)
-        reward = build_reward(reward, alpha, beta)
+        reward = build_reward(reward, alpha, beta, objective, weight)
         super().__init__(PlacementCore(model, constraint, reward, 1, cache, exploring_starts, budgets=budgets))

@@ -1,14 +1,14 @@
-"""The reward weights both MDPs share (MODEL.md 5, 6)."""
+"""The reward both MDPs share (MODEL.md 5, 6): the objective of what a step or an episode measured.
+
+``Reward(alpha, beta)`` is the study's ``r = alpha v + beta n`` (alpha [s/m] weighs velocity, beta the number of
+active actuators: positive as the study prints it, which rewards activation; negative makes it a cost);
+``Reward(name="speed_minus_power", weight=...)`` and the others are :mod:`wormopt.model.objective`'s.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from wormopt.model.objective import Objective
 
+Reward = Objective
 
-@dataclass(frozen=True)
-class Reward:
-    """``r = alpha v + beta n``: alpha [s/m] weighs velocity, beta the number of active actuators
-    (positive as the study prints it, which rewards activation; negative makes it a cost)."""
-
-    alpha: float = 10.0
-    beta: float = 0.33
+__all__ = ["Reward"]

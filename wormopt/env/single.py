@@ -92,11 +92,23 @@ def build_constraint(
     return Constraint(n, None if budget is None else int(budget), frozenset(int(s) for s in mask or ()))
 
 
-def build_reward(reward: Reward | None, alpha: float | None, beta: float | None) -> Reward:
-    """``reward`` as given, or MODEL.md's weights with the plain ``alpha`` [s/m] / ``beta`` replaced."""
+def build_reward(
+    reward: Reward | None,
+    alpha: float | None,
+    beta: float | None,
+    objective: str | None = None,
+    weight: float | None = None,
+) -> Reward:
+    """``reward`` as given, or MODEL.md's weights with the plain ``alpha`` [s/m] / ``beta`` replaced, and the
+    plain ``objective`` name and ``weight`` lambda [m/s per W] (:mod:`wormopt.model.objective`)."""
     if reward is not None:
-        if alpha is not None or beta is not None:
-            raise ConfigError("give the env either reward= or plain alpha=/beta=, not both")
+        if any(v is not None for v in (alpha, beta, objective, weight)):
+            raise ConfigError("give the env either reward= or plain alpha=/beta=/objective=/weight=, not both")
         return reward
     default = Reward()
-    return Reward(default.alpha if alpha is None else float(alpha), default.beta if beta is None else float(beta))
+    return Reward(
+        default.alpha if alpha is None else float(alpha),
+        default.beta if beta is None else float(beta),
+        default.name if objective is None else str(objective),
+        default.weight if weight is None else float(weight),
+    )

@@ -25,6 +25,7 @@ from wormopt.config.problem import Problem
 from wormopt.config.schema import WormoptConf
 from wormopt.errors import ConfigError
 from wormopt.model.constraint import Constraint
+from wormopt.model.objective import Objective
 from wormopt.model.params import WormModel
 from wormopt.record import record as records
 from wormopt.record.files import file_mode
@@ -51,6 +52,7 @@ def check(cfg: WormoptConf) -> None:
     """Refuse bad input before a run directory exists (one line): the problem, the oracle settings, a count
     over ``oracle.limit`` (per shard) with nothing stored, shards missing from the store for a merge."""
     problem = Problem.from_cfg(cfg)
+    Objective.from_conf(cfg.reward)  # what best_per_budget ranks by
     conf = oracle_conf.from_cfg(cfg)
     model, constraint, store = problem.model, problem.constraint, _store(cfg)
     if store.path(model, constraint).is_file():
@@ -110,10 +112,12 @@ def _whole(cfg: WormoptConf, problem: Problem, store: OracleStore, progress: boo
 
 def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None, progress: bool = True) -> dict:
     """Writes ``oracle.csv`` (config, n_active, velocity_mps, drift, power_w, abs_power_w, cost_of_transport)
-    and ``result.json``; returns the record, with the best configuration per number of active segments,
+    and ``result.json``; returns the record, with the best configuration per number of active segments (by
+    ``reward.objective``'s score; ``objective_*`` the best of all by it, ``oracle_*`` the fastest),
     ``from_store`` (nothing simulated) and ``stored`` (the store's file). One shard writes no oracle.csv and
     records ``shard``, ``shards`` and its own best (``shard_best_config``, ``shard_best_velocity_mps``)."""
     problem = Problem.from_cfg(cfg)
+    objective = Objective.from_conf(cfg.reward)  # study and speed rank a budget by velocity, as ever
     conf = oracle_conf.from_cfg(cfg)
     store = _store(cfg)
     with RunLife(records.for_run("oracle", cfg, run_dir, problem.constraint), index) as life:
@@ -123,6 +127,10 @@ def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None, progress
             write_csv(table, Path(run_dir) / CSV)
             config, velocity = table.optimum()
             fields: dict[str, Any] = {"oracle_config": config, "oracle_velocity_mps": velocity, "csv": CSV}
+            best_config, best_velocity, best_score = table.best(objective)  # oracle_* stays the fastest
+            fields.update(
+                objective_config=best_config, objective_velocity_mps=best_velocity, objective_score=best_score
+            )
             stored = store.path(problem.model, problem.constraint)
         else:  # one shard: its best is not the oracle's, so it is not called so
             assert conf.shard is not None
@@ -138,7 +146,8 @@ def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None, progress
             stored = store.path(problem.model, problem.constraint, shard)
         return life.finish(
             n_configs=len(table),
-            best_per_budget=table.best_per_budget(),
+            best_per_budget=table.best_per_budget(None if objective.ranks_velocity else objective),
+            objective=objective.name,
             from_store=from_store,
             stored=str(stored),
             wall_s=time.perf_counter() - start,

@@ -12,21 +12,20 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import Callable, Optional
+from typing import Any, Callable, Optional
 
 import numpy as np
 
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
+from wormopt.model.objective import Objective
 from wormopt.model.params import WormModel
 
 Velocities = Callable[[np.ndarray], np.ndarray]  # active (B, N) bool -> (B,) steady-state velocity [m/s]
-Objective = Callable[[float, int], float]  # (velocity [m/s], number of active segments) -> score to maximise
-
-
-def velocity_objective(velocity: float, n_active: int) -> float:
-    """Today's objective: the steady-state velocity itself [m/s]."""
-    return velocity
+# active (B, N) bool -> steady states with ``velocity`` [m/s], ``power_w`` [W], ``cost_of_transport`` [-], each
+# (B,): a VelocityCache's ``states``
+States = Callable[[np.ndarray], Any]
+SPEED = Objective(name="speed")  # the default: the steady-state velocity itself [m/s]
 
 
 class StopSearch(Exception):
@@ -46,6 +45,7 @@ class AnytimeRow:
     wall_s: float  # seconds since the search started
     best_velocity_mps: float  # velocity of the best allowed configuration so far (NaN before the first)
     best_config: str  # "" before the first allowed configuration
+    best_score: float = math.nan  # its score under the problem's objective (NaN before the first)
 
 
 def count_configurations(constraint: Constraint) -> int:
@@ -55,11 +55,13 @@ def count_configurations(constraint: Constraint) -> int:
 
 
 class SearchProblem:
-    """Maximise ``objective(velocity, n_active)`` over the configurations ``constraint`` allows.
+    """Maximise ``objective``'s score (:class:`~wormopt.model.objective.Objective`, default the velocity) over
+    the configurations ``constraint`` allows.
 
     ``velocities`` maps configurations (B, N) bool to (B,) m/s (a :class:`VelocityCache` in production,
-    anything deterministic in tests); ``cycles_per_evaluation`` gait cycles are charged per distinct
-    configuration (warmup + measure).
+    anything deterministic in tests); ``states`` (optional, needed by objectives that read power or COT)
+    maps them to steady states (:data:`States`) and is used instead when given; ``cycles_per_evaluation``
+    gait cycles are charged per distinct configuration (warmup + measure).
     """
 
     def __init__(
@@ -70,14 +72,18 @@ class SearchProblem:
         cycles_per_evaluation: int = 0,
         objective: Optional[Objective] = None,
         clock: Callable[[], float] = time.perf_counter,
+        states: Optional[States] = None,
     ) -> None:
         if max_evaluations < 1:
             raise ValueError(f"max_evaluations must be >= 1, got {max_evaluations}")
+        self.objective = objective or SPEED
+        if self.objective.needs_energy and states is None:
+            raise ValueError(f"objective {self.objective.name} reads power or COT: the problem needs states=")
+        self.states_fn = states
         self.constraint = constraint
         self.velocities_fn = velocities
         self.max_evaluations = int(max_evaluations)
         self.cycles_per_evaluation = int(cycles_per_evaluation)
-        self.objective = objective or velocity_objective
         self.clock = clock
         self.n_segments = constraint.n_segments
         self.free = ~constraint.mask_vector()  # (N,) True where a segment may be active
@@ -140,25 +146,38 @@ class SearchProblem:
         truncated = len(new) > self.remaining
         new = new[: self.remaining]
         if new:
-            v = np.asarray(self.velocities_fn(active[new]), dtype=float).reshape(-1)
+            v, power, cot = self._measure(active[new])
+            n_active = active[new].sum(axis=1)
+            scores = self.objective.score(v, power, n_active, cot).tolist()
             wall = self.clock() - self.t0
-            for i, vel in zip(new, v.tolist()):
-                self._record(keys[i], active[i], vel, wall)
+            for i, vel, s in zip(new, v.tolist(), scores):
+                self._record(keys[i], active[i], vel, s, wall)
         if not truncated and self.allowed_seen == self.n_configurations:
             raise StopSearch("complete")  # nothing left to learn, even if the budget was spent just now
         if truncated or self.remaining == 0:
             raise StopSearch("max_evaluations")
         return np.array([self.score[k] for k in keys])
 
-    def _record(self, key: str, row: np.ndarray, velocity: float, wall: float) -> None:
+    def _measure(self, active: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Velocity [m/s], P+ [W] and COT [-] (B,) of new configurations (B, N); NaN energy without ``states``."""
+        if self.states_fn is None:
+            v = np.asarray(self.velocities_fn(active), dtype=float).reshape(-1)
+            return v, np.full(v.shape, np.nan), np.full(v.shape, np.nan)
+        s = self.states_fn(active)
+        v, power, cot = (np.asarray(a, dtype=float).reshape(-1) for a in (s.velocity, s.power_w, s.cost_of_transport))
+        return v, power, cot
+
+    def _record(self, key: str, row: np.ndarray, velocity: float, score: float, wall: float) -> None:
         n = int(row.sum())
         self.velocity[key] = velocity
-        self.score[key] = s = float(self.objective(velocity, n))
+        self.score[key] = s = float(score)
         if self.constraint.budget is None or n == self.constraint.budget:
             self.allowed_seen += 1
             if s > self.best_score:
                 self.best_config, self.best_velocity, self.best_score = key, velocity, s
-        self.rows.append(AnytimeRow(self.evaluations, self.cycles, wall, self.best_velocity, self.best_config))
+        best_score = self.best_score if self.best_config else math.nan
+        row_ = AnytimeRow(self.evaluations, self.cycles, wall, self.best_velocity, self.best_config, best_score)
+        self.rows.append(row_)
 
 
 def velocity_problem(
@@ -166,17 +185,18 @@ def velocity_problem(
     constraint: Constraint,
     max_evaluations: int,
     objective: Optional[Objective] = None,
-    velocities: Optional[Velocities] = None,
+    cache: Any = None,
 ) -> SearchProblem:
-    """The production problem: MODEL.md 4's velocity from a :class:`VelocityCache` over a Simulator.
+    """The production problem: MODEL.md 4's steady state (velocity, power, COT) from a :class:`VelocityCache`
+    over a Simulator, scored by ``objective`` (default: the velocity).
 
-    Pass ``velocities`` to share a cache (e.g. one the oracle filled); the cost is still counted per
-    distinct configuration this search asked for.
+    Pass ``cache`` to share one (e.g. with the oracle afterwards); the cost is still counted per distinct
+    configuration this search asked for.
     """
-    if velocities is None:
+    if cache is None:
         from wormopt.simulator.cache import VelocityCache
         from wormopt.simulator.engine import Simulator
 
-        velocities = VelocityCache(Simulator(model, constraint.mask_vector())).velocities
+        cache = VelocityCache(Simulator(model, constraint.mask_vector()))
     cycles = model.sim.warmup_cycles + model.sim.measure_cycles
-    return SearchProblem(constraint, velocities, max_evaluations, cycles, objective)
+    return SearchProblem(constraint, cache.velocities, max_evaluations, cycles, objective, states=cache.states)

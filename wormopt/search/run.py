@@ -10,6 +10,7 @@ from typing import Any, Callable, Optional
 from wormopt.config.method import METHOD_NAMES, SEARCH_METHODS, MethodConf, check
 from wormopt.errors import ConfigError
 from wormopt.model import configuration
+from wormopt.model.objective import score_gap
 from wormopt.search import anneal, exhaustive, ga, greedy, random_search, tpe
 from wormopt.search.problem import AnytimeRow, SearchProblem, StopSearch
 
@@ -22,7 +23,8 @@ METHODS: dict[str, Method] = {
     "tpe": tpe.run,
     "exhaustive": exhaustive.run,
 }
-ANYTIME_COLUMNS = ["evaluations", "cycles", "wall_s", "best_velocity_mps", "best_config"]
+ANYTIME_COLUMNS = ["evaluations", "cycles", "wall_s", "best_velocity_mps", "best_config"]  # training's too
+SEARCH_ANYTIME_COLUMNS = [*ANYTIME_COLUMNS, "best_score"]  # a search's anytime.csv: the objective's score too
 NEAR_ZERO_MPS = 0.0005  # below this an optimum is "near zero" and the gap is judged in m/s
 
 
@@ -40,6 +42,8 @@ class SearchResult:
     max_evaluations: int
     stop: str  # 'max_evaluations', 'complete' (every allowed configuration seen) or 'converged'
     rows: list[AnytimeRow] = field(default_factory=list)
+    objective: str = "speed"  # the objective searched (wormopt.model.objective)
+    best_score: float = math.nan  # the best configuration's score under it (NaN: nothing allowed evaluated)
 
     def evaluations_to(self, config: str) -> Optional[int]:
         """Evaluations after which ``config`` was first the best so far (None if never)."""
@@ -72,16 +76,19 @@ def search(problem: SearchProblem, conf: MethodConf, seed: int) -> SearchResult:
         problem.max_evaluations,
         stop,
         list(problem.rows),
+        problem.objective.name,
+        problem.best_score if problem.best_config else math.nan,
     )
 
 
 def anytime_csv(result: SearchResult) -> str:
-    """The anytime curve, one row per distinct evaluation, columns ANYTIME_COLUMNS."""
+    """The anytime curve, one row per distinct evaluation, columns SEARCH_ANYTIME_COLUMNS."""
     out = io.StringIO()
-    out.write(",".join(ANYTIME_COLUMNS) + "\n")
+    out.write(",".join(SEARCH_ANYTIME_COLUMNS) + "\n")
     for r in result.rows:
         v = "" if math.isnan(r.best_velocity_mps) else f"{r.best_velocity_mps:.9g}"
-        out.write(f"{r.evaluations},{r.cycles},{r.wall_s:.6f},{v},{r.best_config}\n")
+        s = "" if math.isnan(r.best_score) else f"{r.best_score:.9g}"
+        out.write(f"{r.evaluations},{r.cycles},{r.wall_s:.6f},{v},{r.best_config},{s}\n")
     return out.getvalue()
 
 
@@ -100,9 +107,17 @@ def optimality_gap(velocity: float, optimum: float) -> dict[str, Any]:
     return {"gap": relative, "gap_mps": gap_mps, "reached_optimum": bool(reached)}
 
 
-def summary(result: SearchResult, optimum: Optional[tuple[str, float]] = None) -> dict[str, Any]:
+def summary(
+    result: SearchResult, optimum: Optional[tuple[str, float]] = None, oracle_score: Optional[float] = None
+) -> dict[str, Any]:
     """The fields a search adds to result.json; with the oracle's ``(config, velocity)`` also its optimum,
-    the gap and the evaluations the search needed to first hold the optimal configuration."""
+    the gap and the evaluations the search needed to first hold the optimal configuration.
+
+    ``optimum`` is the fastest configuration under the objectives ranked by velocity (study, speed: the gap is
+    the velocity gap). Under another objective it is the oracle's best configuration by that objective, and
+    ``oracle_score`` its score: the gap is then the score's
+    (:func:`~wormopt.model.objective.score_gap`, with ``gap_score`` in the objective's units and ``gap_mps``
+    the velocity difference to that configuration)."""
     out: dict[str, Any] = {
         "method": result.method,
         "seed": result.seed,
@@ -113,6 +128,8 @@ def summary(result: SearchResult, optimum: Optional[tuple[str, float]] = None) -
         "wall_s": result.wall_s,
         "max_evaluations": result.max_evaluations,
         "stop": result.stop,
+        "objective": result.objective,
+        "score": None if math.isnan(result.best_score) else result.best_score,
     }
     if result.best_config:
         out["pattern"] = configuration.pattern(configuration.parse(result.best_config, len(result.best_config))).words()
@@ -120,8 +137,19 @@ def summary(result: SearchResult, optimum: Optional[tuple[str, float]] = None) -
         config, v_opt = optimum
         out.update(oracle_config=config, oracle_velocity_mps=v_opt)
         out.update(optimality_gap(result.best_velocity_mps, v_opt))
+        if oracle_score is not None:
+            out.update(oracle_score=oracle_score, **score_gap(result.best_score, oracle_score))
         out["evaluations_to_optimum"] = result.evaluations_to(config)
     return out
 
 
-__all__ = ["METHODS", "METHOD_NAMES", "SearchResult", "anytime_csv", "optimality_gap", "search", "summary"]
+__all__ = [
+    "METHODS",
+    "METHOD_NAMES",
+    "SEARCH_ANYTIME_COLUMNS",
+    "SearchResult",
+    "anytime_csv",
+    "optimality_gap",
+    "search",
+    "summary",
+]

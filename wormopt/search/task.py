@@ -12,6 +12,7 @@ from wormopt.config import oracle as oracle_conf
 from wormopt.config.method import check, from_cfg
 from wormopt.config.problem import Problem
 from wormopt.config.schema import WormoptConf
+from wormopt.model.objective import Objective
 from wormopt.search.problem import velocity_problem
 from wormopt.search.run import SearchResult, search, summary
 from wormopt.simulator.answer import answer_key
@@ -33,12 +34,18 @@ def search_from_cfg(cfg: WormoptConf) -> tuple[SearchResult, dict[str, Any]]:
     method = from_cfg(cfg)
     check(method, problem.constraint)
     conf = oracle_conf.from_cfg(cfg)
+    objective = Objective.from_conf(cfg.reward)  # the one PPO's rewards use
     cache = VelocityCache(Simulator(problem.model, problem.constraint.mask_vector()))
-    searched = velocity_problem(problem.model, problem.constraint, method.max_evaluations, velocities=cache.velocities)
+    searched = velocity_problem(problem.model, problem.constraint, method.max_evaluations, objective, cache)
     result = search(searched, method, cfg.seed)
     table = answer_key(problem.model, problem.constraint, OracleStore(oracle_conf.store_root(cfg)), conf.limit)
-    optimum = None if table is None else table.optimum()
-    fields = {"status": "done", "constraint": problem.constraint.label, **summary(result, optimum)}
+    optimum, oracle_score = None, None
+    if table is not None and objective.ranks_velocity:
+        optimum = table.optimum()
+    elif table is not None:  # an energy objective: the gap is the score's, against the oracle's best by it
+        config, velocity, oracle_score = table.best(objective)
+        optimum = (config, velocity)
+    fields = {"status": "done", "constraint": problem.constraint.label, **summary(result, optimum, oracle_score)}
     if optimum is None:  # unknown: the keys stay, empty, for readers of records
         fields.update(NO_ORACLE)
     return result, fields

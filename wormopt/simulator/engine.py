@@ -13,6 +13,7 @@ import numpy as np
 
 from wormopt.errors import PhysicsError, WormoptError
 from wormopt.model import configuration
+from wormopt.model.objective import cost_of_transport
 from wormopt.model.params import Dynamics, WormModel
 from wormopt.simulator import kernels
 
@@ -318,9 +319,8 @@ class Simulator:
     ) -> SteadyState:
         """SteadyState from (B,) velocity and drift [m/s], (B, N_ENERGY) energy sums over n_steps (B,) steps."""
         power = energy[:, kernels.E_POS] / n_steps
-        weight = (self.model.n + 1) * self.model.dynamics.m * self.model.dynamics.g * vel  # M g v [W]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            cot = np.where(weight > 0, power / np.where(weight > 0, weight, 1.0), np.nan)
+        d = self.model.dynamics
+        cot = cost_of_transport(power, vel, (self.model.n + 1) * d.m, d.g)
         return SteadyState(
             vel,
             drift,

@@ -17,6 +17,7 @@ import numpy as np
 from wormopt.errors import ConfigError
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
+from wormopt.model.objective import Objective
 from wormopt.model.params import WormModel
 from wormopt.simulator.engine import Simulator
 
@@ -61,12 +62,25 @@ class OracleTable:
     def velocities(self) -> dict[str, float]:
         return dict(zip(self.config, self.velocity_mps.tolist()))
 
-    def best_per_budget(self) -> list[dict]:
-        """The fastest configuration per number of active segments, with pattern words, by n_active."""
+    def scores(self, objective: Objective) -> np.ndarray:
+        """Every row's score (R,) under ``objective`` (:mod:`wormopt.model.objective`, to maximise)."""
+        return objective.score(self.velocity_mps, self.power_w, self.n_active, self.cost_of_transport)
+
+    def best(self, objective: Objective) -> tuple[str, float, float]:
+        """The best configuration under ``objective``, its velocity [m/s] and its score (ties: first in
+        enumeration order)."""
+        score = self.scores(objective)
+        i = int(np.argmax(score))
+        return self.config[i], float(self.velocity_mps[i]), float(score[i])
+
+    def best_per_budget(self, objective: Objective | None = None) -> list[dict]:
+        """The best configuration per number of active segments, with pattern words, by n_active: the fastest,
+        or with ``objective`` the best by its score (the row then has ``score``, P+ [W] and COT too)."""
+        rank = self.velocity_mps if objective is None else self.scores(objective)
         rows = []
         for k in np.unique(self.n_active):
             idx = np.flatnonzero(self.n_active == k)
-            i = int(idx[np.argmax(self.velocity_mps[idx])])
+            i = int(idx[np.argmax(rank[idx])])
             words = configuration.pattern(configuration.parse(self.config[i], len(self.config[i]))).words()
             rows.append(
                 {
@@ -75,6 +89,7 @@ class OracleTable:
                     "velocity_mps": float(self.velocity_mps[i]),
                     "drift": float(self.drift[i]),
                     "pattern": words,
+                    **({} if objective is None else {"score": float(rank[i]), **self.energy(self.config[i])}),
                 }
             )
         return rows

@@ -13,6 +13,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from wormopt.mcap.schemas import TOPICS
 from wormopt.model import configuration
+from wormopt.model.objective import Objective, score_gap
 from wormopt.simulator.cache import VelocityCache
 from wormopt.training.callbacks import NS_PER_TIMESTEP
 
@@ -63,6 +64,23 @@ def gap(velocity: float, optimum: float) -> dict[str, Any]:
 def unknown_gap() -> dict[str, Any]:
     """The gap fields of a run whose optimum is unknown (over the oracle's limit, nothing stored)."""
     return {"gap": None, "gap_mps": None, "reached_optimum": None}
+
+
+def objective_fields(table: Any, learned: str, objective: Objective, known: bool = True) -> dict[str, Any]:
+    """What the record of a learned configuration gains under ``objective``: its name and the score. Under an
+    objective not ranked by velocity (the energy ones) and a ``known`` answer key also the oracle's best
+    configuration by that objective (``oracle_config``, ``oracle_velocity_mps``, ``oracle_score``) and the score's
+    gap (:func:`~wormopt.model.objective.score_gap`; ``gap_mps`` = its velocity minus the learned one's), in place
+    of the velocity gap. ``table``: the constraint's :class:`~wormopt.simulator.oracle.OracleTable` (with
+    ``known=False`` one holding at least the learned configuration)."""
+    score = float(table.scores(objective)[table.config.index(learned)])
+    out: dict[str, Any] = {"objective": objective.name, "score": score}
+    if objective.ranks_velocity or not known:
+        return out
+    config, velocity, best = table.best(objective)
+    out.update(oracle_config=config, oracle_velocity_mps=velocity, oracle_score=best, **score_gap(score, best))
+    out["gap_mps"] = velocity - table.velocities()[learned]
+    return out
 
 
 class OptimumWatch(BaseCallback):

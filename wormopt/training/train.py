@@ -20,6 +20,7 @@ from wormopt.config.schema import Regularizer, WormoptConf
 from wormopt.env.factory import env_kind, make_single_env, make_vec_env, multi_budgets
 from wormopt.mcap import McapLog, write_trajectory
 from wormopt.model import configuration
+from wormopt.model.objective import Objective
 from wormopt.record import record as records
 from wormopt.record.files import mcap_header
 from wormopt.record.index import RunIndex
@@ -33,7 +34,7 @@ from wormopt.simulator.store import OracleStore
 from wormopt.training import checkpoint, logs
 from wormopt.training.budget import CapReached, EvaluationBudget
 from wormopt.training.callbacks import NS_PER_TIMESTEP, McapMetrics, Progress, RegularizerSchedule, ResumePoint
-from wormopt.training.evaluate import OptimumWatch, gap, unknown_gap
+from wormopt.training.evaluate import OptimumWatch, gap, objective_fields, unknown_gap
 from wormopt.training.multibudget import BudgetsWatch, budget_tables
 from wormopt.training.policy import SharedLayers, TwoRateMaskablePPO, TwoRatePolicy
 from wormopt.training.segments import SegmentPolicy
@@ -101,11 +102,12 @@ def _saved(budget: EvaluationBudget, run_dir: Path, life: RunLife, timesteps: in
     life.update(timesteps=timesteps)
 
 
-def evaluate(problem: Problem, learned: str, table: OracleTable | None) -> dict:
+def evaluate(problem: Problem, learned: str, table: OracleTable | None, objective: Objective | None = None) -> dict:
     """The learned configuration, its velocity by MODEL.md 4, the oracle optimum and the gap. The
     velocity is the oracle table's: the same steady-state simulation, already run for every allowed
     configuration (a test holds it equal to a fresh one). With no table (the answer key unknown) the
-    configuration is simulated alone and the oracle's fields and the gap are None."""
+    configuration is simulated alone and the oracle's fields and the gap are None. With ``objective`` also
+    its score; under an energy objective the gap is the score's (:func:`objective_fields`)."""
     active = configuration.parse(learned, problem.model.n)
     fields = {"config": learned, "pattern": configuration.pattern(active).words()}
     if table is None:
@@ -121,7 +123,8 @@ def evaluate(problem: Problem, learned: str, table: OracleTable | None) -> dict:
         )
         velocity = float(alone.velocity_mps[0])
         unknown = {"oracle_config": None, "oracle_velocity_mps": None, **unknown_gap()}
-        return {**fields, "velocity_mps": velocity, **unknown, **alone.energy(learned)}
+        scored = {} if objective is None else objective_fields(alone, learned, objective, known=False)
+        return {**fields, "velocity_mps": velocity, **unknown, **alone.energy(learned), **scored}
     i = table.config.index(learned)
     velocity = float(table.velocity_mps[i])
     best_config, best_velocity = table.optimum()
@@ -132,6 +135,7 @@ def evaluate(problem: Problem, learned: str, table: OracleTable | None) -> dict:
         "oracle_velocity_mps": best_velocity,
         **table.energy(learned),
         **gap(velocity, best_velocity),
+        **({} if objective is None else objective_fields(table, learned, objective)),
     }
 
 
@@ -236,7 +240,9 @@ def train(
                 budget.observe(algorithm.num_timesteps)
                 budget.write_csv(run_dir)
                 assert isinstance(watch, OptimumWatch) and watch.last_config is not None
-                result.update(evaluate(problem, watch.last_config, table), timesteps_to_optimum=watch.first_reached)
+                objective = Objective.from_conf(cfg.reward)
+                result.update(evaluate(problem, watch.last_config, table, objective))
+                result.update(timesteps_to_optimum=watch.first_reached)
                 active = configuration.parse(result["config"], problem.model.n)
                 traj, _ = Simulator(problem.model, problem.constraint.mask_vector()).trajectory(active)
                 L0 = problem.model.dynamics.L0

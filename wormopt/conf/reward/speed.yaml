@@ -1,0 +1,2 @@
+# the steady-state velocity itself [m/s] (wormopt/model/objective.py)
+objective: speed

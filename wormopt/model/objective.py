@@ -1,0 +1,114 @@
+"""What a design study maximises: one definition for PPO's rewards, every search method and the oracle.
+
+Inputs per configuration (or per control period), each (B,): the velocity v [m/s], the mean positive
+actuator power P+ [W], the number of active actuators n and the cost of transport COT = P+ / (M g v) [-]
+(MODEL.md 9, NaN where v <= 0). The scores, to MAXIMISE:
+
+| name | score | unit |
+|---|---|---|
+| ``study`` (default) | ``alpha v + beta n`` (MODEL.md 5, 6) | - (alpha in s/m) |
+| ``speed`` | ``v`` | m/s |
+| ``cost_of_transport`` | ``-min(COT, COT_CAP)``; ``-COT_CAP`` where the worm does not advance (v <= 0) | - |
+| ``speed_per_watt`` | ``v / P+``; 0 where P+ = 0 (no work done: the worm cannot advance) | m/J |
+| ``speed_minus_power`` | ``v - lambda P+``, lambda = ``weight`` | m/s (lambda in m/s per W) |
+
+Every score is finite for finite inputs, so PPO's rewards stay finite (a worm that does not advance has no
+COT; it gets the worst score, ``-COT_CAP``, instead of minus infinity).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from wormopt.errors import ConfigError
+
+OBJECTIVES = ("study", "speed", "cost_of_transport", "speed_per_watt", "speed_minus_power")
+UNITS = {"study": "-", "speed": "m/s", "cost_of_transport": "-", "speed_per_watt": "m/J", "speed_minus_power": "m/s"}
+# The worst cost of transport a score tells apart [-]. With the default model every configuration that advances
+# at 0.016 m/s or more has a COT between 0.49 and 2.5; above 100 (13 of the 2048) a worm practically stands still.
+# Capping keeps ranking monotone (slower, costlier: never better than standing still) and PPO's rewards finite.
+COT_CAP = 100.0
+
+
+def cost_of_transport(power_w: ArrayLike, velocity: ArrayLike, mass_kg: float, g: float) -> np.ndarray:
+    """COT = P+ / (M g v) [-] of power P+ [W] and velocity v [m/s] (B,), M = mass_kg the whole body's mass,
+    g [m/s^2]; NaN where M g v <= 0 (MODEL.md 9: undefined for a worm that does not advance)."""
+    power, v = np.asarray(power_w, dtype=float), np.asarray(velocity, dtype=float)
+    weight = mass_kg * g * v  # M g v [W]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(weight > 0, power / np.where(weight > 0, weight, 1.0), np.nan)
+
+
+@dataclass(frozen=True)
+class Objective:
+    """The score to maximise (module docstring). Fields in ``reward``'s order: ``alpha`` [s/m] and ``beta``
+    weigh velocity and active actuators (``study`` only), ``name`` one of :data:`OBJECTIVES`, ``weight``
+    lambda [m/s per W] (``speed_minus_power`` only). Invalid values are a one-line :class:`ConfigError`."""
+
+    alpha: float = 10.0
+    beta: float = 0.33
+    name: str = "study"
+    weight: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.name not in OBJECTIVES:
+            raise ConfigError(f"reward.objective={self.name!r} is not known: choose one of {', '.join(OBJECTIVES)}")
+        if not (isinstance(self.weight, (int, float)) and math.isfinite(self.weight) and self.weight >= 0):
+            raise ConfigError(f"reward.weight={self.weight} must be a finite number >= 0 [m/s per W]")
+        for key in ("alpha", "beta"):
+            value = getattr(self, key)
+            if not (isinstance(value, (int, float)) and math.isfinite(value)):
+                raise ConfigError(f"reward.{key}={value} must be a finite number")
+
+    @classmethod
+    def from_conf(cls, reward: Any) -> Objective:
+        """From a config's ``reward`` section (``alpha``, ``beta``, ``objective``, ``weight``)."""
+        return cls(float(reward.alpha), float(reward.beta), str(reward.objective), float(reward.weight))
+
+    @property
+    def needs_energy(self) -> bool:
+        """Whether the score reads power or COT (study and speed read only v and n)."""
+        return self.name not in ("study", "speed")
+
+    @property
+    def ranks_velocity(self) -> bool:
+        """Whether a run's gap is the velocity gap (study and speed), not the score's."""
+        return not self.needs_energy
+
+    @property
+    def unit(self) -> str:
+        return UNITS[self.name]
+
+    def score(self, velocity: ArrayLike, power_w: ArrayLike, n_active: ArrayLike, cot: ArrayLike) -> np.ndarray:
+        """Scores (B,) float64 of velocity [m/s], P+ [W], active actuators and COT [-] (B,) each. Inputs an
+        objective does not read may be anything (NaN): study reads v and n, speed v, the others v and P+ or COT."""
+        v = np.asarray(velocity, dtype=float)
+        if self.name == "study":
+            return self.alpha * v + self.beta * np.asarray(n_active)  # the expression the envs always used
+        if self.name == "speed":
+            return v.copy()
+        p = np.asarray(power_w, dtype=float)
+        if self.name == "speed_minus_power":
+            return v - self.weight * p
+        if self.name == "speed_per_watt":
+            with np.errstate(divide="ignore", invalid="ignore"):
+                return np.where(p > 0, v / np.where(p > 0, p, 1.0), 0.0)
+        c = np.asarray(cot, dtype=float)
+        return np.where((v > 0) & np.isfinite(c), -np.minimum(c, COT_CAP), -COT_CAP)
+
+
+def score_gap(score: float, best: float) -> dict[str, Any]:
+    """A run's gap under an objective that is not the velocity: ``gap`` = (best - score) / |best| relative to
+    the oracle's best score (None where best = 0), ``gap_score`` = best - score in the objective's units, and
+    ``reached_optimum``: within 1 % of |best| (exactly at it where best = 0)."""
+    if math.isnan(score):  # nothing allowed was evaluated
+        return {"gap": None, "gap_score": None, "reached_optimum": False}
+    gap_score = best - score
+    relative = gap_score / abs(best) if best != 0 else None
+    reached = relative <= 0.01 if relative is not None else gap_score <= 0
+    return {"gap": relative, "gap_score": gap_score, "reached_optimum": bool(reached)}
