@@ -66,7 +66,9 @@ def test_gaps_print_as_percent_without_a_negative_zero():
 def test_tables_read_back_to_the_runs(runs_root, tmp_path):
     result = build_report([runs_root], tmp_path / "rep")
     assert result["runs"] == 8 and result["constraints"] == 4
-    t3 = pd.read_csv(tmp_path / "rep" / "table3.csv", dtype={"learned_config": str, "oracle_config": str})
+    t3 = pd.read_csv(
+        tmp_path / "rep" / "table3.csv", dtype={"learned_config": str, "oracle_config": str, "cheapest_config": str}
+    )
     assert list(t3["actuators"]) == [1, 3, 5, 7, 10, 11]  # the study's rows and the budgets run
     runs = [json.loads((runs_root / f"1-{s}" / "result.json").read_text()) for s in (0, 1)]
     row = t3[t3["actuators"] == 3].iloc[0]
@@ -87,6 +89,16 @@ def test_tables_read_back_to_the_runs(runs_root, tmp_path):
         data = (tmp_path / "rep" / png).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
     assert result["written"][-1].name == "kymographs.png"  # the gaits of Table 3's best configurations
+    # the speed-energy front of every row's constraint, and Table 3's fastest beside its cheapest per metre
+    front = pd.read_csv(tmp_path / "rep" / "pareto.csv", dtype={"config": str})
+    assert {"full", "budget=1", "budget=3", "budget=5", "mask=6,7"} <= set(front["constraint"])
+    assert (front["config"].str.count("X") == front["n_active"]).all()
+    three = t3[t3["actuators"] == 3].iloc[0]
+    assert (
+        three["cheapest_config"].count("X") == 3
+        and three["cheapest_cost_of_transport"] <= (three["oracle_cost_of_transport"])
+    )
+    assert (tmp_path / "rep" / "pareto.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_report_does_not_depend_on_the_order_runs_finished_in(runs_root, tmp_path):

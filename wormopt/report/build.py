@@ -15,7 +15,7 @@ from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
 from wormopt.model.params import WormModel
 from wormopt.record.files import write_atomic
-from wormopt.report import aggregate, figures, markdown, study_check
+from wormopt.report import aggregate, figures, markdown, pareto, study_check
 from wormopt.report.collect import collect, read_runs
 from wormopt.simulator.answer import answer_key
 from wormopt.simulator.engine import Simulator
@@ -91,7 +91,7 @@ def _kymographs(table3: pd.DataFrame, runs: pd.DataFrame, path: Path) -> Path | 
 
 
 def build_report(roots: Iterable[Path], out: Path | None = None) -> dict:
-    """Write ``table3.{csv,md}``, ``table4.{csv,md}`` and the PNG figures into ``out`` (default
+    """Write ``table3.{csv,md}``, ``table4.{csv,md}``, ``pareto.csv`` and the PNG figures into ``out`` (default
     :func:`default_out`). ``out`` itself is never collected as runs. Returns counts, what was left
     out and why, the files written, both tables and the setting keys that tell groups apart."""
     roots = [Path(r) for r in roots]
@@ -108,6 +108,8 @@ def build_report(roots: Iterable[Path], out: Path | None = None) -> dict:
     t4 = study_check.with_study_check(
         _fill_oracle(aggregate.table4(summary, keys), runs), "masked_segments", calibration
     )
+    energy = pareto.tables_for(_shared_model(runs), [t3, t4])  # every configuration of each row's constraint
+    t3 = pareto.with_energy(t3, energy, n)
     csv3, csv4 = t3.drop(columns=aggregate.EXTRA), t4.drop(columns=aggregate.EXTRA)
     written = [
         write_atomic(out / "table3.csv", csv3.to_csv(index=False)),
@@ -124,6 +126,7 @@ def build_report(roots: Iterable[Path], out: Path | None = None) -> dict:
         figures.velocity_vs_budget(t3, out / "velocity_vs_budget.png"),
         figures.budget_map(summary, runs, n, keys, out / "budget_map.png"),
         figures.training_curves(summary, runs, keys, out / "training_curves.png"),
+        *pareto.write(energy, t3, out),
         *([k] if (k := _kymographs(t3, runs, out / "kymographs.png")) is not None else []),
     ]
     return {

@@ -47,11 +47,32 @@ def _setting(value: object) -> str:
     return "" if value is None or (isinstance(value, float) and math.isnan(value)) else str(value)
 
 
+ENERGY_HEAD = ["oracle P+ (W)", "oracle COT", "cheapest per metre", "its v (m/s)", "its P+ (W)", "its COT"]
+ENERGY_NOTE = (
+    " Energy (MODEL.md 9): P+ the mean positive actuator power, COT = P+ / (M g v); the cheapest per metre is the "
+    "configuration of lowest COT among those that advance, beside the fastest (the oracle's); pareto.csv and "
+    "pareto.png give the whole speed-energy front."
+)
+
+
+def _energy(row: pd.Series) -> list[str]:
+    cheapest = f"`{row['cheapest_config']}`" if isinstance(row["cheapest_config"], str) else ""
+    return [
+        _num(row["oracle_power_w"], 3),
+        _num(row["oracle_cost_of_transport"], 3),
+        cheapest,
+        _num(row["cheapest_velocity_mps"]),
+        _num(row["cheapest_power_w"], 3),
+        _num(row["cheapest_cost_of_transport"], 3),
+    ]
+
+
 def render(table: pd.DataFrame, first: str, title: str, keys: Sequence[str] = ()) -> str:
     """Markdown of Table 3 or 4: ``first`` column, the constraint where ``first`` alone does not tell
     rows apart (a budget-11 run beside full actuation), the setting ``keys``, then the numbers."""
     with_constraint = table.groupby(first, sort=False)["constraint"].nunique().gt(1).any()
     lead = [first, *(["constraint"] if with_constraint else []), *keys]
+    energy = "cheapest_config" in table  # Table 3 with report.pareto's energy columns
     head = [
         *lead,
         "learned (RL)",
@@ -62,6 +83,7 @@ def render(table: pd.DataFrame, first: str, title: str, keys: Sequence[str] = ()
         "oracle",
         "oracle v (m/s)",
         "gap",
+        *(ENERGY_HEAD if energy else []),
         "study",
         "study v (m/s)",
         "RL - study (m/s)",
@@ -84,6 +106,7 @@ def render(table: pd.DataFrame, first: str, title: str, keys: Sequence[str] = ()
             oracle,
             _num(row["oracle_velocity_mps"]),
             gap,
+            *(_energy(row) if energy else []),
             row["study_pattern"] or "",
             _num(row["study_velocity_mps"], 3),
             _num(row["rl_minus_study_mps"]),
@@ -100,7 +123,7 @@ def render(table: pd.DataFrame, first: str, title: str, keys: Sequence[str] = ()
         "of the oracle's (0.0005 m/s where the optimum is below 0.005 m/s). Model vs study: the oracle's "
         "velocity (the default model's best under the row's constraint) relative to the study's; calibrated: the "
         "best `wormopt calibrate target=study` run's; study check: whether the row agrees with the study's other "
-        "rows (study_check.md gives each argument).",
+        "rows (study_check.md gives each argument)." + (ENERGY_NOTE if energy else ""),
         "",
     ]
     return "\n".join(lines)
