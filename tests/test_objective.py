@@ -147,6 +147,13 @@ def test_paper_env_energy_reward_reads_the_periods_power():
     power = (info["velocity"] - float(reward)) / lam
     assert truncated and power == pytest.approx(float(steady.power_w[0]), rel=2e-3)
     assert info["velocity"] == pytest.approx(float(steady.velocity[0]), rel=2e-3)
+    # under cost_of_transport every period's reward is finite, the worst for a period that does not advance
+    env = EarthwormEnv(n_segments=6, sim=SIM, horizon=3, objective="cost_of_transport")
+    env.reset(seed=0)
+    for action in (np.zeros(6, int), active, active):
+        _, reward, _, _, info = env.step(action)
+        assert np.isfinite(reward) and -COT_CAP <= reward < 0
+        assert (reward == -COT_CAP) == (info["velocity"] <= 0)
 
 
 def test_search_under_cost_of_transport_finds_the_oracles_cheapest_configuration():
@@ -190,3 +197,21 @@ def test_the_cache_gives_the_steady_state_of_one_simulation():
     assert cache.simulated == 2 and steady.velocity.tolist() == [*fresh.velocity.tolist(), fresh.velocity[0]]
     assert steady.power_w.tolist() == [*fresh.power_w.tolist(), fresh.power_w[0]]
     assert cache.velocities(rows).tolist() == steady.velocity.tolist() and cache.simulated == 2
+
+
+def test_training_under_energy_records_the_score_gap_against_the_oracles_best_score(tmp_path):
+    from settings import train_tiny
+
+    result = train_tiny(tmp_path, "energy", "dynamics.n_segments=6", "budget=2", "reward=energy")
+    table = oracle.enumerate_velocities(short(6), Constraint(6, 2))
+    objective = Objective(name="speed_minus_power", weight=0.22)
+    best_config, best_velocity, best_score = table.best(objective)
+    i = table.config.index(result["config"])
+    score = float(table.velocity_mps[i] - 0.22 * table.power_w[i])
+    assert result["objective"] == "speed_minus_power" and result["score"] == pytest.approx(score, rel=1e-12)
+    assert (result["oracle_config"], result["oracle_score"]) == (best_config, best_score)
+    assert result["oracle_velocity_mps"] == best_velocity
+    assert result["gap_score"] == pytest.approx(best_score - score) and result["gap"] == pytest.approx(
+        (best_score - score) / abs(best_score)
+    )
+    assert result["gap_mps"] == pytest.approx(best_velocity - table.velocity_mps[i])

@@ -21,6 +21,8 @@ NOTES = {
     "oracle": "  (limit: configurations enumerated, per shard, before the oracle refuses; store null = "
     "RUNS_ROOT/oracle-store, answer keys by physics, read back by oracle, train, search and report; shards=n "
     "shard=i computes shard i of n (a sweep job); shards=n with shard null merges the n stored shards)",
+    "reward": "  (objective: study|speed|cost_of_transport|speed_per_watt|speed_minus_power, weight: its lambda "
+    "[m/s per W]; presets reward=energy|speed|cost_of_transport|speed_per_watt)",
 }
 
 
