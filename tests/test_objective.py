@@ -215,3 +215,23 @@ def test_training_under_energy_records_the_score_gap_against_the_oracles_best_sc
         (best_score - score) / abs(best_score)
     )
     assert result["gap_mps"] == pytest.approx(best_velocity - table.velocity_mps[i])
+
+
+def test_training_under_energy_stays_under_its_cap_of_evaluations(tmp_path):
+    from settings import TINY
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from wormopt.training.train import train
+
+    class KeepEnv(BaseCallback):
+        def _on_training_start(self):
+            self.env = self.training_env
+
+        def _on_step(self):
+            return True
+
+    keep = KeepEnv()
+    cfg = compose([*TINY, "budget=2", "reward=energy", "method.max_evaluations=7"])
+    result = train(cfg, tmp_path / "cap", callbacks=[keep], progress=False)
+    # the energy rewards read the cache's steady states through its capped velocities: exactly the cap
+    assert keep.env.core.cache.simulated == 7 and (result["evaluations"], result["stop"]) == (7, "max_evaluations")
