@@ -1,4 +1,5 @@
-"""The search problem: a constraint, a velocity function, and the bookkeeping of a search's cost.
+"""The search problem: a constraint, the steady state per configuration, the objective that scores it, and the
+bookkeeping of a search's cost.
 
 A search's cost is the number of distinct configurations whose steady-state velocity it had simulated
 (``evaluations``) and the gait cycles behind them (``cycles``); asking again for a configuration already
@@ -175,9 +176,8 @@ class SearchProblem:
             self.allowed_seen += 1
             if s > self.best_score:
                 self.best_config, self.best_velocity, self.best_score = key, velocity, s
-        best_score = self.best_score if self.best_config else math.nan
-        row_ = AnytimeRow(self.evaluations, self.cycles, wall, self.best_velocity, self.best_config, best_score)
-        self.rows.append(row_)
+        best = self.best_score if self.best_config else math.nan
+        self.rows.append(AnytimeRow(self.evaluations, self.cycles, wall, self.best_velocity, self.best_config, best))
 
 
 def velocity_problem(

@@ -59,18 +59,3 @@ class VelocityCache:
             for name in STEADY_FIELDS
         }
         return SteadyState(**columns)
-
-    def fill(self, table: Any) -> None:
-        """Take every row of an :class:`~wormopt.simulator.oracle.OracleTable` (the same physics) as known."""
-        state = SteadyState(
-            table.velocity_mps,
-            table.drift,
-            table.power_w,
-            table.abs_power_w,
-            np.full(len(table), np.nan),  # the table keeps no dissipation
-            table.cost_of_transport,
-            np.full(len(table), np.nan),
-        )
-        for i, key in enumerate(table.config):
-            self.values[key] = float(table.velocity_mps[i])
-            self.steady[key] = (state, i)
