@@ -31,6 +31,12 @@ N_ACTIVE = np.array([5, 0, 2])
 MASS, G = 12 * 0.07, 9.8  # 11 segments: 12 masses of 0.07 kg
 
 
+@pytest.fixture(autouse=True)
+def in_tmp(tmp_path, monkeypatch):
+    """Runs, and the oracle store under runs/, go to the test's own directory."""
+    monkeypatch.chdir(tmp_path)
+
+
 def short(n: int) -> WormModel:
     """n segments, two gait cycles per configuration."""
     return WormModel().with_(dynamics={"n_segments": n}, sim=SIM)

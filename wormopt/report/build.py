@@ -108,7 +108,7 @@ def build_report(roots: Iterable[Path], out: Path | None = None) -> dict:
     t4 = study_check.with_study_check(
         _fill_oracle(aggregate.table4(summary, keys), runs), "masked_segments", calibration
     )
-    energy = pareto.tables_for(_shared_model(runs), [t3, t4])  # every configuration of each row's constraint
+    energy = pareto.tables_for(_shared_model(runs), [t3, t4], *_oracle_settings(runs))  # each row's every config
     t3 = pareto.with_energy(t3, energy, n)
     csv3, csv4 = t3.drop(columns=aggregate.EXTRA), t4.drop(columns=aggregate.EXTRA)
     written = [

@@ -1,11 +1,11 @@
 """The speed-energy front (MODEL.md 9) of every configuration a constraint allows, and Table 3's energy columns.
 
 For each constraint the report shows (every row of Table 3 and Table 4) the configurations it allows are taken
-from one exhaustive table of the runs' shared physics: the full 2^N table when N is small (every budget and,
-with ``dynamics.masked_as=inactive``, every mask are subsets of it: a masked segment is simulated exactly as
-an idle one), else the constraint's own oracle. The front maximises the velocity v [m/s] and minimises the
-mean positive actuator power P+ [W]: a configuration is on it unless another one is at least as fast with at
-most its power and better in one of them. Configurations with equal (v, P+) are all kept.
+from the answer keys (the oracle store's tables) of the runs' shared physics: the full 2^N table when N is
+small (every budget and, with ``dynamics.masked_as=inactive``, every mask are subsets of it: a masked segment
+is simulated exactly as an idle one), else the constraint's own table. The front maximises the velocity
+v [m/s] and minimises the mean positive actuator power P+ [W]: a configuration is on it unless another one
+is at least as fast with at most its power and better in one of them. Configurations with equal (v, P+) are all kept.
 """
 
 from __future__ import annotations
@@ -20,13 +20,14 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from wormopt.errors import ConfigError  # noqa: E402
 from wormopt.model.constraint import Constraint  # noqa: E402
 from wormopt.model.params import WormModel  # noqa: E402
 from wormopt.record.files import write_atomic  # noqa: E402
 from wormopt.report import study  # noqa: E402
 from wormopt.simulator import oracle  # noqa: E402
-from wormopt.simulator.oracle import OracleTable  # noqa: E402
+from wormopt.simulator.answer import answer_key  # noqa: E402
+from wormopt.simulator.oracle import DEFAULT_LIMIT, OracleTable  # noqa: E402
+from wormopt.simulator.store import OracleStore  # noqa: E402
 
 FRONT_COLUMNS = ["constraint", "config", "n_active", "velocity_mps", "power_w", "cost_of_transport"]
 # Table 3 gains, per row: the fastest configuration's (the oracle's) power and COT, and the cheapest per metre
@@ -71,31 +72,33 @@ def row_constraint(row: pd.Series, n: int) -> Constraint:
     return Constraint(n, None if pd.isna(budget) else int(budget), frozenset(row["masked"]))
 
 
-def constraint_tables(model: WormModel, constraints: list[Constraint]) -> dict[str, OracleTable]:
-    """Every configuration of each constraint, by its label. Constraints over the oracle's limit are left out."""
+def constraint_tables(
+    model: WormModel, constraints: list[Constraint], store: OracleStore | None = None, limit: int = DEFAULT_LIMIT
+) -> dict[str, OracleTable]:
+    """Every configuration of each constraint, by its label, through the answer keys of ``store`` (enumerated
+    and stored within ``limit``). Constraints over the limit with nothing stored are left out."""
     n = model.n
-    full = oracle.enumerate_velocities(model, Constraint(n)) if 2**n <= FULL_LIMIT else None
+    full = answer_key(model, Constraint(n), store, limit) if 2**n <= FULL_LIMIT else None
     tables: dict[str, OracleTable] = {}
     for c in constraints:
         if c.label in tables:
             continue
         if full is not None and (not c.masked or model.dynamics.masked_as == "inactive"):
             tables[c.label] = subset(full, c)
-            continue
-        try:
-            tables[c.label] = oracle.enumerate_velocities(model, c)
-        except ConfigError:  # too many configurations to enumerate: no front for it
-            continue
+        elif (table := answer_key(model, c, store, limit)) is not None:
+            tables[c.label] = table
     return tables
 
 
-def tables_for(model: WormModel | None, tables: list[pd.DataFrame]) -> dict[str, OracleTable]:
+def tables_for(
+    model: WormModel | None, tables: list[pd.DataFrame], store: OracleStore | None = None, limit: int = DEFAULT_LIMIT
+) -> dict[str, OracleTable]:
     """:func:`constraint_tables` of the constraints of every row of ``tables`` (Table 3, Table 4) under the runs'
     shared physics ``model``; none where the runs' physics differ (``model`` None)."""
     if model is None:
         return {}
     constraints = [row_constraint(row, model.n) for table in tables for _, row in table.iterrows()]
-    return constraint_tables(model, constraints)
+    return constraint_tables(model, constraints, store, limit)
 
 
 def front_rows(tables: dict[str, OracleTable]) -> pd.DataFrame:
