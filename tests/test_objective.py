@@ -95,13 +95,16 @@ def test_a_bad_objective_is_a_one_line_config_error(kwargs, words):
         ("train", "reward.weight=nan", "reward.weight=nan must be a finite number >= 0"),
     ],
 )
-def test_bad_objective_on_the_command_line_is_one_line_exit_2_and_no_run_dir(tmp_path, command, override, words):
+def test_bad_objective_on_the_command_line_is_one_line_exit_2_and_no_run_dir(
+    tmp_path, monkeypatch, command, override, words
+):
+    monkeypatch.chdir(tmp_path)  # runs_root=runs: no index may be written either
     run_dir = tmp_path / "run"
     method = ["method=random", "method.max_evaluations=3"] if command == "search" else []
     result = CliRunner().invoke(app, [command, *SMALL, *method, override, f"hydra.run.dir={run_dir}"])
     lines = result.stderr.strip().splitlines()
     assert result.exit_code == 2 and len(lines) == 1 and words in lines[0], result.output
-    assert "Traceback" not in result.output and not run_dir.exists()
+    assert "Traceback" not in result.output and not run_dir.exists() and not (tmp_path / "runs").exists()
 
 
 def test_presets_compose_to_their_objectives():

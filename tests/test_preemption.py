@@ -108,7 +108,7 @@ def test_a_killed_run_resumes_through_the_cli_to_the_uninterrupted_numbers(tmp_p
     assert [s.path.name for s in segments(cut)] == ["training.mcap"]  # the lives' segments merged into one
 
 
-def test_resume_refuses_overrides_that_change_the_run_and_allows_longer_training(tmp_path):
+def test_resume_refuses_overrides_that_change_the_run_allows_longer_training_and_keys_newer_than_the_run(tmp_path):
     from stable_baselines3.common.callbacks import BaseCallback
 
     from wormopt.config.compose import compose
@@ -128,7 +128,9 @@ def test_resume_refuses_overrides_that_change_the_run_and_allows_longer_training
     (run_dir / ".hydra" / "overrides.yaml").write_text("".join(f"- {o}\n" for o in overrides))
     from omegaconf import OmegaConf
 
-    (run_dir / ".hydra" / "config.yaml").write_text(OmegaConf.to_yaml(compose(overrides)))
+    older = OmegaConf.to_container(compose(overrides))
+    del older["reward"]["objective"], older["ppo"]["policy"]  # a run saved before these keys: they take defaults
+    (run_dir / ".hydra" / "config.yaml").write_text(OmegaConf.to_yaml(older))
     assert train(compose(overrides), run_dir, callbacks=[CtrlC()], progress=False)["status"] == "interrupted"
     runner = CliRunner()
     for bad, words in (

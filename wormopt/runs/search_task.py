@@ -33,6 +33,7 @@ from wormopt.config.schema import WormoptConf
 from wormopt.mcap import McapLog, write_trajectory
 from wormopt.mcap.schemas import TOPICS
 from wormopt.model import configuration
+from wormopt.model.objective import Objective
 from wormopt.record import record as records
 from wormopt.record.files import mcap_header, write_atomic
 from wormopt.record.index import RunIndex
@@ -69,6 +70,7 @@ def check(cfg: WormoptConf) -> None:
     problem = Problem.from_cfg(cfg)
     check_method(from_cfg(cfg), problem.constraint)
     oracle_conf.from_cfg(cfg)  # the oracle's settings (every command reads the answer key)
+    Objective.from_conf(cfg.reward)  # what the method maximises
     if is_training(cfg):
         train_task.check(cfg)
     elif is_oracle_shards(cfg):

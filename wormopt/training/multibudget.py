@@ -89,7 +89,7 @@ class BudgetsWatch(BaseCallback):
                 known.values.update(table.velocities())
         self.known = known
         self.optima = {k: None if t is None else t.optimum() for k, t in tables.items()}
-        reward = Reward(cfg.reward.alpha, cfg.reward.beta)
+        reward = Reward.from_conf(cfg.reward)
         self.core = PlacementCore(
             problem.model, problem.constraint, reward, len(self.budgets), known, 0.0, 0, self.budgets
         )
