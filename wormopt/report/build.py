@@ -15,8 +15,8 @@ from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
 from wormopt.model.params import WormModel
 from wormopt.record.files import write_atomic
-from wormopt.report import aggregate, figures, markdown, pareto, study_check
-from wormopt.report.collect import collect, read_runs
+from wormopt.report import aggregate, figures, markdown, methods, pareto, study_check
+from wormopt.report.collect import NoTrainingRuns, collect, read_runs
 from wormopt.simulator.answer import answer_key
 from wormopt.simulator.engine import Simulator
 from wormopt.simulator.store import OracleStore
@@ -92,14 +92,30 @@ def _kymographs(table3: pd.DataFrame, runs: pd.DataFrame, path: Path) -> Path | 
 
 def build_report(roots: Iterable[Path], out: Path | None = None) -> dict:
     """Write ``table3.{csv,md}``, ``table4.{csv,md}``, ``pareto.csv`` and the PNG figures into ``out`` (default
-    :func:`default_out`). ``out`` itself is never collected as runs. Returns counts, what was left
+    :func:`default_out`), and ``methods.{csv,md,png}`` where runs have a ``method`` (:mod:`methods`; with only
+    search runs, those alone). ``out`` itself is never collected as runs. Returns counts, what was left
     out and why, the files written, both tables and the setting keys that tell groups apart."""
     roots = [Path(r) for r in roots]
     out = default_out(roots) if out is None else Path(out)
     if out.exists() and not out.is_dir():
         raise WormoptError(f"--out {out}: is a file; the report needs a directory")
     everything = read_runs(roots, exclude=[out])  # every command's runs, read once
-    runs, excluded = collect(roots, read=everything)
+    compared = methods.build(everything, out, methods.oracle_local_optima)  # searches and PPO, per problem
+    try:
+        runs, excluded = collect(roots, read=everything)
+    except NoTrainingRuns:
+        if not compared:
+            raise
+        # only searches: no Tables 3 and 4 (they are of training runs), the comparison alone
+        return {
+            "runs": 0,
+            "seeds": 0,
+            "constraints": 0,
+            "groups": 0,
+            "setting_keys": [],
+            "excluded": [],
+            "written": compared,
+        }
     n = len(runs["config"].iloc[0])
     keys = aggregate.setting_keys(runs)
     summary = aggregate.per_constraint(runs, keys)
@@ -127,6 +143,7 @@ def build_report(roots: Iterable[Path], out: Path | None = None) -> dict:
         figures.budget_map(summary, runs, n, keys, out / "budget_map.png"),
         figures.training_curves(summary, runs, keys, out / "training_curves.png"),
         *pareto.write(energy, t3, out),
+        *compared,
         *([k] if (k := _kymographs(t3, runs, out / "kymographs.png")) is not None else []),
     ]
     return {

@@ -30,6 +30,10 @@ BASIC = ("run_dir", "status", "command", "constraint", "seed", "budget", "masked
 MARKER = "sweep-job"  # a sweep job that skipped or resumed another run: it points there
 
 
+class NoTrainingRuns(WormoptError):
+    """No finished training run under the roots (a report of searches only has no Tables 3 and 4)."""
+
+
 @dataclass(frozen=True)
 class Excluded:
     run_dir: Path
@@ -190,7 +194,7 @@ def collect(
         else:
             excluded.append(Excluded(Path(row["run_dir"]), reason))
     if not keep:
-        raise WormoptError(f"no finished training runs under {', '.join(map(str, roots))}")
+        raise NoTrainingRuns(f"no finished training runs under {', '.join(map(str, roots))}")
     table = runs.loc[keep].reset_index(drop=True)
     table["masked"] = table["masked"].map(tuple)
     table["budget"] = table["budget"].astype("Int64")
