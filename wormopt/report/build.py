@@ -68,7 +68,10 @@ def _fill_oracle(table: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
     table = table.copy()
     for i in table.index[missing]:
         budget = table.at[i, "budget"]
-        constraint = Constraint(model.n, None if pd.isna(budget) else int(budget), frozenset(table.at[i, "masked"]))
+        try:
+            constraint = Constraint(model.n, None if pd.isna(budget) else int(budget), frozenset(table.at[i, "masked"]))
+        except WormoptError:  # a study row the runs' worm cannot have (budget 10 of 8 segments): left empty
+            continue
         key = answer_key(model, constraint, store, limit)
         if key is not None:
             table.at[i, "oracle_config"], table.at[i, "oracle_velocity_mps"] = key.optimum()
