@@ -4,8 +4,9 @@ Runs the real commands: one ``wormopt sweep`` per problem (``hydra.sweep.dir=OUT
 every method of the problem), then ``wormopt report`` over the problem folders into ``OUT/report`` (its
 ``methods.{csv,md,png}``); copies those to ``bench/methods.{csv,md,png}`` (``--table-dir``) with the wall time
 of every sweep and of the whole benchmark appended to ``methods.md``. ``runs_root=OUT``: the runs, their index
-(and the oracle store, where the commands keep one under the runs root) stay together. Run it again with the
-same ``--out`` and every done job is skipped: an interrupted benchmark goes on where it stopped.
+and the oracle store (``OUT/oracle-store``) stay together. Run it again with the same ``--out`` and every done
+job is skipped: an interrupted benchmark goes on where it stopped; the report covers every problem folder
+under ``--out``, and ``OUT/times.json`` keeps each problem's wall time across invocations.
 
 One cap per problem (``method.max_evaluations``), charged equally to every method, PPO included
 (wormopt/training/budget.py: distinct configurations simulated for rewards):
@@ -15,11 +16,14 @@ One cap per problem (``method.max_evaluations``), charged equally to every metho
 - N = 16, budget 5, two waves per body (``gait.dphi = 4 pi / 16``): 1000 of 4368 (23 %). Twelve local optima
   under swaps (bench/local_optima.py), the global one isolated (the second best is 61 % slower): a trap for
   swap moves, and a cap at which random finds the optimum in about a quarter of the seeds.
-- N = 20, budget 5: 2000 of 15,504 (13 %); budget 10: 4000 of 184,756 (2.2 %). The oracle is the truth
-  (PPO's training enumerates it; searches above 65,536 configurations do not).
-- N = 30, budgets 10 and 15: 4000 of 30 and 155 million. No oracle: the truth is the best configuration any
-  method found, and the table says so. PPO is not run here: training enumerates the constraint's oracle for
-  its answer key, and 30 million configurations are out of reach.
+- N = 20, budgets 5 and 10: 2000 of 15,504 (13 %) and of 184,756 (1.1 %). The oracle is the truth, enumerated
+  once into OUT's store by ``wormopt oracle`` before the sweep (every job then reads it).
+- N = 30, budgets 10 and 15: 2000 of 30 and 155 million. No oracle: the truth is the best configuration any
+  method found, and the table says so.
+
+2000 rather than more for the large problems: Optuna's TPE costs a time per trial that grows with the trials
+so far (4000 trials at N = 30 took minutes per seed), and the whole benchmark has to fit in well under an hour
+on two cores.
 
 PPO (``method=ppo``) uses the study's settings with ``ppo.total_timesteps`` per problem (the column below):
 large enough for the cap to end it where the policy keeps exploring, bounded so a run stays near a minute; a
@@ -33,6 +37,7 @@ what the test runs, in well under a minute; it writes only into ``--out``.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import shutil
@@ -44,6 +49,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 SEARCHES = ("ga", "anneal", "greedy", "random", "tpe")
+TIMES = "times.json"  # in --out: {problem: [wall time [s], exit code]}
 
 
 @dataclass(frozen=True)
@@ -53,6 +59,7 @@ class BenchProblem:
     max_evaluations: int  # the cap every method is charged against
     ppo_timesteps: int | None  # None: PPO not run (its oracle answer key cannot be enumerated)
     exhaustive: bool  # the cap covers every configuration: the oracle as a method too
+    answer_key: bool = False  # enumerate the oracle into the store first, so the jobs share one answer key
 
     def methods(self) -> list[str]:
         return [*(["ppo"] if self.ppo_timesteps else []), *SEARCHES, *(["exhaustive"] if self.exhaustive else [])]
@@ -67,10 +74,10 @@ PROBLEMS = [  # in the order they run: if time is short, the first ones are done
     BenchProblem("n11_b5", ("budget=5",), 462, 40_000, True),
     BenchProblem("n11_b8", ("budget=8",), 165, 40_000, True),
     BenchProblem("n16_b5_two_waves", ("dynamics.n_segments=16", "budget=5", two_waves(16)), 1000, 60_000, False),
-    BenchProblem("n20_b5", ("dynamics.n_segments=20", "budget=5"), 2000, 100_000, False),
-    BenchProblem("n20_b10", ("dynamics.n_segments=20", "budget=10"), 4000, 100_000, False),
-    BenchProblem("n30_b10", ("dynamics.n_segments=30", "budget=10"), 4000, None, False),
-    BenchProblem("n30_b15", ("dynamics.n_segments=30", "budget=15"), 4000, None, False),
+    BenchProblem("n20_b5", ("dynamics.n_segments=20", "budget=5"), 2000, 100_000, False, answer_key=True),
+    BenchProblem("n20_b10", ("dynamics.n_segments=20", "budget=10"), 2000, 100_000, False, answer_key=True),
+    BenchProblem("n30_b10", ("dynamics.n_segments=30", "budget=10"), 2000, 60_000, False),
+    BenchProblem("n30_b15", ("dynamics.n_segments=30", "budget=15"), 2000, 60_000, False),
 ]
 SHORT = ("sim.warmup_cycles=1", "sim.measure_cycles=1")
 TINY_PPO = ("env.n_envs=4", "ppo.n_steps=8", "ppo.batch_size=16", "ppo.n_epochs=2")
@@ -85,7 +92,15 @@ def wormopt(*args: str) -> int:
 
 
 def sweep(problem: BenchProblem, out: Path, seeds: int) -> tuple[float, int]:
-    """One problem's sweep (every method, seeds 0..seeds-1); returns (wall time [s], exit code)."""
+    """One problem's sweep (every method, seeds 0..seeds-1), after its answer key where it has one to store;
+    returns (wall time [s], exit code: the sweep's, or the oracle's if that failed)."""
+    start = time.perf_counter()
+    if problem.answer_key:  # one enumeration into OUT's store, not one per job (two at once at the start)
+        code = wormopt(
+            "oracle", *problem.overrides, f"hydra.run.dir={out / 'oracle' / problem.name}", f"runs_root={out}"
+        )
+        if code != 0:
+            return time.perf_counter() - start, code
     args = [
         "sweep",
         f"method={','.join(problem.methods())}",
@@ -96,17 +111,18 @@ def sweep(problem: BenchProblem, out: Path, seeds: int) -> tuple[float, int]:
         f"hydra.sweep.dir={out / problem.name}",
         f"runs_root={out}",
     ]
-    start = time.perf_counter()
     code = wormopt(*args)
     return time.perf_counter() - start, code
 
 
-def timing_lines(times: dict[str, tuple[float, int]], report_s: float, total_s: float, seeds: int) -> list[str]:
-    lines = ["", "## Benchmark wall time", "", "| problem | sweep wall time [s] | exit code |", "|---|---|---|"]
+def timing_lines(times: dict[str, tuple[float, int]], report_s: float, seeds: int) -> list[str]:
+    """The wall time of every problem (its answer key and sweep) and of the whole benchmark, as Markdown."""
+    lines = ["", "## Benchmark wall time", "", "| problem | wall time [s] | exit code |", "|---|---|---|"]
     lines += [f"| {name} | {wall:.0f} | {code} |" for name, (wall, code) in times.items()]
+    total = sum(wall for wall, _ in times.values()) + report_s
     lines += [
         "",
-        f"Report {report_s:.0f} s. Whole benchmark {total_s:.0f} s ({total_s / 60:.1f} min) for {len(times)} "
+        f"Report {report_s:.0f} s. Whole benchmark {total:.0f} s ({total / 60:.1f} min) for {len(times)} "
         f"problems x {seeds} seeds, two sweep jobs at a time (one core each): "
         f"`python bench/bench_methods.py --problems {','.join(times)} --seeds {seeds}`.",
     ]
@@ -133,16 +149,21 @@ def main(argv: list[str] | None = None) -> dict:
     out = args.out.absolute()
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    times = {}
+    ledger = out / TIMES  # the sweeps' wall times, kept across invocations on one --out
+    times = {k: tuple(v) for k, v in json.loads(ledger.read_text()).items()} if ledger.is_file() else {}
     for problem in problems:
         times[problem.name] = sweep(problem, out, seeds)
+        ledger.write_text(json.dumps(times, indent=1))
         print(f"{problem.name}: {times[problem.name][0]:.0f} s (exit {times[problem.name][1]})", flush=True)
+    # the report over every problem folder under --out: those of earlier invocations too
+    folders = [out / p.name for p in [QUICK, *PROBLEMS] if (out / p.name).is_dir()]
     t_report = time.perf_counter()
-    code = wormopt("report", *(str(out / p.name) for p in problems), "--out", str(out / "report"))
+    code = wormopt("report", *map(str, folders), "--out", str(out / "report"))
     report_s, total_s = time.perf_counter() - t_report, time.perf_counter() - start
-    md = (out / "report" / "methods.md").read_text() + "\n".join(timing_lines(times, report_s, total_s, seeds)) + "\n"
+    shown = {f.name: times[f.name] for f in folders if f.name in times}
+    md = (out / "report" / "methods.md").read_text() + "\n".join(timing_lines(shown, report_s, seeds)) + "\n"
     (out / "report" / "methods.md").write_text(md)
-    print(f"report exit {code}; whole benchmark {total_s:.0f} s", flush=True)
+    print(f"report exit {code}; this invocation {total_s:.0f} s", flush=True)
     if table_dir is not None:
         table_dir.mkdir(parents=True, exist_ok=True)
         for name in ("methods.csv", "methods.md", "methods.png"):
