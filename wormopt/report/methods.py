@@ -63,7 +63,7 @@ def _own(key: str, sections: tuple[str, ...]) -> bool:
 def method_runs(everything: pd.DataFrame) -> pd.DataFrame:
     """The finished runs with a ``method`` and one answer (a multi-budget training run has none), with
     ``n_segments`` filled from the configuration where the record lacks it."""
-    if "method" not in everything:
+    if "method" not in everything or "config" not in everything:
         return everything.iloc[0:0]
     done = everything["status"].eq("done") & everything["method"].notna() & everything["config"].notna()
     runs = everything[done & everything["command"].isin(["search", "train"])].copy()
