@@ -16,13 +16,14 @@ from wormopt.model.constraint import Constraint
 from wormopt.model.params import WormModel
 from wormopt.record.files import write_atomic
 from wormopt.report import aggregate, figures, markdown, methods, pareto, study_check
-from wormopt.report.collect import NoTrainingRuns, collect, read_runs
+from wormopt.report.collect import Excluded, NoTrainingRuns, collect, read_runs
 from wormopt.simulator.answer import answer_key
 from wormopt.simulator.engine import Simulator
 from wormopt.simulator.store import OracleStore
 from wormopt.viz import kymographs
 
 OUT_NAME = "report"  # default output folder, inside the first run directory
+STUDY_SEGMENTS = 11  # the study's worm: Tables 3 and 4 prefer its runs when training runs differ in N
 
 
 def default_out(roots: list[Path]) -> Path:
@@ -93,6 +94,18 @@ def _kymographs(table3: pd.DataFrame, runs: pd.DataFrame, path: Path) -> Path | 
     return kymographs(panels, model.dynamics.L0, path, seconds=3.0) if panels else None
 
 
+def _one_worm(runs: pd.DataFrame, excluded: list[Excluded]) -> tuple[pd.DataFrame, list[Excluded]]:
+    """Tables 3 and 4 are of one segment count: the study's 11 where runs have it, else the most common one;
+    training runs of other counts are left out of them with that reason (methods.md compares every count)."""
+    counts = runs["config"].map(len)
+    if counts.nunique() == 1:
+        return runs, excluded
+    n = STUDY_SEGMENTS if (counts == STUDY_SEGMENTS).any() else int(counts.value_counts().idxmax())
+    why = f"Tables 3 and 4 are of one segment count (N={n} here); this run has another (see methods.md)"
+    left = [Excluded(Path(d), why) for d in runs.loc[counts != n, "run_dir"]]
+    return runs[counts == n].reset_index(drop=True), [*excluded, *left]
+
+
 def build_report(roots: Iterable[Path], out: Path | None = None) -> dict:
     """Write ``table3.{csv,md}``, ``table4.{csv,md}``, ``pareto.csv`` and the PNG figures into ``out`` (default
     :func:`default_out`), and ``methods.{csv,md,png}`` where runs have a ``method`` (:mod:`methods`; with only
@@ -119,6 +132,7 @@ def build_report(roots: Iterable[Path], out: Path | None = None) -> dict:
             "excluded": [],
             "written": compared,
         }
+    runs, excluded = _one_worm(runs, excluded)
     n = len(runs["config"].iloc[0])
     keys = aggregate.setting_keys(runs)
     summary = aggregate.per_constraint(runs, keys)
