@@ -116,7 +116,10 @@ def build_report(roots: Iterable[Path], out: Path | None = None) -> dict:
     if out.exists() and not out.is_dir():
         raise WormoptError(f"--out {out}: is a file; the report needs a directory")
     everything = read_runs(roots, exclude=[out])  # every command's runs, read once
-    compared = methods.build(everything, out, methods.oracle_local_optima)  # searches and PPO, per problem
+    # searches and PPO per problem; local optima from the runs' answer keys (their store, or small enough)
+    compared = methods.build(
+        everything, out, lambda group: methods.oracle_local_optima(group, *_oracle_settings(group))
+    )
     try:
         runs, excluded = collect(roots, read=everything)
     except NoTrainingRuns:

@@ -24,6 +24,7 @@ import pandas as pd
 from wormopt.record.files import write_atomic
 from wormopt.report.settings import differing_keys, label
 from wormopt.search.run import optimality_gap
+from wormopt.simulator.store import OracleStore
 
 METHOD_SECTIONS = ("method", "ppo", "env", "reward")  # a method's own settings: no velocity depends on them
 TRAINING_SECTIONS = ("ppo", "env", "reward")  # what else a training method's result depends on
@@ -290,17 +291,18 @@ def build(everything: pd.DataFrame, out: Path, local_optima: Tables | None = Non
 ORACLE_LIMIT = 20_000  # configurations the report enumerates itself to count local optima (N = 20, budget 5: 15,504)
 
 
-def oracle_local_optima(runs: pd.DataFrame, limit: int = ORACLE_LIMIT) -> int | None:
-    """The local optima under swaps of one problem's constraint, from its oracle table, enumerated with the
-    runs' physics; None where the runs' physics differ or are unknown, or the constraint has more than
-    ``limit`` configurations."""
+def oracle_local_optima(runs: pd.DataFrame, store: OracleStore | None = None, limit: int = ORACLE_LIMIT) -> int | None:
+    """The local optima under swaps of one problem's constraint, from its answer key with the runs' physics:
+    ``store``'s table if it has one (any size), else enumerated (and stored) within ``min(limit,``
+    :data:`ORACLE_LIMIT` ``)`` configurations; None where the runs' physics differ or are unknown, or the
+    constraint is larger with nothing stored."""
     from omegaconf import OmegaConf
 
     from wormopt.errors import WormoptError
     from wormopt.model.constraint import Constraint
     from wormopt.model.params import WormModel
     from wormopt.report.local_optima import count_local_optima
-    from wormopt.simulator import oracle
+    from wormopt.simulator.answer import answer_key
 
     try:
         models = [WormModel.from_cfg(OmegaConf.create(p)).with_(sim={"threads": None}) for p in runs["physics"]]
@@ -309,7 +311,7 @@ def oracle_local_optima(runs: pd.DataFrame, limit: int = ORACLE_LIMIT) -> int | 
         constraint = Constraint(int(first["n_segments"]), budget, frozenset(first["masked"] or ()))
     except (KeyError, TypeError, ValueError, WormoptError):
         return None
-    if any(m != models[0] for m in models) or oracle.count_configurations(constraint) > limit:
+    if any(m != models[0] for m in models):
         return None
-    table = oracle.enumerate_velocities(models[0], constraint)
-    return count_local_optima(table.config, table.velocity_mps)
+    table = answer_key(models[0], constraint, store, min(limit, ORACLE_LIMIT))
+    return None if table is None else count_local_optima(table.config, table.velocity_mps)
