@@ -25,14 +25,14 @@ N = 4  # four segments: budget 2 has 6 configurations, budget 3 has 4
 HEADER = "evaluations,cycles,wall_s,best_velocity_mps,best_config\n"
 
 
-def _run(root, name, method, budget, seed, final, curve, oracle_v=None, command="search"):
+def _run(root, name, method, budget, seed, final, curve, oracle_v=None, command="search", n=N, extra=()):
     """A done run of ``method`` in ``root/name``: its composed config as Hydra saves it, result.json through the
     record module, and ``curve`` [(evaluations, wall_s, best velocity, best config)] as anytime.csv."""
     run_dir = root / name
-    cfg = compose([*SHORT, f"dynamics.n_segments={N}", f"budget={budget}", f"method={method}", f"seed={seed}"])
+    cfg = compose([*SHORT, f"dynamics.n_segments={n}", f"budget={budget}", f"method={method}", f"seed={seed}", *extra])
     (run_dir / ".hydra").mkdir(parents=True)
     (run_dir / ".hydra" / "config.yaml").write_text(OmegaConf.to_yaml(cfg))
-    record = records.for_run(command, cfg, run_dir, Constraint(N, budget))
+    record = records.for_run(command, cfg, run_dir, Constraint(n, budget))
     record.status = Status.done
     config, velocity = final
     record.result = {
@@ -44,8 +44,10 @@ def _run(root, name, method, budget, seed, final, curve, oracle_v=None, command=
         "wall_s": curve[-1][1] + 0.5,
         "max_evaluations": 6,
         "stop": "max_evaluations" if curve[-1][0] == 6 else "converged",
-        "oracle_config": None if oracle_v is None else "XX..",
+        "oracle_config": None if oracle_v is None else "XX" + "." * (n - 2),
         "oracle_velocity_mps": oracle_v,
+        "reached_optimum": config == "XX" + "." * (n - 2),
+        "timesteps": 64,
     }
     records.write(record)
     rows = "".join(f"{e},{2 * e},{w},{v},{c}\n" for e, w, v, c in curve)
@@ -143,3 +145,18 @@ def test_bands_hold_a_runs_last_answer_and_are_empty_before_its_first():
     assert np.allclose(med, [0.2, 0.35, 0.3, 0.05, 0.05])
     assert np.allclose(lo, [0.2, 0.2, 0.1, 0.0, 0.0]) and np.allclose(hi, [0.2, 0.5, 0.5, 0.1, 0.1])
     assert math.isnan(bands([(np.array([3.0]), np.array([0.1]))], grid)[0][0])
+
+
+def test_tables_3_and_4_keep_the_study_segment_count_and_list_the_other_runs(searches, tmp_path):
+    # a training run of the study's 11 segments beside the 4-segment one: the tables are of N = 11 only
+    # (oracle.limit=1: the study's rows it did not run stay empty rather than enumerated, to keep the test short)
+    one = ("XX.........", 0.01), [(4, 1.0, 0.01, "XX.........")]
+    _run(searches, "ppo-n11", "ppo", 2, 0, *one, 0.01, "train", 11, ["oracle.limit=1"])
+    result = build_report([searches], tmp_path / "report")
+    assert result["runs"] == 1 and list(result["table3"].dropna(subset=["learned_config"])["constraint"]) == [
+        "budget=2"
+    ]
+    left = {e.run_dir.name: e.reason for e in result["excluded"]}
+    assert left["ppo-0"].startswith("Tables 3 and 4 are of one segment count (N=11 here)")
+    table = pd.read_csv(tmp_path / "report" / "methods.csv")
+    assert list(table["problem"]) == ["N=4 budget=2"] * 3 + ["N=4 budget=3", "N=11 budget=2"]  # every N compared
