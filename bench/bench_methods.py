@@ -135,6 +135,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--problems", default=None, help=f"subset of {','.join(p.name for p in PROBLEMS)}")
     parser.add_argument("--seeds", type=int, default=None, help="seeds 0..S-1 (default 5; --quick 2)")
     parser.add_argument("--quick", action="store_true", help="one tiny problem, 2 seeds (the test)")
+    parser.add_argument("--report-only", action="store_true", help="no sweeps: the report of what --out holds")
     parser.add_argument("--table-dir", type=Path, default=None, help="where methods.* go (default bench/, not --quick)")
     args = parser.parse_args(argv)
     if args.quick:
@@ -151,7 +152,7 @@ def main(argv: list[str] | None = None) -> dict:
     start = time.perf_counter()
     ledger = out / TIMES  # the sweeps' wall times, kept across invocations on one --out
     times = {k: tuple(v) for k, v in json.loads(ledger.read_text()).items()} if ledger.is_file() else {}
-    for problem in problems:
+    for problem in [] if args.report_only else problems:
         times[problem.name] = sweep(problem, out, seeds)
         ledger.write_text(json.dumps(times, indent=1))
         print(f"{problem.name}: {times[problem.name][0]:.0f} s (exit {times[problem.name][1]})", flush=True)
