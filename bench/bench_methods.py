@@ -15,19 +15,21 @@ One cap per problem (``method.max_evaluations``), charged equally to every metho
   question is how soon a method gets there, not whether (random and exhaustive always do).
 - N = 16, budget 5, two waves per body (``gait.dphi = 4 pi / 16``): 1000 of 4368 (23 %). Twelve local optima
   under swaps (bench/local_optima.py), the global one isolated (the second best is 61 % slower): a trap for
-  swap moves, and a cap at which random finds the optimum in about a quarter of the seeds.
+  swap moves; at this cap random search missed it in 3 of 5 seeds.
 - N = 20, budgets 5 and 10: 2000 of 15,504 (13 %) and of 184,756 (1.1 %). The oracle is the truth, enumerated
   once into OUT's store by ``wormopt oracle`` before the sweep (every job then reads it).
 - N = 30, budgets 10 and 15: 2000 of 30 and 155 million. No oracle: the truth is the best configuration any
   method found, and the table says so.
 
-2000 rather than more for the large problems: Optuna's TPE costs a time per trial that grows with the trials
-so far (4000 trials at N = 30 took minutes per seed), and the whole benchmark has to fit in well under an hour
-on two cores.
+2000 rather than more for the large problems: Optuna's TPE spends a time per trial that grows with the trials
+so far (one 4000-trial TPE run at N = 30 had not finished after 4 minutes on a loaded machine), and the whole
+benchmark has to fit in well under an hour on two shared cores.
 
-PPO (``method=ppo``) uses the study's settings with ``ppo.total_timesteps`` per problem (the column below):
-large enough for the cap to end it where the policy keeps exploring, bounded so a run stays near a minute; a
-run that stops on its timesteps says so (``stops`` column). Exhaustive runs where the cap covers the space.
+PPO (``method=ppo``) uses the study's settings with ``ppo.total_timesteps`` per problem (:data:`PROBLEMS`),
+bounded so that one run takes a few minutes at most. The cap was meant to end it, but PPO converges and stops
+meeting new configurations first (N = 20, budget 5: about 1,650 of 2000 evaluations in 100,000 timesteps), so
+its runs stop on their timesteps; the ``stops`` column says so. At N = 30 training has no answer key (over
+``oracle.limit``): its watch simulates the policy's picks itself. Exhaustive runs where the cap covers the space.
 
 Usage: python bench/bench_methods.py [--out bench-out] [--problems n11_b3,n20_b5] [--seeds 5] [--quick]
 ``--quick``: one tiny problem (N = 8, budget 3, short gait cycles, a few PPO updates), 2 seeds, every method:
