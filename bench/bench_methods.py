@@ -15,7 +15,7 @@ One cap per problem (``method.max_evaluations``), charged equally to every metho
   question is how soon a method gets there, not whether (random and exhaustive always do).
 - N = 16, budget 5, two waves per body (``gait.dphi = 4 pi / 16``): 1000 of 4368 (23 %). Twelve local optima
   under swaps (bench/local_optima.py), the global one isolated (the second best is 61 % slower): a trap for
-  swap moves; at this cap random search missed it in 3 of 5 seeds.
+  swap moves; at this cap random search missed it in 4 of 5 seeds.
 - N = 20, budgets 5 and 10: 2000 of 15,504 (13 %) and of 184,756 (1.1 %). The oracle is the truth, enumerated
   once into OUT's store by ``wormopt oracle`` before the sweep (every job then reads it).
 - N = 30, budgets 10 and 15: 2000 of 30 and 155 million. No oracle: the truth is the best configuration any
