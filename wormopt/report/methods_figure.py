@@ -66,8 +66,8 @@ def gap_curves(curves: dict[str, dict[str, list[Curve]]], path: Path) -> Path:
     for ax in list(axes.flat)[len(problems) :]:
         ax.set_visible(False)
     fig.suptitle(
-        "Best-so-far gap against evaluations: median over seeds, band min..max over seeds;"
-        f" gap 0 drawn at {FLOOR:g}, dotted line 1 %",
+        "Best-so-far gap against evaluations: median over the seeds with an answer so far, band min..max over"
+        f" them (a run's last answer holds after it ends); gap 0 drawn at {FLOOR:g}, dotted line 1 %",
         fontsize=9,
     )
     fig.tight_layout()
