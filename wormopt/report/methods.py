@@ -168,7 +168,8 @@ def summarize(runs: pd.DataFrame, local_optima: Tables | None = None) -> tuple[p
     """The methods table (:data:`COLUMNS`, one row per problem and method, problems by N and constraint) and the
     curves for the figure: ``{problem: {method: [(evaluations (R,), gap (R,)) per run]}}``."""
     runs = label_runs(runs)
-    rows, figure = [], {}
+    rows: list[dict[str, Any]] = []
+    figure: dict[str, dict[str, list[tuple[np.ndarray, np.ndarray]]]] = {}
     for problem, group in runs.groupby("problem", sort=False):
         curves = {d: read_curve(d) for d in group["run_dir"]}
         kind, t_config, t_v = truth(group, curves)
