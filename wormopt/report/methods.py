@@ -27,6 +27,7 @@ from wormopt.search.run import optimality_gap
 from wormopt.simulator.store import OracleStore
 
 METHOD_SECTIONS = ("method", "ppo", "env", "reward")  # a method's own settings: no velocity depends on them
+OBJECTIVE_KEYS = ("reward.objective", "reward.weight")  # but what every method maximises is the problem's
 TRAINING_SECTIONS = ("ppo", "env", "reward")  # what else a training method's result depends on
 ANYTIME = "anytime.csv"
 COLUMNS = [
@@ -78,9 +79,10 @@ def method_runs(everything: pd.DataFrame) -> pd.DataFrame:
 
 
 def problem_keys(runs: pd.DataFrame) -> list[str]:
-    """Setting keys in which the runs differ, outside the methods' sections and the segment count."""
+    """Setting keys in which the runs differ, outside the methods' sections (except the objective, which decides
+    the best configuration) and the segment count."""
     keys = differing_keys(runs["setting"])
-    return [k for k in keys if not _own(k, METHOD_SECTIONS) and k != "dynamics.n_segments"]
+    return [k for k in keys if (_own(k, OBJECTIVE_KEYS) or not _own(k, METHOD_SECTIONS)) and k != "dynamics.n_segments"]
 
 
 def _method_label(name: str, setting: dict[str, Any], keys: list[str]) -> str:
