@@ -94,6 +94,20 @@ def _kymographs(table3: pd.DataFrame, runs: pd.DataFrame, path: Path) -> Path | 
     return kymographs(panels, model.dynamics.L0, path, seconds=3.0) if panels else None
 
 
+def _possible(table: pd.DataFrame, n: int) -> pd.DataFrame:
+    """The rows an ``n``-segment worm can have: the study's rows for 10 actuators or a mask of segments 4-8 are
+    dropped for a shorter worm (their constraint does not exist), every other row kept."""
+
+    def exists(row: pd.Series) -> bool:
+        try:
+            Constraint(n, None if pd.isna(row["budget"]) else int(row["budget"]), frozenset(row["masked"]))
+        except WormoptError:
+            return False
+        return True
+
+    return table[[exists(r) for _, r in table.iterrows()]].reset_index(drop=True)
+
+
 def _one_worm(runs: pd.DataFrame, excluded: list[Excluded]) -> tuple[pd.DataFrame, list[Excluded]]:
     """Tables 3 and 4 are of one segment count: the study's 11 where runs have it, else the most common one;
     training runs of other counts are left out of them with that reason (methods.md compares every count)."""
@@ -140,10 +154,9 @@ def build_report(roots: Iterable[Path], out: Path | None = None) -> dict:
     keys = aggregate.setting_keys(runs)
     summary = aggregate.per_constraint(runs, keys)
     calibration = study_check.best_calibration(everything)
-    t3 = study_check.with_study_check(_fill_oracle(aggregate.table3(summary, n, keys), runs), "actuators", calibration)
-    t4 = study_check.with_study_check(
-        _fill_oracle(aggregate.table4(summary, keys), runs), "masked_segments", calibration
-    )
+    t3, t4 = _possible(aggregate.table3(summary, n, keys), n), _possible(aggregate.table4(summary, keys), n)
+    t3 = study_check.with_study_check(_fill_oracle(t3, runs), "actuators", calibration)
+    t4 = study_check.with_study_check(_fill_oracle(t4, runs), "masked_segments", calibration)
     energy = pareto.tables_for(_shared_model(runs), [t3, t4], *_oracle_settings(runs))  # each row's every config
     t3 = pareto.with_energy(t3, energy, n)
     csv3, csv4 = t3.drop(columns=aggregate.EXTRA), t4.drop(columns=aggregate.EXTRA)
