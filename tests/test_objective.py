@@ -178,11 +178,13 @@ def test_search_under_cost_of_transport_finds_the_oracles_cheapest_configuration
     assert result.rows[-1].best_score == fields["score"]
 
 
-def test_oracle_command_ranks_each_budget_by_the_objective(tmp_path):
+@pytest.mark.parametrize("choice", ["reward=cost_of_transport", "objective=cost_of_transport"])
+def test_oracle_command_ranks_each_budget_by_the_objective_as_preset_or_short_form(tmp_path, choice):
     run_dir = tmp_path / "o"
-    args = ["oracle", "dynamics.n_segments=5", *SHORT, "reward=cost_of_transport", f"hydra.run.dir={run_dir}"]
+    args = ["oracle", "dynamics.n_segments=5", *SHORT, choice, f"hydra.run.dir={run_dir}"]
     result = CliRunner().invoke(app, args)
     assert result.exit_code == 0, result.output
+    assert "best by cost_of_transport:" in result.stdout
     saved = json.loads((run_dir / "result.json").read_text())
     table = oracle.enumerate_velocities(short(5), Constraint(5))
     cot = np.where(np.isnan(table.cost_of_transport), np.inf, table.cost_of_transport)

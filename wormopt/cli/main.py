@@ -26,6 +26,16 @@ OVERRIDES = typer.Argument(
     None, metavar="[OVERRIDES]...", help="Hydra overrides KEY=VALUE, see below.", show_default=False
 )
 PASSTHROUGH = {"allow_extra_args": False, "ignore_unknown_options": True}
+ALIASES = {"objective": "reward.objective"}  # short forms of config keys: objective=cost_of_transport
+
+
+def hydra_args(overrides: Optional[List[str]]) -> list[str]:
+    """The overrides as Hydra reads them, short forms expanded: ``objective=X`` is ``reward.objective=X``."""
+    out = []
+    for item in overrides or []:
+        key, eq, value = item.partition("=")
+        out.append(f"{ALIASES[key]}={value}" if eq and key in ALIASES else item)
+    return out
 
 
 @contextmanager
@@ -60,7 +70,7 @@ def oracle(overrides: Optional[List[str]] = OVERRIDES) -> None:
         from wormopt.cli import render
         from wormopt.runs import launcher, oracle_task
 
-        render.oracle(launcher.launch("oracle", oracle_task.run, overrides or [], check=oracle_task.check))
+        render.oracle(launcher.launch("oracle", oracle_task.run, hydra_args(overrides), check=oracle_task.check))
 
 
 @app.command(
@@ -82,7 +92,7 @@ def simulate(
         from wormopt.cli import render
         from wormopt.runs import launcher, simulate_task
 
-        args = [*(overrides or []), *(["animation=false"] if no_animation else [])]
+        args = [*hydra_args(overrides), *(["animation=false"] if no_animation else [])]
         render.simulate(launcher.launch("simulate", simulate_task.run, args, check=simulate_task.check))
 
 
@@ -106,7 +116,7 @@ def train(overrides: Optional[List[str]] = OVERRIDES) -> None:
         from wormopt.cli import render
         from wormopt.runs import launcher, train_task
 
-        args = train_task.resume_overrides(overrides or [])
+        args = train_task.resume_overrides(hydra_args(overrides))
         result = launcher.launch("train", train_task.run, args, check=train_task.check)
         render.train(result)
         if result["status"] == "interrupted":
@@ -133,7 +143,7 @@ def search(overrides: Optional[List[str]] = OVERRIDES) -> None:
         from wormopt.cli import render
         from wormopt.runs import launcher, search_task
 
-        result = launcher.launch("search", search_task.run, overrides or [], check=search_task.check)
+        result = launcher.launch("search", search_task.run, hydra_args(overrides), check=search_task.check)
         render.search(result)
         if result["status"] == "interrupted":
             raise typer.Exit(130)
@@ -163,7 +173,7 @@ def sweep(
         from wormopt.cli import render
         from wormopt.runs import sweep as sweeps
 
-        the_plan, rows = sweeps.run(overrides or [], force=force)
+        the_plan, rows = sweeps.run(hydra_args(overrides), force=force)
         render.sweep(the_plan.sweep_dir, rows)
         if any(r["status"] not in ("done", "skipped", "resumed") for r in rows):
             raise typer.Exit(1)
@@ -192,7 +202,7 @@ def calibrate(overrides: Optional[List[str]] = OVERRIDES) -> None:
         from wormopt.cli import render
         from wormopt.runs import calibrate_task, launcher, train_task
 
-        args = train_task.resume_overrides(overrides or [])
+        args = train_task.resume_overrides(hydra_args(overrides))
         render.calibrate(launcher.launch("calibrate", calibrate_task.run, args, check=calibrate_task.check))
 
 
@@ -203,7 +213,8 @@ def report(
         None, "--out", "-o", help="Where the tables and figures go (default: report/ in the first run directory)."
     ),
 ) -> None:
-    """Tables 3 and 4 (CSV and Markdown) and figures from finished training runs, beside the study's numbers.
+    """Tables 3 and 4 (CSV and Markdown) and figures from finished training runs, beside the study's numbers,
+    the speed-energy fronts, and the methods comparison of search and training runs (methods.csv/md/png).
     Runs are grouped by constraint and by every setting key in which they differ (a column each)."""
     with user_errors():
         from wormopt.cli import render
@@ -248,7 +259,7 @@ def config_show(overrides: Optional[List[str]] = OVERRIDES) -> None:
 
         from wormopt.config.compose import compose
 
-        cfg = compose(overrides or [])
+        cfg = compose(hydra_args(overrides))
         _check_problem(cfg)
         typer.echo(OmegaConf.to_yaml(cfg), nl=False)
 

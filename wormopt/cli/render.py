@@ -12,7 +12,9 @@ def oracle(result: dict) -> None:
     part = f"shard {result['shard']} of {result['shards']}, " if "shard" in result else ""
     source = "read from the store" if result.get("from_store") else f"{result['wall_s']:.2f} s"
     table = Table(
-        title=f"Oracle, {result['constraint']}: best configuration per number of actuators "
+        title=f"Oracle, {result['constraint']}: best configuration per number of actuators"
+        + ("" if result.get("objective") in (None, "study", "speed") else f" by {result['objective']}")
+        + " "
         f"({part}{result['n_configs']} configurations, {source})"
     )
     for col in ("actuators", "configuration", "velocity (m/s)", "drift (m/s)", "pattern"):
@@ -29,6 +31,11 @@ def oracle(result: dict) -> None:
         f"optimum {result['oracle_config']} at {result['oracle_velocity_mps']:.4f} m/s; "
         f"all rows in {result['run_dir']}/oracle.csv"
     )
+    if result.get("objective") not in (None, "study", "speed"):  # the rows above are ranked by it
+        console.print(
+            f"best by {result['objective']}: {result['objective_config']} at "
+            f"{result['objective_velocity_mps']:.4f} m/s, score {result['objective_score']:.4g}"
+        )
 
 
 def simulate(result: dict) -> None:
