@@ -89,14 +89,19 @@ def _method_label(name: str, setting: dict[str, Any], keys: list[str]) -> str:
     return name if not keys else f"{name} {label(setting, keys)}"
 
 
+def _problem_label(n_segments: int, constraint: str, setting: dict[str, Any], keys: list[str]) -> str:
+    """``N=16 budget=5 gait.dphi=0.785...``: the keys set away from their default (null says nothing)."""
+    mine = [k for k in keys if setting.get(k) is not None]
+    return " ".join([f"N={n_segments}", str(constraint), *([label(setting, mine)] if mine else [])])
+
+
 def label_runs(runs: pd.DataFrame) -> pd.DataFrame:
     """``problem`` (``N=11 budget=5`` and the differing problem keys) and ``method_label`` (the method name and
     the keys of its own settings in which its runs of the problem differ) for every run."""
     keys = problem_keys(runs)
     runs = runs.copy()
     runs["problem"] = [
-        " ".join([f"N={n}", str(c), *([label(s, keys)] if keys else [])])
-        for n, c, s in zip(runs["n_segments"], runs["constraint"], runs["setting"])
+        _problem_label(n, c, s, keys) for n, c, s in zip(runs["n_segments"], runs["constraint"], runs["setting"])
     ]
     labels = []
     for _, run in runs.iterrows():

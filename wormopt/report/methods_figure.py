@@ -39,6 +39,8 @@ def gap_curves(curves: dict[str, dict[str, list[Curve]]], path: Path) -> Path:
     x: evaluations (log); y: gap ``1 - v / v_truth`` (log, floored at :data:`FLOOR`); line = median over seeds,
     band = min..max over seeds."""
     problems = list(curves)
+    methods = sorted({m for per in curves.values() for m in per})
+    colour = {m: f"C{i % 10}" for i, m in enumerate(methods)}  # one colour per method in every panel
     cols = min(3, len(problems))
     rows = math.ceil(len(problems) / cols)
     fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 3.4 * rows), squeeze=False)
@@ -53,8 +55,8 @@ def gap_curves(curves: dict[str, dict[str, list[Curve]]], path: Path) -> Path:
                 continue
             drawn += 1
             med, lo, hi = bands(mine, grid)
-            (line,) = ax.step(grid, med, where="post", label=method, lw=1.4)
-            ax.fill_between(grid, lo, hi, step="post", alpha=0.15, color=line.get_color(), lw=0)
+            ax.step(grid, med, where="post", label=method, lw=1.4, color=colour[method])
+            ax.fill_between(grid, lo, hi, step="post", alpha=0.15, color=colour[method], lw=0)
         ax.set(title=problem, xlabel="evaluations", ylabel="gap to the truth")
         if not drawn:
             ax.text(0.5, 0.5, "no relative gap\n(truth <= 0 m/s)", ha="center", va="center", transform=ax.transAxes)
