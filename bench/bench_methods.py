@@ -18,12 +18,13 @@ One cap per problem (``method.max_evaluations``), charged equally to every metho
   swap moves; at this cap random search missed it in 4 of 5 seeds.
 - N = 20, budgets 5 and 10: 2000 of 15,504 (13 %) and of 184,756 (1.1 %). The oracle is the truth, enumerated
   once into OUT's store by ``wormopt oracle`` before the sweep (every job then reads it).
-- N = 30, budgets 10 and 15: 2000 of 30 and 155 million. No oracle: the truth is the best configuration any
+- N = 30, budgets 10 and 15: 1000 of 30 and 155 million. No oracle: the truth is the best configuration any
   method found, and the table says so.
 
-2000 rather than more for the large problems: Optuna's TPE spends a time per trial that grows with the trials
-so far (one 4000-trial TPE run at N = 30 had not finished after 4 minutes on a loaded machine), and the whole
-benchmark has to fit in well under an hour on two shared cores.
+2000 rather than more at N = 20, 1000 at N = 30: Optuna's TPE spends a time per trial that grows with the trials
+so far (a 2000-trial run at N = 20, budget 10 took 512 s against PPO's 125 s and greedy's 3 s; a 4000-trial run
+at N = 30 had not finished after 4 minutes on a loaded machine), and the whole benchmark has to fit in about
+an hour and a half on two shared cores.
 
 PPO (``method=ppo``) uses the study's settings with ``ppo.total_timesteps`` per problem (:data:`PROBLEMS`),
 bounded so that one run takes a few minutes at most. The cap was meant to end it, but PPO converges and stops
@@ -78,8 +79,8 @@ PROBLEMS = [  # in the order they run: if time is short, the first ones are done
     BenchProblem("n16_b5_two_waves", ("dynamics.n_segments=16", "budget=5", two_waves(16)), 1000, 60_000, False),
     BenchProblem("n20_b5", ("dynamics.n_segments=20", "budget=5"), 2000, 100_000, False, answer_key=True),
     BenchProblem("n20_b10", ("dynamics.n_segments=20", "budget=10"), 2000, 100_000, False, answer_key=True),
-    BenchProblem("n30_b10", ("dynamics.n_segments=30", "budget=10"), 2000, 60_000, False),
-    BenchProblem("n30_b15", ("dynamics.n_segments=30", "budget=15"), 2000, 60_000, False),
+    BenchProblem("n30_b10", ("dynamics.n_segments=30", "budget=10"), 1000, 40_000, False),
+    BenchProblem("n30_b15", ("dynamics.n_segments=30", "budget=15"), 1000, 40_000, False),
 ]
 SHORT = ("sim.warmup_cycles=1", "sim.measure_cycles=1")
 TINY_PPO = ("env.n_envs=4", "ppo.n_steps=8", "ppo.batch_size=16", "ppo.n_epochs=2")
