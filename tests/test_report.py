@@ -424,3 +424,12 @@ def test_one_policy_for_every_budget_fills_table3_in_a_group_of_its_own(tmp_path
     assert list(from_multi["constraint"]) == ["budget=2", "budget=3"]
     single = t3[(t3["actuators"] == 3) & (t3["env.budgets"] == "[]")]
     assert list(single["rl_velocity_mps"]) == [0.03]
+
+
+def test_a_key_newer_than_some_runs_differs_only_where_the_others_left_its_default():
+    from wormopt.report.settings import defaults, differing_keys
+
+    assert defaults()["reward.objective"] == "study" and defaults()["ppo.policy"] == "mlp"
+    assert differing_keys([{"reward.objective": "study", "ppo.policy": "mlp"}, {}]) == []
+    assert differing_keys([{"reward.objective": "cost_of_transport"}, {}]) == ["reward.objective"]
+    assert differing_keys([{"not.a.schema.key": 1}, {}]) == ["not.a.schema.key"]  # no default: missing differs

@@ -7,6 +7,7 @@ constraint and by the setting keys whose values differ between the runs it colle
 from __future__ import annotations
 
 import math
+from functools import cache
 from typing import Any, Iterable, Mapping, Sequence
 
 from wormopt.record import settings as record_settings
@@ -41,13 +42,26 @@ def _same(a: Any, b: Any) -> bool:
     return type(a) is type(b) and a == b
 
 
+@cache
+def defaults() -> dict[str, Any]:
+    """The schema's setting: what a key an older run's config lacks has always meant."""
+    from omegaconf import OmegaConf
+
+    from wormopt.config.schema import WormoptConf
+
+    tree = OmegaConf.to_container(OmegaConf.structured(WormoptConf), enum_to_str=True)
+    assert isinstance(tree, dict)
+    return setting_of({str(k): v for k, v in tree.items()})
+
+
 def differing_keys(settings: Iterable[Mapping[str, Any]]) -> list[str]:
-    """Dotted keys whose value is not the same in every setting (a key some lack counts), sorted."""
+    """Dotted keys whose value is not the same in every setting, sorted. A key some lack counts, unless the others
+    all hold the schema's default for it (the key is newer than those runs: they ran with that default)."""
     settings = list(settings)
     keys = sorted(set().union(*settings)) if settings else []
     out = []
     for key in keys:
-        values = [s.get(key, MISSING) for s in settings]
+        values = [s.get(key, defaults().get(key, MISSING)) for s in settings]
         if any(not _same(values[0], v) for v in values[1:]):
             out.append(key)
     return out
