@@ -84,6 +84,10 @@ def test_search_command_writes_curve_record_and_mcap_that_agree(name, tmp_path, 
     assert [t for _, t, _ in anytime] == [int(r["evaluations"]) * 1_000_000 for r in rows]
     assert [m["best_config"] for _, _, m in anytime] == [r["best_config"] for r in rows]
     assert anytime[-1][2]["best_velocity_mps"] == result["velocity_mps"]
+    scores = [None if r["best_score"] == "" else float(r["best_score"]) for r in rows]  # the CSV keeps 9 digits
+    logged = [m["best_score"] for _, _, m in anytime]
+    assert [x is None for x in logged] == [x is None for x in scores]
+    assert [x for x in logged if x is not None] == pytest.approx([x for x in scores if x is not None], rel=1e-8)
     states = read_messages(mcap, "/worm/state")
     assert states and states[0][1] == result["evaluations"] * 1_000_000
     segments = read_messages(mcap, "/worm/segments")

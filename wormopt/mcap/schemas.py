@@ -123,9 +123,10 @@ ANYTIME_SCHEMA: dict[str, Any] = {
         "cycles": {"type": "number", "description": "Gait cycles simulated so far"},
         "wall_s": _number("Seconds since the search started [s]"),
         "best_velocity_mps": {"type": ["number", "null"], "description": "Best allowed velocity so far [m/s]"},
+        "best_score": {"type": ["number", "null"], "description": "Its score under reward.objective"},
         "best_config": {"type": "string", "description": "Its configuration, '' before the first"},
     },
-    "required": ["evaluations", "cycles", "wall_s", "best_velocity_mps", "best_config"],
+    "required": ["evaluations", "cycles", "wall_s", "best_velocity_mps", "best_score", "best_config"],
 }
 
 # JSON topic -> (schema name, jsonschema); register with McapLog.register(topic, *TOPICS[topic])

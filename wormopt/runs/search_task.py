@@ -85,11 +85,13 @@ def write_mcap(cfg: WormoptConf, problem: Problem, result: SearchResult, path: P
         log.register("/search/anytime", *TOPICS["/search/anytime"])
         for r in result.rows:
             velocity = None if math.isnan(r.best_velocity_mps) else r.best_velocity_mps
+            score = None if not math.isfinite(r.best_score) else r.best_score
             message = {
                 "evaluations": r.evaluations,
                 "cycles": r.cycles,
                 "wall_s": r.wall_s,
                 "best_velocity_mps": velocity,
+                "best_score": score,
                 "best_config": r.best_config,
             }
             log.write("/search/anytime", r.evaluations * NS_PER_EVALUATION, message)
