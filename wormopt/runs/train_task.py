@@ -71,9 +71,9 @@ def _check_policy(cfg: WormoptConf) -> None:
     if p.init_from is not None:
         if cfg.resume is not None:
             raise ConfigError("ppo.init_from and resume: a resumed run keeps its own weights; drop ppo.init_from")
-        source = Path(p.init_from)
-        if not (source / "model.zip").is_file() and not (source.is_file() and source.suffix == ".zip"):
-            raise ConfigError(f"ppo.init_from={source}: no model.zip there (a finished training run directory)")
+        from wormopt.training.checkpoint import policy_file
+
+        policy_file(Path(p.init_from))
 
 
 def _divisor_near(n: int, want: int) -> int:

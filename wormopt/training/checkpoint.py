@@ -63,16 +63,22 @@ def load(run_dir: Path) -> dict[str, Any]:
     return th.load(Path(run_dir) / FILE, weights_only=False)
 
 
+def policy_file(source: Path) -> Path:
+    """The ``model.zip`` that ``ppo.init_from=source`` names (a run directory or the file itself); one line
+    (ConfigError) if there is none."""
+    path = source / "model.zip" if source.is_dir() else source
+    if not (path.is_file() and path.suffix == ".zip"):
+        raise ConfigError(f"ppo.init_from={source}: no model.zip there (a finished training run directory)")
+    return path
+
+
 def warm_start(model: Any, source: Path) -> None:
     """Start ``model``'s policy from the weights in ``source`` (a run directory or its ``model.zip``); the
     optimizer, counters and random streams stay fresh. One line (ConfigError) if there are none or they do
     not fit: the segments policy fits any N, the mlp policy only its own."""
     from stable_baselines3.common.save_util import load_from_zip_file
 
-    path = source / "model.zip" if source.is_dir() else source
-    if not path.is_file():
-        raise ConfigError(f"ppo.init_from={source}: no model.zip there (a finished training run directory)")
-    _, params, _ = load_from_zip_file(path, device="cpu", load_data=False)
+    _, params, _ = load_from_zip_file(policy_file(source), device="cpu", load_data=False)
     try:
         model.policy.load_state_dict(params["policy"])
     except (KeyError, RuntimeError) as exc:
