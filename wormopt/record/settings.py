@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+from functools import cache
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
@@ -62,6 +63,15 @@ def configuration(cfg: Config, command: str = "train") -> dict[str, Any]:
         tree = dict(cfg)
     other = tuple(section for section, only in ONLY_FOR.items() if only != command)
     return {k: v for k, v in sorted(flatten(tree).items()) if not _dropped(k, (*HOW_KEYS, *other))}
+
+
+@cache
+def defaults() -> dict[str, Any]:
+    """The schema's own configuration (train's keys): what a key an older run's config lacks has always meant.
+    Shared and cached: do not modify it."""
+    from wormopt.config.schema import WormoptConf
+
+    return configuration(OmegaConf.structured(WormoptConf))
 
 
 def setting(cfg: Config, command: str = "train") -> dict[str, Any]:

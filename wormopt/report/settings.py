@@ -44,14 +44,9 @@ def _same(a: Any, b: Any) -> bool:
 
 @cache
 def defaults() -> dict[str, Any]:
-    """The schema's setting: what a key an older run's config lacks has always meant."""
-    from omegaconf import OmegaConf
-
-    from wormopt.config.schema import WormoptConf
-
-    tree = OmegaConf.to_container(OmegaConf.structured(WormoptConf), enum_to_str=True)
-    assert isinstance(tree, dict)
-    return setting_of({str(k): v for k, v in tree.items()})
+    """The schema's setting, as :func:`flatten` gives settings (lists as tuples): what a key an older run's
+    config lacks has always meant."""
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in record_settings.defaults().items()}
 
 
 def differing_keys(settings: Iterable[Mapping[str, Any]]) -> list[str]:

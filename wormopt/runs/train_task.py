@@ -92,7 +92,7 @@ def _check_resumable(run_dir: Path, cfg: WormoptConf) -> None:
         raise ConfigError(f"resume={run_dir}: the run is still running in another process")
     saved = settings.configuration(OmegaConf.load(run_dir / ".hydra" / "config.yaml"))
     now = settings.configuration(cfg)
-    defaults = settings.configuration(OmegaConf.structured(WormoptConf))  # a key newer than the run: its default
+    defaults = settings.defaults()  # a key newer than the run: its default
     for key in sorted(set(saved) | set(now)):
         if key in RESUME_MAY_CHANGE or saved.get(key, defaults.get(key)) == now.get(key):
             continue
