@@ -11,11 +11,11 @@ console = Console()
 def oracle(result: dict) -> None:
     part = f"shard {result['shard']} of {result['shards']}, " if "shard" in result else ""
     source = "read from the store" if result.get("from_store") else f"{result['wall_s']:.2f} s"
+    # the rows are ranked by an energy objective, not by velocity (study and speed rank the fastest first)
+    ranked_by = result.get("objective") if result.get("objective") not in (None, "study", "speed") else None
     table = Table(
         title=f"Oracle, {result['constraint']}: best configuration per number of actuators"
-        + ("" if result.get("objective") in (None, "study", "speed") else f" by {result['objective']}")
-        + " "
-        f"({part}{result['n_configs']} configurations, {source})"
+        f"{f' by {ranked_by}' if ranked_by else ''} ({part}{result['n_configs']} configurations, {source})"
     )
     for col in ("actuators", "configuration", "velocity (m/s)", "drift (m/s)", "pattern"):
         table.add_column(col, justify="right" if col != "pattern" else "left")
@@ -31,9 +31,9 @@ def oracle(result: dict) -> None:
         f"optimum {result['oracle_config']} at {result['oracle_velocity_mps']:.4f} m/s; "
         f"all rows in {result['run_dir']}/oracle.csv"
     )
-    if result.get("objective") not in (None, "study", "speed"):  # the rows above are ranked by it
+    if ranked_by:
         console.print(
-            f"best by {result['objective']}: {result['objective_config']} at "
+            f"best by {ranked_by}: {result['objective_config']} at "
             f"{result['objective_velocity_mps']:.4f} m/s, score {result['objective_score']:.4g}"
         )
 
