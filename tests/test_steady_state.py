@@ -57,6 +57,22 @@ def test_a_window_too_short_to_judge_is_the_fixed_window(short_model):
     np.testing.assert_array_equal(detected.cycles, 2.0)
 
 
+@pytest.mark.parametrize("warmup", [0, 1])
+def test_detector_energy_matches_the_fixed_window_whatever_cycle_it_starts_at(model, warmup):
+    """The detector sums energy from cycle 1 only when no window can start at cycle 0: with warmup 0 the fixed
+    window (its fallback) starts there and must still hold cycle 0's energy."""
+    m = model.with_(dynamics={"n_segments": 5}, sim={"warmup_cycles": warmup, "measure_cycles": 2})
+    configs = enumerate_configs(5)
+    fixed = Simulator(m).steady_state(configs)
+    detected = Simulator(m.with_(sim={"steady": "detect"})).steady_state(configs)
+    fell_back = detected.cycles == warmup + 2
+    assert fell_back.sum() == len(configs)  # too few cycles to judge: every configuration falls back
+    np.testing.assert_array_equal(detected.velocity, fixed.velocity)
+    np.testing.assert_allclose(detected.power_w, fixed.power_w, rtol=1e-12)
+    np.testing.assert_allclose(detected.abs_power_w, fixed.abs_power_w, rtol=1e-12)
+    assert fixed.power_w.max() > 0
+
+
 def test_bad_steady_settings_fail_in_one_line(short_model):
     with pytest.raises(PhysicsError, match=r"sim.steady='auto' .* fixed or detect"):
         short_model.with_(sim={"steady": "auto"})

@@ -39,11 +39,15 @@ def detect_steady_state(sim: Simulator, active: np.ndarray) -> SteadyState:
     window_energy = np.zeros((B, kernels.N_ENERGY))
     window_steps = np.zeros(B)
     live = np.arange(B)
+    first_summed = min(1, model.sim.warmup_cycles)  # the first cycle whose energy a window can hold
     for c in range(total):
         n0, n1 = int(ends[c]), int(ends[c + 1])
         marks = [n1 - n0] if not (n0 < mid < n1) else [mid - n0, n1 - n0]
         xs, vs, e = x[live], v[live], np.zeros((live.size, kernels.N_ENERGY))
-        got = sim.advance(xs, vs, active[live], n0, n1 - n0, np.array(marks, dtype=np.int64), energy=e, energy_from=n0)
+        # a window is two cycles ending at c >= 2, or the fixed window: cycle 0 needs energy sums only when the
+        # fixed window starts there. The kernel runs faster without them, with bitwise the same positions.
+        summed = e if c >= first_summed else None
+        got = sim.advance(xs, vs, active[live], n0, n1 - n0, np.array(marks, dtype=np.int64), summed, n0)
         x[live], v[live] = xs, vs
         xc[live, c + 1] = got[:, -1]
         if len(marks) == 2:
