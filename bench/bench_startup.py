@@ -73,7 +73,8 @@ def main() -> None:
             )
             for steady in ("fixed", "detect"):
                 run = os.path.join(tmp, f"r{r}-{steady}")
-                cmd = [wormopt, "oracle", f"sim.steady={steady}", f"hydra.run.dir={run}"]
+                # a fresh store each time: the enumeration is simulated, not read back
+                cmd = [wormopt, "oracle", f"sim.steady={steady}", f"hydra.run.dir={run}", f"oracle.store={run}-store"]
                 rows.setdefault(f"wormopt oracle, sim.steady={steady}", []).append(_wall(cmd, env_cwd)[0])
     width = max(map(len, rows))
     print(f"median of {args.rounds} rounds [s]")
