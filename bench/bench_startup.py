@@ -4,10 +4,13 @@ Each round starts fresh processes (numba's cache warm, as a user's second comman
 - ``interpreter``: ``python -c pass``;
 - stages inside one process, each timed after the previous one: ``import cli`` (wormopt.cli.main),
   ``compose`` (conf/ with Hydra, as the launcher does once per run), ``import simulator`` (numba),
-  ``numba cache load`` (the first call: 11 configurations), ``kernel, 2048`` (the full enumeration),
-  ``teardown`` (the process's wall time minus everything before its exit);
+  ``scipy.linalg`` (which numba imports for its BLAS check when it loads any cached function),
+  ``numba cache load`` (the rest of the first call: 11 configurations), ``kernel, 2048`` (the full
+  enumeration), ``teardown`` (the process's wall time minus everything before its exit, after
+  ``gc.freeze()`` as the CLI does);
 - ``wormopt oracle`` itself, end to end, with ``sim.steady=fixed`` (the reference window) and
-  ``sim.steady=detect`` (the steady-state detector, opt-in).
+  ``sim.steady=detect`` (the steady-state detector, opt-in), each with a fresh oracle store, then the
+  detect command again, answered from its store.
 Prints the median over rounds of each, in seconds (absolute: this machine, now).
 Usage: python bench/bench_startup.py [--rounds 5]
 """
@@ -35,6 +38,9 @@ t.append(time.perf_counter())
 from wormopt.config.problem import Problem
 from wormopt.model.constraint import Constraint
 from wormopt.simulator import oracle
+from wormopt.simulator.engine import Simulator
+t.append(time.perf_counter())
+import scipy.linalg
 t.append(time.perf_counter())
 model = Problem.from_cfg(cfg).model
 oracle.enumerate_velocities(model, Constraint(model.n, budget=1))
@@ -42,8 +48,10 @@ t.append(time.perf_counter())
 oracle.enumerate_velocities(model, Constraint(model.n))
 t.append(time.perf_counter())
 print(json.dumps([b - a for a, b in zip(t, t[1:])]))
+import gc
+gc.freeze()
 """
-NAMES = ["import cli", "compose", "import simulator", "numba cache load", "kernel, 2048"]
+NAMES = ["import cli", "compose", "import simulator", "scipy.linalg", "numba cache load", "kernel, 2048"]
 
 
 def _wall(cmd: list[str], cwd: str) -> tuple[float, str]:
@@ -76,6 +84,8 @@ def main() -> None:
                 # a fresh store each time: the enumeration is simulated, not read back
                 cmd = [wormopt, "oracle", f"sim.steady={steady}", f"hydra.run.dir={run}", f"oracle.store={run}-store"]
                 rows.setdefault(f"wormopt oracle, sim.steady={steady}", []).append(_wall(cmd, env_cwd)[0])
+            again = [*cmd[:-2], f"hydra.run.dir={run}-again", cmd[-1]]  # the detect run's store holds the table
+            rows.setdefault("wormopt oracle, from the store", []).append(_wall(again, env_cwd)[0])
     width = max(map(len, rows))
     print(f"median of {args.rounds} rounds [s]")
     for name, values in rows.items():
