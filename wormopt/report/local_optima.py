@@ -12,9 +12,20 @@ from typing import Sequence
 
 import numpy as np
 
+from wormopt.simulator.configs import Configurations
+
+# byte value -> the same 8 bits in reverse order: packed rows hold segment 8b + k in bit 7 - k of byte b
+_REVERSED = np.array([int(f"{b:08b}"[::-1], 2) for b in range(256)], dtype=np.int64)
+
 
 def _codes(configs: Sequence[str]) -> np.ndarray:
-    """Configurations (``X`` active, ``.`` not, head first) as integers, bit ``j`` = segment ``j + 1``. Shape (M,)."""
+    """Configurations (``X`` active, ``.`` not, head first) as integers, bit ``j`` = segment ``j + 1``. Shape (M,).
+    A packed column (:class:`Configurations`) is converted a byte column at a time, with no string per row."""
+    if isinstance(configs, Configurations):
+        codes = np.zeros(len(configs), dtype=np.int64)
+        for b in range(configs.bits.shape[1]):
+            codes |= _REVERSED[configs.bits[:, b]] << np.int64(8 * b)
+        return codes
     active = np.array([[c == "X" for c in config] for config in configs], dtype=bool).reshape(len(configs), -1)
     weights = np.left_shift(np.int64(1), np.arange(active.shape[1], dtype=np.int64))
     return active.astype(np.int64) @ weights
@@ -28,7 +39,7 @@ def local_optima(configs: Sequence[str], velocities: Sequence[float] | np.ndarra
     v = np.asarray(velocities, dtype=np.float64)
     if len(codes) == 0:
         return np.zeros(0, dtype=bool)
-    n = len(configs[0])
+    n = configs.n_segments if isinstance(configs, Configurations) else len(configs[0])
     order = np.argsort(codes)
     sorted_codes, sorted_v = codes[order], v[order]
     optimum = np.ones(len(codes), dtype=bool)

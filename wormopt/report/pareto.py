@@ -24,7 +24,6 @@ from wormopt.model.constraint import Constraint  # noqa: E402
 from wormopt.model.params import WormModel  # noqa: E402
 from wormopt.record.files import write_atomic  # noqa: E402
 from wormopt.report import study  # noqa: E402
-from wormopt.simulator import oracle  # noqa: E402
 from wormopt.simulator.answer import answer_key  # noqa: E402
 from wormopt.simulator.oracle import DEFAULT_LIMIT, OracleTable  # noqa: E402
 from wormopt.simulator.store import OracleStore  # noqa: E402
@@ -60,10 +59,13 @@ def nondominated(velocity: np.ndarray, power: np.ndarray) -> np.ndarray:
 
 
 def subset(table: OracleTable, constraint: Constraint) -> OracleTable:
-    """The rows of ``table`` that ``constraint`` allows, in the table's order."""
-    keep = np.array([constraint.allows(np.array([c == "X" for c in config])) for config in table.config], bool)
-    idx = np.flatnonzero(keep)
-    return OracleTable([table.config[i] for i in idx], *(getattr(table, name)[idx] for name in oracle.COLUMNS[1:]))
+    """The rows of ``table`` that ``constraint`` allows (no masked segment active, the budget's count), in the
+    table's order."""
+    active = table.config.active()
+    keep = ~active[:, [s - 1 for s in sorted(constraint.masked)]].any(axis=1)
+    if constraint.budget is not None:
+        keep &= table.n_active == constraint.budget
+    return table.take(np.flatnonzero(keep))
 
 
 def row_constraint(row: pd.Series, n: int) -> Constraint:
@@ -106,7 +108,11 @@ def front_rows(tables: dict[str, OracleTable]) -> pd.DataFrame:
     parts = []
     for label, table in tables.items():
         on = nondominated(table.velocity_mps, table.power_w)
-        frame = table.to_frame()[on][FRONT_COLUMNS[1:]].sort_values(["power_w", "velocity_mps"], kind="stable")
+        frame = (
+            table.take(np.flatnonzero(on))
+            .to_frame()[FRONT_COLUMNS[1:]]
+            .sort_values(["power_w", "velocity_mps"], kind="stable")
+        )
         parts.append(frame.assign(constraint=label)[FRONT_COLUMNS])
     return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=FRONT_COLUMNS)
 
@@ -123,8 +129,8 @@ def energy_cells(table: OracleTable | None, fastest: object) -> dict[str, object
     cells: dict[str, object] = dict.fromkeys(ENERGY_COLUMNS, np.nan)
     if table is None:
         return cells
-    if isinstance(fastest, str) and fastest in table.config:
-        i = table.config.index(fastest)
+    i = table.config.find(fastest) if isinstance(fastest, str) else -1  # one row looked up, no string per row
+    if i >= 0:
         cells.update(oracle_power_w=float(table.power_w[i]), oracle_cost_of_transport=float(table.cost_of_transport[i]))
     j = cheapest(table)
     if j is not None:
@@ -154,7 +160,7 @@ def figure(tables: dict[str, OracleTable], table3: pd.DataFrame, path: Path) -> 
     configuration; its other rows give a velocity only, drawn as a tick on the right) marked."""
     fig, ax = plt.subplots(figsize=FIGSIZE)
     widest = tables.get("full") or max(tables.values(), key=len)
-    n = len(widest.config[0])
+    n = widest.config.n_segments
     cmap = plt.get_cmap("viridis", n + 1)
     points = ax.scatter(
         widest.power_w, widest.velocity_mps, c=widest.n_active, cmap=cmap, vmin=-0.5, vmax=n + 0.5, s=9, alpha=0.6
@@ -168,24 +174,24 @@ def figure(tables: dict[str, OracleTable], table3: pd.DataFrame, path: Path) -> 
             ax.plot(p, v, "k-", lw=1.6, label=f"front, {label}", zorder=3)
         elif label.startswith("budget=") and "mask" not in label:
             ax.plot(p, v, "-", lw=0.8, color=cmap(int(label.split("=")[1])), zorder=2)
-    power = dict(zip(widest.config, widest.power_w.tolist()))
-    speed = dict(zip(widest.config, widest.velocity_mps.tolist()))
-    learned = [c for c in table3.get("learned_config", pd.Series(dtype=object)) if isinstance(c, str) and c in power]
+    # the marked configurations' rows, looked up (the widest table may be a constraint's own, of any size)
+    marked = [c for c in table3.get("learned_config", pd.Series(dtype=object)) if isinstance(c, str)]
+    learned = [i for i in map(widest.config.find, marked) if i >= 0]
     if learned:
         ax.scatter(
-            [power[c] for c in learned],
-            [speed[c] for c in learned],
+            widest.power_w[learned],
+            widest.velocity_mps[learned],
             marker="x",
             s=60,
             c="red",
             zorder=4,
             label="learned (runs)",
         )
-    full_activation = "X" * n
-    if n == STUDY_SEGMENTS and full_activation in power:
+    full_activation = widest.config.find("X" * n)
+    if n == STUDY_SEGMENTS and full_activation >= 0:
         ax.scatter(
-            [power[full_activation]],
-            [speed[full_activation]],
+            [widest.power_w[full_activation]],
+            [widest.velocity_mps[full_activation]],
             marker="*",
             s=160,
             c="orange",

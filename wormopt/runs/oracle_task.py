@@ -17,6 +17,7 @@ from __future__ import annotations
 import os
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -90,6 +91,16 @@ def write_csv(table: OracleTable, path: Path) -> Path:
     return path
 
 
+def _shards(store: OracleStore, model: WormModel, constraint: Constraint, shards: int) -> Iterator[OracleTable]:
+    """The stored shards 0..shards-1 of ``constraint``'s enumeration, loaded one at a time (a merge into a table
+    allocated once then holds one shard beside it); a one-line ConfigError for a shard that left the store."""
+    for i in range(shards):
+        table = store.load(model, constraint, (i, shards))
+        if table is None:
+            raise ConfigError(f"oracle.shards={shards}: shard {i} left the store")
+        yield table
+
+
 def _whole(cfg: WormoptConf, problem: Problem, store: OracleStore, progress: bool) -> tuple[OracleTable, bool]:
     """The whole table and whether it came from the store (merged from shards when ``oracle.shards > 1``)."""
     conf = oracle_conf.from_cfg(cfg)
@@ -98,11 +109,10 @@ def _whole(cfg: WormoptConf, problem: Problem, store: OracleStore, progress: boo
     if stored is not None:
         return stored, True
     if conf.shards > 1:
-        shards = [store.load(model, constraint, (i, conf.shards)) for i in range(conf.shards)]
-        missing = [i for i, s in enumerate(shards) if s is None]
+        missing = missing_shards(store, model, constraint, conf.shards)
         if missing:  # check() saw them; another process removed them since
             raise ConfigError(f"oracle.shards={conf.shards}: shard(s) {', '.join(map(str, missing))} left the store")
-        merged = oracle.merge([s for s in shards if s is not None])
+        merged = oracle.merge(_shards(store, model, constraint, conf.shards), oracle.count_configurations(constraint))
         store.save(merged, model, constraint)
         return merged, True
     with progress_bar(f"oracle {constraint.label}", progress) as bar:

@@ -1,13 +1,16 @@
 """The exhaustive oracle: every configuration a constraint allows, simulated, ranked.
 
-Plain numpy, no pandas: ``wormopt oracle`` stays quick to start (``OracleTable.to_frame()`` for pandas).
+Plain numpy, no pandas: ``wormopt oracle`` stays quick to start (``OracleTable.to_frame()`` for pandas). The
+configuration column is packed (:class:`~wormopt.simulator.configs.Configurations`, ceil(N/8) bytes a row), so a
+table of 16.8 M rows (N = 24) fits in about 0.9 GB: look rows up (:meth:`OracleTable.row`) rather than building
+a dict of strings (:meth:`OracleTable.velocities`) for a big table.
 """
 
 from __future__ import annotations
 
 import io
 import math
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, MutableMapping
 from dataclasses import dataclass
 from itertools import chain, combinations, islice
 from typing import TYPE_CHECKING
@@ -19,6 +22,7 @@ from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
 from wormopt.model.objective import Objective
 from wormopt.model.params import WormModel
+from wormopt.simulator.configs import Configurations
 from wormopt.simulator.engine import Simulator
 
 if TYPE_CHECKING:
@@ -31,9 +35,10 @@ CSV_ROWS = 65536  # lines formatted at a time when a table is written as CSV
 @dataclass(frozen=True)
 class OracleTable:
     """One row per allowed configuration, in enumeration order, each column (R,): velocities and drifts [m/s],
-    mean positive and mean absolute actuator power [W], cost of transport [-] (NaN where v <= 0; MODEL.md 9)."""
+    mean positive and mean absolute actuator power [W], cost of transport [-] (NaN where v <= 0; MODEL.md 9).
+    ``config`` is packed (:class:`Configurations`); a list of strings given in its place is packed on the way in."""
 
-    config: list[str]
+    config: Configurations
     n_active: np.ndarray
     velocity_mps: np.ndarray
     drift: np.ndarray
@@ -41,8 +46,25 @@ class OracleTable:
     abs_power_w: np.ndarray
     cost_of_transport: np.ndarray
 
+    def __post_init__(self) -> None:
+        if not isinstance(self.config, Configurations):
+            object.__setattr__(self, "config", Configurations.from_strings(self.config))
+
     def __len__(self) -> int:
         return len(self.config)
+
+    def row(self, config: str) -> int:
+        """The row of configuration string ``config``; ValueError if the table does not hold it. Compares packed
+        rows: no string per row is made."""
+        return self.config.index(config)
+
+    def velocity(self, config: str) -> float:
+        """The steady-state velocity [m/s] of ``config`` (ValueError if the table does not hold it)."""
+        return float(self.velocity_mps[self.row(config)])
+
+    def take(self, rows: np.ndarray) -> OracleTable:
+        """The sub-table of ``rows`` (integer indices, or a boolean mask (R,)), in that order."""
+        return OracleTable(self.config[rows], *(getattr(self, name)[rows] for name in COLUMNS[1:]))
 
     def optimum(self) -> tuple[str, float]:
         """The single best configuration and its velocity (ties: first in enumeration order)."""
@@ -51,7 +73,7 @@ class OracleTable:
 
     def energy(self, config: str) -> dict[str, float | None]:
         """MODEL.md 9 of one configuration: P+ and |P| [W], cost of transport (None where it does not advance)."""
-        i = self.config.index(config)
+        i = self.row(config)
         cot = float(self.cost_of_transport[i])
         return {
             "power_w": float(self.power_w[i]),
@@ -60,7 +82,13 @@ class OracleTable:
         }
 
     def velocities(self) -> dict[str, float]:
+        """configuration -> velocity [m/s] of every row: one string per row, about 150 bytes each. For a small
+        table; :meth:`velocity_map` looks rows up instead."""
         return dict(zip(self.config, self.velocity_mps.tolist()))
+
+    def velocity_map(self) -> TableVelocities:
+        """configuration -> velocity [m/s] as a mapping that looks rows up (no string per row)."""
+        return TableVelocities(self)
 
     def scores(self, objective: Objective) -> np.ndarray:
         """Every row's score (R,) under ``objective`` (:mod:`wormopt.model.objective`, to maximise)."""
@@ -81,7 +109,7 @@ class OracleTable:
         for k in np.unique(self.n_active):
             idx = np.flatnonzero(self.n_active == k)
             i = int(idx[np.argmax(rank[idx])])
-            words = configuration.pattern(configuration.parse(self.config[i], len(self.config[i]))).words()
+            words = configuration.pattern(configuration.parse(self.config[i], self.config.n_segments)).words()
             rows.append(
                 {
                     "n_active": int(k),
@@ -102,7 +130,7 @@ class OracleTable:
             out = io.StringIO()
             hi = min(lo + rows, len(self))
             numbers = zip(*(getattr(self, name)[lo:hi].tolist() for name in COLUMNS[2:]))
-            for c, k, row in zip(self.config[lo:hi], self.n_active[lo:hi].tolist(), numbers):
+            for c, k, row in zip(self.config.strings(lo, hi), self.n_active[lo:hi].tolist(), numbers):
                 out.write(f"{c},{k}," + ",".join(f"{x:.9g}" for x in row) + "\n")  # NaN is written as nan
             yield out.getvalue()
 
@@ -112,7 +140,51 @@ class OracleTable:
     def to_frame(self):  # -> pandas.DataFrame
         import pandas as pd
 
-        return pd.DataFrame({name: getattr(self, name) for name in COLUMNS}, columns=COLUMNS)
+        columns = {name: getattr(self, name) for name in COLUMNS[1:]}
+        return pd.DataFrame({"config": self.config.strings(), **columns}, columns=COLUMNS)
+
+
+class TableVelocities(MutableMapping[str, float]):
+    """configuration string -> velocity [m/s]: a table's rows, looked up (:meth:`OracleTable.row`), and any
+    configuration set here beside them (kept in a small dict). No string per row of the table is made; the rows
+    looked up are remembered (a policy picks few distinct configurations), so each costs one pass over the table."""
+
+    def __init__(self, table: OracleTable) -> None:
+        self.table = table
+        self.extra: dict[str, float] = {}
+        self._found: dict[str, float] = {}  # table rows looked up before
+
+    def __getitem__(self, config: str) -> float:
+        if config in self.extra:
+            return self.extra[config]
+        if config not in self._found:
+            i = self.table.config.find(config)
+            if i < 0:
+                raise KeyError(config)
+            self._found[config] = float(self.table.velocity_mps[i])
+        return self._found[config]
+
+    def __setitem__(self, config: str, velocity: float) -> None:
+        if config not in self.extra:
+            try:
+                known = self[config]  # a row of the table
+            except KeyError:
+                known = None
+            if known is not None:
+                if velocity != known:  # the table's numbers are exact (MODEL.md 6): not replaced
+                    raise ValueError(f"{config} is in the oracle's table at {known} m/s, not {velocity}")
+                return
+        self.extra[config] = velocity
+
+    def __delitem__(self, config: str) -> None:
+        del self.extra[config]  # the table's rows stay
+
+    def __iter__(self) -> Iterator[str]:
+        yield from self.table.config
+        yield from self.extra
+
+    def __len__(self) -> int:
+        return len(self.table) + len(self.extra)
 
 
 DEFAULT_LIMIT = 2**21  # configurations the oracle enumerates before it refuses
@@ -236,7 +308,7 @@ def _simulate(
         steady = sim.steady_state(active)
         parts.append(
             OracleTable(
-                [configuration.format(row) for row in active],
+                Configurations.from_active(active),  # packed as it comes: no string per row
                 active.sum(axis=1).astype(int),
                 steady.velocity,
                 steady.drift,
@@ -248,19 +320,43 @@ def _simulate(
         done += len(active)
         if progress is not None:
             progress(done, hi - lo)
-    return merge(parts) if parts else _empty()
+    return merge(parts) if parts else _empty(constraint.n_segments)
 
 
-def _empty() -> OracleTable:
-    return OracleTable([], np.zeros(0, dtype=int), *(np.zeros(0) for _ in COLUMNS[2:]))
+def _empty(n_segments: int, rows: int = 0) -> OracleTable:
+    """A table of ``rows`` zeroed rows of ``n_segments`` segments (rows of all-idle configurations)."""
+    config = Configurations(np.zeros((rows, (n_segments + 7) // 8), dtype=np.uint8), n_segments)
+    return OracleTable(config, np.zeros(rows, dtype=int), *(np.zeros(rows) for _ in COLUMNS[2:]))
 
 
-def merge(tables: Sequence[OracleTable]) -> OracleTable:
-    """Concatenate tables in the given order: shards 0..n-1 of one enumeration give the unsharded table."""
-    if not tables:
-        return _empty()
-    return OracleTable(
-        [c for t in tables for c in t.config],
-        np.concatenate([t.n_active for t in tables]),
-        *(np.concatenate([getattr(t, name) for t in tables]) for name in COLUMNS[2:]),
-    )
+def merge(tables: Iterable[OracleTable], rows: int | None = None) -> OracleTable:
+    """Concatenate tables in the given order: shards 0..n-1 of one enumeration give the unsharded table.
+
+    With ``rows`` (their total) the result is allocated once and each table copied into it as it comes, so a
+    generator that loads one shard at a time holds one shard beside the result, not all of them twice."""
+    if rows is None:
+        parts = list(tables)
+        if not parts:
+            return _empty(0)
+        return OracleTable(
+            Configurations.concat([t.config for t in parts]),
+            np.concatenate([t.n_active for t in parts]),
+            *(np.concatenate([getattr(t, name) for t in parts]) for name in COLUMNS[2:]),
+        )
+    out: OracleTable | None = None
+    at = 0
+    for t in tables:
+        if out is None:
+            out = _empty(t.config.n_segments, rows)
+        if t.config.n_segments != out.config.n_segments or at + len(t) > rows:
+            raise ValueError(
+                f"tables of {t.config.n_segments} segments, {at + len(t)} rows or more: expected "
+                f"{out.config.n_segments} segments, {rows} rows"
+            )
+        out.config.bits[at : at + len(t)] = t.config.bits
+        for name in COLUMNS[1:]:
+            getattr(out, name)[at : at + len(t)] = getattr(t, name)
+        at += len(t)
+    if out is None or at != rows:
+        raise ValueError(f"tables of {at} rows merged, expected {rows}")
+    return out

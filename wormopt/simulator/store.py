@@ -24,9 +24,10 @@ import numpy as np
 
 from wormopt.model.constraint import Constraint
 from wormopt.model.params import WormModel
+from wormopt.simulator.configs import Configurations
 from wormopt.simulator.oracle import COLUMNS, OracleTable
 
-FORMAT = 1  # bump when the stored columns or the scheme change
+FORMAT = 2  # bump when the stored columns or the scheme change
 # the code that turns parameters into velocities: an edited kernel must not read tables of the old one
 SIMULATOR_SOURCES = ("kernels.py", "engine.py", "steady.py")
 
@@ -62,7 +63,9 @@ def physics_key(model: WormModel, masked: frozenset[int]) -> str:
 
 class OracleStore:
     """Oracle tables under ``root``, one ``.npz`` per (physics, constraint, shard). ``simulated`` counts the
-    configurations simulated by enumerations that missed the store."""
+    configurations simulated by enumerations that missed the store. The configurations are stored packed
+    (``config_bits``, uint8 (R, ceil(N/8)), :class:`~wormopt.simulator.configs.Configurations`' bits) and read
+    back as they are: no row is decoded into a string."""
 
     def __init__(self, root: str | os.PathLike[str]) -> None:
         self.root = Path(root)
@@ -93,10 +96,10 @@ class OracleStore:
         if not path.exists():
             return None
         with np.load(path) as data:
-            return OracleTable(
-                [c.decode() for c in data["config"]],  # one bytes object at a time, not a list of them
-                data["n_active"].astype(int),
-                *(data[name].astype(np.float64) for name in COLUMNS[2:]),
+            return OracleTable(  # asarray: no copy of a column that has its dtype already
+                Configurations(data["config_bits"], model.n),
+                np.asarray(data["n_active"], dtype=int),
+                *(np.asarray(data[name], dtype=np.float64) for name in COLUMNS[2:]),
             )
 
     def save(
@@ -105,11 +108,12 @@ class OracleStore:
         path = self.path(model, constraint, shard)
         path.parent.mkdir(parents=True, exist_ok=True)
         columns = {name: getattr(table, name) for name in COLUMNS[2:]}
-        config = np.array(table.config, dtype=f"S{model.n}")  # ASCII, N bytes a row, no list of bytes on the way
+        if table.config.n_segments != model.n:
+            raise ValueError(f"a table of {table.config.n_segments} segments is not stored as one of {model.n}")
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".npz")
         try:
             with os.fdopen(fd, "wb") as f:
-                np.savez(f, config=config, n_active=table.n_active, **columns)
+                np.savez(f, config_bits=table.config.bits, n_active=table.n_active, **columns)
             os.chmod(tmp, 0o644)
             os.replace(tmp, path)
         except BaseException:

@@ -5,6 +5,7 @@ learned configuration's velocity)."""
 from __future__ import annotations
 
 from collections import Counter
+from collections.abc import MutableMapping
 from typing import Any
 
 import gymnasium as gym
@@ -73,13 +74,13 @@ def objective_fields(table: Any, learned: str, objective: Objective, known: bool
     gap (:func:`~wormopt.model.objective.score_gap`; ``gap_mps`` = its velocity minus the learned one's), in place
     of the velocity gap. ``table``: the constraint's :class:`~wormopt.simulator.oracle.OracleTable` (with
     ``known=False`` one holding at least the learned configuration)."""
-    score = float(table.scores(objective)[table.config.index(learned)])
+    score = float(table.scores(objective)[table.row(learned)])
     out: dict[str, Any] = {"objective": objective.name, "score": score}
     if objective.ranks_velocity or not known:
         return out
     config, velocity, best = table.best(objective)
     out.update(oracle_config=config, oracle_velocity_mps=velocity, oracle_score=best, **score_gap(score, best))
-    out["gap_mps"] = velocity - table.velocities()[learned]
+    out["gap_mps"] = velocity - table.velocity(learned)  # one row looked up, no dict of every row
     return out
 
 
@@ -87,7 +88,9 @@ class OptimumWatch(BaseCallback):
     """After every update, the deterministic policy's configuration and its velocity, logged as ``/train/eval``;
     remembers the first timestep that reached the optimum.
 
-    ``velocities``: configuration -> m/s, the oracle table's (exact: the same simulator); ``optimum``: its best
+    ``velocities``: configuration -> m/s, the oracle table's (exact: the same simulator; its
+    :meth:`~wormopt.simulator.oracle.OracleTable.velocity_map` looks rows up, so a table of millions of rows makes no
+    string per row) or a dict; ``optimum``: its best
     velocity, or None when the answer key is unknown: then ``cache`` simulates the configurations the policy
     picks (its own cache, not charged to training), each message leaves out the gap and says
     ``reached_optimum: null`` (unknown) and ``first_reached`` stays None."""
@@ -95,7 +98,7 @@ class OptimumWatch(BaseCallback):
     def __init__(
         self,
         env: gym.Env,
-        velocities: dict[str, float],
+        velocities: MutableMapping[str, float],
         optimum: float | None,
         log: Any,
         cache: VelocityCache | None = None,

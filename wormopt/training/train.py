@@ -28,6 +28,7 @@ from wormopt.record.life import RunLife
 from wormopt.record.record import Status
 from wormopt.simulator.answer import answer_key, progress_bar
 from wormopt.simulator.cache import VelocityCache
+from wormopt.simulator.configs import Configurations
 from wormopt.simulator.engine import Simulator
 from wormopt.simulator.oracle import OracleTable
 from wormopt.simulator.store import OracleStore
@@ -113,7 +114,7 @@ def evaluate(problem: Problem, learned: str, table: OracleTable | None, objectiv
     if table is None:
         steady = Simulator(problem.model, problem.constraint.mask_vector()).steady_state(active[None])
         alone = OracleTable(
-            [learned],
+            Configurations.from_active(active[None]),
             active[None].sum(axis=1),
             steady.velocity,
             steady.drift,
@@ -125,7 +126,7 @@ def evaluate(problem: Problem, learned: str, table: OracleTable | None, objectiv
         unknown = {"oracle_config": None, "oracle_velocity_mps": None, **unknown_gap()}
         scored = {} if objective is None else objective_fields(alone, learned, objective, known=False)
         return {**fields, "velocity_mps": velocity, **unknown, **alone.energy(learned), **scored}
-    i = table.config.index(learned)
+    i = table.row(learned)
     velocity = float(table.velocity_mps[i])
     best_config, best_velocity = table.optimum()
     return {
@@ -192,7 +193,8 @@ def train(
                 cache = VelocityCache(Simulator(problem.model, problem.constraint.mask_vector()))
                 watch = OptimumWatch(make_single_env(cfg, problem), {}, None, log, cache)
             else:
-                watch = OptimumWatch(make_single_env(cfg, problem), table.velocities(), table.optimum()[1], log)
+                velocities = table.velocity_map()  # looks rows up: no dict of every row
+                watch = OptimumWatch(make_single_env(cfg, problem), velocities, table.optimum()[1], log)
             _replay(earlier, metrics, watch)
             # a multi-budget run has no single answer to draw an anytime curve from: its budget only counts
             anytime = watch if isinstance(watch, OptimumWatch) else None
