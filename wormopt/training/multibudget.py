@@ -86,7 +86,7 @@ class BudgetsWatch(BaseCallback):
         known = VelocityCache(Simulator(problem.model, problem.constraint.mask_vector()))
         for table in tables.values():
             if table is not None:
-                known.values.update(table.velocities())
+                known.values.update(table.velocities())  # a dict of C(N, k) strings: small for placement's N
         self.known = known
         self.optima = {k: None if t is None else t.optimum() for k, t in tables.items()}
         reward = Reward.from_conf(cfg.reward)
