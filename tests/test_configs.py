@@ -149,3 +149,11 @@ def test_local_optima_codes_of_the_packed_column_equal_those_of_its_strings(cons
     packed = _codes(Configurations.from_active(active))
     np.testing.assert_array_equal(packed, _codes(strings))
     np.testing.assert_array_equal(packed, active.astype(np.int64) @ (np.int64(1) << np.arange(constraint.n_segments)))
+
+
+def test_strings_are_formatted_block_by_block_across_block_edges(monkeypatch):
+    active, strings = strings_of(Constraint(11, 4))
+    c = Configurations.from_active(active)
+    monkeypatch.setattr("wormopt.simulator.configs.BLOCK_ROWS", 7)  # 330 rows: 47 whole blocks and one of 1
+    assert list(c) == strings and c.strings() == strings
+    assert c.strings(5, 30) == strings[5:30] and c.strings(-3) == strings[-3:] and c.strings(40, 20) == []

@@ -1,9 +1,9 @@
 """A compact column of configurations: one bit per segment, ``ceil(N/8)`` bytes a row, for any N.
 
-An oracle table of N = 24 holds 16,777,216 configurations; as Python strings they take about 80 bytes a row, packed
-3. :class:`Configurations` keeps the packed rows (``np.packbits`` of the boolean (R, N) configurations, head first,
-padding bits zero) and behaves as a read-only sequence of configuration strings (``X`` active, ``.`` idle, as
-:func:`wormopt.model.configuration.format`), formatting a string only when one is asked for.
+An oracle table of N = 24 holds 16,777,216 configurations; as Python strings they take about 80 bytes a row,
+packed they take 3. :class:`Configurations` keeps the packed rows (``np.packbits`` of the boolean (R, N)
+configurations, head first, padding bits zero) and behaves as a read-only sequence of configuration strings (``X``
+active, ``.`` idle, as :func:`wormopt.model.configuration.format`), formatting a string only when one is asked for.
 """
 
 from __future__ import annotations
@@ -89,12 +89,22 @@ class Configurations(Sequence[str]):
         return np.unpackbits(self.bits, axis=1, count=self.n_segments).view(bool)
 
     def strings(self, lo: int = 0, hi: int | None = None) -> list[str]:
-        """Rows lo..hi-1 as configuration strings, formatted together (no Python loop over segments)."""
-        n, block = self.n_segments, self.bits[lo:hi]
+        """Rows lo..hi-1 (Python slice bounds) as configuration strings, formatted BLOCK_ROWS rows at a time (no
+        Python loop over segments; temporaries of one block)."""
+        lo, hi, _ = slice(lo, hi).indices(len(self))
+        out: list[str] = []
+        for a in range(lo, hi, BLOCK_ROWS):
+            out.extend(self._format(self.bits[a : min(a + BLOCK_ROWS, hi)]))
+        return out
+
+    def _format(self, block: np.ndarray) -> list[str]:
+        """Packed rows (B, ceil(N/8)) -> B strings: bytes of X and . viewed as one N-byte string a row."""
+        n = self.n_segments
         if n == 0:
             return [""] * len(block)
-        chars = np.where(np.unpackbits(block, axis=1, count=n).view(bool), _ACTIVE, _INACTIVE).astype(np.uint8)
-        return np.ascontiguousarray(chars).view(f"S{n}")[:, 0].astype(f"U{n}").tolist()
+        on = np.unpackbits(block, axis=1, count=n).view(bool)
+        chars = np.where(on, np.uint8(_ACTIVE), np.uint8(_INACTIVE))  # uint8 (B, N), contiguous
+        return chars.view(f"S{n}")[:, 0].astype(f"U{n}").tolist()
 
     @overload
     def __getitem__(self, i: int) -> str: ...
@@ -105,12 +115,12 @@ class Configurations(Sequence[str]):
             r = int(i)
             if not -len(self) <= r < len(self):
                 raise IndexError(f"configuration {r} of {len(self)}")
-            return self.strings(r % len(self), r % len(self) + 1)[0]
+            return self._format(self.bits[r : r + 1 or None])[0]
         return Configurations(self.bits[i], self.n_segments)
 
     def __iter__(self) -> Iterator[str]:
         for lo in range(0, len(self), BLOCK_ROWS):
-            yield from self.strings(lo, lo + BLOCK_ROWS)
+            yield from self._format(self.bits[lo : lo + BLOCK_ROWS])
 
     def pack(self, config: str) -> np.ndarray | None:
         """One configuration string as a packed row (ceil(N/8),); None unless it is N characters of X and ."""
