@@ -178,7 +178,7 @@ def test_runs_in_the_same_second_get_their_own_directories(tmp_path, monkeypatch
 
 
 def test_the_installed_command_keeps_exit_codes_and_output(tmp_path):
-    """``main()`` skips interpreter teardown for quick commands: codes, output and files must survive."""
+    """``main()`` (freezing numba's objects before the interpreter exits): codes, output and files survive."""
     import subprocess
     import sys
 
@@ -190,3 +190,36 @@ def test_the_installed_command_keeps_exit_codes_and_output(tmp_path):
     assert (
         bad.returncode == 2 and bad.stderr.strip() == "wormopt: error: budget=99 is out of range: allowed 1..11 or null"
     )
+
+
+def test_an_oracle_the_store_answers_never_imports_numba(tmp_path):
+    """The second ``wormopt oracle`` of one physics reads the stored table: it must not pay numba's import and
+    cache load (about half a second), and prints the same optimum."""
+    import subprocess
+    import sys
+
+    args = ["oracle", "budget=2", *SHORT, f"oracle.store={tmp_path / 'store'}"]
+    script = (
+        "import sys\n"
+        "from wormopt.cli.main import main\n"
+        "sys.argv = ['wormopt', *sys.argv[1:]]\n"
+        "try:\n    main()\nexcept SystemExit as exit:\n    assert not exit.code, exit.code\n"
+        "print('numba imported:', 'numba' in sys.modules)\n"
+    )
+    runs = [
+        subprocess.run(
+            [sys.executable, "-c", script, *args, f"hydra.run.dir={tmp_path / name}"],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            cwd=tmp_path,
+        )
+        for name in ("first", "second")
+    ]
+    assert [r.returncode for r in runs] == [0, 0], runs[0].stderr + runs[1].stderr
+    assert runs[0].stdout.rstrip().endswith("numba imported: True")  # it simulated
+    assert runs[1].stdout.rstrip().endswith("numba imported: False")  # the store answered
+    optimum = [line for r in runs for line in r.stdout.splitlines() if line.startswith("optimum")]
+    assert len(optimum) == 2 and optimum[0].split(";")[0] == optimum[1].split(";")[0]  # "optimum C at v m/s"
+    first, second = ((tmp_path / name / "oracle.csv").read_text() for name in ("first", "second"))
+    assert first == second and len(first.splitlines()) == 1 + 55  # C(11, 2) rows

@@ -1,6 +1,7 @@
 """The exhaustive oracle: every configuration a constraint allows, simulated, ranked.
 
-Plain numpy, no pandas: ``wormopt oracle`` stays quick to start (``OracleTable.to_frame()`` for pandas). The
+Plain numpy, no pandas, and the simulator (numba) only imported to simulate: ``wormopt oracle`` stays quick to
+start, and answers from the store without numba (``OracleTable.to_frame()`` for pandas). The
 configuration column is packed (:class:`~wormopt.simulator.configs.Configurations`, ceil(N/8) bytes a row), so a
 table of 16.8 M rows (N = 24) fits in about 0.9 GB: look rows up (:meth:`OracleTable.row`) rather than building
 a dict of strings (:meth:`OracleTable.velocities`) for a big table.
@@ -23,7 +24,6 @@ from wormopt.model.constraint import Constraint
 from wormopt.model.objective import Objective
 from wormopt.model.params import WormModel
 from wormopt.simulator.configs import Configurations
-from wormopt.simulator.engine import Simulator
 
 if TYPE_CHECKING:
     from wormopt.simulator.store import OracleStore
@@ -301,6 +301,8 @@ def _simulate(
     chunk: int,
 ) -> OracleTable:
     """Rows lo..hi-1 of the enumeration, simulated chunk by chunk (MODEL.md 4)."""
+    from wormopt.simulator.engine import Simulator  # numba: about 0.5 s a process reading the store skips
+
     sim = Simulator(model, constraint.mask_vector())
     parts: list[OracleTable] = []
     done = 0
