@@ -45,9 +45,11 @@ def detect_steady_state(sim: Simulator, active: np.ndarray) -> SteadyState:
         marks = [n1 - n0] if not (n0 < mid < n1) else [mid - n0, n1 - n0]
         xs, vs, e = x[live], v[live], np.zeros((live.size, kernels.N_ENERGY))
         # a window is two cycles ending at c >= 2, or the fixed window: cycle 0 needs energy sums only when the
-        # fixed window starts there. The kernel runs faster without them, with bitwise the same positions.
-        summed = e if c >= first_summed else None
-        got = sim.advance(xs, vs, active[live], n0, n1 - n0, np.array(marks, dtype=np.int64), summed, n0)
+        # fixed window starts there. The kernel runs faster without them, with bitwise the same positions; summing
+        # from the cycle's end (none) rather than passing no array keeps to one compiled variant (a second one
+        # costs about 0.1 s to load from numba's cache).
+        energy_from = n0 if c >= first_summed else n1
+        got = sim.advance(xs, vs, active[live], n0, n1 - n0, np.array(marks, dtype=np.int64), e, energy_from)
         x[live], v[live] = xs, vs
         xc[live, c + 1] = got[:, -1]
         if len(marks) == 2:
