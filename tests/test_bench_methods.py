@@ -28,7 +28,8 @@ def test_quick_benchmark_runs_every_method_for_every_seed_and_reports_them(tmp_p
     result = bench.main(["--quick", "--out", str(tmp_path / "out")])
     assert result["report_code"] == 0 and all(code == 0 for _, code in result["times"].values())
     table = pd.read_csv(tmp_path / "out" / "report" / "methods.csv", dtype={"truth_config": str})
-    assert sorted(table["method"]) == sorted(["ppo", "ga", "anneal", "greedy", "random", "tpe", "exhaustive"])
+    methods = ["ppo", "ppo (best simulated)", "ga", "anneal", "greedy", "random", "tpe", "exhaustive"]
+    assert sorted(table["method"]) == sorted(methods)  # PPO's runs read twice: its policy, what it simulated
     assert set(table["problem"]) == {"N=8 budget=3"}
     assert (table["n_runs"] == 2).all() and (table["n_seeds"] == 2).all()
     assert (table["max_evaluations"] == 56).all() and (table["truth"] == "oracle").all()  # C(8,3) = 56

@@ -121,6 +121,28 @@ def test_methods_csv_has_the_medians_fractions_and_not_reached_text(searches, tm
     assert (out / "methods.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_ppo_with_a_simulated_curve_is_read_a_second_time_as_a_search(searches, tmp_path):
+    # the PPO run's policy ends at X..X (0.5 % short); it had simulated the optimum XX.. after 4 evaluations
+    (searches / "ppo-0" / methods.SIMULATED).write_text(HEADER + "2,4,0.5,0.0995,X..X\n4,8,0.9,0.1,XX..\n")
+    out = tmp_path / "report"
+    methods.build(read_runs([searches]), out)
+    table = pd.read_csv(out / "methods.csv", dtype={"evaluations_to_1pct_median": str})
+    two = table[table["problem"] == "N=4 budget=2"].set_index("method")
+    assert list(two.index) == ["ga", "ppo", "ppo (best simulated)", "random"]
+    policy, found = two.loc["ppo"], two.loc["ppo (best simulated)"]
+    assert float(policy["evaluations_to_1pct_median"]) == 6 and policy["frac_at_truth_config"] == 0
+    assert float(found["evaluations_to_1pct_median"]) == 2 and float(found["wall_to_1pct_median_s"]) == 0.5
+    assert found["median_gap"] == 0 and found["frac_at_truth_config"] == 1 and found["n_runs"] == 1
+    assert found["median_evaluations"] == policy["median_evaluations"] == 6  # the same run's cost
+    assert "| ppo (best simulated) | 1 | 0.00% | 100% | 100% | 2 / 2 |" in (out / "methods.md").read_text()
+
+
+def test_the_report_reads_the_simulated_curve_training_writes():
+    from wormopt.training import budget
+
+    assert methods.SIMULATED == budget.SIMULATED
+
+
 def test_a_report_of_searches_only_writes_the_comparison_and_no_tables(searches, tmp_path):
     (searches / "ppo-0" / "result.json").unlink()  # the one training run gone: searches only
     result = build_report([searches], tmp_path / "report")

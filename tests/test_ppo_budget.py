@@ -38,8 +38,8 @@ def run(tmp_path, name, *overrides, callbacks=()):
     return result, keep.env
 
 
-def curve(run_dir):
-    return list(csv.DictReader(io.StringIO((run_dir / "anytime.csv").read_text())))
+def curve(run_dir, name="anytime.csv"):
+    return list(csv.DictReader(io.StringIO((run_dir / name).read_text())))
 
 
 def test_placement_training_stops_at_the_cap_of_distinct_simulated_configurations(tmp_path):
@@ -52,6 +52,13 @@ def test_placement_training_stops_at_the_cap_of_distinct_simulated_configuration
     assert list(rows[0]) == ANYTIME_COLUMNS and rows[-1]["evaluations"] == "7"
     assert rows[-1]["best_config"] == result["config"]
     assert float(rows[-1]["best_velocity_mps"]) == pytest.approx(result["velocity_mps"], rel=1e-8)
+    # the best configuration simulated for a reward, a row per improvement: at least as good as the policy's
+    found = curve(tmp_path / "cap", budgets.SIMULATED)
+    assert list(found[0]) == ANYTIME_COLUMNS and 1 <= len(found) <= 7
+    assert [int(r["evaluations"]) for r in found] == sorted({int(r["evaluations"]) for r in found})
+    velocities = [float(r["best_velocity_mps"]) for r in found]
+    assert velocities == sorted(set(velocities)) and velocities[-1] >= result["velocity_mps"] - 1e-12
+    assert all(r["best_config"].count("X") == 2 for r in found)
 
 
 def test_paper_training_charges_distinct_applied_configurations_and_control_periods(tmp_path):
@@ -87,6 +94,27 @@ def test_the_guard_simulates_only_what_fits_under_the_cap_then_raises():
     # of the three new ones only the first in sorted order ('.' < 'X', the cache's order) fits and is simulated
     assert (b.evaluations, cache.simulated, b.stop, cache.simulator.rows) == (3, 3, "max_evaluations", 3)
     assert b.seen == {"XX..", "X.X.", "..XX"}
+    # the simulated curve: the first batch's best (ties: the earlier row), then nothing better
+    assert [(e, c, v, k) for e, c, _, v, k in b.simulated_rows] == [(2, 20, 0.02, "XX..")]
+
+
+def test_the_simulated_curve_has_a_row_per_improvement_counted_after_its_batch():
+    class Simulator:
+        def steady_state(self, rows):  # velocity: 0.01 per active segment, minus 0.001 if the head is active
+            return type("S", (), {"velocity": rows.sum(axis=1) * 0.01 - rows[:, 0] * 0.001})()
+
+    cache = VelocityCache(Simulator())
+    b = budgets.EvaluationBudget("placement", 100, cycles_per_evaluation=10, control_period_cycles=1.0)
+    capped = b._capped_velocities(cache.velocities)
+    capped(np.array([[1, 0, 0, 0], [0, 1, 0, 0]], bool))  # 0.009, 0.010: the second is the best
+    capped(np.array([[0, 1, 0, 0], [0, 0, 1, 0]], bool))  # one new one, 0.010: not better, no row
+    capped(np.array([[1, 1, 0, 0], [0, 0, 1, 1], [0, 1, 1, 0]], bool))  # 0.019, 0.020, 0.020: the first 0.020
+    assert [(e, c, v, k) for e, c, _, v, k in b.simulated_rows] == [
+        (2, 20, pytest.approx(0.01), ".X.."),
+        (6, 60, pytest.approx(0.02), "..XX"),  # sorted new keys: '..XX' < '.XX.', both 0.020; the cache's order
+    ]
+    walls = [w for _, _, w, _, _ in b.simulated_rows]
+    assert walls == sorted(walls) and walls[0] >= 0
 
 
 def test_default_training_is_unchanged_by_its_cap_and_counts_what_it_simulated(tmp_path, monkeypatch):
@@ -121,6 +149,14 @@ def test_a_resumed_run_is_charged_as_the_uninterrupted_one(tmp_path, overrides):
         [{k: v for k, v in r.items() if k != "wall_s"} for r in curve(tmp_path / n)] for n in ("whole", "cut")
     ]
     assert without_wall[0] == without_wall[1] and len(without_wall[0]) == 3  # one row per policy check
+    if not overrides:  # the paper env: no configuration has a velocity of its own, so no simulated curve
+        assert not (tmp_path / "whole" / budgets.SIMULATED).exists()
+        return
+    found = [
+        [{k: v for k, v in r.items() if k != "wall_s"} for r in curve(tmp_path / n, budgets.SIMULATED)]
+        for n in ("whole", "cut")
+    ]
+    assert found[0] == found[1] and len(found[0]) >= 1  # kept at the resume point, continued as before
 
 
 def test_training_and_search_curves_share_their_columns():

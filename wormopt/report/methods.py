@@ -10,6 +10,11 @@ Per (problem, method), over runs (seeds): the median final gap ``1 - v / v_truth
 (the rule of :func:`wormopt.search.run.optimality_gap`: 0.0005 m/s where the truth is near zero) and on the
 truth's very configuration, and from each run's anytime curve (``anytime.csv``) the evaluations and wall time
 until its best first came within 1 %: median and max when every seed got there, otherwise ``n/a (r/n reached)``.
+
+PPO answers with its deterministic policy's choice (``anytime.csv``: the best it chose at its per-update checks).
+Read as a search is read, it has also *found* every configuration it simulated for a reward: a PPO run with
+``anytime_simulated.csv`` appears a second time as ``ppo (best simulated)``, its answer the best configuration it
+simulated and its curve that one's, so PPO is compared on both readings, the second the more generous.
 """
 
 from __future__ import annotations
@@ -30,6 +35,8 @@ METHOD_SECTIONS = ("method", "ppo", "env", "reward")  # a method's own settings:
 OBJECTIVE_KEYS = ("reward.objective", "reward.weight")  # but what every method maximises is the problem's
 TRAINING_SECTIONS = ("ppo", "env", "reward")  # what else a training method's result depends on
 ANYTIME = "anytime.csv"
+SIMULATED = "anytime_simulated.csv"  # wormopt.training.budget.SIMULATED (not imported: torch); a test holds them equal
+SIMULATED_LABEL = " (best simulated)"
 COLUMNS = [
     "problem",
     "n_segments",
@@ -134,11 +141,27 @@ def truth(runs: pd.DataFrame, curves: dict[str, pd.DataFrame]) -> tuple[str, str
     return "best_found", c, v
 
 
-def read_curve(run_dir: str) -> pd.DataFrame:
-    """A run's anytime curve (columns evaluations, cycles, wall_s, best_velocity_mps, best_config); empty
-    if it has none."""
-    path = Path(run_dir) / ANYTIME
-    if not path.is_file():
+def with_simulated(runs: pd.DataFrame) -> pd.DataFrame:
+    """Labelled runs, each with the path of its curve (``curve``), then every PPO run with a simulated curve once
+    more as ``<label> (best simulated)``: its answer (``config``, ``velocity_mps``) the curve's last row."""
+    runs = runs.assign(curve=[str(Path(d) / ANYTIME) for d in runs["run_dir"]])
+    found = []
+    for _, run in runs[runs["method"] == "ppo"].iterrows():
+        path = Path(run["run_dir"]) / SIMULATED
+        curve = read_curve(str(path))
+        if len(curve):
+            last = curve.iloc[-1]
+            answer = {"config": str(last["best_config"]), "velocity_mps": float(last["best_velocity_mps"])}
+            found.append(
+                {**run.to_dict(), **answer, "curve": str(path), "method_label": run["method_label"] + SIMULATED_LABEL}
+            )
+    return pd.concat([runs, pd.DataFrame(found)], ignore_index=True) if found else runs
+
+
+def read_curve(path: str) -> pd.DataFrame:
+    """An anytime curve file (columns evaluations, cycles, wall_s, best_velocity_mps, best_config); empty
+    if there is none."""
+    if not Path(path).is_file():
         return pd.DataFrame(columns=["evaluations", "cycles", "wall_s", "best_velocity_mps", "best_config"])
     return pd.read_csv(path, dtype={"best_config": str})
 
@@ -174,18 +197,18 @@ def _spread(values: list[float], n: int) -> tuple[Any, Any]:
 def summarize(runs: pd.DataFrame, local_optima: Tables | None = None) -> tuple[pd.DataFrame, dict]:
     """The methods table (:data:`COLUMNS`, one row per problem and method, problems by N and constraint) and the
     curves for the figure: ``{problem: {method: [(evaluations (R,), gap (R,)) per run]}}``."""
-    runs = label_runs(runs)
+    runs = with_simulated(label_runs(runs))
     rows: list[dict[str, Any]] = []
     figure: dict[str, dict[str, list[tuple[np.ndarray, np.ndarray]]]] = {}
     for problem, group in runs.groupby("problem", sort=False):
-        curves = {d: read_curve(d) for d in group["run_dir"]}
+        curves = {c: read_curve(c) for c in group["curve"]}
         kind, t_config, t_v = truth(group, curves)
         optima = local_optima(group) if local_optima is not None else None
         figure[problem] = {}
         for method, mine in group.groupby("method_label", sort=True):
             n = len(mine)
             verdicts = [optimality_gap(math.nan if v is None else float(v), t_v) for v in mine["velocity_mps"]]
-            reached = [first_within(curves[d], t_v) for d in mine["run_dir"]]
+            reached = [first_within(curves[c], t_v) for c in mine["curve"]]
             got = [r for r in reached if r is not None]
             e_med, e_max = _spread([r[0] for r in got], n)
             w_med, w_max = _spread([r[1] for r in got], n)
@@ -219,10 +242,10 @@ def summarize(runs: pd.DataFrame, local_optima: Tables | None = None) -> tuple[p
             )
             figure[problem][method] = [
                 (
-                    curves[d]["evaluations"].to_numpy(float),
-                    np.array([_gap(v, t_v) for v in curves[d]["best_velocity_mps"]], dtype=float),
+                    curves[c]["evaluations"].to_numpy(float),
+                    np.array([_gap(v, t_v) for v in curves[c]["best_velocity_mps"]], dtype=float),
                 )
-                for d in mine["run_dir"]
+                for c in mine["curve"]
             ]
     table = pd.DataFrame(rows, columns=COLUMNS)
     order = table[["n_segments", "constraint", "problem"]].astype(str).apply(tuple, axis=1)
@@ -246,7 +269,9 @@ def markdown(table: pd.DataFrame) -> str:
     out.append(
         "Gap: `1 - v / v_truth` of the run's final answer. Within 1 %: final answer within 1 % of the truth. "
         "Evaluations and wall time to 1 %: until the run's best so far (anytime.csv) was first within 1 %; "
-        "median / max over seeds when every seed got there."
+        "median / max over seeds when every seed got there. PPO's answer is its policy's choice; "
+        "`ppo (best simulated)` reads the same runs as a search is read: the best configuration they simulated "
+        "for a reward (anytime_simulated.csv), counted at the end of each step's batch."
     )
     for problem, rows in table.groupby("problem", sort=False):
         first = rows.iloc[0]

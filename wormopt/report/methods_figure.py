@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from wormopt.report.figures import _save, plt
+from wormopt.report.methods import SIMULATED_LABEL
 
 FLOOR = 1e-4  # a gap of 0 (the truth itself) is drawn here, on a log axis
 Curve = tuple[np.ndarray, np.ndarray]  # (evaluations (R,), gap (R,)) of one run's anytime rows
@@ -39,8 +40,11 @@ def gap_curves(curves: dict[str, dict[str, list[Curve]]], path: Path) -> Path:
     x: evaluations (log); y: gap ``1 - v / v_truth`` (log, floored at :data:`FLOOR`); line = median over seeds,
     band = min..max over seeds."""
     problems = list(curves)
-    methods = sorted({m for per in curves.values() for m in per})
-    colour = {m: f"C{i % 10}" for i, m in enumerate(methods)}  # one colour per method in every panel
+    # one colour per method in every panel; a second reading of a method's runs (PPO's best simulated) is its
+    # method's colour, dashed
+    methods = sorted({m.removesuffix(SIMULATED_LABEL) for per in curves.values() for m in per})
+    index = {m: i for i, m in enumerate(methods)}
+    colour = {m: f"C{index[m.removesuffix(SIMULATED_LABEL)] % 10}" for per in curves.values() for m in per}
     cols = min(3, len(problems))
     rows = math.ceil(len(problems) / cols)
     fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 3.4 * rows), squeeze=False)
@@ -55,7 +59,8 @@ def gap_curves(curves: dict[str, dict[str, list[Curve]]], path: Path) -> Path:
                 continue
             drawn += 1
             med, lo, hi = bands(mine, grid)
-            ax.step(grid, med, where="post", label=method, lw=1.4, color=colour[method])
+            ls = "--" if method.endswith(SIMULATED_LABEL) else "-"
+            ax.step(grid, med, where="post", label=method, lw=1.4, color=colour[method], ls=ls)
             ax.fill_between(grid, lo, hi, step="post", alpha=0.15, color=colour[method], lw=0)
         ax.set(title=problem, xlabel="evaluations", ylabel="gap to the truth")
         if not drawn:

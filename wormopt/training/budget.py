@@ -18,8 +18,11 @@ first ones that fit (sorted, as the cache orders them) and raises :class:`CapRea
 would pass the cap is not simulated at all (a control period moves every copy together) and raises it.
 A step that reaches the cap exactly ends training through the callback (``_on_step`` returns False).
 Either way the partial rollout is not trained on, and ``train`` finishes the run as done with
-``stop: max_evaluations``. The anytime curve: after every per-update check of the deterministic policy,
-the best velocity it has chosen so far against evaluations, cycles and wall time.
+``stop: max_evaluations``. The anytime curve (``anytime.csv``): after every per-update check of the
+deterministic policy, the best velocity it has chosen so far against evaluations, cycles and wall time.
+Placement also keeps the curve a search would report (``anytime_simulated.csv``, same columns): the best
+configuration simulated for a reward so far, a row whenever a step's new configurations beat it (counted at the
+end of that step's batch), so PPO can be read both as a policy and, more generously, as a search.
 """
 
 from __future__ import annotations
@@ -42,6 +45,7 @@ from wormopt.model import configuration
 from wormopt.record.files import write_atomic, write_json
 
 FILE = "budget.json"  # the counts at the last resume point, so a resumed run keeps charging the same set
+SIMULATED = "anytime_simulated.csv"  # placement: the best configuration simulated so far
 
 
 # the columns of a search's anytime.csv (wormopt.search.run.ANYTIME_COLUMNS; training sits beside search, not
@@ -90,6 +94,7 @@ class EvaluationBudget(BaseCallback):
         self.periods = 0  # paper: control periods simulated, summed over copies
         self.rows: list[Row] = []
         self.best: tuple[float, str] | None = None  # (velocity [m/s], configuration) of the best check so far
+        self.simulated_rows: list[Row] = []  # placement: a row per improvement of the best simulated configuration
         self.stop = "total_timesteps"
         self.observed_at = -1  # timesteps of the last row (a resumed life must not add its resume point again)
         self.t0, self.wall_before = clock(), 0.0  # wall_before: seconds of earlier lives (resume)
@@ -146,16 +151,20 @@ class EvaluationBudget(BaseCallback):
     def _capped_velocities(self, velocities: Callable[[np.ndarray], np.ndarray]) -> Callable:
         def capped(active: np.ndarray) -> np.ndarray:
             active = np.atleast_2d(np.asarray(active, dtype=bool))
-            new = sorted({configuration.format(r) for r in active} - self.seen)
+            keys = [configuration.format(r) for r in active]
+            new = sorted(set(keys) - self.seen)
             if len(new) > self.remaining:
                 fit = new[: self.remaining]
                 if fit:
-                    velocities(np.array([configuration.parse(k, active.shape[1]) for k in fit]))
-                self.seen.update(fit)
+                    got = velocities(np.array([configuration.parse(k, active.shape[1]) for k in fit]))
+                    self.seen.update(fit)
+                    self._simulated(dict(zip(fit, np.asarray(got, dtype=float).tolist())))
                 self.stop = "max_evaluations"
                 raise CapReached
             out = velocities(active)
             self.seen.update(new)
+            fresh = set(new)
+            self._simulated({k: v for k, v in zip(keys, np.asarray(out, dtype=float).tolist()) if k in fresh})
             return out
 
         return capped
@@ -180,7 +189,18 @@ class EvaluationBudget(BaseCallback):
             return False
         return True
 
-    # -- anytime curve ---------------------------------------------------------------------------
+    # -- anytime curves --------------------------------------------------------------------------
+    def _simulated(self, velocities: dict[str, float]) -> None:
+        """A row of the simulated curve when the best of ``velocities`` (configurations just simulated ->
+        velocity [m/s]) beats every configuration simulated before (ties: the earlier one stays)."""
+        if not velocities:
+            return
+        config = max(velocities, key=lambda k: velocities[k])  # the first of equals
+        best = self.simulated_rows[-1][3] if self.simulated_rows else -np.inf
+        if velocities[config] > best:
+            wall = self.wall_before + self.clock() - self.t0
+            self.simulated_rows.append((self.evaluations, self.cycles, wall, velocities[config], config))
+
     def observe(self, timesteps: int) -> None:
         """Add a row if the watch has just checked the policy at ``timesteps``."""
         w = self.watch
@@ -196,10 +216,10 @@ class EvaluationBudget(BaseCallback):
     def _on_rollout_start(self) -> None:
         self.observe(self.num_timesteps)  # after OptimumWatch in the chain, before the resume point
 
-    def csv(self) -> str:
-        """The curve, columns ANYTIME_COLUMNS (velocity in m/s, wall time in s)."""
+    def csv(self, rows: list[Row] | None = None) -> str:
+        """The policy's curve (or ``rows``), columns ANYTIME_COLUMNS (velocity in m/s, wall time in s)."""
         lines = [",".join(ANYTIME_COLUMNS)]
-        for evaluations, cycles, wall, velocity, config in self.rows:
+        for evaluations, cycles, wall, velocity, config in self.rows if rows is None else rows:
             lines.append(f"{evaluations},{cycles},{wall:.6f},{velocity:.9g},{config}")
         return "\n".join(lines) + "\n"
 
@@ -223,6 +243,7 @@ class EvaluationBudget(BaseCallback):
             "periods": self.periods,
             "wall_s": self.wall_before + self.clock() - self.t0,
             "rows": [list(r) for r in self.rows],
+            "simulated_rows": [list(r) for r in self.simulated_rows],
             "observed_at": self.observed_at,
         }
         write_json(Path(run_dir) / FILE, state)
@@ -237,10 +258,17 @@ class EvaluationBudget(BaseCallback):
         self.seen, self.periods = set(state["seen"]), int(state["periods"])
         self.wall_before, self.t0 = float(state["wall_s"]), self.clock()
         self.rows = [(int(e), c, float(w), float(v), str(b)) for e, c, w, v, b in state["rows"]]
+        self.simulated_rows = [
+            (int(e), c, float(w), float(v), str(b)) for e, c, w, v, b in state.get("simulated_rows", [])
+        ]
         self.observed_at = int(state["observed_at"])
         self.saved = (self.evaluations, self.cycles)
         if self.rows:
             self.best = (self.rows[-1][3], self.rows[-1][4])
 
-    def write_csv(self, run_dir: Path) -> Path:
-        return write_atomic(Path(run_dir) / "anytime.csv", self.csv())
+    def write_csv(self, run_dir: Path) -> list[Path]:
+        """``anytime.csv`` and, for placement, ``anytime_simulated.csv`` in ``run_dir``."""
+        paths = [write_atomic(Path(run_dir) / "anytime.csv", self.csv())]
+        if self.kind == "placement":
+            paths.append(write_atomic(Path(run_dir) / SIMULATED, self.csv(self.simulated_rows)))
+        return paths
