@@ -52,6 +52,45 @@ def test_sweep_runs_skips_what_is_done_and_forces_on_request(tmp_path, monkeypat
     assert forced.exit_code == 0 and "1 done, 0 skipped" in forced.output
 
 
+def _as_if_older(job_dir, edit):
+    """Rewrite a job's saved config with ``edit`` and its record's key to what that config gives, as a run of
+    another wormopt (or another configuration) would have left them."""
+    from omegaconf import OmegaConf
+
+    from wormopt.record import settings
+
+    saved = OmegaConf.load(job_dir / ".hydra" / "config.yaml")
+    edit(saved)
+    OmegaConf.save(saved, job_dir / ".hydra" / "config.yaml")
+    result = json.loads((job_dir / "result.json").read_text())
+    result["config_key"] = settings.digest(settings.configuration(saved))
+    (job_dir / "result.json").write_text(json.dumps(result))
+
+
+def test_a_sweep_continues_in_a_directory_of_runs_saved_before_newer_keys_and_refuses_other_ones(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    args = ("sweep", "budget=2", *ONE_UPDATE, "hydra.sweep.dir=runs/s1")
+    assert invoke(*args).exit_code == 0
+    job = tmp_path / "runs/s1/0"
+    before = json.loads((job / "result.json").read_text())
+    _as_if_older(job, lambda c: c.reward.pop("objective"))  # saved before reward.objective existed
+    again = invoke(*args)
+    assert again.exit_code == 0, again.output
+    assert "1 done, 0 skipped, 0 failed" in again.output
+    reused = json.loads((job / "result.json").read_text())  # the job's own done run, not trained again
+    assert (reused["started"], reused["wall_s"], reused["config"]) == (
+        before["started"],
+        before["wall_s"],
+        before["config"],
+    )
+    _as_if_older(job, lambda c: c.reward.update(objective="speed"))  # the key there, at another value
+    other = invoke(*args)
+    assert other.exit_code == 2
+    assert other.stderr.strip().endswith(
+        "holds another sweep (job 0 there has another configuration): choose a new directory"
+    )
+
+
 def test_a_failing_job_is_recorded_and_the_others_finish(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     # soft segments: the deep gait collapses a segment at run time, the shallow one does not

@@ -74,6 +74,14 @@ def defaults() -> dict[str, Any]:
     return configuration(OmegaConf.structured(WormoptConf))
 
 
+def changed_keys(saved: dict[str, Any], now: dict[str, Any]) -> list[str]:
+    """The keys whose value in ``now`` differs from ``saved`` (two :func:`configuration` dicts), sorted. A key
+    one side lacks (newer than a run, or gone) counts as the schema's default, so a run saved before a key
+    existed is the same configuration as a new one that leaves the key at its default."""
+    base = defaults()
+    return [k for k in sorted(set(saved) | set(now)) if saved.get(k, base.get(k)) != now.get(k, base.get(k))]
+
+
 def setting(cfg: Config, command: str = "train") -> dict[str, Any]:
     """The configuration without budget, mask and seed: what a study's runs share."""
     return {k: v for k, v in configuration(cfg, command).items() if not _dropped(k, CONSTRAINT_KEYS)}

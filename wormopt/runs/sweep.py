@@ -102,7 +102,7 @@ def plan(overrides: Sequence[str], force: bool = False) -> Plan:
         cfgs.append(cfg)
     for number, cfg in enumerate(cfgs):
         earlier = try_read(sweep_dir / str(number))
-        if earlier is not None and earlier.config_key not in (None, settings.config_key(cfg, command_of(cfg))):
+        if earlier is not None and not same_configuration(earlier, sweep_dir / str(number), cfg, command_of(cfg)):
             raise ConfigError(
                 f"hydra.sweep.dir={sweep_dir} holds another sweep (job {number} there has another configuration): "
                 "choose a new directory"
@@ -112,14 +112,32 @@ def plan(overrides: Sequence[str], force: bool = False) -> Plan:
     return Plan([*args, f"runs_root={runs_root}"], jobs, sweep_dir)
 
 
-def _resumable(run_dir: Path, key: str, index: RunIndex) -> Path | None:
-    """A run of configuration ``key`` to continue: interrupted, or running with no live owner (killed,
-    preempted, timed out), with a checkpoint. This job's own directory first (its lock is ours)."""
+def same_configuration(record: RunRecord, run_dir: Path, cfg: WormoptConf, command: str) -> bool:
+    """Whether the run in ``run_dir`` (its ``record``) computes what ``cfg`` does: the same configuration key,
+    or a run saved before some keys existed whose saved config differs from ``cfg`` in none but those, left at
+    their defaults (an upgraded wormopt continues its sweeps)."""
+    if record.config_key in (None, settings.config_key(cfg, command)):
+        return True
+    saved = run_dir / ".hydra" / "config.yaml"
+    if not saved.is_file():
+        return False
+    from omegaconf import OmegaConf
+
+    then = settings.configuration(OmegaConf.load(saved), command)
+    return not settings.changed_keys(then, settings.configuration(cfg, command))
+
+
+def _resumable(run_dir: Path, cfg: WormoptConf, key: str, index: RunIndex) -> Path | None:
+    """A run of configuration ``key`` (``cfg``'s) to continue: interrupted, or running with no live owner
+    (killed, preempted, timed out), with a checkpoint. This job's own directory first (its lock is ours; a run
+    there from before some keys existed counts, :func:`same_configuration`), then the index's runs of ``key``."""
     from wormopt.training.checkpoint import FILE
 
     for candidate in [run_dir, *index.run_dirs()]:
         rec = try_read(candidate)
-        if rec is None or rec.command != "train" or rec.config_key != key:
+        if rec is None or rec.command != "train":
+            continue
+        if rec.config_key != key and not (candidate == run_dir and same_configuration(rec, run_dir, cfg, "train")):
             continue
         if rec.status not in (Status.interrupted, Status.running) or not (candidate / FILE).is_file():
             continue
@@ -162,7 +180,7 @@ def job(cfg: WormoptConf, run_dir: Path, index: RunIndex) -> dict:
             done = find(index.run_dirs(), key, [Status.done], command=command)
             if done is not None and done.path.absolute() != run_dir:
                 return _mark(run_dir, Marker.skipped, key, done.path)
-        target = _resumable(run_dir, key, index) if command == "train" else None
+        target = _resumable(run_dir, cfg, key, index) if command == "train" else None
         if target is not None:
             with open_dict(cast(DictConfig, cfg)):  # the typed schema has no room for a new value
                 cfg.resume = str(target)

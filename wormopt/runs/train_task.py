@@ -92,9 +92,8 @@ def _check_resumable(run_dir: Path, cfg: WormoptConf) -> None:
         raise ConfigError(f"resume={run_dir}: the run is still running in another process")
     saved = settings.configuration(OmegaConf.load(run_dir / ".hydra" / "config.yaml"))
     now = settings.configuration(cfg)
-    defaults = settings.defaults()  # a key newer than the run: its default
-    for key in sorted(set(saved) | set(now)):
-        if key in RESUME_MAY_CHANGE or saved.get(key, defaults.get(key)) == now.get(key):
+    for key in settings.changed_keys(saved, now):  # a key newer than the run counts as its default
+        if key in RESUME_MAY_CHANGE:
             continue
         raise ConfigError(
             f"resume={run_dir}: {key}={now.get(key)} would change the run (it has {key}={saved.get(key)}); "
