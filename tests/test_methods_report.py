@@ -123,7 +123,8 @@ def test_methods_csv_has_the_medians_fractions_and_not_reached_text(searches, tm
 
 def test_ppo_with_a_simulated_curve_is_read_a_second_time_as_a_search(searches, tmp_path):
     # the PPO run's policy ends at X..X (0.5 % short); it had simulated the optimum XX.. after 4 evaluations
-    (searches / "ppo-0" / methods.SIMULATED).write_text(HEADER + "2,4,0.5,0.0995,X..X\n4,8,0.9,0.1,XX..\n")
+    # (its curve's 9 digits round the optimum up: still a gap of 0, not -0.00 %)
+    (searches / "ppo-0" / methods.SIMULATED).write_text(HEADER + "2,4,0.5,0.0995,X..X\n4,8,0.9,0.1000000001,XX..\n")
     out = tmp_path / "report"
     methods.build(read_runs([searches]), out)
     table = pd.read_csv(out / "methods.csv", dtype={"evaluations_to_1pct_median": str})

@@ -174,10 +174,14 @@ def first_within(curve: pd.DataFrame, v_truth: float) -> tuple[float, float] | N
     return None
 
 
+CURVE_DIGITS = 5e-9  # anytime curves keep 9 significant digits: a gap this small is the truth, rounded
+
+
 def _gap(v: Any, v_truth: float) -> float:
     if v is None or pd.isna(v) or not v_truth > 0:
         return math.nan
-    return 1.0 - float(v) / v_truth
+    gap = 1.0 - float(v) / v_truth
+    return 0.0 if abs(gap) < CURVE_DIGITS else gap
 
 
 def _median(values: list[float]) -> float:
