@@ -23,9 +23,10 @@ from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
 from wormopt.model.objective import Objective
 from wormopt.model.params import WormModel
-from wormopt.simulator.configs import Configurations
+from wormopt.simulator.configs import Configurations, row_bytes
 
 if TYPE_CHECKING:
+    from wormopt.simulator.engine import SteadyState
     from wormopt.simulator.store import OracleStore
 
 COLUMNS = ["config", "n_active", "velocity_mps", "drift", "power_w", "abs_power_w", "cost_of_transport"]
@@ -52,6 +53,20 @@ class OracleTable:
 
     def __len__(self) -> int:
         return len(self.config)
+
+    @classmethod
+    def of(cls, active: np.ndarray, steady: SteadyState) -> OracleTable:
+        """The rows of simulated configurations ``active`` (B, N) bool, in that order, from their ``steady``
+        state (:meth:`Simulator.steady_state`, each field (B,))."""
+        return cls(
+            Configurations.from_active(active),  # packed as it comes: no string per row
+            active.sum(axis=1).astype(int),
+            steady.velocity,
+            steady.drift,
+            steady.power_w,
+            steady.abs_power_w,
+            steady.cost_of_transport,
+        )
 
     def row(self, config: str) -> int:
         """The row of configuration string ``config``; ValueError if the table does not hold it. Compares packed
@@ -307,18 +322,7 @@ def _simulate(
     parts: list[OracleTable] = []
     done = 0
     for active in iter_configurations(constraint, lo, hi, chunk):
-        steady = sim.steady_state(active)
-        parts.append(
-            OracleTable(
-                Configurations.from_active(active),  # packed as it comes: no string per row
-                active.sum(axis=1).astype(int),
-                steady.velocity,
-                steady.drift,
-                steady.power_w,
-                steady.abs_power_w,
-                steady.cost_of_transport,
-            )
-        )
+        parts.append(OracleTable.of(active, sim.steady_state(active)))
         done += len(active)
         if progress is not None:
             progress(done, hi - lo)
@@ -327,7 +331,7 @@ def _simulate(
 
 def _empty(n_segments: int, rows: int = 0) -> OracleTable:
     """A table of ``rows`` zeroed rows of ``n_segments`` segments (rows of all-idle configurations)."""
-    config = Configurations(np.zeros((rows, (n_segments + 7) // 8), dtype=np.uint8), n_segments)
+    config = Configurations(np.zeros((rows, row_bytes(n_segments)), dtype=np.uint8), n_segments)
     return OracleTable(config, np.zeros(rows, dtype=int), *(np.zeros(rows) for _ in COLUMNS[2:]))
 
 

@@ -28,7 +28,6 @@ from wormopt.record.life import RunLife
 from wormopt.record.record import Status
 from wormopt.simulator.answer import answer_key, progress_bar
 from wormopt.simulator.cache import VelocityCache
-from wormopt.simulator.configs import Configurations
 from wormopt.simulator.engine import Simulator
 from wormopt.simulator.oracle import OracleTable
 from wormopt.simulator.store import OracleStore
@@ -113,15 +112,7 @@ def evaluate(problem: Problem, learned: str, table: OracleTable | None, objectiv
     fields = {"config": learned, "pattern": configuration.pattern(active).words()}
     if table is None:
         steady = Simulator(problem.model, problem.constraint.mask_vector()).steady_state(active[None])
-        alone = OracleTable(
-            Configurations.from_active(active[None]),
-            active[None].sum(axis=1),
-            steady.velocity,
-            steady.drift,
-            steady.power_w,
-            steady.abs_power_w,
-            steady.cost_of_transport,
-        )
+        alone = OracleTable.of(active[None], steady)
         velocity = float(alone.velocity_mps[0])
         unknown = {"oracle_config": None, "oracle_velocity_mps": None, **unknown_gap()}
         scored = {} if objective is None else objective_fields(alone, learned, objective, known=False)
