@@ -12,10 +12,9 @@ from omegaconf import OmegaConf
 from wormopt.config import oracle as oracle_conf
 from wormopt.errors import WormoptError
 from wormopt.model import configuration
-from wormopt.model.constraint import Constraint
 from wormopt.model.params import WormModel
 from wormopt.record.files import write_atomic
-from wormopt.report import aggregate, figures, markdown, methods, pareto, study_check
+from wormopt.report import aggregate, figures, markdown, methods, pareto, study, study_check
 from wormopt.report.collect import Excluded, NoTrainingRuns, collect, read_runs
 from wormopt.simulator.answer import answer_key
 from wormopt.simulator.engine import Simulator
@@ -23,7 +22,6 @@ from wormopt.simulator.store import OracleStore
 from wormopt.viz import kymographs
 
 OUT_NAME = "report"  # default output folder, inside the first run directory
-STUDY_SEGMENTS = 11  # the study's worm: Tables 3 and 4 prefer its runs when training runs differ in N
 
 
 def default_out(roots: list[Path]) -> Path:
@@ -67,13 +65,8 @@ def _fill_oracle(table: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
         return table
     store, limit = _oracle_settings(runs)
     table = table.copy()
-    for i in table.index[missing]:
-        budget = table.at[i, "budget"]
-        try:
-            constraint = Constraint(model.n, None if pd.isna(budget) else int(budget), frozenset(table.at[i, "masked"]))
-        except WormoptError:  # a study row the runs' worm cannot have (budget 10 of 8 segments): left empty
-            continue
-        key = answer_key(model, constraint, store, limit)
+    for i in table.index[missing]:  # every row's constraint exists for the runs' worm (_possible)
+        key = answer_key(model, pareto.row_constraint(table.loc[i], model.n), store, limit)
         if key is not None:
             table.at[i, "oracle_config"], table.at[i, "oracle_velocity_mps"] = key.optimum()
     return table
@@ -100,7 +93,7 @@ def _possible(table: pd.DataFrame, n: int) -> pd.DataFrame:
 
     def exists(row: pd.Series) -> bool:
         try:
-            Constraint(n, None if pd.isna(row["budget"]) else int(row["budget"]), frozenset(row["masked"]))
+            pareto.row_constraint(row, n)
         except WormoptError:
             return False
         return True
@@ -114,7 +107,7 @@ def _one_worm(runs: pd.DataFrame, excluded: list[Excluded]) -> tuple[pd.DataFram
     counts = runs["config"].map(len)
     if counts.nunique() == 1:
         return runs, excluded
-    n = STUDY_SEGMENTS if (counts == STUDY_SEGMENTS).any() else int(counts.value_counts().idxmax())
+    n = study.SEGMENTS if (counts == study.SEGMENTS).any() else int(counts.value_counts().idxmax())
     why = f"Tables 3 and 4 are of one segment count (N={n} here); this run has another (see methods.md)"
     left = [Excluded(Path(d), why) for d in runs.loc[counts != n, "run_dir"]]
     return runs[counts == n].reset_index(drop=True), [*excluded, *left]

@@ -41,7 +41,6 @@ ENERGY_COLUMNS = [
 ]
 FULL_LIMIT = 1 << 12  # up to N = 12 one 2^N table serves every constraint
 FIGSIZE, DPI = (8.0, 5.5), 100  # pareto.png is 800 x 550 pixels
-STUDY_SEGMENTS = 11  # the study's robot: its marks only make sense beside a worm of as many segments
 
 
 def nondominated(velocity: np.ndarray, power: np.ndarray) -> np.ndarray:
@@ -188,7 +187,7 @@ def figure(tables: dict[str, OracleTable], table3: pd.DataFrame, path: Path) -> 
             label="learned (runs)",
         )
     full_activation = widest.config.find("X" * n)
-    if n == STUDY_SEGMENTS and full_activation >= 0:
+    if n == study.SEGMENTS and full_activation >= 0:
         ax.scatter(
             [widest.power_w[full_activation]],
             [widest.velocity_mps[full_activation]],
@@ -200,7 +199,7 @@ def figure(tables: dict[str, OracleTable], table3: pd.DataFrame, path: Path) -> 
             label="study: full activation",
         )
     for k, (_, v) in study.TABLE3.items():
-        if n == STUDY_SEGMENTS and k < n:
+        if n == study.SEGMENTS and k < n:
             ax.axhline(v, xmin=0.97, xmax=1.0, color=cmap(k), lw=2)
     ax.set_xlabel("mean positive actuator power P+ (W)")
     ax.set_ylabel("steady-state velocity (m/s)")

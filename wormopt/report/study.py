@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+SEGMENTS = 11  # the study's robot: its rows and marks only make sense beside a worm of as many segments
+
 # budget -> (pattern in the study, velocity m/s); 11 is full activation
 TABLE3 = {
     1: ("posterior segment only", 0.012),
