@@ -5,6 +5,8 @@ from __future__ import annotations
 from rich.console import Console
 from rich.table import Table
 
+from wormopt.model.objective import Objective
+
 console = Console()
 
 
@@ -12,7 +14,8 @@ def oracle(result: dict) -> None:
     part = f"shard {result['shard']} of {result['shards']}, " if "shard" in result else ""
     source = "read from the store" if result.get("from_store") else f"{result['wall_s']:.2f} s"
     # the rows are ranked by an energy objective, not by velocity (study and speed rank the fastest first)
-    ranked_by = result.get("objective") if result.get("objective") not in (None, "study", "speed") else None
+    name = result.get("objective")
+    ranked_by = name if name is not None and not Objective(name=name).ranks_velocity else None
     table = Table(
         title=f"Oracle, {result['constraint']}: best configuration per number of actuators"
         f"{f' by {ranked_by}' if ranked_by else ''} ({part}{result['n_configs']} configurations, {source})"

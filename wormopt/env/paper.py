@@ -108,7 +108,8 @@ class PaperCore:
                 power[idx] = energy[:, kernels.E_POS] / self.period_steps
         self.step_count += 1
         d = self.model.dynamics
-        cot = cost_of_transport(power, velocity, (self.model.n + 1) * d.m, d.g)
+        # COT only where the objective reads it (study and speed do not: every step of the study's runs)
+        cot = cost_of_transport(power, velocity, (self.model.n + 1) * d.m, d.g) if self.reward.needs_energy else np.nan
         reward = self.reward.score(velocity, power, active.sum(axis=1), cot).astype(np.float32)
         terminated = np.zeros(self.n, dtype=bool)
         return StepResult(reward, terminated, self.step_count >= self.time_limit, velocity, invalid, active)
