@@ -2,7 +2,7 @@
 
 Times, in one run on this machine:
   * the batched kernel (``Simulator.steady_state`` on all 2048 configurations), warm, median of 5;
-  * a straightforward numba loop of the reference scheme (``kernels.reference_run``, MODEL.md's
+  * a straightforward numba loop of the reference scheme (``kernels.reference_run``, docs/model.md's
     formulas, one configuration at a time, one thread), on a random sample, as configurations/s;
   * the whole warm command ``wormopt oracle`` (start-up, Hydra, the run directory, the CSV), median of 3.
 

@@ -168,7 +168,7 @@ def test_training_over_the_limit_runs_with_the_gap_unknown(tmp_path, monkeypatch
     assert result["status"] == "done" and result["config"].count("X") == 10 and len(result["config"]) == 20
     for key in ("oracle_config", "oracle_velocity_mps", "gap", "gap_mps", "reached_optimum", "timesteps_to_optimum"):
         assert result[key] is None, key
-    # the learned configuration's velocity is MODEL.md 4's, simulated alone
+    # the learned configuration's velocity is docs/model.md §4's, simulated alone
     model, constraint = _problem([*SHORT, "dynamics.n_segments=20", "budget=10"])
     active = np.array([c == "X" for c in result["config"]])
     alone = Simulator(model, constraint.mask_vector()).steady_state(active[None])

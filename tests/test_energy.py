@@ -1,4 +1,4 @@
-"""MODEL.md 9's energy measures against closed forms, the energy balance, and kernel agreement."""
+"""docs/model.md §9's energy measures against closed forms, the energy balance, and kernel agreement."""
 
 import math
 

@@ -1,4 +1,4 @@
-"""MODEL.md 8's options: defaults change nothing, both kernels agree, limits and symmetries hold."""
+"""docs/model.md §8's options: defaults change nothing, both kernels agree, limits and symmetries hold."""
 
 import math
 

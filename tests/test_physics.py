@@ -1,4 +1,4 @@
-"""The simulator against closed forms and MODEL.md's reference numbers."""
+"""The simulator against closed forms and docs/model.md's reference numbers."""
 
 import math
 

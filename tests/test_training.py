@@ -135,7 +135,7 @@ def test_train_command_writes_model_result_and_mcap(tmp_path):
     fresh = Simulator(Problem.from_cfg(compose(TINY)).model).steady_state(
         configuration.parse(result["config"], 11)[None]
     )
-    assert result["velocity_mps"] == float(fresh.velocity[0])  # MODEL.md 4, simulated again
+    assert result["velocity_mps"] == float(fresh.velocity[0])  # docs/model.md §4, simulated again
     assert result["power_w"] == float(fresh.power_w[0]) and result["abs_power_w"] == float(fresh.abs_power_w[0])
     assert (run_dir / "model.zip").is_file() and any((run_dir / "tb").rglob("events.out.tfevents*"))
     topics = {t for t, _, _ in read_messages(run_dir / "training.mcap")}

@@ -14,7 +14,7 @@ from typing import Any
 from wormopt.errors import ConfigError, PhysicsError
 from wormopt.model.params import Dynamics, Gait, WormModel
 
-# Categorical model options and their candidate values (MODEL.md 2 and 8), default first. Keys the model
+# Categorical model options and their candidate values (docs/model.md §2 and 8), default first. Keys the model
 # of this version lacks are refused with a one-line error when asked for.
 OPTIONS: dict[str, tuple[str, ...]] = {
     "dynamics.inactive": ("locked", "passive"),
@@ -23,7 +23,7 @@ OPTIONS: dict[str, tuple[str, ...]] = {
     "gait.phase": ("index", "rank"),
 }
 
-# Physical range of each continuous parameter: (low, high, low allowed, high allowed), MODEL.md 3 and 8.
+# Physical range of each continuous parameter: (low, high, low allowed, high allowed), docs/model.md §3 and 8.
 # The search box must lie in it.
 _POSITIVE = (0.0, math.inf, False, False)
 _NONNEG = (0.0, math.inf, True, False)

@@ -57,7 +57,7 @@ def reference(
     """Help epilog: every key of ``sections`` with its default, then ``extra`` lines and examples. Lines are
     kept apart for Typer's formatter. ``methods`` adds the ``method=...`` keys (search and sweep)."""
     lines = [
-        "Overrides (KEY=VALUE, Hydra syntax; defaults are MODEL.md's):",
+        "Overrides (KEY=VALUE, Hydra syntax; defaults are docs/model.md's):",
         *(_section(name) for name in sections),
         "budget=null|k (exactly k active); seed=0; mask=" + MASKS,
         *(METHODS if methods else []),

@@ -1,4 +1,4 @@
-# wormopt's primary config. The typed schema (wormopt/config/schema.py) holds MODEL.md's defaults;
+# wormopt's primary config. The typed schema (wormopt/config/schema.py) holds docs/model.md's defaults;
 # the groups below choose presets and every key can be overridden: dynamics.k=300 mask=center5 budget=3
 defaults:
   - wormopt_schema

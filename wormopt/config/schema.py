@@ -1,6 +1,6 @@
 """Typed schema behind ``conf/``: a wrong type or an unknown key fails at composition, before any work.
 
-The physical sections reuse the model's own dataclasses, so MODEL.md's defaults live in one place.
+The physical sections reuse the model's own dataclasses, so docs/model.md's defaults live in one place.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ class MaskConf:
 
 @dataclass
 class EnvConf:
-    """MODEL.md 5 and 6. kind: auto (placement when a budget or budgets are set, else paper), paper, placement.
+    """docs/model.md §5 and 6. kind: auto (placement when a budget or budgets are set, else paper), paper, placement.
 
     budgets: one placement policy trained across these budgets (each episode draws its k from the list,
     seeded); [] trains the one ``budget``. Set one of ``budget`` and ``budgets``."""

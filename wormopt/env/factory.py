@@ -22,7 +22,7 @@ KINDS = ("auto", "paper", "placement")
 
 
 def env_kind(cfg: WormoptConf) -> str:
-    """``paper`` without a budget, ``placement`` with one or with ``env.budgets`` (MODEL.md 5, 6),
+    """``paper`` without a budget, ``placement`` with one or with ``env.budgets`` (docs/model.md §5, 6),
     unless env.kind says."""
     kind = cfg.env.kind
     if kind not in KINDS:

@@ -1,4 +1,4 @@
-"""The study's MDP (MODEL.md 5): every control period the agent switches actuators on or off."""
+"""The study's MDP (docs/model.md §5): every control period the agent switches actuators on or off."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from wormopt.model.params import WormModel
 from wormopt.simulator import kernels
 from wormopt.simulator.engine import Simulator
 
-HORIZON = 20  # control periods per episode (MODEL.md 5)
+HORIZON = 20  # control periods per episode (docs/model.md §5)
 
 
 class PaperCore:
@@ -116,11 +116,11 @@ class PaperCore:
 
 
 class EarthwormEnv(CoreEnv):
-    """The earthworm robot choosing its active actuators every control period (MODEL.md 5).
+    """The earthworm robot choosing its active actuators every control period (docs/model.md §5).
 
     ``gym.make("wormopt/Earthworm-v0", mask=[6, 7], n_segments=11, horizon=20, alpha=10, beta=0.33,
     objective="study", weight=0.0, control_period_cycles=1.0, sim={"warmup_cycles": 1})``: plain keywords,
-    each optional (MODEL.md's defaults); ``model``, ``constraint`` and ``reward`` objects are accepted
+    each optional (docs/model.md's defaults); ``model``, ``constraint`` and ``reward`` objects are accepted
     instead, for internal use.
 
     ## Observation: ``Box(2(N+1)+1,)`` float32, 25 for N = 11
@@ -137,9 +137,9 @@ class EarthwormEnv(CoreEnv):
 
     ## Reward: the objective's score of the period (:mod:`wormopt.model.objective`): by default ``alpha v_t +
     beta n_t``, v_t the centroid velocity over the period, n_t active actuators; the energy objectives read
-    the period's mean positive actuator power P+ and its cost of transport P+ / (M g v_t) (MODEL.md 9).
+    the period's mean positive actuator power P+ and its cost of transport P+ / (M g v_t) (docs/model.md §9).
 
-    ## Start: the chain at rest at its rest lengths (MODEL.md 1); there is no randomness.
+    ## Start: the chain at rest at its rest lengths (docs/model.md §1); there is no randomness.
 
     ## Episode end: never terminated; truncated after ``horizon`` periods (default 20).
     """

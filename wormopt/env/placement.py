@@ -1,4 +1,4 @@
-"""Exact budgets by masked sequential selection (MODEL.md 6): pick k segments, one per step.
+"""Exact budgets by masked sequential selection (docs/model.md §6): pick k segments, one per step.
 
 One policy can be trained across budgets: with ``budgets=[1, ..., 10]`` every episode draws its own
 k from the list, and the observation's remaining-budget entry tells the policy which k it has.
@@ -158,7 +158,7 @@ class PlacementCore:
 
 
 class PlacementEnv(CoreEnv):
-    """Choose exactly ``k`` actuators, one per step (MODEL.md 6).
+    """Choose exactly ``k`` actuators, one per step (docs/model.md §6).
 
     ``gym.make("wormopt/EarthwormPlacement-v0", budget=3, mask=[6, 7], n_segments=11, alpha=10,
     beta=0.33, objective="study", weight=0.0, exploring_starts=0.0, sim={"warmup_cycles": 1})``, or
@@ -174,7 +174,7 @@ class PlacementEnv(CoreEnv):
     pick is ignored (info ``invalid_action: True``).
 
     ## Reward: 0 until the k-th pick, then the objective's score of the chosen configuration's steady state
-    (MODEL.md 4, 9), cached per configuration: by default ``alpha v + beta k`` (``objective=`` and ``weight=``
+    (docs/model.md §4, 9), cached per configuration: by default ``alpha v + beta k`` (``objective=`` and ``weight=``
     choose another, :mod:`wormopt.model.objective`).
 
     ## Start: nothing chosen, k remaining (k drawn from ``budgets`` if several; with probability

@@ -99,7 +99,7 @@ def build_reward(
     objective: str | None = None,
     weight: float | None = None,
 ) -> Reward:
-    """``reward`` as given, or MODEL.md's weights with the plain ``alpha`` [s/m] / ``beta`` replaced, and the
+    """``reward`` as given, or docs/model.md's weights with the plain ``alpha`` [s/m] / ``beta`` replaced, and the
     plain ``objective`` name and ``weight`` lambda [m/s per W] (:mod:`wormopt.model.objective`)."""
     if reward is not None:
         if any(v is not None for v in (alpha, beta, objective, weight)):

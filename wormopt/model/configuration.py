@@ -1,7 +1,7 @@
 """Actuator configurations: which segments carry an active actuator.
 
 A configuration is a boolean vector of length N, head (segment 1) first, written as a string
-with ``X`` for active and ``.`` for not (MODEL.md section 1), e.g. ``....XXXXX..``.
+with ``X`` for active and ``.`` for not (docs/model.md §1), e.g. ``....XXXXX..``.
 Segment numbers shown to users are 1-based.
 """
 
@@ -53,7 +53,7 @@ def enumerate_configs(n_segments: int, masked: frozenset[int] = frozenset(), bud
 
 @dataclass(frozen=True)
 class Pattern:
-    """The words of MODEL.md section 7 describing where a configuration's actuators sit."""
+    """The words of docs/model.md §7 describing where a configuration's actuators sit."""
 
     posterior_bias: float  # mean active position minus the middle, in units of half the body: -1 head .. +1 tail
     clusters: int  # number of contiguous runs of active segments

@@ -2,11 +2,11 @@
 
 Inputs per configuration (or per control period), each (B,): the velocity v [m/s], the mean positive
 actuator power P+ [W], the number of active actuators n and the cost of transport COT = P+ / (M g v) [-]
-(MODEL.md 9, NaN where v <= 0). The scores, to MAXIMISE:
+(docs/model.md §9, NaN where v <= 0). The scores, to MAXIMISE:
 
 | name | score | unit |
 |---|---|---|
-| ``study`` (default) | ``alpha v + beta n`` (MODEL.md 5, 6) | - (alpha in s/m) |
+| ``study`` (default) | ``alpha v + beta n`` (docs/model.md §5, 6) | - (alpha in s/m) |
 | ``speed`` | ``v`` | m/s |
 | ``cost_of_transport`` | ``-min(COT, COT_CAP)``; ``-COT_CAP`` where the worm does not advance (v <= 0) | - |
 | ``speed_per_watt`` | ``v / P+``; 0 where P+ = 0 (no work done: the worm cannot advance) | m/J |
@@ -37,7 +37,7 @@ COT_CAP = 100.0
 
 def cost_of_transport(power_w: ArrayLike, velocity: ArrayLike, mass_kg: float, g: float) -> np.ndarray:
     """COT = P+ / (M g v) [-] of power P+ [W] and velocity v [m/s] (B,), M = mass_kg the whole body's mass,
-    g [m/s^2]; NaN where M g v <= 0 (MODEL.md 9: undefined for a worm that does not advance)."""
+    g [m/s^2]; NaN where M g v <= 0 (docs/model.md §9: undefined for a worm that does not advance)."""
     power, v = np.asarray(power_w, dtype=float), np.asarray(velocity, dtype=float)
     weight = mass_kg * g * v  # M g v [W]
     with np.errstate(divide="ignore", invalid="ignore"):

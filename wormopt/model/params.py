@@ -1,8 +1,8 @@
-"""Physical parameters of the worm and its gait (MODEL.md section 3), with validation.
+"""Physical parameters of the worm and its gait (docs/model.md §3), with validation.
 
 All quantities are SI: metres, kilograms, seconds, newtons, radians. These dataclasses are also the
 typed schema of the ``dynamics``, ``gait`` and ``sim`` config groups (see ``wormopt.config.schema``),
-so their defaults are MODEL.md's defaults in one place.
+so their defaults are docs/model.md's defaults in one place.
 """
 
 from __future__ import annotations
@@ -37,9 +37,9 @@ class Dynamics:
     Kd: float = 158.9  # actuator derivative gain [N s/m]
     inactive: str = "locked"  # non-activated actuator: 'locked' holds L0, 'passive' gives no force
     masked_as: str = "inactive"  # masked segment behaves as 'inactive' or 'passive'
-    # MODEL.md 8: which segment length sets mass i's radial factor: 'own' (l_i), 'prev' (l_{i-1}) or 'mean' of both
+    # docs/model.md §8: the segment length that sets mass i's radial factor: 'own' (l_i), 'prev' (l_{i-1}), 'mean'
     friction_segment: str = "own"
-    # MODEL.md 8: gain g in [0, 1] of a non-activated actuator, Fd = g (Kp (L0 - l) - Kd l'); applies where the
+    # docs/model.md §8: gain g in [0, 1] of a non-activated actuator, Fd = g (Kp (L0 - l) - Kd l'); applies where the
     # segment is 'locked' (inactive=locked, and masked_as=inactive for masked ones); a passive one has g = 0 regardless
     idle_gain: float = 1.0
 
@@ -51,7 +51,7 @@ class Gait:
     a: float = 0.3  # deformation coefficient [-]
     f: float = 1.335  # gait frequency [Hz]
     dphi: Optional[float] = None  # phase difference between segments [rad]; None = 2 pi / N
-    # MODEL.md 8: phi_j = (j-1) dphi ('index') or (r_j-1) dphi with r_j the rank among active segments ('rank')
+    # docs/model.md §8: phi_j = (j-1) dphi ('index') or (r_j-1) dphi with r_j the rank among active segments ('rank')
     phase: str = "index"
 
     def phase_step(self, n_segments: int) -> float:
@@ -60,14 +60,14 @@ class Gait:
 
 @dataclass
 class SimSettings:
-    """Integration and measurement settings (MODEL.md sections 2 and 4)."""
+    """Integration and measurement settings (docs/model.md sections 2 and 4)."""
 
     dt: float = 1e-4  # time step [s]
     warmup_cycles: int = 6  # gait periods simulated before measuring
     measure_cycles: int = 4  # gait periods over which the velocity is averaged
     trajectory_hz: float = 100.0  # sample rate of recorded trajectories [Hz]
     threads: Optional[int] = None  # numba threads for batched runs; None = all cores
-    # steady state: 'fixed' (MODEL.md 4's warm-up + measured window, the reference) or 'detect' (stop each
+    # steady state: 'fixed' (docs/model.md §4's warm-up + measured window, the reference) or 'detect' (stop each
     # configuration once two successive cycle-to-cycle velocity changes are <= steady_rtol |v| + steady_atol)
     steady: str = "fixed"
     steady_rtol: float = 3e-4  # relative tolerance of the detector [-]

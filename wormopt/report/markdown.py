@@ -49,7 +49,7 @@ def _setting(value: object) -> str:
 
 ENERGY_HEAD = ["oracle P+ (W)", "oracle COT", "cheapest per metre", "its v (m/s)", "its P+ (W)", "its COT"]
 ENERGY_NOTE = (
-    " Energy (MODEL.md 9): P+ the mean positive actuator power, COT = P+ / (M g v); the cheapest per metre is the "
+    " Energy (docs/model.md §9): P+ mean positive actuator power, COT = P+ / (M g v); the cheapest per metre is the "
     "configuration of lowest COT among those that advance, beside the fastest (the oracle's); pareto.csv and "
     "pareto.png give the whole speed-energy front."
 )

@@ -1,4 +1,4 @@
-"""The speed-energy front (MODEL.md 9) of every configuration a constraint allows, and Table 3's energy columns.
+"""The speed-energy front (docs/model.md §9) of every configuration a constraint allows, and Table 3's energy columns.
 
 For each constraint the report shows (every row of Table 3 and Table 4) the configurations it allows are taken
 from the answer keys (the oracle store's tables) of the runs' shared physics: the full 2^N table when N is

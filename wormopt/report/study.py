@@ -1,4 +1,4 @@
-"""The study's own numbers (MODEL.md 7), for the report's "study" columns."""
+"""The study's own numbers (docs/model.md §7), for the report's "study" columns."""
 
 from __future__ import annotations
 

@@ -20,7 +20,7 @@ from wormopt.viz import AnimationError, animate, kymograph
 
 
 def energy(steady: SteadyState, i: int = 0) -> dict[str, Any]:
-    """MODEL.md 9 of configuration ``i``: P+ and |P| [W], dissipation [W], cost of transport (None where the
+    """docs/model.md §9 of configuration ``i``: P+ and |P| [W], dissipation [W], cost of transport (None where the
     worm does not advance: JSON has no NaN)."""
     cot = float(steady.cost_of_transport[i])
     return {

@@ -187,7 +187,7 @@ def velocity_problem(
     objective: Optional[Objective] = None,
     cache: Any = None,
 ) -> SearchProblem:
-    """The production problem: MODEL.md 4's steady state (velocity, power, COT) from a :class:`VelocityCache`
+    """The production problem: docs/model.md §4's steady state (velocity, power, COT) from a :class:`VelocityCache`
     over a Simulator, scored by ``objective`` (default: the velocity).
 
     Pass ``cache`` to share one (e.g. with the oracle afterwards); the cost is still counted per distinct

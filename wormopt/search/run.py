@@ -93,7 +93,7 @@ def anytime_csv(result: SearchResult) -> str:
 
 
 def optimality_gap(velocity: float, optimum: float) -> dict[str, Any]:
-    """MODEL.md 7's gap ``1 - v/v_opt`` (None where v_opt <= 0) and whether the optimum counts as reached:
+    """docs/model.md §7's gap ``1 - v/v_opt`` (None where v_opt <= 0) and whether the optimum counts as reached:
     within 1 %, or within 0.0005 m/s where the optimum is near zero or negative. The same rule as
     ``wormopt.training.evaluate.gap``, repeated here because training sits beside search, not below it."""
     if math.isnan(velocity):  # nothing allowed was evaluated

@@ -1,7 +1,7 @@
 """The answer key every command compares with: the oracle's table of a constraint, from the disk store when
 it holds one, else enumerated (and stored) when the constraint allows at most ``limit`` configurations, else
 unknown (None). Training, search, the report and ``wormopt oracle`` all go through :func:`answer_key`, so one
-physics is enumerated once per store (MODEL.md 6: the simulator is deterministic, a stored velocity is exact).
+physics is enumerated once per store (docs/model.md §6: the simulator is deterministic, a stored velocity is exact).
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """Steady states per configuration, computed once: the simulator is deterministic, so a cached value is
-exact (MODEL.md 6). One simulation per configuration gives its velocity and its energy (MODEL.md 9)."""
+exact (docs/model.md §6). One simulation per configuration gives its velocity and its energy (docs/model.md §9)."""
 
 from __future__ import annotations
 

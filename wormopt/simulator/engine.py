@@ -23,7 +23,7 @@ NO_ENERGY = np.iinfo(np.int64).max  # energy_from that sums no energy
 
 @dataclass(frozen=True)
 class SteadyState:
-    """Steady state over the measured window (MODEL.md 4 and 9), each (B,).
+    """Steady state over the measured window (docs/model.md §4 and 9), each (B,).
 
     velocity [m/s] and drift [m/s]; power_w: mean positive actuator power P+ [W]; abs_power_w: mean absolute
     actuator power |P| [W]; dissipation_w: mean dissipation D in dampers and friction [W]; cost_of_transport:
@@ -41,7 +41,7 @@ class SteadyState:
 
 
 def sim_cycles(model: WormModel) -> int:
-    """Gait cycles of the fixed window: warm-up plus measured (MODEL.md 4)."""
+    """Gait cycles of the fixed window: warm-up plus measured (docs/model.md §4)."""
     return model.sim.warmup_cycles + model.sim.measure_cycles
 
 
@@ -114,7 +114,7 @@ class Trajectory:
     time (R,) [s]; x, v (R, M) [m], [m/s]; length, target (R, N) [m]; S (R, N) radial factor [-];
     actuator (R, N) actuator force Fd [N]; friction (R, M) applied friction Ff [N] (positive opposes +x
     motion, including static friction while stuck); stick (R, M) whether the mass is at rest after the step;
-    power (R, N) actuator power Fd_j l_j' [W] with the post-step rate l_j' (MODEL.md 9).
+    power (R, N) actuator power Fd_j l_j' [W] with the post-step rate l_j' (docs/model.md §9).
     """
 
     active: np.ndarray
@@ -131,7 +131,7 @@ class Trajectory:
 
 
 class Simulator:
-    """Runs MODEL.md's worm for many configurations at once.
+    """Runs docs/model.md's worm for many configurations at once.
 
     ``masked`` (N,) booleans marks unavailable segments: they are never active and behave as
     ``dynamics.masked_as`` says.
@@ -149,7 +149,7 @@ class Simulator:
         self.chain = chain_params(d)
         self.beta_int = self.chain.beta_int
         # gain g_j of each segment's actuator when not activated: passive segments have none (g = 0), locked ones
-        # dynamics.idle_gain (MODEL.md 8); inactive=passive and masked_as=passive override idle_gain
+        # dynamics.idle_gain (docs/model.md §8); inactive=passive and masked_as=passive override idle_gain
         self.idle = np.full(n, 0.0 if d.inactive == "passive" else float(d.idle_gain))
         if d.masked_as == "passive":
             self.idle[self.masked] = 0.0
@@ -163,7 +163,7 @@ class Simulator:
         return drive_coefficients(gait.a, self.w, self.dphi, d.Kp, d.Kd, d.L0, self.phase_index(active))
 
     def phase_index(self, active: np.ndarray) -> np.ndarray:
-        """Phase indices k_j (phi_j = k_j dphi) of configurations (B, N) -> (B, N) int (MODEL.md 2 and 8)."""
+        """Phase indices k_j (phi_j = k_j dphi) of configurations (B, N) -> (B, N) int (docs/model.md §2 and 8)."""
         active = np.atleast_2d(active)
         if self.model.gait.phase == "rank":
             return np.maximum(np.cumsum(active, axis=1) - 1, 0)  # rank among active segments, head first
@@ -274,7 +274,7 @@ class Simulator:
 
     # -- what users call -------------------------------------------------------------------
     def measurement_marks(self) -> tuple[int, int, int]:
-        """Step counts of the measured window's start, middle and end (MODEL.md 4)."""
+        """Step counts of the measured window's start, middle and end (docs/model.md §4)."""
         sim = self.model.sim
         start = self.model.steps(sim.warmup_cycles)
         mid = self.model.steps(sim.warmup_cycles + sim.measure_cycles / 2)
@@ -284,7 +284,7 @@ class Simulator:
     def steady_state(self, active: np.ndarray) -> SteadyState:
         """Steady state of each configuration (B, N) -> :class:`SteadyState` of (B,) arrays.
 
-        ``sim.steady=fixed`` (default): MODEL.md 4's fixed window; ``detect``: the per-configuration detector of
+        ``sim.steady=fixed`` (default): docs/model.md §4's fixed window; ``detect``: the per-configuration detector of
         :mod:`wormopt.simulator.steady`, which stops each configuration once its cycle velocity has settled.
         """
         active = self.check(active)

@@ -1,4 +1,4 @@
-"""Numba kernels for MODEL.md section 2: semi-implicit Euler with a friction projection.
+"""Numba kernels for docs/model.md §2: semi-implicit Euler with a friction projection.
 
 Two kernels integrate the same scheme:
 
@@ -10,7 +10,7 @@ Two kernels integrate the same scheme:
   ``D_j(t) = Kp a L0 sin(w t - phi_j) + Kd a L0 w cos(w t - phi_j)`` computed once per step from
   ``sin(w t)`` and ``cos(w t)`` alone (shared by all configurations, or given per configuration
   for ``gait.phase=rank``).
-* :func:`reference_run` -- one configuration, the formulas exactly as MODEL.md writes them, with
+* :func:`reference_run` -- one configuration, the formulas exactly as docs/model.md writes them, with
   collapse detection at every step and optional trajectory recording. It is the reference that
   tests and the benchmark compare the fast path against.
 
@@ -18,7 +18,7 @@ Parameters come in named groups (namedtuples, built by ``wormopt.simulator.engin
 (physical constants), :data:`Drive` (the gait), :data:`Steps` (which steps to run and what to mark) and
 the buffers the kernels fill (:data:`BatchOut`, :data:`Recording`).
 
-Energy (MODEL.md 9) is summed over the steps ``n >= Steps.energy_from``. The work-conjugate velocity is
+Energy (docs/model.md §9) is summed over the steps ``n >= Steps.energy_from``. The work-conjugate velocity is
 the post-step one, the velocity that moves the positions (``x <- x + dt v``): ``P_j = Fd_j l_j'(n+1)``,
 damper ``c l_j'(n+1)^2``, friction ``Ff_i v_i(n+1)`` with ``Ff_i = S_i^beta mu m g sgn(v_i(n+1))``.
 Both kernels are deterministic: no reductions cross configurations, so results do not depend on the
@@ -36,7 +36,7 @@ CHUNK = 64  # configurations per parallel task: (mass, chunk) rows stay in L1/L2
 
 # Status codes of reference_run
 OK, COLLAPSED = 0, 1
-COLLAPSE_FRACTION = 0.05  # l_j <= 0.05 L0 is a collapsed segment (MODEL.md 2)
+COLLAPSE_FRACTION = 0.05  # l_j <= 0.05 L0 is a collapsed segment (docs/model.md §2)
 
 # dynamics.friction_segment as the kernels see it
 FRICTION_OWN, FRICTION_PREV, FRICTION_MEAN = 0, 1, 2
@@ -282,7 +282,7 @@ def advance_batch(x, v, K, C, G, chain, drive, steps, out, ranked, energy):
 
 @nb.njit(cache=True)
 def reference_run(x, v, active, idle, phase_index, chain, drive, steps, xc_out, energy_out, rec):
-    """One configuration, MODEL.md's formulas to the letter, in place on x, v (N+1,).
+    """One configuration, docs/model.md's formulas to the letter, in place on x, v (N+1,).
 
     active: (N,) booleans. idle: (N,) gain g_j of a non-activated actuator, ``Fd = g_j (Kp (L0 - l) - Kd l')``
     (0: passive, 1: locked). phase_index: (N,) integer k_j with ``phi_j = k_j dphi``.

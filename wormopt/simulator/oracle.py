@@ -36,7 +36,7 @@ CSV_ROWS = 65536  # lines formatted at a time when a table is written as CSV
 @dataclass(frozen=True)
 class OracleTable:
     """One row per allowed configuration, in enumeration order, each column (R,): velocities and drifts [m/s],
-    mean positive and mean absolute actuator power [W], cost of transport [-] (NaN where v <= 0; MODEL.md 9).
+    mean positive and mean absolute actuator power [W], cost of transport [-] (NaN where v <= 0; docs/model.md §9).
     ``config`` is packed (:class:`Configurations`); a list of strings given in its place is packed on the way in."""
 
     config: Configurations
@@ -87,7 +87,7 @@ class OracleTable:
         return self.config[i], float(self.velocity_mps[i])
 
     def energy(self, config: str) -> dict[str, float | None]:
-        """MODEL.md 9 of one configuration: P+ and |P| [W], cost of transport (None where it does not advance)."""
+        """docs/model.md §9 of one configuration: P+, |P| [W], cost of transport (None where it does not advance)."""
         i = self.row(config)
         cot = float(self.cost_of_transport[i])
         return {
@@ -186,7 +186,7 @@ class TableVelocities(MutableMapping[str, float]):
             except KeyError:
                 known = None
             if known is not None:
-                if velocity != known:  # the table's numbers are exact (MODEL.md 6): not replaced
+                if velocity != known:  # the table's numbers are exact (docs/model.md §6): not replaced
                     raise ValueError(f"{config} is in the oracle's table at {known} m/s, not {velocity}")
                 return
         self.extra[config] = velocity
@@ -284,7 +284,7 @@ def enumerate_velocities(
     store: OracleStore | None = None,
     chunk: int = CHUNK_ROWS,
 ) -> OracleTable:
-    """Simulate every configuration ``constraint`` allows (MODEL.md 4), streamed in chunks of ``chunk`` rows.
+    """Simulate every configuration ``constraint`` allows (docs/model.md §4), streamed in chunks of ``chunk`` rows.
 
     Refuses (ConfigError) when the constraint allows more than ``limit`` configurations (with ``shard``: when
     the shard holds more). ``shard=(i, n)`` computes only the i-th of n disjoint, contiguous slices of the
@@ -315,7 +315,7 @@ def _simulate(
     progress: Callable[[int, int], None] | None,
     chunk: int,
 ) -> OracleTable:
-    """Rows lo..hi-1 of the enumeration, simulated chunk by chunk (MODEL.md 4)."""
+    """Rows lo..hi-1 of the enumeration, simulated chunk by chunk (docs/model.md §4)."""
     from wormopt.simulator.engine import Simulator  # numba: about 0.5 s a process reading the store skips
 
     sim = Simulator(model, constraint.mask_vector())

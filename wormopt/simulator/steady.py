@@ -9,7 +9,7 @@ configuration stops when both of the last two changes are small:
 and its steady state is measured over its last two cycles (velocity vbar, drift |v_c - v_{c-1}|, energy over both
 cycles). Two cycles, not one: the period is not a whole number of steps, so single cycles alternate between two step
 counts and a stick-slip worm's v_c alternates with them. Two changes, not one: a slowly settling configuration can
-show one small change early. A configuration that has not settled when the fixed window (MODEL.md 4:
+show one small change early. A configuration that has not settled when the fixed window (docs/model.md §4:
 warm-up + measured cycles) is complete gets the fixed window's numbers, so the fixed window stays the reference.
 """
 

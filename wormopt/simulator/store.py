@@ -1,4 +1,4 @@
-"""An on-disk store of oracle tables, keyed by the physics that decides a velocity (MODEL.md 6: exact reuse).
+"""An on-disk store of oracle tables, keyed by the physics that decides a velocity (docs/model.md §6: exact reuse).
 
 The key hashes every parameter that changes a velocity: the dynamics (including how idle and masked segments
 behave), the gait, ``sim.dt`` / ``warmup_cycles`` / ``measure_cycles`` / ``steady*`` and the masked set;

@@ -1,4 +1,4 @@
-"""The learned configuration (MODEL.md 7) by sb3-contrib's masked evaluation, and a callback that
+"""The learned configuration (docs/model.md §7) by sb3-contrib's masked evaluation, and a callback that
 watches when training first reaches the oracle's optimum (or, with the optimum unknown, only logs the
 learned configuration's velocity)."""
 

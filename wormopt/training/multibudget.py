@@ -1,4 +1,4 @@
-"""One placement policy across budgets (``env.budgets``, MODEL.md 6): the oracle per budget, and the
+"""One placement policy across budgets (``env.budgets``, docs/model.md §6): the oracle per budget, and the
 deterministic policy evaluated per budget after every update and at the end.
 
 A run's ``result.json`` then holds ``per_budget``, one row per budget k in ``env.budgets`` order::
@@ -8,7 +8,7 @@ A run's ``result.json`` then holds ``per_budget``, one row per budget k in ``env
      "reached_optimum": bool, "timesteps_to_optimum": first update at the optimum (None: never)}
 
 (``config`` is the deterministic policy's choice at the true start with k remaining; velocities [m/s]
-are MODEL.md 4's, looked up in the oracle's table: the same simulator; a budget over ``oracle.limit`` with
+are docs/model.md §4's, looked up in the oracle's table: the same simulator; a budget over ``oracle.limit`` with
 nothing stored has its oracle fields, gap and reached_optimum None), with ``budgets``,
 ``budgets_at_optimum`` (how many rows reached it) and ``timesteps_to_optimum``, the first update at
 which every budget was at its optimum.

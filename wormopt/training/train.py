@@ -1,7 +1,7 @@
 """``train(cfg, run_dir)``: one MaskablePPO run under a constraint, checked against the oracle.
 
 Reads top to bottom: build the env and the algorithm (or restore a resume point), learn with
-callbacks that checkpoint and log, then evaluate the deterministic policy by MODEL.md 4, compare
+callbacks that checkpoint and log, then evaluate the deterministic policy by docs/model.md §4, compare
 with the exhaustive oracle, and write ``model.zip``, ``result.json`` and ``training.mcap``.
 """
 
@@ -103,7 +103,7 @@ def _saved(budget: EvaluationBudget, run_dir: Path, life: RunLife, timesteps: in
 
 
 def evaluate(problem: Problem, learned: str, table: OracleTable | None, objective: Objective | None = None) -> dict:
-    """The learned configuration, its velocity by MODEL.md 4, the oracle optimum and the gap. The
+    """The learned configuration, its velocity by docs/model.md §4, the oracle optimum and the gap. The
     velocity is the oracle table's: the same steady-state simulation, already run for every allowed
     configuration (a test holds it equal to a fresh one). With no table (the answer key unknown) the
     configuration is simulated alone and the oracle's fields and the gap are None. With ``objective`` also

@@ -1,4 +1,4 @@
-# MODEL.md section 3 (the study's Table 1). Values shown for reference; the schema holds the same defaults.
+# docs/model.md §3 (the study's Table 1). Values shown for reference; the schema holds the same defaults.
 n_segments: 11
 L0: 0.0385   # segment rest length [m]
 beta: 5      # radial coefficient [-]
@@ -11,5 +11,5 @@ Kp: 2043     # proportional gain [N/m]
 Kd: 158.9    # derivative gain [N s/m]
 inactive: locked     # non-activated actuator: locked (holds L0) or passive (no force)
 masked_as: inactive  # masked segment: inactive (as above) or passive (a failed actuator)
-friction_segment: own  # MODEL.md 8: segment whose length sets a mass's radial factor: own, prev or mean
-idle_gain: 1.0         # MODEL.md 8: gain of a locked non-activated actuator, 0 (passive) .. 1 (locked)
+friction_segment: own  # docs/model.md §8: segment whose length sets a mass's radial factor: own, prev or mean
+idle_gain: 1.0         # docs/model.md §8: gain of a locked non-activated actuator, 0 (passive) .. 1 (locked)

@@ -1,4 +1,4 @@
-# MODEL.md 5 (paper) and 6 (placement). kind: auto picks placement when budget=k or env.budgets is set, else paper.
+# docs/model.md §5 (paper), §6 (placement). kind: auto: placement when budget=k or env.budgets is set, else paper.
 kind: auto
 horizon: 20                 # control periods per paper episode (then truncation)
 control_period_cycles: 1.0  # gait periods per control period

@@ -1,2 +1,2 @@
-# minus the cost of transport P+ / (M g v) [-] (MODEL.md 9); a worm that does not advance scores -COT_CAP
+# minus the cost of transport P+ / (M g v) [-] (docs/model.md §9); a worm that does not advance scores -COT_CAP
 objective: cost_of_transport

@@ -1,4 +1,4 @@
-# MODEL.md sections 2 and 4.
+# docs/model.md sections 2 and 4.
 dt: 1.0e-4          # time step [s]; semi-implicit Euler is unstable above about 2.2e-4 s with the default gains
 warmup_cycles: 6    # gait periods before measuring
 measure_cycles: 4   # gait periods averaged for the steady-state velocity
