@@ -7,9 +7,8 @@ from math import comb
 import numpy as np
 import pytest
 import torch as th
-from settings import interrupt_at
+from settings import SHORT, TINY, interrupt_at
 
-from tests.settings import SHORT, TINY
 from wormopt.config.compose import compose
 from wormopt.config.problem import Problem
 from wormopt.env.factory import check_env_cfg, make_single_env, make_vec_env

@@ -4,10 +4,10 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
+from settings import SHORT, TINY, train_tiny
 from stable_baselines3.common.save_util import load_from_zip_file
 from typer.testing import CliRunner
 
-from tests.settings import SHORT, TINY, train_tiny
 from wormopt.cli.main import app
 from wormopt.config.compose import compose
 from wormopt.config.problem import Problem
