@@ -8,7 +8,7 @@ from typing import Iterator, List, Optional
 
 import typer
 
-from wormopt.cli.overrides_help import PHYSICS, RESUME_HELP, TRAINING, reference
+from wormopt.cli.overrides_help import PHYSICS, RESUME_HELP, TRAINING, examples_block, reference
 from wormopt.errors import WormoptError
 
 app = typer.Typer(
@@ -130,10 +130,12 @@ def train(overrides: Optional[List[str]] = OVERRIDES) -> None:
             "wormopt search method=ga budget=5",
             "wormopt search method=anneal dynamics.n_segments=20 budget=10 method.max_evaluations=2000 seed=3",
             "wormopt search method=ppo budget=5            # training, as wormopt train budget=5",
-            "Cost: evaluations = distinct configurations simulated, cycles = the gait cycles behind them;",
-            "the run directory gets anytime.csv, search.mcap (/search/anytime, /worm/*) and result.json.",
-            "An interrupted search is not resumed: run it again, it starts from zero.",
         ],
+        extra=(
+            "Cost: evaluations = distinct configurations simulated, cycles = the gait cycles behind them; the run "
+            "directory gets anytime.csv, search.mcap (/search/anytime, /worm/*) and result.json.",
+            "An interrupted search is not resumed: run it again, it starts from zero.",
+        ),
         methods=True,
     ),
 )
@@ -157,10 +159,12 @@ def search(overrides: Optional[List[str]] = OVERRIDES) -> None:
             "wormopt sweep mask=none,center2,center3,center5 seed=0..2",
             "wormopt sweep method=ppo,ga,anneal,greedy,random,tpe dynamics.n_segments=20 budget=10 seed=0..4",
             "wormopt sweep budget=3,5 hydra/launcher=submitit_slurm hydra.launcher.partition=cpu   # a cluster",
-            "a..b is an inclusive integer range; Hydra's range(), choice() and comma lists work too.",
-            "Run the same sweep again to continue it: done jobs are kept, interrupted or killed ones resume.",
         ],
         sections=TRAINING,
+        extra=(
+            "a..b is an inclusive integer range; Hydra's range(), choice() and comma lists work too.",
+            "Run the same sweep again to continue it: done jobs are kept, interrupted or killed ones resume.",
+        ),
         methods=True,
     ),
 )
@@ -224,11 +228,14 @@ def report(
 
 
 @app.command(
-    epilog="Examples:\n\n"
-    "  wormopt runs                                  # every run under runs/\n\n"
-    "  wormopt runs runs/sweep status=done budget=5\n\n"
-    "  wormopt runs command=train ppo.total_timesteps=30000 --csv\n\n"
-    "A filter is KEY=VALUE on a result.json field (status, command, constraint, budget, seed, gap, ...) "
+    epilog=examples_block(
+        [
+            "wormopt runs                                  # every run under runs/",
+            "wormopt runs runs/sweep status=done budget=5",
+            "wormopt runs command=train ppo.total_timesteps=30000 --csv",
+        ]
+    )
+    + "\n\nA filter is KEY=VALUE on a result.json field (status, command, constraint, budget, seed, gap, ...) "
     "or a dotted config key; a key no run has is an error."
 )
 def runs(

@@ -31,11 +31,11 @@ def _default(f: Any) -> Any:
     return value.value if isinstance(value, Enum) else value
 
 
-METHODS = [
-    "method=ppo|random|greedy|anneal|ga|tpe|exhaustive (default ppo: training); method.max_evaluations=N caps the",
-    "distinct configurations simulated (presets: 100 random, anneal, ga, tpe; 1000 greedy; 100000 ppo, exhaustive);",
-    "method.{random.batch_size, anneal.{t_start,t_end,steps}, ga.{pop_size,crossover_prob,mutation_prob,generations,",
-    "patience}, tpe.{n_startup_trials,multivariate,patience}}; see conf/method/*.yaml",
+METHODS = [  # one string per paragraph: Typer rewraps each paragraph, so a sentence split in two would read as two
+    "method=ppo|random|greedy|anneal|ga|tpe|exhaustive (default ppo: training); method.max_evaluations=N caps the "
+    "distinct configurations simulated (presets: 100 random, anneal, ga, tpe; 1000 greedy; 100000 ppo, exhaustive).",
+    "method.{random.batch_size, anneal.{t_start,t_end,steps}, ga.{pop_size,crossover_prob,mutation_prob,generations,"
+    "patience}, tpe.{n_startup_trials,multivariate,patience}}: see conf/method/*.yaml.",
 ]
 
 
@@ -54,8 +54,9 @@ def _section(name: str) -> str:
 def reference(
     examples: list[str], sections: tuple[str, ...] = PHYSICS, extra: tuple[str, ...] = (), methods: bool = False
 ) -> str:
-    """Help epilog: every key of ``sections`` with its default, then ``extra`` lines and examples. Lines are
-    kept apart for Typer's formatter. ``methods`` adds the ``method=...`` keys (search and sweep)."""
+    """Help epilog: every key of ``sections`` with its default, then ``extra`` paragraphs and the examples.
+    Each string is one paragraph, which Typer rewraps; the examples are one ``\\b`` block, kept line by line.
+    ``methods`` adds the ``method=...`` keys (search and sweep)."""
     lines = [
         "Overrides (KEY=VALUE, Hydra syntax; defaults are docs/model.md's):",
         *(_section(name) for name in sections),
@@ -63,7 +64,11 @@ def reference(
         *(METHODS if methods else []),
         "hydra.run.dir=PATH chooses the run directory (default runs/COMMAND/TIME-ID); runs_root=runs holds the index.",
         *extra,
-        "Examples:",
-        *[f"  {e}" for e in examples],
+        examples_block(examples),
     ]
     return "\n\n".join(lines)
+
+
+def examples_block(examples: list[str]) -> str:
+    """``Examples:`` and one command a line; click's ``\\b`` marker keeps the block from being rewrapped."""
+    return "\b\nExamples:\n" + "\n".join(f"  {e}" for e in examples)
