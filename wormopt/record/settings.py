@@ -33,7 +33,21 @@ HOW_KEYS = (
 CONSTRAINT_KEYS = ("budget", "mask.segments", "seed")
 # keys only one command reads: they are no part of what any other command computes. The shard is what an
 # oracle run (a sweep's shard job included) computes: shard i of n is another table than the whole one
-ONLY_FOR = {"target": "calibrate", "calibrate": "calibrate", "oracle.shard": "oracle", "oracle.shards": "oracle"}
+ONLY_FOR = {
+    "target": "calibrate",
+    "calibrate": "calibrate",
+    "oracle.shard": "oracle",
+    "oracle.shards": "oracle",
+    "problems": "pretrain",
+    "pretrain": "pretrain",
+}
+# the sections a command reads, where that is fewer than every section: an oracle run's setting holds no PPO or
+# search key (the oracle is deterministic: no seed either), a simulation's holds the one configuration it runs
+READS = {
+    "oracle": ("dynamics", "gait", "sim", "mask", "budget", "reward", "oracle"),
+    "simulate": ("dynamics", "gait", "sim", "mask", "budget", "config"),
+    "search": ("dynamics", "gait", "sim", "mask", "budget", "seed", "reward", "method", "oracle"),
+}
 
 
 def flatten(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -62,7 +76,12 @@ def configuration(cfg: Config, command: str = "train") -> dict[str, Any]:
     else:
         tree = dict(cfg)
     other = tuple(section for section, only in ONLY_FOR.items() if only != command)
-    return {k: v for k, v in sorted(flatten(tree).items()) if not _dropped(k, (*HOW_KEYS, *other))}
+    reads = READS.get(command)
+    return {
+        k: v
+        for k, v in sorted(flatten(tree).items())
+        if not _dropped(k, (*HOW_KEYS, *other)) and (reads is None or _dropped(k, reads))
+    }
 
 
 @cache

@@ -15,7 +15,7 @@ from wormopt.errors import WormoptError
 from wormopt.model.constraint import Constraint
 from wormopt.record import record as records
 from wormopt.record.life import is_alive
-from wormopt.report.settings import flatten, setting_of
+from wormopt.report.settings import flatten, from_record, setting_of
 
 REQUIRED = (
     "constraint",
@@ -62,6 +62,7 @@ def _row(run_dir: Path) -> dict[str, Any]:
     result lacks them), ``options`` (the whole config as dotted keys), ``setting`` (see
     :mod:`settings`), ``physics`` (the model's config sections) and ``status`` ``incomplete`` (no
     result.json), ``corrupt`` (unreadable) or ``dead`` (``running`` with no live owner: killed)."""
+    rec = None
     try:
         rec = records.read(run_dir)
         result = {"status": "incomplete"} if rec is None else rec.to_json()
@@ -88,6 +89,8 @@ def _row(run_dir: Path) -> dict[str, Any]:
         row.setdefault("seed", config.get("seed"))
         row.setdefault("budget", config.get("budget"))
         row.setdefault("masked", sorted((config.get("mask") or {}).get("segments") or []))
+    if rec is not None and rec.setting:  # the record's own setting: what its command reads, as its config_key
+        row["setting"] = from_record(rec.setting)
     for key in BASIC:
         row.setdefault(key, None)
     if row["constraint"] is None and config is not None:

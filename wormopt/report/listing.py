@@ -20,7 +20,18 @@ from wormopt.report.collect import MARKER, read_runs
 
 COLUMNS = ("status", "command", "constraint", "seed", "setting", "result", "directory")
 # result.json fields worth a column of their own in --csv / --json output
-FIELDS = ("budget", "masked", "config", "velocity_mps", "oracle_config", "oracle_velocity_mps", "gap", "timesteps")
+FIELDS = (
+    "budget",
+    "masked",
+    "method",
+    "config",
+    "velocity_mps",
+    "oracle_config",
+    "oracle_velocity_mps",
+    "gap",
+    "evaluations",
+    "timesteps",
+)
 
 
 def split_arguments(items: Sequence[str]) -> tuple[list[Path], list[tuple[str, str]]]:
@@ -86,11 +97,15 @@ def result_text(row: pd.Series) -> str:
         return f"at {row['timesteps']} timesteps"
     if status != "done":
         return ""
-    if command == "train":
-        gap = row.get("gap")
+    if command in ("train", "search"):
+        found = f"{row.get('config')} {_num(row.get('velocity_mps'), '.4f')} m/s"
+        if command == "search":
+            found = f"{row.get('method')}: {found} after {_num(row.get('evaluations'), 'd')} evaluations"
+        if row.get("oracle_config") is None:  # over the oracle's limit: no answer key, no gap
+            return f"{found}; oracle unknown"
         return (
-            f"{row.get('config')} {_num(row.get('velocity_mps'), '.4f')} m/s; oracle {row.get('oracle_config')} "
-            f"{_num(row.get('oracle_velocity_mps'), '.4f')} m/s, gap {_num(gap, '.1%')}"
+            f"{found}; oracle {row.get('oracle_config')} {_num(row.get('oracle_velocity_mps'), '.4f')} m/s, "
+            f"gap {_num(row.get('gap'), '.1%')}"
         )
     if command == "oracle":
         return f"optimum {row.get('oracle_config')} {_num(row.get('oracle_velocity_mps'), '.4f')} m/s"

@@ -26,9 +26,20 @@ def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     return {k: tuple(v) if isinstance(v, list) else v for k, v in flat.items()}
 
 
+def _kept(key: str) -> bool:
+    return not any(key == n or key.startswith(n + ".") for n in NOT_SETTING)
+
+
 def setting_of(config: Mapping[str, Any]) -> dict[str, Any]:
-    """The setting of a run from its composed config (nested mapping, as Hydra saves it)."""
-    return {k: v for k, v in flatten(config).items() if not any(k == n or k.startswith(n + ".") for n in NOT_SETTING)}
+    """The setting of a run from its composed config (nested mapping, as Hydra saves it): for records written
+    before they held their own setting."""
+    return {k: v for k, v in flatten(config).items() if _kept(k)}
+
+
+def from_record(setting: Mapping[str, Any]) -> dict[str, Any]:
+    """The setting a run's record holds (dotted keys, what its command reads) as the report groups it: lists as
+    tuples, without the keys the report never groups by."""
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in setting.items() if _kept(k)}
 
 
 def _number(v: Any) -> bool:
