@@ -15,7 +15,7 @@ from wormopt.env.placement import PlacementEnv
 from wormopt.errors import ConfigError
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
-from wormopt.model.objective import COT_CAP, OBJECTIVES, Objective, cost_of_transport, score_gap
+from wormopt.model.objective import COT_CAP, OBJECTIVES, Failures, Objective, cost_of_transport, score_gap
 from wormopt.model.params import WormModel
 from wormopt.search.task import search_from_cfg
 from wormopt.simulator import oracle
@@ -51,10 +51,12 @@ def test_each_objective_scores_its_closed_form():
         "cost_of_transport": [-0.4 / (MASS * G * 0.05), -COT_CAP, -COT_CAP],  # not advancing: the worst
         "speed_per_watt": [0.05 / 0.4, 0.0, -0.01 / 0.2],  # no power, no motion: 0
         "speed_minus_power": [0.05 - 0.2 * 0.4, 0.0, -0.01 - 0.2 * 0.2],
+        "fault_tolerant": [0.02, 0.0, -0.03],  # the worst failure's velocity (tests/test_faults.py)
     }
     assert sorted(closed) == sorted(OBJECTIVES)
+    failed = Failures(np.array([0.02, 0.0, -0.03]), np.array([0.03, 0.0, -0.02]))
     for name, expected in closed.items():
-        score = Objective(name=name, weight=0.2).score(V, P, N_ACTIVE, cot)
+        score = Objective(name=name, weight=0.2).score(V, P, N_ACTIVE, cot, failed)
         assert score.tolist() == pytest.approx(expected, rel=1e-12), name
     # a worm creeping at 1e-6 m/s has a COT of order 5e5: capped, never better than standing still
     creeping = Objective(name="cost_of_transport").score(np.array([1e-6]), np.array([0.4]), np.array([5]), None)

@@ -10,6 +10,7 @@ from wormopt.config.schema import WormoptConf
 from wormopt.errors import ConfigError
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
+from wormopt.model.objective import Objective
 from wormopt.model.params import WormModel
 
 
@@ -26,6 +27,7 @@ class Problem:
         constraint = Constraint(
             model.n, None if budget is None else int(budget), frozenset(int(s) for s in cfg.mask.segments)
         )
+        Objective.from_conf(cfg.reward).check_budget(constraint.budget)  # fault_tolerant refuses budget=1
         return cls(model, constraint)
 
     def parse_config(self, text: str) -> np.ndarray:

@@ -26,7 +26,7 @@ from wormopt.config.problem import Problem
 from wormopt.config.schema import WormoptConf
 from wormopt.errors import ConfigError
 from wormopt.model.constraint import Constraint
-from wormopt.model.objective import Objective
+from wormopt.model.objective import FailedVelocities, Objective
 from wormopt.model.params import WormModel
 from wormopt.record import record as records
 from wormopt.record.files import file_mode
@@ -34,6 +34,7 @@ from wormopt.record.index import RunIndex
 from wormopt.record.life import RunLife
 from wormopt.simulator import oracle
 from wormopt.simulator.answer import progress_bar
+from wormopt.simulator.faults import failure_source
 from wormopt.simulator.oracle import OracleTable
 from wormopt.simulator.store import OracleStore
 
@@ -120,6 +121,15 @@ def _whole(cfg: WormoptConf, problem: Problem, store: OracleStore, progress: boo
     return table, False
 
 
+def _failed(
+    objective: Objective, problem: Problem, table: OracleTable | None, store: OracleStore, limit: int
+) -> FailedVelocities | None:
+    """Where fault_tolerant reads its failed configurations' velocities (None under other objectives)."""
+    if not objective.needs_failures:
+        return None
+    return failure_source(problem.model, problem.constraint, table, store, limit)
+
+
 def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None, progress: bool = True) -> dict:
     """Writes ``oracle.csv`` (config, n_active, velocity_mps, drift, power_w, abs_power_w, cost_of_transport)
     and ``result.json``; returns the record, with the best configuration per number of active segments (by
@@ -137,7 +147,8 @@ def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None, progress
             write_csv(table, Path(run_dir) / CSV)
             config, velocity = table.optimum()
             fields: dict[str, Any] = {"oracle_config": config, "oracle_velocity_mps": velocity, "csv": CSV}
-            best_config, best_velocity, best_score = table.best(objective)  # oracle_* stays the fastest
+            failed = _failed(objective, problem, table, store, conf.limit)
+            best_config, best_velocity, best_score = table.best(objective, failed)  # oracle_* stays the fastest
             fields.update(
                 objective_config=best_config, objective_velocity_mps=best_velocity, objective_score=best_score
             )
@@ -150,13 +161,14 @@ def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None, progress
                 table = oracle.enumerate_velocities(
                     problem.model, problem.constraint, limit=conf.limit, shard=shard, progress=bar, store=store
                 )
+            failed = _failed(objective, problem, None, store, conf.limit)
             best = table.optimum() if len(table) else None  # a shard may be empty (more shards than rows)
             fields = {"shard": shard[0], "shards": shard[1], "shard_best_config": best and best[0]}
             fields["shard_best_velocity_mps"] = best and best[1]
             stored = store.path(problem.model, problem.constraint, shard)
         return life.finish(
             n_configs=len(table),
-            best_per_budget=table.best_per_budget(None if objective.ranks_velocity else objective),
+            best_per_budget=table.best_per_budget(None if objective.ranks_velocity else objective, failed),
             objective=objective.name,
             from_store=from_store,
             stored=str(stored),

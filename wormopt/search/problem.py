@@ -6,6 +6,8 @@ A search's cost is the number of distinct configurations whose steady-state velo
 seen is free. Methods only call :meth:`SearchProblem.evaluate`; it records the anytime curve (best so far
 after every new evaluation) and ends the method by raising :class:`StopSearch` once ``max_evaluations``
 distinct configurations were simulated or every allowed configuration was, which the runner catches.
+Under ``fault_tolerant`` the configurations with one actuator failed are simulated too and charged like any other
+(up to k more a configuration; one already simulated is free), and the cap still holds exactly.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import numpy as np
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
 from wormopt.model.objective import Objective
+from wormopt.model.objective import failures as failure_stats
 from wormopt.model.params import WormModel
 
 Velocities = Callable[[np.ndarray], np.ndarray]  # active (B, N) bool -> (B,) steady-state velocity [m/s]
@@ -62,7 +65,9 @@ class SearchProblem:
     ``velocities`` maps configurations (B, N) bool to (B,) m/s (a :class:`VelocityCache` in production,
     anything deterministic in tests); ``states`` (optional, needed by objectives that read power or COT)
     maps them to steady states (:data:`States`) and is used instead when given; ``cycles_per_evaluation``
-    gait cycles are charged per distinct configuration (warmup + measure).
+    gait cycles are charged per distinct configuration (warmup + measure). ``failures`` (needed by objectives
+    that read failures) simulates failed configurations (:class:`~wormopt.simulator.faults.FailureSimulator`:
+    ``key(row, segment)``, ``known`` and ``idle``) and is charged for each it simulates.
     """
 
     def __init__(
@@ -74,12 +79,18 @@ class SearchProblem:
         objective: Optional[Objective] = None,
         clock: Callable[[], float] = time.perf_counter,
         states: Optional[States] = None,
+        failures: Any = None,
     ) -> None:
         if max_evaluations < 1:
             raise ValueError(f"max_evaluations must be >= 1, got {max_evaluations}")
         self.objective = objective or SPEED
         if self.objective.needs_energy and states is None:
             raise ValueError(f"objective {self.objective.name} reads power or COT: the problem needs states=")
+        if self.objective.needs_failures and failures is None:
+            raise ValueError(f"objective {self.objective.name} reads failed configurations: it needs failures=")
+        self.failures = failures
+        self.failure_only = 0  # failed configurations simulated that were never asked for themselves
+        self.mean_failure: dict[str, float] = {}  # fault_tolerant: the mean velocity over failures, beside the score
         self.states_fn = states
         self.constraint = constraint
         self.velocities_fn = velocities
@@ -104,7 +115,7 @@ class SearchProblem:
 
     @property
     def evaluations(self) -> int:
-        return len(self.velocity)
+        return len(self.velocity) + self.failure_only
 
     @property
     def cycles(self) -> int:
@@ -144,12 +155,19 @@ class SearchProblem:
         for i, k in enumerate(keys):
             if k not in self.velocity and all(keys[j] != k for j in new):
                 new.append(i)
-        truncated = len(new) > self.remaining
-        new = new[: self.remaining]
+        if self.failures is None:
+            truncated = len(new) > self.remaining
+            new = new[: self.remaining]
+        else:
+            affordable = self._affordable(active, new)
+            truncated, new = len(affordable) < len(new), affordable
         if new:
             v, power, cot = self._measure(active[new])
             n_active = active[new].sum(axis=1)
-            scores = self.objective.score(v, power, n_active, cot).tolist()
+            fails = self._failures(active[new], v) if self.failures is not None else None
+            scores = self.objective.score(v, power, n_active, cot, fails).tolist()
+            if fails is not None:
+                self.mean_failure.update(zip((keys[i] for i in new), fails.mean.tolist()))
             wall = self.clock() - self.t0
             for i, vel, s in zip(new, v.tolist(), scores):
                 self._record(keys[i], active[i], vel, s, wall)
@@ -158,6 +176,38 @@ class SearchProblem:
         if truncated or self.remaining == 0:
             raise StopSearch("max_evaluations")
         return np.array([self.score[k] for k in keys])
+
+    def _affordable(self, active: np.ndarray, new: list[int]) -> list[int]:
+        """The first of the ``new`` rows whose simulations, with those of their failures, fit in what remains."""
+        planned: set[Any] = set()
+        cost, out = 0, []
+        for i in new:
+            row = active[i]
+            own = self.failures.key(row, -1)
+            keys = {self.failures.key(np.where(np.arange(row.size) == j, False, row), j) for j in np.flatnonzero(row)}
+            # in idle physics a configuration simulated (or planned) as another's failure costs nothing more itself
+            extra = 1 - int(self.failures.idle and (own in self.failures.known or own in planned))
+            extra += len(keys - planned - set(self.failures.known) - ({own} if self.failures.idle else set()))
+            if cost + extra > self.remaining:
+                break
+            cost += extra
+            planned |= keys | {own}
+            out.append(i)
+        return out
+
+    def _failures(self, active: np.ndarray, velocity: np.ndarray) -> Any:
+        """:class:`~wormopt.model.objective.Failures` of new configurations, charging the failed ones simulated."""
+        fs = self.failures
+        if fs.idle:  # a configuration simulated for itself is the failure of one with an actuator more: free
+            for row, v in zip(active, velocity.tolist()):
+                own = fs.key(row, -1)
+                if own in fs.known:
+                    self.failure_only -= 1  # charged as a failure before; from now on counted as itself
+                fs.known[own] = v
+        before = len(fs.known)
+        out = failure_stats(active, velocity, fs)
+        self.failure_only += len(fs.known) - before
+        return out
 
     def _measure(self, active: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Velocity [m/s], P+ [W] and COT [-] (B,) of new configurations (B, N); NaN energy without ``states``."""
@@ -186,17 +236,25 @@ def velocity_problem(
     max_evaluations: int,
     objective: Optional[Objective] = None,
     cache: Any = None,
+    failures: Any = None,
 ) -> SearchProblem:
     """The production problem: docs/model.md §4's steady state (velocity, power, COT) from a :class:`VelocityCache`
     over a Simulator, scored by ``objective`` (default: the velocity).
 
     Pass ``cache`` to share one (e.g. with the oracle afterwards); the cost is still counted per distinct
-    configuration this search asked for.
+    configuration this search asked for. Objectives that read failures get a
+    :class:`~wormopt.simulator.faults.FailureSimulator` unless ``failures`` is given.
     """
     if cache is None:
         from wormopt.simulator.cache import VelocityCache
         from wormopt.simulator.engine import Simulator
 
         cache = VelocityCache(Simulator(model, constraint.mask_vector()))
+    if failures is None and objective is not None and objective.needs_failures:
+        from wormopt.simulator.faults import FailureSimulator
+
+        failures = FailureSimulator(model, constraint.mask_vector())
     cycles = model.sim.warmup_cycles + model.sim.measure_cycles
-    return SearchProblem(constraint, cache.velocities, max_evaluations, cycles, objective, states=cache.states)
+    return SearchProblem(
+        constraint, cache.velocities, max_evaluations, cycles, objective, states=cache.states, failures=failures
+    )

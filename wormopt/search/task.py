@@ -18,6 +18,7 @@ from wormopt.search.run import SearchResult, search, summary
 from wormopt.simulator.answer import answer_key
 from wormopt.simulator.cache import VelocityCache
 from wormopt.simulator.engine import Simulator
+from wormopt.simulator.faults import failure_source
 from wormopt.simulator.store import OracleStore
 
 NO_ORACLE = dict.fromkeys(
@@ -38,14 +39,20 @@ def search_from_cfg(cfg: WormoptConf) -> tuple[SearchResult, dict[str, Any]]:
     cache = VelocityCache(Simulator(problem.model, problem.constraint.mask_vector()))
     searched = velocity_problem(problem.model, problem.constraint, method.max_evaluations, objective, cache)
     result = search(searched, method, cfg.seed)
-    table = answer_key(problem.model, problem.constraint, OracleStore(oracle_conf.store_root(cfg)), conf.limit)
+    store = OracleStore(oracle_conf.store_root(cfg))
+    table = answer_key(problem.model, problem.constraint, store, conf.limit)
     optimum, oracle_score = None, None
     if table is not None and objective.ranks_velocity:
         optimum = table.optimum()
     elif table is not None:  # an energy objective: the gap is the score's, against the oracle's best by it
-        config, velocity, oracle_score = table.best(objective)
+        failed = None
+        if objective.needs_failures:  # the answer key's failures are looked up or simulated, not charged
+            failed = failure_source(problem.model, problem.constraint, table, store, conf.limit)
+        config, velocity, oracle_score = table.best(objective, failed)
         optimum = (config, velocity)
     fields = {"status": "done", "constraint": problem.constraint.label, **summary(result, optimum, oracle_score)}
+    if objective.needs_failures:  # the mean over failures, beside the worst (the score)
+        fields["mean_failure_velocity_mps"] = searched.mean_failure.get(result.best_config)
     if optimum is None:  # unknown: the keys stay, empty, for readers of records
         fields.update(NO_ORACLE)
     return result, fields

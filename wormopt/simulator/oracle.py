@@ -21,7 +21,7 @@ import numpy as np
 from wormopt.errors import ConfigError
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
-from wormopt.model.objective import Objective
+from wormopt.model.objective import FailedVelocities, Failures, Objective, failures
 from wormopt.model.params import WormModel
 from wormopt.simulator.configs import Configurations, row_bytes
 
@@ -105,21 +105,34 @@ class OracleTable:
         """configuration -> velocity [m/s] as a mapping that looks rows up (no string per row)."""
         return TableVelocities(self)
 
-    def scores(self, objective: Objective) -> np.ndarray:
-        """Every row's score (R,) under ``objective`` (:mod:`wormopt.model.objective`, to maximise)."""
-        return objective.score(self.velocity_mps, self.power_w, self.n_active, self.cost_of_transport)
+    def failures(self, failed: FailedVelocities) -> Failures:
+        """Every row's worst and mean velocity under single actuator failures (docs/model.md §10), the failed
+        configurations' velocities from ``failed`` (:mod:`wormopt.simulator.faults`)."""
+        return failures(self.config.active(), self.velocity_mps, failed)
 
-    def best(self, objective: Objective) -> tuple[str, float, float]:
+    def scores(self, objective: Objective, failed: FailedVelocities | None = None) -> np.ndarray:
+        """Every row's score (R,) under ``objective`` (:mod:`wormopt.model.objective`, to maximise); ``failed``
+        is required by objectives that read failures (fault_tolerant)."""
+        fails = self.failures(failed) if objective.needs_failures and failed is not None else None
+        return objective.score(self.velocity_mps, self.power_w, self.n_active, self.cost_of_transport, fails)
+
+    def best(self, objective: Objective, failed: FailedVelocities | None = None) -> tuple[str, float, float]:
         """The best configuration under ``objective``, its velocity [m/s] and its score (ties: first in
         enumeration order)."""
-        score = self.scores(objective)
+        score = self.scores(objective, failed)
         i = int(np.argmax(score))
         return self.config[i], float(self.velocity_mps[i]), float(score[i])
 
-    def best_per_budget(self, objective: Objective | None = None) -> list[dict]:
+    def best_per_budget(self, objective: Objective | None = None, failed: FailedVelocities | None = None) -> list[dict]:
         """The best configuration per number of active segments, with pattern words, by n_active: the fastest,
-        or with ``objective`` the best by its score (the row then has ``score``, P+ [W] and COT too)."""
-        rank = self.velocity_mps if objective is None else self.scores(objective)
+        or with ``objective`` the best by its score (the row then has ``score``, P+ [W] and COT too; under
+        fault_tolerant also ``mean_failure_velocity_mps``, the mean over its failures beside the worst, the score)."""
+        fails = None
+        if objective is not None and objective.needs_failures and failed is not None:
+            fails = self.failures(failed)
+        rank = self.velocity_mps
+        if objective is not None:
+            rank = objective.score(self.velocity_mps, self.power_w, self.n_active, self.cost_of_transport, fails)
         rows = []
         for k in np.unique(self.n_active):
             idx = np.flatnonzero(self.n_active == k)
@@ -133,6 +146,7 @@ class OracleTable:
                     "drift": float(self.drift[i]),
                     "pattern": words,
                     **({} if objective is None else {"score": float(rank[i]), **self.energy(self.config[i])}),
+                    **({} if fails is None else {"mean_failure_velocity_mps": float(fails.mean[i])}),
                 }
             )
         return rows
