@@ -78,6 +78,8 @@ def test_every_evaluated_configuration_keeps_mask_and_budget(name, constraint):
     if name == "greedy":  # forward selection's partial sets: 1, 2, .. k-1 active, every free segment tried
         free = N - len(constraint.masked)
         assert sorted(counts[partial]) == sorted(j + 1 for j in range(constraint.budget - 1) for _ in range(free - j))
+    elif name == "poss":  # POSS's archive: every size below 2k (tests/test_baselines.py checks it further)
+        assert partial.any() and counts.max() < 2 * constraint.budget
     else:
         assert not partial.any()
     assert constraint.allows(configuration.parse(result.best_config, N))
@@ -242,7 +244,7 @@ def test_budget_above_the_free_segments_and_ppo_are_refused_in_one_line():
     assert "training method" in str(err.value) and "\n" not in str(err.value)
     with pytest.raises(ConfigError) as err:
         compose(["method=hillclimb"])
-    assert str(err.value).startswith("unknown method 'hillclimb': choose one of anneal, exhaustive, ga, greedy, ppo")
+    assert str(err.value).startswith("unknown method 'hillclimb': choose one of anneal, block, ea, exhaustive")
 
 
 @pytest.mark.parametrize("name", ("ppo",) + SEARCH_METHODS)

@@ -8,14 +8,15 @@ the search code, which itself reads them.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Optional
 
 from wormopt.errors import ConfigError
 from wormopt.model.constraint import Constraint
 
 TRAINING_METHODS = ("ppo",)
-SEARCH_METHODS = ("random", "greedy", "anneal", "ga", "tpe", "exhaustive")
-METHOD_NAMES = TRAINING_METHODS + SEARCH_METHODS
+SEARCH_METHODS = ("random", "greedy", "anneal", "ga", "tpe", "exhaustive", "nevergrad", "ea", "poss", "block")
+DESIGN_METHODS = ("policy",)  # a pretrained policy designs the problem (wormopt/design, above training and search)
+METHOD_NAMES = TRAINING_METHODS + SEARCH_METHODS + DESIGN_METHODS
 
 
 @dataclass
@@ -49,6 +50,42 @@ class TPEConf:
 
 
 @dataclass
+class NevergradConf:
+    optimizer: str = "DiscreteOnePlusOne"  # a name in nevergrad's optimizer registry
+    patience: int = 100  # consecutive repeated proposals that end the run (converged)
+
+
+EA_VARIANTS = ("standard", "fast")
+
+
+@dataclass
+class EAConf:
+    """(1+1) EA: ``standard`` mutates by 1 + Poisson(``rate``) swaps (flips without a budget); ``fast`` by a
+    power-law number s, P(s) ~ s^-``beta`` (Doerr et al. 2017)."""
+
+    variant: str = "standard"
+    rate: float = 1.0  # mean number of swaps beyond the first (standard)
+    beta: float = 1.5  # the power law's exponent (fast), > 1
+    steps: int = 100000  # offspring proposed at most; max_evaluations usually ends the run
+    patience: int = 1000  # consecutive repeated offspring that end the run (converged)
+
+
+@dataclass
+class POSSConf:
+    iterations: int = 100000  # offspring proposed at most; max_evaluations usually ends the run
+    patience: int = 1000  # consecutive offspring without a new configuration that end the run (converged)
+
+
+@dataclass
+class PolicyConf:
+    """method=policy: after the policy's greedy choice, a beam of ``beam`` over its probabilities, then samples
+    from it; ``patience`` consecutive samples already evaluated end the run (converged)."""
+
+    beam: int = 32
+    patience: int = 200
+
+
+@dataclass
 class MethodConf:
     """``name`` is one of METHOD_NAMES; ``max_evaluations`` bounds distinct configurations simulated (for
     ``ppo`` those simulated for rewards, counted as in wormopt.training.budget; its preset never binds)."""
@@ -59,6 +96,11 @@ class MethodConf:
     anneal: AnnealConf = field(default_factory=AnnealConf)
     ga: GAConf = field(default_factory=GAConf)
     tpe: TPEConf = field(default_factory=TPEConf)
+    nevergrad: NevergradConf = field(default_factory=NevergradConf)
+    ea: EAConf = field(default_factory=EAConf)
+    poss: POSSConf = field(default_factory=POSSConf)
+    policy: Optional[str] = None  # method=policy: a pretraining run directory or model.zip; null = the shipped one
+    design: PolicyConf = field(default_factory=PolicyConf)  # method=policy: beam and sampling
 
 
 def _positive(key: str, value: float) -> None:
@@ -102,6 +144,34 @@ def check(conf: MethodConf, constraint: Constraint) -> None:
         raise ConfigError(f"method.tpe.n_startup_trials={t.n_startup_trials} is invalid: must be >= 0")
     if t.patience < 1:
         raise ConfigError(f"method.tpe.patience={t.patience} is invalid: must be >= 1")
+    if conf.name == "nevergrad":  # nevergrad's registry is only imported for its method (a second to load)
+        _check_optimizer(conf.nevergrad.optimizer)
+    for key, value in (
+        ("nevergrad.patience", conf.nevergrad.patience),
+        ("ea.steps", conf.ea.steps),
+        ("ea.patience", conf.ea.patience),
+        ("poss.iterations", conf.poss.iterations),
+        ("poss.patience", conf.poss.patience),
+    ):
+        if value < 1:
+            raise ConfigError(f"method.{key}={value} is invalid: must be >= 1")
+    e = conf.ea
+    if e.variant not in EA_VARIANTS:
+        raise ConfigError(f"method.ea.variant={e.variant!r} is unknown: choose one of {', '.join(EA_VARIANTS)}")
+    if not e.rate >= 0:
+        raise ConfigError(f"method.ea.rate={e.rate} is invalid: must be >= 0")
+    if not e.beta > 1:
+        raise ConfigError(f"method.ea.beta={e.beta} is invalid: must be > 1 (a power law that can be normalised)")
+
+
+def _check_optimizer(name: str) -> None:
+    from nevergrad.optimization import registry
+
+    if name not in registry:
+        raise ConfigError(
+            f"method.nevergrad.optimizer={name!r} is not in nevergrad's registry: try DiscreteOnePlusOne, "
+            "PortfolioDiscreteOnePlusOne or NGOpt"
+        )
 
 
 def from_cfg(cfg: Any) -> MethodConf:
@@ -120,4 +190,9 @@ def from_cfg(cfg: Any) -> MethodConf:
         anneal=AnnealConf(**data.get("anneal", {})),
         ga=GAConf(**data.get("ga", {})),
         tpe=TPEConf(**data.get("tpe", {})),
+        nevergrad=NevergradConf(**data.get("nevergrad", {})),
+        ea=EAConf(**data.get("ea", {})),
+        poss=POSSConf(**data.get("poss", {})),
+        policy=None if data.get("policy") is None else str(data["policy"]),
+        design=PolicyConf(**data.get("design", {})),
     )

@@ -1,6 +1,6 @@
 """``wormopt search``: one method under a cap of evaluations, as a run with a record.
 
-A classical method (random, greedy, anneal, ga, tpe, exhaustive) writes in its run directory:
+A classical method (wormopt.config.method.SEARCH_METHODS) writes in its run directory:
 
 - ``anytime.csv``: one row per distinct configuration simulated (evaluations, cycles, wall_s,
   best_velocity_mps, best_config), written atomically;
@@ -9,7 +9,8 @@ A classical method (random, greedy, anneal, ga, tpe, exhaustive) writes in its r
   and the file's times are the same for the same seed), then the best configuration's ``/worm/*``
   trajectory from that time on;
 - ``result.json``: method, evaluations, cycles, max_evaluations, stop, config, velocity_mps and, when the
-  oracle can enumerate the constraint, oracle_config, oracle_velocity_mps, gap, reached_optimum.
+  oracle can enumerate the constraint, oracle_config, oracle_velocity_mps, gap, reached_optimum;
+- ``front.csv`` (``method=poss``): the best configuration simulated of every size (:data:`FRONT_FILE`).
 
 ``method=ppo`` trains instead (``wormopt train`` with the same overrides); ``method=exhaustive`` with
 ``oracle.shards=n`` runs the oracle's shard ``oracle.shard`` of n instead, through the oracle's store (a
@@ -45,6 +46,7 @@ if TYPE_CHECKING:
 
 NS_PER_EVALUATION = 1_000_000  # /search/anytime log time per evaluation [ns]
 ANYTIME_FILE, MCAP_FILE = "anytime.csv", "search.mcap"
+FRONT_FILE = "front.csv"  # method=poss: the best configuration of every size (wormopt.search.run.front_csv)
 RECORD_FIELDS = ("status", "constraint", "seed")  # in search_from_cfg's fields, but the record's own
 
 
@@ -117,7 +119,7 @@ def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None, progress
         from wormopt.runs import oracle_task
 
         return oracle_task.run(cfg, Path(run_dir), index, progress=progress)
-    from wormopt.search.run import anytime_csv
+    from wormopt.search.run import anytime_csv, front_csv
     from wormopt.search.task import search_from_cfg
 
     run_dir = Path(run_dir)
@@ -126,11 +128,14 @@ def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None, progress
     with RunLife(records.for_run("search", cfg, run_dir, problem.constraint), index) as life:
         life.update(method=method.name, max_evaluations=method.max_evaluations)
         # an interrupted search in this directory starts from zero: nothing of its files is kept
-        for stale in (ANYTIME_FILE, MCAP_FILE, MCAP_FILE + ".part"):
+        for stale in (ANYTIME_FILE, MCAP_FILE, MCAP_FILE + ".part", FRONT_FILE):
             (run_dir / stale).unlink(missing_ok=True)
         try:
             result, fields = search_from_cfg(cfg)
             write_atomic(run_dir / ANYTIME_FILE, anytime_csv(result))
+            if front := front_csv(result):
+                write_atomic(run_dir / FRONT_FILE, front)
+                fields["front_file"] = FRONT_FILE
             messages = write_mcap(cfg, problem, result, run_dir / MCAP_FILE)
         except KeyboardInterrupt:  # Ctrl-C, or SIGTERM (record.life.Preempted): nothing to resume from
             return life.finish(Status.interrupted).to_json()

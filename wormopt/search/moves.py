@@ -63,3 +63,24 @@ def neighbours(active: np.ndarray, constraint: Constraint) -> np.ndarray:
     if constraint.budget is not None:
         return swaps(active, free)
     return np.concatenate([flips(active, free), swaps(active, free)])
+
+
+def mutate(active: np.ndarray, free: np.ndarray, budget: int | None, s: int, rng: np.random.Generator) -> np.ndarray:
+    """``active`` (N,) with ``s`` random swaps (s distinct active segments off, s distinct idle free ones on:
+    the budget stays exact), or without a budget ``s`` distinct free segments toggled; ``s`` is clipped to
+    what the configuration has (:func:`most_moves`)."""
+    out = active.copy()
+    s = min(s, most_moves(active, free, budget))
+    if budget is None:
+        out[rng.choice(np.flatnonzero(free), size=s, replace=False)] ^= True
+        return out
+    out[rng.choice(np.flatnonzero(active), size=s, replace=False)] = False
+    out[rng.choice(np.flatnonzero(free & ~active), size=s, replace=False)] = True
+    return out
+
+
+def most_moves(active: np.ndarray, free: np.ndarray, budget: int | None) -> int:
+    """The most distinct swaps ``active`` allows (min of active, idle free), or free segments without a budget."""
+    if budget is None:
+        return int(free.sum())
+    return int(min(active.sum(), (free & ~active).sum()))

@@ -104,6 +104,7 @@ class SearchProblem:
         self.score: dict[str, float] = {}
         self.allowed_seen = 0  # simulated configurations the constraint allows (not greedy's partial ones)
         self.rows: list[AnytimeRow] = []
+        self.notes: dict[str, Any] = {}  # what a method reports beyond its cost (counts, POSS's front): result.json
         self.best_config = ""
         self.best_velocity = math.nan
         self.best_score = -math.inf
@@ -133,17 +134,18 @@ class SearchProblem:
         if np.any(row & ~self.free):
             raise ValueError(f"configuration {configuration.format(row)} activates a masked segment")
         n = int(row.sum())
-        if c.budget is not None and not (n == c.budget or (partial and n < c.budget)):
+        if c.budget is not None and not (n == c.budget or partial):
             raise ValueError(f"configuration {configuration.format(row)} has {n} active segments, budget {c.budget}")
 
     def evaluate(self, active: np.ndarray, *, partial: bool = False) -> np.ndarray:
         """Scores (B,) of configurations (B, N) bool, simulating those not seen before in one call.
 
-        ``partial=True`` also accepts configurations with fewer active segments than the budget (greedy's
-        forward selection); they cost like any other but never become the best. A configuration that
-        breaks the constraint is a bug in the method: ValueError. Raises :class:`StopSearch` after
-        recording once the budget of evaluations is spent: if a batch holds more new configurations
-        than remain, only the first ones (in row order) are simulated.
+        ``partial=True`` also accepts configurations with another number of active segments than the budget
+        (greedy's forward selection builds smaller ones, POSS's archive holds every size); they cost like any
+        other but never become the best. A configuration that breaks the constraint otherwise (a masked
+        segment, or another size without ``partial``) is a bug in the method: ValueError. Raises
+        :class:`StopSearch` after recording once the budget of evaluations is spent: if a batch holds more
+        new configurations than remain, only the first ones (in row order) are simulated.
         """
         active = np.atleast_2d(np.asarray(active, dtype=bool))
         if active.shape[1] != self.n_segments:

@@ -11,7 +11,7 @@ from wormopt.config.method import METHOD_NAMES, SEARCH_METHODS, MethodConf, chec
 from wormopt.errors import ConfigError
 from wormopt.model import configuration
 from wormopt.model.objective import score_gap
-from wormopt.search import anneal, exhaustive, ga, greedy, random_search, tpe
+from wormopt.search import anneal, block, ea, exhaustive, ga, greedy, nevergrad_search, poss, random_search, tpe
 from wormopt.search.problem import AnytimeRow, SearchProblem, StopSearch
 
 Method = Callable[[SearchProblem, MethodConf, int], None]
@@ -22,9 +22,14 @@ METHODS: dict[str, Method] = {
     "ga": ga.run,
     "tpe": tpe.run,
     "exhaustive": exhaustive.run,
+    "nevergrad": nevergrad_search.run,
+    "ea": ea.run,
+    "poss": poss.run,
+    "block": block.run,
 }
 ANYTIME_COLUMNS = ["evaluations", "cycles", "wall_s", "best_velocity_mps", "best_config"]  # training's too
 SEARCH_ANYTIME_COLUMNS = [*ANYTIME_COLUMNS, "best_score"]  # a search's anytime.csv: the objective's score too
+FRONT_COLUMNS = ["budget", "config", "velocity_mps", "score", "pareto"]  # front.csv (poss): every size's best
 NEAR_ZERO_MPS = 0.0005  # below this an optimum is "near zero" and the gap is judged in m/s
 
 
@@ -44,6 +49,7 @@ class SearchResult:
     rows: list[AnytimeRow] = field(default_factory=list)
     objective: str = "speed"  # the objective searched (wormopt.model.objective)
     best_score: float = math.nan  # the best configuration's score under it (NaN: nothing allowed evaluated)
+    notes: dict[str, Any] = field(default_factory=dict)  # the method's own report (counts; poss's front)
 
     def evaluations_to(self, config: str) -> Optional[int]:
         """Evaluations after which ``config`` was first the best so far (None if never)."""
@@ -78,6 +84,7 @@ def search(problem: SearchProblem, conf: MethodConf, seed: int) -> SearchResult:
         list(problem.rows),
         problem.objective.name,
         problem.best_score if problem.best_config else math.nan,
+        dict(problem.notes),
     )
 
 
@@ -89,6 +96,17 @@ def anytime_csv(result: SearchResult) -> str:
         v = "" if math.isnan(r.best_velocity_mps) else f"{r.best_velocity_mps:.9g}"
         s = "" if math.isnan(r.best_score) else f"{r.best_score:.9g}"
         out.write(f"{r.evaluations},{r.cycles},{r.wall_s:.6f},{v},{r.best_config},{s}\n")
+    return out.getvalue()
+
+
+def front_csv(result: SearchResult) -> str:
+    """POSS's front, one row per size (columns FRONT_COLUMNS); "" for a method without one."""
+    if "front" not in result.notes:
+        return ""
+    out = io.StringIO()
+    out.write(",".join(FRONT_COLUMNS) + "\n")
+    for r in result.notes["front"]:
+        out.write(f"{r['budget']},{r['config']},{r['velocity_mps']:.9g},{r['score']:.9g},{int(r['pareto'])}\n")
     return out.getvalue()
 
 
@@ -130,6 +148,7 @@ def summary(
         "stop": result.stop,
         "objective": result.objective,
         "score": None if math.isnan(result.best_score) else result.best_score,
+        **result.notes,
     }
     if result.best_config:
         out["pattern"] = configuration.pattern(configuration.parse(result.best_config, len(result.best_config))).words()
@@ -149,6 +168,7 @@ __all__ = [
     "SEARCH_ANYTIME_COLUMNS",
     "SearchResult",
     "anytime_csv",
+    "front_csv",
     "optimality_gap",
     "search",
     "summary",
