@@ -12,6 +12,7 @@ defaults:
   - method: ppo
   - target: study      # calibrate: the measured velocities (conf/target/NAME.yaml, also ./conf/target/)
   - calibrate: default
+  - problems: default  # pretrain: the family of design problems (conf/problems/NAME.yaml)
   - override hydra/launcher: joblib  # sweeps run locally in parallel, one job per core
   - _self_
 

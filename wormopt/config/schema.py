@@ -10,6 +10,7 @@ from enum import Enum
 from typing import List, Optional
 
 from wormopt.config.calibrate import CalibrateConf, TargetConf
+from wormopt.config.family import PretrainConf, ProblemFamilyConf
 from wormopt.config.method import MethodConf
 from wormopt.config.oracle import OracleConf
 from wormopt.model.params import Dynamics, Gait, SimSettings
@@ -100,6 +101,8 @@ class WormoptConf:
     runs_root: str = "runs"  # where the index of runs lives (runs_root/index.jsonl); sweeps look for earlier runs there
     target: TargetConf = field(default_factory=TargetConf)  # calibrate: measured velocities to fit
     calibrate: CalibrateConf = field(default_factory=CalibrateConf)  # calibrate: what to fit and how
+    problems: ProblemFamilyConf = field(default_factory=ProblemFamilyConf)  # pretrain: the family of problems
+    pretrain: PretrainConf = field(default_factory=PretrainConf)  # pretrain: its pool of training problems
 
 
 def register() -> None:

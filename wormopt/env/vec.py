@@ -57,16 +57,21 @@ class BatchedVecEnv(VecEnv):
     def get_state(self) -> dict[str, Any]:
         """Everything of the core that determines the next transitions (for exact resume)."""
         rng = self.core.rng
-        return {
+        state = {
             **{name: getattr(self.core, name).copy() for name in self.core.STATE},
             "rng": None if rng is None else rng.bit_generator.state,
         }
+        extra = getattr(self.core, "extra_state", None)  # a core with more than arrays (the family env's caches)
+        return state if extra is None else {**state, "extra": extra()}
 
     def set_state(self, state: dict[str, Any]) -> None:
         for name in self.core.STATE:
             getattr(self.core, name)[...] = state[name]
         if self.core.rng is not None and state.get("rng") is not None:
             self.core.rng.bit_generator.state = state["rng"]
+        if "extra" in state:
+            core: Any = self.core  # the cores that have extra state define set_extra_state beside it
+            core.set_extra_state(state["extra"])
 
     # -- VecEnv plumbing -------------------------------------------------------------------
     def close(self) -> None:

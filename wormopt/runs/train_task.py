@@ -20,8 +20,8 @@ from wormopt.record.record import Status, read
 RESUME_MAY_CHANGE = ("ppo.total_timesteps",)
 
 
-def check(cfg: WormoptConf) -> None:
-    """Validate physics, constraint, env and PPO settings, and a resume target."""
+def check(cfg: WormoptConf, command: str = "train") -> None:
+    """Validate physics, constraint, env and PPO settings, and a resume target (a run of ``command``)."""
     from wormopt.config import oracle
     from wormopt.env.factory import check_env_cfg
 
@@ -59,7 +59,7 @@ def check(cfg: WormoptConf) -> None:
         )
     _check_policy(cfg)
     if cfg.resume is not None:
-        _check_resumable(Path(cfg.resume), cfg)
+        _check_resumable(Path(cfg.resume), cfg, command)
 
 
 def _check_policy(cfg: WormoptConf) -> None:
@@ -84,7 +84,7 @@ def _divisor_near(n: int, want: int) -> int:
     return min((d for d in range(2, n + 1) if n % d == 0), key=lambda d: abs(d - want))
 
 
-def _check_resumable(run_dir: Path, cfg: WormoptConf) -> None:
+def _check_resumable(run_dir: Path, cfg: WormoptConf, command: str = "train") -> None:
     from wormopt.training.checkpoint import FILE
 
     if not (run_dir / FILE).is_file():
@@ -94,8 +94,8 @@ def _check_resumable(run_dir: Path, cfg: WormoptConf) -> None:
         raise ConfigError(f"resume={run_dir}: that run is already done")
     if is_alive(run_dir):
         raise ConfigError(f"resume={run_dir}: the run is still running in another process")
-    saved = settings.configuration(OmegaConf.load(run_dir / ".hydra" / "config.yaml"))
-    now = settings.configuration(cfg)
+    saved = settings.configuration(OmegaConf.load(run_dir / ".hydra" / "config.yaml"), command)
+    now = settings.configuration(cfg, command)
     for key in settings.changed_keys(saved, now):  # a key newer than the run counts as its default
         if key in RESUME_MAY_CHANGE:
             continue

@@ -53,9 +53,13 @@ def policy_setup(cfg: WormoptConf) -> tuple[type[TwoRatePolicy], dict[str, Any]]
     }
 
 
-def build_algorithm(cfg: WormoptConf, env: Any, run_dir: Path) -> TwoRateMaskablePPO:
+def build_algorithm(
+    cfg: WormoptConf, env: Any, run_dir: Path, setup: tuple[type[TwoRatePolicy], dict[str, Any]] | None = None
+) -> TwoRateMaskablePPO:
+    """MaskablePPO under ``cfg.ppo``; ``setup`` (a policy class and its keywords) replaces :func:`policy_setup`'s
+    (pretraining's family policy)."""
     p = cfg.ppo
-    policy, architecture = policy_setup(cfg)
+    policy, architecture = policy_setup(cfg) if setup is None else setup
     return TwoRateMaskablePPO(
         policy,
         env,

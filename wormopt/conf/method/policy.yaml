@@ -1,0 +1,8 @@
+# A pretrained placement policy designs the problem (wormopt pretrain; docs/design.md): its greedy choice first,
+# then the most probable configurations by a beam over its probabilities, then samples from it.
+name: policy
+max_evaluations: 32    # the regime it is built for: a handful of evaluations per new problem
+policy: null           # a finished pretraining run directory (or its model.zip); null = the policy shipped in wormopt
+design:
+  beam: 32             # configurations the beam keeps per step (its most probable complete ones are evaluated in order)
+  patience: 200        # consecutive samples already evaluated that end the run (converged)

@@ -1,0 +1,153 @@
+"""``pretrain(cfg, run_dir)``: one family policy trained on a pool of problems drawn from ``problems`` (docs/design.md).
+
+A run like ``wormopt train``'s, on its machinery: the same MaskablePPO, resume points (the pool's caches are
+part of the env's state, so a resumed run's rewards and costs continue exactly), the MCAP training log across
+lives, SIGTERM as an interrupt. Its cost is counted as every method's: distinct configurations simulated,
+summed over the problems it met (each problem's full activation included), and the gait cycles behind them.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+import torch as th
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+
+from wormopt.config import family
+from wormopt.config.schema import WormoptConf
+from wormopt.design.policy import FamilyPolicy
+from wormopt.env.family import FEATURES, FamilyCore, Task
+from wormopt.env.vec import BatchedVecEnv, EpisodeMonitor
+from wormopt.mcap import McapLog
+from wormopt.model.params import WormModel
+from wormopt.record import record as records
+from wormopt.record.files import mcap_header, write_json
+from wormopt.record.index import RunIndex
+from wormopt.record.life import RunLife
+from wormopt.record.record import Status
+from wormopt.training import checkpoint, logs
+from wormopt.training.callbacks import McapMetrics, Progress, RegularizerSchedule, ResumePoint
+from wormopt.training.train import build_algorithm
+
+COUNTS = "pretrain.json"  # cost and wall time at the last resume point
+POLICY = "model.zip"
+
+
+def pool(cfg: WormoptConf) -> list[Task]:
+    """The training problems: ``pretrain.pool`` draws from the family, posed on the config's model (its sim)."""
+    problems = family.sample_many(family.from_cfg(cfg), cfg.pretrain.pool, cfg.seed)
+    base = WormModel.from_cfg(cfg)
+    return [Task.of(p, base) for p in problems]
+
+
+def make_env(cfg: WormoptConf) -> EpisodeMonitor:
+    n_max = int(family.from_cfg(cfg).n_segments[1])
+    core = FamilyCore(pool(cfg), cfg.env.n_envs, n_max, cfg.env.exploring_starts, cfg.seed)
+    return EpisodeMonitor(BatchedVecEnv(core))
+
+
+def policy_setup(cfg: WormoptConf) -> tuple[type[FamilyPolicy], dict]:
+    return FamilyPolicy, {"features_extractor_kwargs": {"channels": cfg.ppo.segment_channels}}
+
+
+def pretrain(
+    cfg: WormoptConf,
+    run_dir: Path,
+    callbacks: Sequence[BaseCallback] = (),
+    progress: bool = True,
+    index: RunIndex | None = None,
+) -> dict:
+    """Pretrain under ``cfg`` in ``run_dir``; returns (and writes) the record. ``cfg.resume`` continues from the
+    directory's checkpoint; Ctrl-C or SIGTERM leave ``status: interrupted``, a killed run ``running`` with no owner."""
+    run_dir = Path(run_dir)
+    conf = family.from_cfg(cfg)
+    th.set_num_threads(cfg.ppo.torch_threads)
+    start = time.perf_counter()
+    with RunLife(records.for_run("pretrain", cfg, run_dir), index) as life:
+        env = make_env(cfg)
+        core: FamilyCore = env.venv.core  # type: ignore[assignment]
+        algorithm = build_algorithm(cfg, env, run_dir, policy_setup(cfg))
+        resume_at, wall_before = None, 0.0
+        if cfg.resume is not None:
+            checkpoint.restore(algorithm, checkpoint.load(run_dir))
+            resume_at = algorithm.num_timesteps
+            counts = run_dir / COUNTS
+            wall_before = json.loads(counts.read_text())["wall_s"] if counts.is_file() else 0.0
+        total = cfg.ppo.total_timesteps
+        life.update(family=conf.name, pool=cfg.pretrain.pool, timesteps=algorithm.num_timesteps, total_timesteps=total)
+        if resume_at is None:
+            logs.clear(run_dir)
+        earlier = [] if resume_at is None else logs.earlier_messages(run_dir, resume_at)
+        status = Status.done
+
+        def costs() -> dict:
+            return {
+                "evaluations": core.evaluations,
+                "cycles": core.cycles,
+                "problems_met": core.problems_met,
+                "wall_s": wall_before + time.perf_counter() - start,
+            }
+
+        saved = costs()
+
+        def on_saved(timesteps: int) -> None:
+            saved.update(costs())
+            write_json(run_dir / COUNTS, {"timesteps": timesteps, **saved})
+            life.update(timesteps=timesteps, **saved)
+
+        with McapLog(logs.segment_path(run_dir, resume_at), **mcap_header(cfg)) as log:
+            metrics = McapMetrics(log)
+            for topic, _, message in earlier:
+                if topic == "/train/episode":
+                    metrics.track(message)
+            bar = Progress(metrics, total, f"pretrain problems={conf.name}")
+            schedule = (
+                []
+                if cfg.ppo.ent_coef_final is None
+                else [RegularizerSchedule(cfg.ppo.ent_coef, cfg.ppo.ent_coef_final, total)]
+            )
+            resume_point = ResumePoint(run_dir, before_save=log.flush, on_saved=on_saved)
+            chain = [metrics, resume_point, *schedule, *([bar] if progress else []), *callbacks]
+            try:
+                algorithm.learn(
+                    max(total - algorithm.num_timesteps, 0),
+                    callback=CallbackList(chain),
+                    reset_num_timesteps=resume_at is None,
+                    tb_log_name="ppo",
+                )
+            except KeyboardInterrupt:  # Ctrl-C, or SIGTERM (record.life.Preempted)
+                status = Status.interrupted
+            finally:
+                if bar.bar is not None:
+                    bar.bar.stop()
+            timesteps = algorithm.num_timesteps if status is Status.done else resume_point.saved_at
+            if status is Status.done:
+                algorithm.save(run_dir / POLICY)
+                saved.update(costs())
+        if status is Status.done:
+            logs.merge(run_dir)
+        best = metrics.best and {"return": metrics.best[0], "configuration": metrics.best[1]}
+        result = {
+            "family": conf.name,
+            "pool": cfg.pretrain.pool,
+            "n_max": core.n_max,
+            "features": list(FEATURES),
+            "timesteps": int(timesteps),
+            "total_timesteps": total,
+            "best_episode": best,
+            "mean_return_last": _mean_return(algorithm),
+            **{k: v for k, v in saved.items() if k != "wall_s"},
+            "policy": POLICY if status is Status.done else None,
+        }
+        result["wall_s"] = saved["wall_s"] if status is not Status.done else wall_before + time.perf_counter() - start
+        return life.finish(status, **result).to_json()
+
+
+def _mean_return(algorithm: object) -> float | None:
+    """Mean return (v / v_full) of SB3's last 100 episodes, None before any."""
+    buffer = getattr(algorithm, "ep_info_buffer", None)
+    return float(np.mean([e["r"] for e in buffer])) if buffer else None

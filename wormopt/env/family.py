@@ -1,0 +1,282 @@
+"""Placement across a family of problems (docs/model.md §6; docs/design.md): B copies of the placement MDP, each
+episode on a problem drawn from a pool, observed segment by segment so one policy reads every N.
+
+Each pool problem has its own Simulator and :class:`VelocityCache` (a repeated configuration is free); a step's
+terminal configurations are simulated in one batched call per problem. The reward is ``v / v_full``: the episode's
+velocity over that problem's full activation (every free segment active), simulated once per problem met, in the
+same batched call and counted like any other configuration. The observation is ``N_FEATURES`` channels of
+``n_max`` segments (channel-major, flattened): problems with fewer segments are padded with absent segments whose
+channels are all zero (``present`` = 0), never pickable.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from wormopt.config.family import DesignProblem
+from wormopt.env.core import StepResult
+from wormopt.errors import ConfigError
+from wormopt.model import configuration
+from wormopt.model.constraint import Constraint
+from wormopt.model.params import Dynamics, Gait, WormModel
+from wormopt.simulator.cache import VelocityCache
+from wormopt.simulator.engine import Simulator
+
+# per-segment channels: the problem's (fixed within an episode), then the episode's state
+STATIC = (
+    "present",  # 1 for the problem's segments, 0 for padding
+    "masked",
+    "position",  # j / (N - 1)
+    "phase_sin",  # sin(j dphi): the segment's place in the wave
+    "phase_cos",
+    "waves",  # waves per body, dphi N / (2 pi)
+    "size",  # N / SIZE_SCALE
+    "budget",  # k / N
+    "frequency",  # f / docs/model.md's f
+    "amplitude",  # a / docs/model.md's a
+    "friction",  # mu / docs/model.md's mu
+    "radial",  # beta / docs/model.md's beta
+)
+DYNAMIC = (
+    "picked",
+    "after_last",  # may follow the last pick
+    "allowed",  # the action mask
+    "picks_left",  # picks left / PICKS_SCALE
+    "picks_ratio",  # picks left / free segments after the last pick
+    "last_sin",  # sin((j - last) dphi): phase relative to the last pick (0 before the first)
+    "last_cos",
+    "picked_sin",  # mean of sin(j dphi) over the picks so far, per budget: the body's wave so far
+    "picked_cos",
+)
+FEATURES = STATIC + DYNAMIC
+N_FEATURES = len(FEATURES)
+SIZE_SCALE = 20.0
+PICKS_SCALE = 10.0  # picks left / 10 as well as relative to the free segments: both stay O(1)
+FULL_FLOOR_MPS = 0.005  # the reward's denominator is at least this: a gait whose full activation barely moves
+_REFERENCE = (Gait().f, Gait().a, Dynamics().mu, Dynamics().beta)
+
+
+@dataclass
+class Task:
+    """One pool problem: its model and constraint, the cache of its simulations and their gait cycles."""
+
+    problem: DesignProblem
+    model: WormModel
+    constraint: Constraint
+    cache: VelocityCache
+    cycles: dict[str, float] = field(default_factory=dict)  # configuration -> gait cycles simulated
+
+    @classmethod
+    def of(cls, problem: DesignProblem, base: WormModel) -> Task:
+        model, constraint = problem.model(base), problem.constraint()
+        return cls(problem, model, constraint, VelocityCache(Simulator(model, constraint.mask_vector())))
+
+    @property
+    def full_config(self) -> str:
+        return configuration.format(~self.constraint.mask_vector())
+
+    @property
+    def full(self) -> float | None:
+        """v_full [m/s] once simulated."""
+        return self.cache.values.get(self.full_config)
+
+    def velocities(self, active: np.ndarray) -> np.ndarray:
+        """Velocities (B,) of configurations (B, N), with the full activation in the same call the first time."""
+        rows = active if self.full is not None else np.vstack([active, ~self.constraint.mask_vector()[None]])
+        v = self.cache.velocities(rows)
+        for key in {configuration.format(r) for r in rows} - self.cycles.keys():
+            steady, i = self.cache.steady[key]
+            self.cycles[key] = float(steady.cycles[i])
+        return v[: len(active)]
+
+    def scale(self) -> float:
+        assert self.full is not None
+        return max(self.full, FULL_FLOOR_MPS)
+
+
+def static_channels(problem: DesignProblem, n_max: int) -> np.ndarray:
+    """(len(STATIC), n_max) float64 channels of ``problem``, zero beyond its N."""
+    n = problem.n_segments
+    out = np.zeros((len(STATIC), n_max))
+    j = np.arange(n)
+    masked = np.zeros(n)
+    masked[[s - 1 for s in problem.masked]] = 1.0
+    f0, a0, mu0, beta0 = _REFERENCE
+    mu = mu0 if problem.mu is None else problem.mu
+    beta = beta0 if problem.beta is None else problem.beta
+    rows = [
+        np.ones(n),
+        masked,
+        j / (n - 1),
+        np.sin(j * problem.dphi),
+        np.cos(j * problem.dphi),
+        *[np.full(n, value) for value in (problem.waves, n / SIZE_SCALE, problem.budget / n)],
+        *[np.full(n, value) for value in (problem.f / f0, problem.a / a0, mu / mu0, beta / beta0)],
+    ]
+    out[:, :n] = np.array(rows)
+    return out
+
+
+class FamilyCore:
+    """B copies; each episode draws a task (uniformly, from ``rng``) and picks its exactly ``k`` segments in
+    increasing order, as :class:`~wormopt.env.placement.PlacementCore` does for one problem. ``exploring_starts``:
+    the chance an episode starts with one random allowed pick made (budgets >= 2), as there."""
+
+    STATE = ("chosen", "last", "remaining", "budget", "steps", "task")
+
+    def __init__(
+        self,
+        tasks: Sequence[Task],
+        n: int,
+        n_max: int | None = None,
+        exploring_starts: float = 0.0,
+        seed: int | None = None,
+    ) -> None:
+        if not tasks:
+            raise ConfigError("a family env needs at least one problem (pretrain.pool >= 1)")
+        if not 0.0 <= exploring_starts < 1.0:
+            raise ConfigError(f"env.exploring_starts={exploring_starts} must be in [0, 1)")
+        self.tasks = list(tasks)
+        sizes = np.array([t.model.n for t in self.tasks])
+        self.n_max = int(sizes.max()) if n_max is None else int(n_max)
+        if sizes.max() > self.n_max:
+            raise ConfigError(f"a problem has N = {sizes.max()} segments, more than the env's {self.n_max}")
+        self.n, self.exploring_starts = n, exploring_starts
+        self.rng = np.random.default_rng(seed)
+        self.sizes = sizes
+        self.budgets = np.array([t.problem.budget for t in self.tasks])
+        self.dphis = np.array([t.problem.dphi for t in self.tasks])
+        self.static = np.array([static_channels(t.problem, self.n_max) for t in self.tasks])  # (P, S, n_max)
+        self.present = self.static[:, 0] > 0.5
+        self.free = self.present & (self.static[:, 1] < 0.5)
+        # free_after[p, j]: free segments after j, to know whether a pick can still complete k
+        self.free_after = self.free[:, ::-1].cumsum(axis=1)[:, ::-1] - self.free
+        self.time_limit = self.n_max  # k picks end an episode; n_max steps is a bound no valid episode reaches
+        self.chosen = np.zeros((n, self.n_max), dtype=bool)
+        self.last = np.full(n, -1)
+        self.task = np.zeros(n, dtype=np.int64)
+        self.budget = np.full(n, self.budgets[0])
+        self.remaining = self.budget.copy()
+        self.steps = np.zeros(n, dtype=np.int64)
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (N_FEATURES * self.n_max,), np.float32)
+        self.action_space = gym.spaces.Discrete(self.n_max)
+
+    # -- cost ------------------------------------------------------------------------------------
+    @property
+    def evaluations(self) -> int:
+        """Distinct configurations simulated, summed over the problems."""
+        return sum(len(t.cycles) for t in self.tasks)
+
+    @property
+    def cycles(self) -> float:
+        return float(sum(sum(t.cycles.values()) for t in self.tasks))
+
+    @property
+    def problems_met(self) -> int:
+        return sum(1 for t in self.tasks if t.cycles)
+
+    # -- the MDP -----------------------------------------------------------------------------------
+    def reset(self, index: np.ndarray, rng: np.random.Generator | None = None) -> None:
+        index = np.atleast_1d(index)
+        rng = self.rng if rng is None else rng
+        self.task[index] = rng.integers(0, len(self.tasks), size=len(index))
+        self.budget[index] = self.budgets[self.task[index]]
+        self.chosen[index] = False
+        self.last[index] = -1
+        self.remaining[index] = self.budget[index]
+        self.steps[index] = 0
+        if self.exploring_starts == 0.0:
+            return
+        allowed = self.action_masks()
+        for b in index[self.budget[index] >= 2]:
+            if rng.random() < self.exploring_starts:
+                j = int(rng.choice(np.flatnonzero(allowed[b])))
+                self.chosen[b, j] = True
+                self.last[b] = j
+                self.remaining[b] -= 1
+
+    def seed(self, seed: int | None) -> None:
+        self.rng = np.random.default_rng(seed)
+
+    def action_masks(self) -> np.ndarray:
+        """(B, n_max): a free segment of the copy's problem, after the last pick, leaving enough to complete k."""
+        t = self.task
+        j = np.arange(self.n_max)
+        return (
+            self.free[t]
+            & (j[None] > self.last[:, None])
+            & (self.free_after[t] >= self.remaining[:, None] - 1)
+            & (self.remaining[:, None] > 0)
+        )
+
+    def observe(self) -> np.ndarray:
+        """(B, N_FEATURES * n_max) float32, channels FEATURES, zero on absent segments."""
+        t = self.task
+        present = self.present[t].astype(float)
+        j = np.arange(self.n_max)
+        after = (j[None] > self.last[:, None]) & self.present[t]
+        left = self.remaining[:, None].astype(float)
+        free_left = (self.free[t] & ~self.chosen & after).sum(axis=1, keepdims=True).clip(min=1)
+        dphi = self.dphis[t][:, None]
+        relative = (j[None] - self.last[:, None]) * dphi
+        started = (self.last >= 0)[:, None] * present
+        phase = j[None] * dphi
+        per_pick = self.chosen / self.budget[:, None]
+        picked_sin = (per_pick * np.sin(phase)).sum(axis=1, keepdims=True)
+        picked_cos = (per_pick * np.cos(phase)).sum(axis=1, keepdims=True)
+        dynamic = np.stack(
+            [
+                self.chosen,
+                after,
+                self.action_masks(),
+                left / PICKS_SCALE * present,
+                left / free_left * present,
+                np.sin(relative) * started,
+                np.cos(relative) * started,
+                picked_sin * present,
+                picked_cos * present,
+            ],
+            axis=1,
+        )
+        return np.concatenate([self.static[t], dynamic], axis=1).reshape(self.n, -1).astype(np.float32)
+
+    def pick(self, actions: np.ndarray) -> np.ndarray:
+        """Make each copy's pick (B,) where allowed, nothing simulated; returns where it was not (invalid)."""
+        actions = np.asarray(actions, dtype=np.int64).reshape(self.n)
+        rows = np.arange(self.n)
+        invalid = ~self.action_masks()[rows, actions]
+        ok = ~invalid
+        self.chosen[rows[ok], actions[ok]] = True
+        self.last[ok] = actions[ok]
+        self.remaining[ok] -= 1
+        self.steps += 1
+        return invalid
+
+    def step(self, actions: np.ndarray) -> StepResult:
+        """As :meth:`PlacementCore.step`; the k-th pick's reward is v / v_full of the copy's problem."""
+        invalid = self.pick(actions)
+        ok = ~invalid
+        terminated = ok & (self.remaining == 0)
+        truncated = ~terminated & (self.steps >= self.time_limit)
+        velocity = np.full(self.n, np.nan)
+        reward = np.zeros(self.n)
+        for p in np.unique(self.task[terminated]):  # one batched simulation per problem
+            index = np.flatnonzero(terminated & (self.task == p))
+            task = self.tasks[p]
+            velocity[index] = task.velocities(self.chosen[index, : task.model.n])
+            reward[index] = velocity[index] / task.scale()
+        return StepResult(reward.astype(np.float32), terminated, truncated, velocity, invalid, self.chosen.copy())
+
+    # -- resume: the caches are part of the state (costs and rewards continue exactly) ---------------
+    def extra_state(self) -> dict[str, Any]:
+        return {"simulated": [{k: (t.cache.values[k], c) for k, c in sorted(t.cycles.items())} for t in self.tasks]}
+
+    def set_extra_state(self, state: dict[str, Any]) -> None:
+        for task, simulated in zip(self.tasks, state["simulated"]):
+            task.cache.values.update({k: float(v) for k, (v, _) in simulated.items()})
+            task.cycles = {k: float(c) for k, (_, c) in simulated.items()}
