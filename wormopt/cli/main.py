@@ -127,6 +127,36 @@ def train(overrides: Optional[List[str]] = OVERRIDES) -> None:
     context_settings=PASSTHROUGH,
     epilog=reference(
         [
+            "wormopt pretrain                               # the default family (conf/problems/default.yaml)",
+            "wormopt pretrain problems=test pretrain.pool=128 ppo.total_timesteps=200000 sim.steady=detect",
+            "wormopt pretrain resume=runs/pretrain/RUN      # continue an interrupted or killed run exactly",
+            "wormopt search method=policy method.policy=runs/pretrain/RUN budget=5   # design with it",
+        ],
+        sections=TRAINING,
+        extra=(RESUME_HELP, "docs/design.md: the family, the policy's inputs, the reward's normalisation."),
+    ),
+)
+def pretrain(overrides: Optional[List[str]] = OVERRIDES) -> None:
+    """One placement policy across a family of design problems (problems=NAME); writes model.zip for method=policy."""
+    with user_errors():
+        from wormopt.runs import launcher, pretrain_task, train_task
+
+        args = train_task.resume_overrides(hydra_args(overrides))
+        result = launcher.launch("pretrain", pretrain_task.run, args, check=pretrain_task.check)
+        typer.echo(
+            f"{result['status']}: {result['timesteps']} timesteps on {result.get('problems_met')} of "
+            f"{result['pool']} problems of family {result['family']}; {result.get('evaluations')} evaluations, "
+            f"{result.get('cycles')} cycles, {result['wall_s']:.1f} s"
+        )
+        typer.echo(f"run directory: {result['run_dir']}")
+        if result["status"] == "interrupted":
+            raise typer.Exit(130)  # the shell's code for Ctrl-C; the run can be resumed
+
+
+@app.command(
+    context_settings=PASSTHROUGH,
+    epilog=reference(
+        [
             "wormopt search method=ga budget=5",
             "wormopt search method=anneal dynamics.n_segments=20 budget=10 method.max_evaluations=2000 seed=3",
             "wormopt search method=ppo budget=5            # training, as wormopt train budget=5",
