@@ -365,7 +365,7 @@ def test_exception_leaves_part_that_recovers(tmp_path: Path) -> None:
     assert again.path == tmp_path / "run.recovered.mcap" and again.messages == report.messages
     whole = ml.recover(path)
     assert (whole.path, whole.messages, whole.truncated) == (again.path, report.messages, False)
-    assert not list(tmp_path.glob("*.tmp"))
+    assert not list(tmp_path.glob(".*"))  # no temporary file left
 
 
 def test_killed_process_keeps_flushed_chunks(tmp_path: Path) -> None:

@@ -77,7 +77,7 @@ def test_second_enumeration_of_the_same_physics_reads_the_store(short_model, tmp
     first = oracle.enumerate_velocities(model, constraint, store=store)
     assert store.simulated == comb(5, 2)
     path = store.path(model, constraint)
-    assert stat.S_IMODE(path.stat().st_mode) == 0o644 and not list(path.parent.glob(".tmp-*"))
+    assert stat.S_IMODE(path.stat().st_mode) == 0o644 and not list(path.parent.glob(".*"))  # no temporary file
     # threads and trajectory_hz change no velocity: same key, read back, nothing simulated
     again = oracle.enumerate_velocities(model.with_(sim={"threads": 1, "trajectory_hz": 50.0}), constraint, store=store)
     assert store.simulated == comb(5, 2)

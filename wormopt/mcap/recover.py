@@ -6,15 +6,16 @@ anywhere (a crash, a killed run, a copy that stopped) gives back every complete 
 
 from __future__ import annotations
 
-import os
 import struct
 from dataclasses import dataclass
 from pathlib import Path
+from typing import IO
 
 from mcap.exceptions import McapError
 from mcap.records import Attachment, Channel, McapRecord, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
+from wormopt.atomic import write_with
 from wormopt.mcap.writer import start_writer
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -65,42 +66,38 @@ def recover(path: Path, out: Path | None = None) -> RecoveryReport:
     Keeps schemas, channels, messages, attachments and metadata that were complete before the
     first damaged or missing byte, whatever their encodings. ``out`` defaults to ``path`` without
     ``.part``, or to ``<stem>.recovered.mcap`` if that exists or ``path`` is not a ``.part`` (an
-    existing file of that name is replaced). Written atomically: ``<out>.tmp``, then renamed.
+    existing file of that name is replaced). Written atomically (:mod:`wormopt.atomic`).
     A file that does not start with the MCAP magic is a ValueError.
     """
     path = Path(path)
     records, truncated = _readable_records(path)
     target = _default_target(path) if out is None else Path(out)
-    tmp = target.with_name(target.name + ".tmp")
+    messages: list[int] = []  # the count, out of the writer callback
+    write_with(target, lambda f: messages.append(_rewrite(records, f)))
+    return RecoveryReport(target, messages[0], truncated)
+
+
+def _rewrite(records: list[McapRecord], f: IO[bytes]) -> int:
+    """Write ``records`` as a complete MCAP file into ``f``; returns how many messages it holds."""
     schemas: dict[int, int] = {0: 0}  # id in the input -> id in the output; 0 is "no schema"
     channels: dict[int, int] = {}
     messages = 0
-    try:
-        with open(tmp, "wb") as f:
-            writer = start_writer(f)
-            for record in records:  # a finished file repeats schemas and channels in its summary
-                if isinstance(record, Schema) and record.id not in schemas:
-                    schemas[record.id] = writer.register_schema(record.name, record.encoding, record.data)
-                elif isinstance(record, Channel) and record.id not in channels and record.schema_id in schemas:
-                    channels[record.id] = writer.register_channel(
-                        record.topic, record.message_encoding, schemas[record.schema_id], record.metadata
-                    )
-                elif isinstance(record, Message) and record.channel_id in channels:
-                    writer.add_message(
-                        channels[record.channel_id], record.log_time, record.data, record.publish_time, record.sequence
-                    )
-                    messages += 1
-                elif isinstance(record, Attachment):
-                    writer.add_attachment(
-                        record.create_time, record.log_time, record.name, record.media_type, record.data
-                    )
-                elif isinstance(record, Metadata):
-                    writer.add_metadata(record.name, record.metadata)
-            writer.finish()
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, target)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return RecoveryReport(target, messages, truncated)
+    writer = start_writer(f)
+    for record in records:  # a finished file repeats schemas and channels in its summary
+        if isinstance(record, Schema) and record.id not in schemas:
+            schemas[record.id] = writer.register_schema(record.name, record.encoding, record.data)
+        elif isinstance(record, Channel) and record.id not in channels and record.schema_id in schemas:
+            channels[record.id] = writer.register_channel(
+                record.topic, record.message_encoding, schemas[record.schema_id], record.metadata
+            )
+        elif isinstance(record, Message) and record.channel_id in channels:
+            writer.add_message(
+                channels[record.channel_id], record.log_time, record.data, record.publish_time, record.sequence
+            )
+            messages += 1
+        elif isinstance(record, Attachment):
+            writer.add_attachment(record.create_time, record.log_time, record.name, record.media_type, record.data)
+        elif isinstance(record, Metadata):
+            writer.add_metadata(record.name, record.metadata)
+    writer.finish()
+    return messages

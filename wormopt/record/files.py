@@ -1,18 +1,18 @@
-"""Atomic run files with ordinary permissions, and provenance (package versions, git commit, host)."""
+"""Run files written atomically (:mod:`wormopt.atomic`, re-exported here for the run layers), JSON records, and
+provenance (package versions, git commit, host)."""
 
 from __future__ import annotations
 
 import json
-import os
 import socket
 import subprocess
-import tempfile
 import threading
 from functools import lru_cache
 from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+from wormopt.atomic import write_atomic
 from wormopt.config.schema import WormoptConf
 
 PACKAGES = (
@@ -32,37 +32,8 @@ PACKAGES = (
 SOURCE = Path(__file__).resolve().parents[2]  # the checkout, for an editable install; site-packages for a wheel
 
 
-@lru_cache(maxsize=1)
-def file_mode() -> int:
-    """0666 less the process umask: what ``open()`` would give (mkstemp alone gives 0600, unreadable to a group)."""
-    try:
-        for line in Path("/proc/self/status").read_text().splitlines():
-            if line.startswith("Umask:"):
-                return 0o666 & ~int(line.split()[1], 8)
-    except OSError:
-        pass
-    return 0o644
-
-
-def write_atomic(path: Path, data: str | bytes) -> Path:
-    """Write via a temporary file in the same folder and ``os.replace``: readers never see half a file."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        os.fchmod(fd, file_mode())
-        with os.fdopen(fd, "wb") as f:
-            f.write(data.encode() if isinstance(data, str) else data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
-
-
 def write_json(path: Path, obj: Any) -> Path:
+    """``obj`` as indented JSON, atomically; NaN is an error (JSON has none)."""
     return write_atomic(path, json.dumps(obj, indent=2, allow_nan=False) + "\n")
 
 

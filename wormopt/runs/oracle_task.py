@@ -14,13 +14,12 @@ Three forms, by ``oracle.shards`` and ``oracle.shard``:
 
 from __future__ import annotations
 
-import os
-import tempfile
 import time
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
+from wormopt.atomic import write_with
 from wormopt.config import oracle as oracle_conf
 from wormopt.config.problem import Problem
 from wormopt.config.schema import WormoptConf
@@ -29,7 +28,6 @@ from wormopt.model.constraint import Constraint
 from wormopt.model.objective import FailedVelocities, Objective
 from wormopt.model.params import WormModel
 from wormopt.record import record as records
-from wormopt.record.files import file_mode
 from wormopt.record.index import RunIndex
 from wormopt.record.life import RunLife
 from wormopt.simulator import oracle
@@ -76,20 +74,14 @@ def check(cfg: WormoptConf) -> None:
 
 
 def write_csv(table: OracleTable, path: Path) -> Path:
-    """``table`` as CSV at ``path``, streamed in blocks through a temporary file then ``os.replace``: readers
-    never see half a file, and a million rows never sit in memory as one string."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        os.fchmod(fd, file_mode())
-        with os.fdopen(fd, "w") as f:
-            for block in table.csv_blocks():
-                f.write(block)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    """``table`` as CSV at ``path``, atomically (readers never see half a file) and streamed in blocks (a million
+    rows never sit in memory as one string)."""
+
+    def blocks(f: IO[bytes]) -> None:
+        for block in table.csv_blocks():
+            f.write(block.encode())
+
+    return write_with(path, blocks)
 
 
 def _shards(store: OracleStore, model: WormModel, constraint: Constraint, shards: int) -> Iterator[OracleTable]:

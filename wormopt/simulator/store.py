@@ -3,8 +3,8 @@
 The key hashes every parameter that changes a velocity: the dynamics (including how idle and masked segments
 behave), the gait, ``sim.dt`` / ``warmup_cycles`` / ``measure_cycles`` / ``steady*`` and the masked set;
 not ``sim.threads`` or ``sim.trajectory_hz``, which change no number; and the simulator's source, so tables
-of an edited kernel are never read back. Files are written atomically (temporary
-file, then ``os.replace``) with mode 0644, so concurrent training, search and report jobs can share one root directory.
+of an edited kernel are never read back. Files are written atomically (:mod:`wormopt.atomic`) with the umask's
+mode, so concurrent training, search and report jobs can share one root directory.
 """
 
 from __future__ import annotations
@@ -13,7 +13,6 @@ import fcntl
 import hashlib
 import json
 import os
-import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import asdict
@@ -22,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from wormopt.atomic import write_with
 from wormopt.model.constraint import Constraint
 from wormopt.model.params import WormModel
 from wormopt.simulator.configs import Configurations
@@ -110,13 +110,6 @@ class OracleStore:
         columns = {name: getattr(table, name) for name in COLUMNS[2:]}
         if table.config.n_segments != model.n:
             raise ValueError(f"a table of {table.config.n_segments} segments is not stored as one of {model.n}")
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".npz")
-        try:
-            with os.fdopen(fd, "wb") as f:
-                np.savez(f, config_bits=table.config.bits, n_active=table.n_active, **columns)
-            os.chmod(tmp, 0o644)
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        return path
+        return write_with(
+            path, lambda f: np.savez(f, config_bits=table.config.bits, n_active=table.n_active, **columns)
+        )

@@ -12,11 +12,11 @@ from pathlib import Path
 
 import numpy as np
 
+from wormopt.atomic import atomic_path, write_atomic
 from wormopt.errors import ConfigError
-from wormopt.record.files import write_atomic
 from wormopt.simulator.engine import Trajectory
 from wormopt.viz import scene
-from wormopt.viz.files import AnimationError, atomic_target
+from wormopt.viz.files import AnimationError
 
 GIF_MAX_BYTES = 2_000_000  # the GIF drops every other frame until it fits
 
@@ -77,7 +77,7 @@ def write_mp4(path: Path, images, fps: float) -> Path:
     try:
         import imageio.v2 as imageio
 
-        with atomic_target(path) as tmp:
+        with atomic_path(path) as tmp:
             writer = imageio.get_writer(
                 tmp,
                 format="FFMPEG",

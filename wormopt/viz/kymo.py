@@ -20,8 +20,8 @@ from matplotlib.colors import ListedColormap  # noqa: E402
 from matplotlib.gridspec import SubplotSpec  # noqa: E402
 from matplotlib.image import AxesImage  # noqa: E402
 
+from wormopt.atomic import write_atomic  # noqa: E402
 from wormopt.model import configuration  # noqa: E402
-from wormopt.record.files import write_atomic  # noqa: E402
 from wormopt.simulator.engine import Trajectory  # noqa: E402
 
 ACTIVE_COLOR = "#e8772e"  # the orange of active segments, here and in the animation
