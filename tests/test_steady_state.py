@@ -57,20 +57,28 @@ def test_a_window_too_short_to_judge_is_the_fixed_window(short_model):
     np.testing.assert_array_equal(detected.cycles, 2.0)
 
 
-@pytest.mark.parametrize("warmup", [0, 1])
-def test_detector_energy_matches_the_fixed_window_whatever_cycle_it_starts_at(model, warmup):
-    """The detector sums energy from cycle 1 only when no window can start at cycle 0: with warmup 0 the fixed
-    window (its fallback) starts there and must still hold cycle 0's energy."""
-    m = model.with_(dynamics={"n_segments": 5}, sim={"warmup_cycles": warmup, "measure_cycles": 2})
-    configs = enumerate_configs(5)
+@pytest.mark.parametrize("warmup, measure", [(0, 6), (1, 5)])
+def test_detector_velocity_and_energy_match_the_fixed_window_whatever_cycle_it_starts_at(five, warmup, measure):
+    """Six cycles from warm-up 0 or 1: the 23 configurations that settle by cycle 5 are within the detector's
+    targets (0.1 % or 1e-6 m/s) of the reference window, in velocity and energy; the rest fall back to this
+    window's own numbers. The detector sums energy from cycle 1 only when no window can start at cycle 0: with
+    warm-up 0 the fixed window starts there and its fallback must still hold cycle 0's energy. (A window from
+    cycle 0 averages over the start-up, so settled configurations are compared with the 6 + 4 reference.)"""
+    m, configs, reference, _ = five
+    m = m.with_(sim={"warmup_cycles": warmup, "measure_cycles": measure})
     fixed = Simulator(m).steady_state(configs)
     detected = Simulator(m.with_(sim={"steady": "detect"})).steady_state(configs)
-    fell_back = detected.cycles == warmup + 2
-    assert fell_back.sum() == len(configs)  # too few cycles to judge: every configuration falls back
-    np.testing.assert_array_equal(detected.velocity, fixed.velocity)
-    np.testing.assert_allclose(detected.power_w, fixed.power_w, rtol=1e-12)
-    np.testing.assert_allclose(detected.abs_power_w, fixed.abs_power_w, rtol=1e-12)
-    assert fixed.power_w.max() > 0
+    settled, fell_back = detected.cycles < 6, detected.cycles == 6
+    assert np.bincount(detected.cycles.astype(int)).tolist() == [0, 0, 0, 1, 20, 2, 9]  # stopped after c cycles
+    err = np.abs(detected.velocity - reference.velocity)[settled]
+    assert np.all((err <= 1e-3 * np.abs(reference.velocity[settled])) | (err <= 1e-6))
+    for energy in ("power_w", "abs_power_w"):
+        got, want = getattr(detected, energy), getattr(reference, energy)
+        np.testing.assert_allclose(got[settled], want[settled], rtol=1e-3, atol=1e-12)
+        np.testing.assert_allclose(got[fell_back], getattr(fixed, energy)[fell_back], rtol=1e-12)
+    np.testing.assert_array_equal(detected.velocity[fell_back], fixed.velocity[fell_back])
+    # not vacuous: only the worm with no active segment (settled at cycle 3) draws no power
+    assert np.sort(reference.power_w[settled])[1] > 0.03 and fixed.power_w[fell_back].min() > 0
 
 
 def test_bad_steady_settings_fail_in_one_line(short_model):
