@@ -14,7 +14,7 @@ from wormopt.errors import WormoptError
 from wormopt.model import configuration
 from wormopt.model.params import WormModel
 from wormopt.record.files import write_atomic
-from wormopt.report import aggregate, figures, markdown, methods, pareto, study, study_check
+from wormopt.report import aggregate, faults, figures, markdown, methods, pareto, study, study_check
 from wormopt.report.collect import Excluded, NoTrainingRuns, collect, read_runs
 from wormopt.simulator.answer import answer_key
 from wormopt.simulator.engine import Simulator
@@ -152,6 +152,7 @@ def build_report(roots: Iterable[Path], out: Path | None = None) -> dict:
     t4 = study_check.with_study_check(_fill_oracle(t4, runs), "masked_segments", calibration)
     energy = pareto.tables_for(_shared_model(runs), [t3, t4], *_oracle_settings(runs))  # each row's every config
     t3 = pareto.with_energy(t3, energy, n)
+    t3 = faults.with_faults(t3, energy, _shared_model(runs), *_oracle_settings(runs))  # docs/model.md §10
     csv3, csv4 = t3.drop(columns=aggregate.EXTRA), t4.drop(columns=aggregate.EXTRA)
     written = [
         write_atomic(out / "table3.csv", csv3.to_csv(index=False)),

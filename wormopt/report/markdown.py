@@ -67,12 +67,40 @@ def _energy(row: pd.Series) -> list[str]:
     ]
 
 
+FAULT_HEAD = [
+    "fastest, worst failure v (m/s)",
+    "its loss",
+    "most fault-tolerant",
+    "its v (m/s)",
+    "its worst / mean (m/s)",
+]
+FAULT_NOTE = (
+    " Faults (docs/model.md §10): the fastest configuration's velocity with its worst single actuator failed, and the "
+    "share of its speed that costs; the most fault-tolerant configuration has the best such worst case (none under a "
+    "budget of 1: every design then stands still), with its velocity and its worst and mean over failures."
+)
+
+
+def _faults(row: pd.Series) -> list[str]:
+    tolerant = f"`{row['tolerant_config']}`" if isinstance(row["tolerant_config"], str) else ""
+    worst, mean = _num(row["tolerant_worst_failure_mps"]), _num(row["tolerant_mean_failure_mps"])
+    loss = row["oracle_failure_loss"]
+    return [
+        _num(row["oracle_worst_failure_mps"]),
+        "" if _missing(loss) else percent(float(loss)),
+        tolerant,
+        _num(row["tolerant_velocity_mps"]),
+        f"{worst} / {mean}" if worst else "",
+    ]
+
+
 def render(table: pd.DataFrame, first: str, title: str, keys: Sequence[str] = ()) -> str:
     """Markdown of Table 3 or 4: ``first`` column, the constraint where ``first`` alone does not tell
     rows apart (a budget-11 run beside full actuation), the setting ``keys``, then the numbers."""
     with_constraint = table.groupby(first, sort=False)["constraint"].nunique().gt(1).any()
     lead = [first, *(["constraint"] if with_constraint else []), *keys]
     energy = "cheapest_config" in table  # Table 3 with report.pareto's energy columns
+    faults = "tolerant_config" in table  # and report.faults' columns
     head = [
         *lead,
         "learned (RL)",
@@ -84,6 +112,7 @@ def render(table: pd.DataFrame, first: str, title: str, keys: Sequence[str] = ()
         "oracle v (m/s)",
         "gap",
         *(ENERGY_HEAD if energy else []),
+        *(FAULT_HEAD if faults else []),
         "study",
         "study v (m/s)",
         "RL - study (m/s)",
@@ -107,6 +136,7 @@ def render(table: pd.DataFrame, first: str, title: str, keys: Sequence[str] = ()
             _num(row["oracle_velocity_mps"]),
             gap,
             *(_energy(row) if energy else []),
+            *(_faults(row) if faults else []),
             row["study_pattern"] or "",
             _num(row["study_velocity_mps"], 3),
             _num(row["rl_minus_study_mps"]),
@@ -123,7 +153,7 @@ def render(table: pd.DataFrame, first: str, title: str, keys: Sequence[str] = ()
         "of the oracle's (0.0005 m/s where the optimum is below 0.005 m/s). Model vs study: the oracle's "
         "velocity (the default model's best under the row's constraint) relative to the study's; calibrated: the "
         "best `wormopt calibrate target=study` run's; study check: whether the row agrees with the study's other "
-        "rows (study_check.md gives each argument)." + (ENERGY_NOTE if energy else ""),
+        "rows (study_check.md gives each argument)." + (ENERGY_NOTE if energy else "") + (FAULT_NOTE if faults else ""),
         "",
     ]
     return "\n".join(lines)
