@@ -30,13 +30,15 @@ def overrides(point: dict[str, Any]) -> list[str]:
 
 
 def fitted_yaml(point: dict[str, Any], target: str, loss: float) -> str:
-    """A nested config of the fitted keys. ``# @package _global_`` lets it serve as a preset in any
-    group folder of ``conf/`` (``conf/fitted/NAME.yaml`` -> ``+fitted=NAME``)."""
-    head = (
-        "# @package _global_\n"
-        f"# wormopt calibrate target={target}: loss {loss:.6g} (weighted squared relative error)\n"
-        f"# as overrides: {' '.join(overrides(point))}\n"
-    )
+    """A nested config of the fitted keys (:func:`config_yaml`)."""
+    return config_yaml(point, f"wormopt calibrate target={target}: loss {loss:.6g} (weighted squared relative error)")
+
+
+def config_yaml(point: dict[str, Any], title: str) -> str:
+    """A nested config of a point's dotted keys, titled, with the same as overrides in a comment.
+    ``# @package _global_`` (Hydra reads it only as the first line) lets it serve as a preset in any group folder
+    of ``conf/`` (``conf/fitted/NAME.yaml`` -> ``+fitted=NAME``)."""
+    head = f"# @package _global_\n# {title}\n# as overrides: {' '.join(overrides(point))}\n"
     return head + yaml.safe_dump(nested(point), sort_keys=False)
 
 

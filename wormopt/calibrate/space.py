@@ -107,26 +107,32 @@ def build_space(cfg: Any) -> Space:
 
 
 def _bounds(cfg: Any, key: str) -> tuple[float, float]:
+    return box_of(cfg, key, cfg["calibrate"]["bounds"], "calibrate")
+
+
+def box_of(cfg: Any, key: str, bounds: Any, group: str) -> tuple[float, float]:
+    """The search box of ``key``: ``bounds`` (nested like the config, ``{group}.bounds.gait.f=[lo,hi]``), else
+    its default box; a one-line ConfigError unless it is a finite, nonempty box inside the key's PHYSICAL range."""
     section, name = key.split(".")
-    given = (cfg["calibrate"]["bounds"] or {}).get(section, {}) or {}
+    given = (bounds or {}).get(section, {}) or {}
     if name in given:
         box = list(given[name])
         if len(box) != 2:
-            raise ConfigError(f"calibrate.bounds.{key}={box} is not a [low, high] pair")
+            raise ConfigError(f"{group}.bounds.{key}={box} is not a [low, high] pair")
         lo, hi = float(box[0]), float(box[1])
     elif key in DEFAULT_BOUNDS:
         lo, hi = DEFAULT_BOUNDS[key]
     else:
         default = _get(cfg, key)
         if section != "dynamics" or default is None or float(default) <= 0:
-            raise ConfigError(f"calibrate.bounds.{key} is missing: give +calibrate.bounds.{key}=[low,high]")
+            raise ConfigError(f"{group}.bounds.{key} is missing: give +{group}.bounds.{key}=[low,high]")
         lo, hi = float(default) / DEFAULT_SPAN, float(default) * DEFAULT_SPAN
     plo, phi, lo_ok, hi_ok = PHYSICAL[key]
     inside = (lo >= plo if lo_ok else lo > plo) and (hi <= phi if hi_ok else hi < phi)
     if not (math.isfinite(lo) and math.isfinite(hi) and inside and lo < hi):
         rng = f"{'[' if lo_ok else '('}{plo:g}, {phi:g}{']' if hi_ok else ')'}"
         raise ConfigError(
-            f"calibrate.bounds.{key}=[{lo:g}, {hi:g}] is not physical: allowed low < high, finite, within {rng}"
+            f"{group}.bounds.{key}=[{lo:g}, {hi:g}] is not physical: allowed low < high, finite, within {rng}"
         )
     return lo, hi
 
@@ -155,10 +161,14 @@ def model_at(cfg: Any, point: dict[str, Any]) -> WormModel:
         raise PhysicsError(str(exc)) from exc
 
 
-def nested(point: dict[str, Any]) -> dict[str, dict[str, Any]]:
-    """``{"gait.f": 1.3}`` -> ``{"gait": {"f": 1.3}}``, sections and keys in the point's order."""
-    out: dict[str, dict[str, Any]] = {}
+def nested(point: dict[str, Any]) -> dict[str, Any]:
+    """``{"gait.f": 1.3}`` -> ``{"gait": {"f": 1.3}}``, sections and keys in the point's order; a key without a
+    section (``config``) stays at the top."""
+    out: dict[str, Any] = {}
     for key, value in point.items():
+        if "." not in key:
+            out[key] = value
+            continue
         section, name = key.split(".")
         out.setdefault(section, {})[name] = value
     return out

@@ -240,6 +240,26 @@ def calibrate(overrides: Optional[List[str]] = OVERRIDES) -> None:
         render.calibrate(launcher.launch("calibrate", calibrate_task.run, args, check=calibrate_task.check))
 
 
+@app.command(
+    context_settings=PASSTHROUGH,
+    epilog=reference(
+        [
+            "wormopt codesign budget=5                              # CMA-ES over dphi, f, a; the oracle per gait",
+            "wormopt codesign budget=5 reward=speed_minus_power codesign.method=joint",
+            "wormopt codesign codesign.placement=....XXXXX.. codesign.failed=7   # recovery: re-tune the gait",
+        ],
+        extra=("codesign.{free,bounds,method=nested|joint|fixed,gaits,sigma0,trials,inner,placement,failed}.",),
+    ),
+)
+def codesign(overrides: Optional[List[str]] = OVERRIDES) -> None:
+    """Design the placement and the gait together within the actuators' limits; writes design.yaml."""
+    with user_errors():
+        from wormopt.codesign.run import summary
+        from wormopt.runs import codesign_task, launcher
+
+        typer.echo(summary(launcher.launch("codesign", codesign_task.run, hydra_args(overrides), codesign_task.check)))
+
+
 @app.command()
 def report(
     run_dirs: Optional[List[Path]] = typer.Argument(None, help="Run or sweep directories (default: runs/)."),

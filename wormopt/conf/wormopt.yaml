@@ -13,6 +13,7 @@ defaults:
   - target: study      # calibrate: the measured velocities (conf/target/NAME.yaml, also ./conf/target/)
   - calibrate: default
   - problems: default  # pretrain: the family of design problems (conf/problems/NAME.yaml)
+  - codesign: default  # codesign: design variables, their box, the method
   - override hydra/launcher: joblib  # sweeps run locally in parallel, one job per core
   - _self_
 

@@ -10,6 +10,7 @@ from enum import Enum
 from typing import List, Optional
 
 from wormopt.config.calibrate import CalibrateConf, TargetConf
+from wormopt.config.codesign import CodesignConf
 from wormopt.config.family import PretrainConf, ProblemFamilyConf
 from wormopt.config.method import MethodConf
 from wormopt.config.oracle import OracleConf
@@ -103,6 +104,7 @@ class WormoptConf:
     calibrate: CalibrateConf = field(default_factory=CalibrateConf)  # calibrate: what to fit and how
     problems: ProblemFamilyConf = field(default_factory=ProblemFamilyConf)  # pretrain: the family of problems
     pretrain: PretrainConf = field(default_factory=PretrainConf)  # pretrain: its pool of training problems
+    codesign: CodesignConf = field(default_factory=CodesignConf)  # codesign: design variables, box, method
 
 
 def register() -> None:

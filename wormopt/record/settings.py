@@ -40,6 +40,7 @@ ONLY_FOR = {
     "oracle.shards": "oracle",
     "problems": "pretrain",
     "pretrain": "pretrain",
+    "codesign": "codesign",
 }
 # the sections a command reads, where that is fewer than every section: an oracle run's setting holds no PPO or
 # search key (the oracle is deterministic: no seed either), a simulation's holds the one configuration it runs
@@ -47,6 +48,7 @@ READS = {
     "oracle": ("dynamics", "gait", "sim", "mask", "budget", "reward", "oracle"),
     "simulate": ("dynamics", "gait", "sim", "mask", "budget", "config"),
     "search": ("dynamics", "gait", "sim", "mask", "budget", "seed", "reward", "method", "oracle"),
+    "codesign": ("dynamics", "gait", "sim", "mask", "budget", "seed", "reward", "oracle", "codesign"),
 }
 
 

@@ -1,0 +1,149 @@
+"""wormopt codesign: each method's bill, its design against the oracle at that gait, the outputs read back, recovery,
+and bad input."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+import yaml
+from settings import SHORT
+from typer.testing import CliRunner
+
+from wormopt.calibrate.space import model_at
+from wormopt.cli.main import app
+from wormopt.codesign.evaluate import Point
+from wormopt.codesign.run import at_bound, codesign, recovered
+from wormopt.codesign.space import build
+from wormopt.config.compose import compose
+from wormopt.config.problem import Problem
+from wormopt.model import configuration
+from wormopt.simulator import oracle
+from wormopt.simulator.engine import Simulator
+
+SMALL = [*SHORT, "dynamics.n_segments=5", "budget=2", "reward=speed"]  # C(5, 2) = 10 placements a gait
+
+
+@pytest.fixture(autouse=True)
+def in_tmp(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # the oracle store goes under the test's runs/
+
+
+def run(tmp_path, *overrides):
+    cfg = compose([*SMALL, *overrides])
+    out = codesign(cfg, tmp_path)
+    return cfg, out, list(csv.DictReader(open(tmp_path / "points.csv")))
+
+
+def test_nested_charges_every_placement_of_every_gait_and_picks_the_oracles_best_at_its_design(tmp_path):
+    cfg, out, points = run(tmp_path, "codesign.free=[gait.dphi]", "codesign.gaits=4")
+    assert out["method"] == "nested" and out["points"] == 4 == len(points)  # 1-D CMA-ES: 4 a generation
+    assert out["evaluations"] == 4 * 10 and out["cycles"] == out["evaluations"] * 2
+    assert [int(p["evaluations"]) for p in points] == [10, 20, 30, 40]
+    best = max(points, key=lambda p: float(p["score"]))
+    assert out["design"] == {"gait.dphi": float(best["gait.dphi"])} and out["config"] == best["config"]
+    model = model_at(cfg, out["design"])
+    table = oracle.enumerate_velocities(model, Problem.from_cfg(cfg).constraint)
+    assert table.optimum() == (out["config"], out["velocity_mps"]) and out["score"] == out["velocity_mps"]
+    # the fixed gait's optimum (docs/model.md §3's dphi = 2 pi / N) and the gain over it
+    fixed = oracle.enumerate_velocities(model_at(cfg, {}), Problem.from_cfg(cfg).constraint)
+    assert (out["fixed_config"], out["fixed_velocity_mps"]) == fixed.optimum()
+    assert out["gain_mps"] == pytest.approx(out["velocity_mps"] - out["fixed_velocity_mps"], abs=1e-15)
+    assert out["gain"] == pytest.approx(out["gain_score"] / abs(out["fixed_score"]))
+
+
+def test_design_yaml_holds_the_placement_and_gait_as_config_and_as_overrides(tmp_path):
+    cfg, out, _ = run(tmp_path, "codesign.free=[gait.dphi,gait.f]", "codesign.gaits=6")
+    text = (tmp_path / "design.yaml").read_text()
+    lines = text.splitlines()
+    assert lines[0] == "# @package _global_" and lines[2].startswith("# as overrides: ")
+    overrides = lines[2][len("# as overrides: ") :].split()
+    assert overrides == [f"config={out['config']}", *(f"{k}={v!r}" for k, v in out["design"].items())]
+    assert yaml.safe_load(text) == {"config": out["config"], "gait": {k[5:]: v for k, v in out["design"].items()}}
+    again = compose([*SMALL, *overrides])  # the design, composed from its own overrides, simulates to its velocity
+    steady = Simulator(Problem.from_cfg(again).model).steady_state(configuration.parse(again.config, 5)[None])
+    assert float(steady.velocity[0]) == out["velocity_mps"]
+
+
+def test_joint_charges_one_pair_a_distinct_trial_and_fixed_is_the_fixed_gaits_optimum(tmp_path):
+    _, out, points = run(tmp_path, "codesign.method=joint", "codesign.trials=12", "codesign.free=[gait.f]")
+    pairs = {(p["config"], p["gait.f"]) for p in points}
+    assert out["points"] == 12 and out["evaluations"] == len(pairs) and out["cycles"] == 2 * len(pairs)
+    assert all(p["config"].count("X") == 2 for p in points)  # the budget holds
+    _, fixed, _ = run(tmp_path, "codesign.method=fixed", "codesign.free=[gait.f]")
+    assert fixed["evaluations"] == 10 and fixed["design"] == {"gait.f": 1.335}  # docs/model.md §3's f
+    assert (fixed["config"], fixed["score"], fixed["gain_score"]) == (fixed["fixed_config"], fixed["fixed_score"], 0)
+
+
+def test_the_same_seed_gives_the_same_design_and_another_seed_another_path(tmp_path):
+    a = run(tmp_path / "a", "codesign.free=[gait.dphi,gait.a]", "codesign.gaits=5")[1]
+    b = run(tmp_path / "b", "codesign.free=[gait.dphi,gait.a]", "codesign.gaits=5")[1]
+    c = run(tmp_path / "c", "codesign.free=[gait.dphi,gait.a]", "codesign.gaits=5", "seed=3")[1]
+    assert {k: v for k, v in a.items() if k != "wall_s"} == {k: v for k, v in b.items() if k != "wall_s"}
+    points = [(tmp_path / d / "points.csv").read_text() for d in "abc"]
+    assert points[0] == points[1] != points[2] and c["evaluations"] == a["evaluations"] == 6 * 10  # 6 a generation
+
+
+def test_recovery_retunes_the_gait_of_a_placement_with_a_failed_actuator(tmp_path):
+    place = ["budget=null", "codesign.placement=XXX..", "codesign.failed=2", "codesign.free=[gait.f]"]
+    cfg, out, points = run(tmp_path, *place, "codesign.gaits=4")
+    assert out["evaluations"] == 4 and all(p["config"] == "XXX.." for p in points)  # one pair a gait
+    model = model_at(cfg, {})
+    intact = Simulator(model).steady_state(configuration.parse("XXX..", 5)[None]).velocity[0]
+    masked = np.array([False, True, False, False, False])  # the failed actuator, as dynamics.masked_as says
+    failed = Simulator(model, masked).steady_state(configuration.parse("X.X..", 5)[None]).velocity[0]
+    assert (out["intact_velocity_mps"], out["fixed_velocity_mps"]) == (intact, failed)
+    retuned = Simulator(model_at(cfg, out["design"]), masked).steady_state(configuration.parse("X.X..", 5)[None])
+    assert out["velocity_mps"] == retuned.velocity[0]
+    assert out["recovered"] == pytest.approx((out["velocity_mps"] - failed) / (intact - failed))
+    assert recovered(0.1, 0.04, 0.07) == pytest.approx(0.5) and recovered(0.1, 0.1, 0.2) is None
+
+
+def test_a_free_key_at_an_end_of_its_box_is_reported_at_that_bound():
+    space = build(compose([*SMALL, "codesign.free=[gait.a,gait.f]"])).space
+    point = Point({"gait.a": 0.6, "gait.f": 0.3 + 1e-9}, "XX...", 0.1, 0.1, 1.0, 0.1, 1, 2)
+    assert at_bound(point, space) == {"gait.a": "high", "gait.f": "low"}
+    assert at_bound(Point({"gait.a": 0.3, "gait.f": 2.0}, "XX...", 0.1, 0.1, 1.0, 0.1, 1, 2), space) == {}
+
+
+def test_fault_tolerant_codesign_charges_the_failures_too(tmp_path):
+    _, out, _ = run(tmp_path, "reward=fault_tolerant", "codesign.method=fixed", "codesign.free=[gait.f]")
+    assert out["objective"] == "fault_tolerant" and out["evaluations"] == 10 + 5  # and the 5 one-actuator ones
+    cfg = compose([*SMALL, "reward=fault_tolerant"])
+    table = oracle.enumerate_velocities(model_at(cfg, {}), Problem.from_cfg(cfg).constraint)
+    one = oracle.enumerate_velocities(model_at(cfg, {}), Problem.from_cfg(compose([*SMALL, "budget=1"])).constraint)
+    scores = {c: min(one.velocity(c[:j] + "." + c[j + 1 :]) for j in range(5) if c[j] == "X") for c in table.config}
+    assert out["score"] == max(scores.values()) and scores[out["config"]] == out["score"]
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["codesign.free=[gait.zeta]"], "codesign.free has unknown key 'gait.zeta'"),
+        (["codesign.free=[gait.phase]"], "categorical"),
+        (["codesign.bounds.gait.a=[0.1,1.2]"], "codesign.bounds.gait.a=[0.1, 1.2] is not physical"),
+        (["codesign.bounds.gait.f=[0,2]"], "codesign.bounds.gait.f=[0, 2] is not physical"),
+        (["codesign.bounds.gait.f=[1,1]"], "allowed low < high"),
+        (["codesign.bounds.gait.dphi=[0.1,7]"], "not inside (0, 2 pi)"),
+        (["codesign.free=[]"], "nothing to design"),
+        (["codesign.failed=3"], "needs codesign.placement"),
+        (["codesign.placement=XX...", "codesign.failed=4"], "is not an actuator of"),
+        (["codesign.placement=XXX.."], "violates the constraint budget=2"),
+        (["codesign.method=grid"], "codesign.method='grid' is unknown"),
+        (["reward=fault_tolerant", "budget=1"], "every design fails to a standstill"),
+    ],
+)
+def test_bad_codesign_input_is_one_line_exit_2_and_no_run_directory(args, message, tmp_path):
+    out = CliRunner().invoke(app, ["codesign", *SMALL, *args], prog_name="wormopt")
+    assert out.exit_code == 2, out.output
+    assert len(out.stderr.strip().splitlines()) == 1 and message in out.stderr, out.stderr
+    assert not (tmp_path / "runs").exists()
+
+
+def test_the_codesign_command_writes_its_record(tmp_path):
+    out = CliRunner().invoke(app, ["codesign", *SMALL, "codesign.method=fixed"], prog_name="wormopt")
+    assert out.exit_code == 0, out.output
+    (run_dir,) = (tmp_path / "runs" / "codesign").iterdir()
+    record = json.loads((run_dir / "result.json").read_text())
+    assert record["command"] == "codesign" and record["status"] == "done" and record["constraint"] == "budget=2"
+    assert record["evaluations"] == 10 and (run_dir / "design.yaml").is_file() and str(run_dir) in out.output

@@ -1,0 +1,87 @@
+"""The design space of ``wormopt codesign``: the free keys, their box, and the fixed placement (recovery), validated
+before a run directory exists (one-line ConfigError). The box and its physical limits are calibration's rules
+(:func:`wormopt.calibrate.space.box_of`); a point is a dict of dotted keys, as calibration's."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Optional
+
+from wormopt.calibrate.space import OPTIONS, PHYSICAL, Space, box_of
+from wormopt.config.codesign import CODESIGN_METHODS
+from wormopt.config.method import SEARCH_METHODS
+from wormopt.config.problem import Problem
+from wormopt.errors import ConfigError
+from wormopt.simulator.oracle import count_configurations
+
+JOINT_LIMIT = 4096  # joint: TPE picks the placement as one categorical choice among at most this many
+
+
+@dataclass(frozen=True)
+class Design:
+    """A validated codesign config: the ``space`` of free keys (calibration's :class:`Space`, no options), the
+    problem, and the fixed ``placement`` with its ``failed`` segment (1-based), if any."""
+
+    space: Space
+    problem: Problem
+    placement: Optional[str]
+    failed: Optional[int]
+
+
+def build(cfg: Any) -> Design:
+    """Validate ``cfg.codesign`` (module docstring); one-line ConfigError / PhysicsError."""
+    conf = cfg.codesign
+    problem = Problem.from_cfg(cfg)
+    method = str(conf.method)
+    if method not in CODESIGN_METHODS:
+        raise ConfigError(f"codesign.method={method!r} is unknown: allowed {', '.join(CODESIGN_METHODS)}")
+    for key, low in (("gaits", 1), ("trials", 1), ("inner_evaluations", 1)):
+        if int(conf[key]) < low:
+            raise ConfigError(f"codesign.{key}={conf[key]} is out of range: allowed >= {low}")
+    if not 0 < float(conf.sigma0) <= 1:
+        raise ConfigError(f"codesign.sigma0={conf.sigma0} is out of range: allowed (0, 1] (the box scaled to [0, 1])")
+    if str(conf.inner) not in SEARCH_METHODS or conf.inner == "exhaustive":
+        allowed = ", ".join(m for m in SEARCH_METHODS if m != "exhaustive")
+        raise ConfigError(f"codesign.inner={conf.inner!r} is not a classical search: allowed {allowed}")
+    free = tuple(str(k) for k in conf.free)
+    if not free and method != "fixed":
+        raise ConfigError("codesign.free=[]: nothing to design; name a gait or physical key, or codesign.method=fixed")
+    for key in free:
+        if key in OPTIONS:
+            raise ConfigError(f"codesign.free has {key}: it is categorical, not a design variable")
+        if key not in PHYSICAL:
+            raise ConfigError(f"codesign.free has unknown key {key!r}: allowed {', '.join(PHYSICAL)}")
+    if len(set(free)) < len(free):
+        raise ConfigError(f"codesign.free={list(free)}: a key is repeated")
+    bounds = tuple(box_of(cfg, key, conf.bounds, "codesign") for key in free)
+    for key, (lo, hi) in zip(free, bounds):
+        if key == "gait.dphi" and not (0 < lo and hi < 2 * math.pi):  # a phase: 0 and 2 pi are one gait
+            raise ConfigError(f"codesign.bounds.gait.dphi=[{lo:g}, {hi:g}] is not inside (0, 2 pi)")
+    placement, failed = _placement(conf, problem)
+    if method == "joint" and placement is None:
+        count = count_configurations(problem.constraint)
+        if count > JOINT_LIMIT:
+            raise ConfigError(
+                f"codesign.method=joint chooses among {count:,} placements of {problem.constraint.label}, over "
+                f"{JOINT_LIMIT:,}: use a budget, a mask, or codesign.method=nested"
+            )
+    return Design(Space(free, bounds, (), ()), problem, placement, failed)
+
+
+def _placement(conf: Any, problem: Problem) -> tuple[Optional[str], Optional[int]]:
+    if conf.placement is None:
+        if conf.failed is not None:
+            raise ConfigError(f"codesign.failed={conf.failed} needs codesign.placement: whose actuator failed?")
+        return None, None
+    placement = str(conf.placement)
+    problem.parse_config(placement)  # obeys the constraint
+    if conf.failed is None:
+        return placement, None
+    failed = int(conf.failed)
+    if not (1 <= failed <= len(placement) and placement[failed - 1] == "X"):
+        raise ConfigError(
+            f"codesign.failed={conf.failed} is not an actuator of codesign.placement={placement}: allowed its "
+            f"active segments {[j + 1 for j, c in enumerate(placement) if c == 'X']}"
+        )
+    return placement, failed

@@ -1,0 +1,39 @@
+"""Typed schema of the ``codesign`` config group (``wormopt codesign``): the design variables, their box within
+the actuators' limits, the method and its cost, and (recovery) a fixed placement with a failed actuator.
+
+The default box reuses calibration's (:func:`wormopt.config.calibrate._default_bounds`) for ``a`` and ``f``, and
+lets ``dphi`` range over (0, 2 pi): see docs/codesign.md for where each limit comes from.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Dict, List, Optional
+
+from wormopt.config.calibrate import _default_bounds as calibrate_bounds
+
+CODESIGN_METHODS = ("nested", "joint", "fixed")
+# dphi is a phase: 0 and 2 pi both put every segment in phase (no travelling wave); the box stays this far inside
+DPHI_MARGIN = 0.05
+
+
+def _default_bounds() -> Dict[str, Any]:
+    box = calibrate_bounds()["gait"]
+    return {"gait": {"a": box["a"], "f": box["f"], "dphi": [DPHI_MARGIN, round(2 * math.pi - DPHI_MARGIN, 4)]}}
+
+
+@dataclass
+class CodesignConf:
+    """What is designed and how. ``bounds`` is nested like the config: ``codesign.bounds.gait.f=[0.5,3]``."""
+
+    free: List[str] = field(default_factory=lambda: ["gait.dphi", "gait.f", "gait.a"])
+    bounds: Dict[str, Any] = field(default_factory=_default_bounds)
+    method: str = "nested"  # nested: CMA-ES over the free keys, the best placement per point; joint: TPE over both
+    gaits: int = 40  # nested: points of the free keys CMA-ES evaluates (rounded up to whole generations)
+    sigma0: float = 0.25  # nested: CMA-ES's initial step, the box scaled to [0, 1]
+    trials: int = 400  # joint: (placement, point) pairs TPE asks for
+    inner: str = "greedy"  # nested beyond the oracle's limit: the classical search per point (method.* names)
+    inner_evaluations: int = 200  # its cap of evaluations per point
+    placement: Optional[str] = None  # a fixed placement (head first): only the free keys are designed
+    failed: Optional[int] = None  # recovery: this 1-based segment of the fixed placement has failed

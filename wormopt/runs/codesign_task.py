@@ -1,0 +1,28 @@
+"""``wormopt codesign``: a co-design method (or recovery, with a fixed placement and a failed actuator) as a run.
+
+Writes ``design.yaml`` (the placement and the free keys as a nested config, the same as overrides in a comment),
+``points.csv`` (every point asked, with the bill so far) and ``result.json``. Not resumable: a run is minutes.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from wormopt.codesign.run import check as check_codesign
+from wormopt.codesign.run import codesign
+from wormopt.config.problem import Problem
+from wormopt.config.schema import WormoptConf
+from wormopt.record import record as records
+from wormopt.record.index import RunIndex
+from wormopt.record.life import RunLife
+
+
+def check(cfg: WormoptConf) -> None:
+    """Bad input is one line before a run directory exists."""
+    check_codesign(cfg)
+
+
+def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None) -> dict:
+    constraint = Problem.from_cfg(cfg).constraint
+    with RunLife(records.for_run("codesign", cfg, run_dir, constraint), index) as life:
+        return life.finish(**codesign(cfg, run_dir)).to_json()
