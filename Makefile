@@ -40,6 +40,11 @@ reproduce: $(STAMP)
 	$(BIN)/wormopt calibrate target=study hydra.run.dir=runs/reproduce/calibration
 	$(BIN)/wormopt report runs/reproduce --out reports
 
+# README.md's and docs/'s included blocks (Tables 3 and 4, the methods verdict) from the committed report files
+.PHONY: readme
+readme: $(STAMP)
+	$(BIN)/python -m wormopt.report.readme
+
 bench: $(STAMP)
 	$(BIN)/python bench/bench_oracle.py
 	$(BIN)/python bench/bench_training.py
