@@ -18,6 +18,7 @@ from wormopt.codesign.space import build
 from wormopt.config.compose import compose
 from wormopt.config.problem import Problem
 from wormopt.model import configuration
+from wormopt.model.objective import Objective
 from wormopt.simulator import oracle
 from wormopt.simulator.engine import Simulator
 
@@ -147,3 +148,36 @@ def test_the_codesign_command_writes_its_record(tmp_path):
     record = json.loads((run_dir / "result.json").read_text())
     assert record["command"] == "codesign" and record["status"] == "done" and record["constraint"] == "budget=2"
     assert record["evaluations"] == 10 and (run_dir / "design.yaml").is_file() and str(run_dir) in out.output
+
+
+def test_beyond_the_oracles_limit_each_point_is_charged_the_inner_searchs_evaluations(tmp_path):
+    from dataclasses import replace
+
+    from wormopt.config.method import from_cfg
+    from wormopt.search.problem import velocity_problem
+    from wormopt.search.run import search
+
+    over = ["oracle.limit=5", "codesign.method=fixed", "codesign.inner=random", "codesign.inner_evaluations=6"]
+    cfg, out, _ = run(tmp_path, *over)  # C(5, 2) = 10 placements > 5: the oracle would refuse
+    problem = Problem.from_cfg(cfg)
+    method = replace(from_cfg(cfg), name="random", max_evaluations=6)
+    alone = search(
+        velocity_problem(
+            model_at(cfg, {"gait.dphi": out["design"]["gait.dphi"]}), problem.constraint, 6, Objective(name="speed")
+        ),
+        method,
+        0,
+    )
+    assert out["evaluations"] == alone.evaluations == 6 and out["config"] == alone.best_config
+    assert out["velocity_mps"] == alone.best_velocity_mps
+
+
+def test_the_codesign_group_yaml_holds_the_schemas_defaults():
+    from dataclasses import asdict
+    from pathlib import Path
+
+    import wormopt
+    from wormopt.config.codesign import CodesignConf
+
+    shipped = yaml.safe_load((Path(wormopt.__file__).parent / "conf" / "codesign" / "default.yaml").read_text())
+    assert shipped == asdict(CodesignConf())
