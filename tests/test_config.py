@@ -1,6 +1,7 @@
 """Every config group composes, the YAML matches the schema's defaults, bad values fail in one line."""
 
 from dataclasses import asdict
+from enum import Enum
 
 import pytest
 from omegaconf import OmegaConf
@@ -14,11 +15,43 @@ from wormopt.model.params import Dynamics, Gait, SimSettings, WormModel
 GROUPS = sorted(p.name for p in CONF_DIR.iterdir() if p.is_dir())
 
 
+def preset(path):
+    """A preset's own values, over those of the presets its ``defaults`` list names (dynamics/passive)."""
+    own = OmegaConf.load(path)
+    bases = [OmegaConf.load(path.parent / f"{name}.yaml") for name in own.pop("defaults", []) if name != "_self_"]
+    return OmegaConf.to_container(OmegaConf.merge(*bases, own))
+
+
+def assert_holds(composed, want, key):
+    """Every value the preset sets is the composed value (an Enum reads as its value or name)."""
+    if isinstance(want, dict):
+        for k, v in want.items():
+            assert_holds(composed[k], v, f"{key}.{k}")
+    elif isinstance(want, list):
+        assert len(composed) == len(want), key
+        for i, (c, w) in enumerate(zip(composed, want)):
+            assert_holds(c, w, f"{key}[{i}]")
+    elif isinstance(composed, Enum):
+        assert want in (composed.value, composed.name), key
+    else:
+        assert composed == want and isinstance(composed, bool) == isinstance(want, bool), key
+
+
 @pytest.mark.parametrize("group", GROUPS)
-def test_every_option_of_every_group_composes(group):
-    for option in sorted((CONF_DIR / group).glob("*.yaml")):
+def test_every_option_of_every_group_composes_to_its_values_and_validates(group):
+    options = sorted((CONF_DIR / group).glob("*.yaml"))
+    assert options
+    for option in options:
         cfg = compose([f"{group}={option.stem}"])
-        Problem.from_cfg(cfg)
+        assert_holds(OmegaConf.to_container(cfg[group]), preset(option), f"{group}={option.stem}")
+        Problem.from_cfg(cfg)  # raises on a value the model rejects
+
+
+def test_presets_that_derive_from_others_change_only_what_they_name():
+    earthworm, passive = (compose([f"dynamics={name}"]).dynamics for name in ("earthworm", "passive"))
+    assert Problem.from_cfg(compose(["dynamics=passive"])).model == WormModel().with_(dynamics={"inactive": "passive"})
+    differs = [k for k in earthworm if earthworm[k] != passive[k]]
+    assert differs == ["inactive"] and passive.k == 205 and passive.Kp == 2043
 
 
 def test_yaml_defaults_equal_schema_defaults():
