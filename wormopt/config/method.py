@@ -52,6 +52,7 @@ class TPEConf:
 class NevergradConf:
     optimizer: str = "DiscreteOnePlusOne"  # a name in nevergrad's optimizer registry
     patience: int = 100  # consecutive repeated proposals that end the run (converged)
+    lamarckian: bool = True  # tell a repaired proposal's score for the repair (else for the proposal as asked)
 
 
 EA_VARIANTS = ("standard", "fast")

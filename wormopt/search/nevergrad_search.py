@@ -5,12 +5,13 @@ Encoding: one ``Choice([0, 1])`` per free segment (deterministic decoding, the d
 domain), so a masked segment is never proposed. Nevergrad has no exactly-k parameter, and its discrete
 mutations flip bits, which change the number of active segments. Such a proposal is repaired (random
 actives off or idle free segments on, :func:`wormopt.search.moves.repair`) with a generator seeded by the
-run's seed and the proposal itself, and the optimiser is told, for the proposal as it asked it, the score of
-its repair. Why this repair (Baldwinian, deterministic) rather than a penalty or a permutation encoding:
-a penalty spends most proposals far from the budget at N = 40 (C(40, 10) / 2^40 is 0.08 %), and telling a
-candidate the optimiser did not ask is not supported by all of them; a deterministic repair makes the
-function Nevergrad sees a plain deterministic function of its proposal, and a single bit flip of an
-allowed proposal repairs to a swap, the local move of the other methods.
+run's seed and the proposal itself, and the optimiser is told the score of the repaired configuration as a
+candidate of its own (Lamarckian: its incumbent is always allowed, so a single bit flip of it repairs to a
+swap, the other methods' local move); an optimiser that cannot be told a candidate it did not ask is told
+the score for its proposal as asked (Baldwinian; ``lamarckian: false`` asks for it). Why repair rather
+than a penalty: a penalty spends most proposals far from the budget (at N = 40, k = 10 only
+C(40, 10) / 2^40 = 0.08 % of bit vectors are allowed). Lamarckian against Baldwinian side by side:
+bench/bench_nevergrad_repair.py.
 
 Counts in result.json: ``proposals`` (asked), ``repaired`` (asked with the wrong number of active segments),
 ``repeats`` (proposals whose configuration, after repair, was already simulated: told its stored score, no
@@ -68,6 +69,21 @@ def run(problem: SearchProblem, conf: MethodConf, seed: int) -> None:
         else:
             stale = 0
         score = float(problem.evaluate(active)[0])  # free for a repeat; may raise StopSearch after recording
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            optimizer.tell(candidate, -score)
+        lamarckian = conf.nevergrad.lamarckian and active is not raw
+        tell(optimizer, candidate, active[free] if lamarckian else None, -score)
+
+
+def tell(optimizer, candidate, repair: np.ndarray | None, loss: float) -> None:
+    """Tell ``loss`` for the repaired configuration (its free segments ``repair``) as a candidate of its own,
+    or for ``candidate`` as asked when there was no repair or the optimiser refuses candidates it did not ask."""
+    import nevergrad as ng
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        if repair is not None:
+            try:
+                optimizer.tell(optimizer.parametrization.spawn_child(new_value=tuple(int(x) for x in repair)), loss)
+                return
+            except ng.errors.TellNotAskedNotSupportedError:
+                pass
+        optimizer.tell(candidate, loss)
