@@ -20,6 +20,7 @@ from wormopt.config.problem import Problem
 from wormopt.mcap import read_messages, recover
 from wormopt.model import configuration
 from wormopt.simulator.engine import Simulator
+from wormopt.training.callbacks import NS_PER_TIMESTEP
 from wormopt.training.evaluate import gap
 from wormopt.training.policy import TwoRateMaskablePPO
 from wormopt.training.train import train
@@ -179,6 +180,7 @@ def test_train_bad_input_is_one_line_and_no_directory(tmp_path, monkeypatch, arg
 
 
 def test_killed_run_is_incomplete_its_log_recovers_and_it_resumes(tmp_path):
+    """The paper env killed mid-run (test_preemption resumes a placement run to its uninterrupted numbers)."""
     run_dir = tmp_path / "killed"
     args = [*TINY, "ppo.total_timesteps=100000", f"hydra.run.dir={run_dir}"]
     proc = subprocess.Popen(
@@ -186,17 +188,30 @@ def test_killed_run_is_incomplete_its_log_recovers_and_it_resumes(tmp_path):
     )
     deadline = time.time() + 120
     part = run_dir / "training.mcap.part"
-    while time.time() < deadline:  # wait until a checkpoint and episodes reached the disk (not a fixed time)
-        if part.exists() and part.stat().st_size > 4000 and (run_dir / "checkpoint.pt").exists():
+    while time.time() < deadline:  # until a resume point after some episodes reached the disk (not a fixed time)
+        record = json.loads((run_dir / "result.json").read_text()) if (run_dir / "result.json").is_file() else {}
+        if record.get("timesteps", 0) >= 64 and part.exists():
             if read_messages(recover(part, tmp_path / "probe.mcap").path, "/train/episode"):
                 break
         time.sleep(0.2)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
-    assert json.loads((run_dir / "result.json").read_text())["status"] == "running"
+    killed = json.loads((run_dir / "result.json").read_text())
+    assert killed["status"] == "running" and killed["timesteps"] >= 64
     assert not (run_dir / "training.mcap").exists()
     report = recover(run_dir / "training.mcap.part", tmp_path / "rescued.mcap")
-    assert report.messages > 0 and read_messages(tmp_path / "rescued.mcap", "/train/episode")
+    rescued = read_messages(tmp_path / "rescued.mcap", "/train/episode")
+    assert report.messages > 0 and rescued
+    # resumed for one more update: the episodes up to the resume point are the killed life's, the rest new
+    at = killed["timesteps"]
+    out = CliRunner().invoke(app, ["train", f"resume={run_dir}", f"ppo.total_timesteps={at + 32}"], prog_name="wormopt")
+    assert out.exit_code == 0, out.output
+    resumed = json.loads((run_dir / "result.json").read_text())
+    assert resumed["status"] == "done" and resumed["timesteps"] == at + 32
+    episodes = read_messages(run_dir / "training.mcap", "/train/episode")
+    kept = [e for e in rescued if e[1] <= at * NS_PER_TIMESTEP]
+    assert kept and episodes[: len(kept)] == kept and len(episodes) == (at + 32) // 4
+    assert not part.exists() and not list(run_dir.glob("training.resume-*"))  # the lives merged into one log
 
 
 def test_regularizer_weight_anneals_linearly(tmp_path):
