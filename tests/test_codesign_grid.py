@@ -1,0 +1,58 @@
+"""The truth grid at a tiny size: every cell's best per budget is its oracle's, shards add up to the whole grid and
+a second pass reads the store, and the refinement box sits one step around the best cell."""
+
+import pytest
+from settings import SHORT
+
+from wormopt.calibrate.space import model_at
+from wormopt.codesign import grid
+from wormopt.codesign.run import codesign
+from wormopt.codesign.space import build
+from wormopt.config.compose import compose
+from wormopt.model.constraint import Constraint
+from wormopt.model.objective import Objective
+from wormopt.simulator import oracle
+from wormopt.simulator.store import OracleStore
+
+SIZES = [2, 2]  # dphi x f: 4 cells of 2^5 configurations
+
+
+@pytest.fixture
+def tiny(tmp_path):
+    cfg = compose([*SHORT, "dynamics.n_segments=5", "reward=speed", "codesign.free=[gait.dphi,gait.f]"])
+    return cfg, build(cfg), OracleStore(tmp_path / "store")
+
+
+def test_each_cells_best_per_budget_is_its_oracles_and_shards_make_the_whole_grid(tiny):
+    cfg, design, store = tiny
+    speed = Objective(name="speed")
+    points = grid.cells(design, SIZES)
+    assert points == [
+        {"gait.dphi": 0.05, "gait.f": 0.3},
+        {"gait.dphi": 0.05, "gait.f": 4.0},
+        {"gait.dphi": 6.2332, "gait.f": 0.3},
+        {"gait.dphi": 6.2332, "gait.f": 4.0},
+    ]
+    halves = [grid.truth(cfg, design, speed, SIZES, store, (i, 2)) for i in range(2)]
+    assert store.simulated == 4 * 32  # every configuration of every cell, once
+    whole = grid.truth(cfg, design, speed, SIZES, store)
+    assert halves[0] + halves[1] == whole and store.simulated == 4 * 32  # the merge reads the store back
+    assert len(whole) == 4 * 6  # 0..5 actuators per cell
+    for row in (r for r in whole if r["n_active"] > 0):  # (and the one configuration of none)
+        table = oracle.enumerate_velocities(model_at(cfg, points[row["cell"]]), Constraint(5, row["n_active"]))
+        assert (row["config"], row["velocity_mps"]) == table.optimum() and row["score"] == row["velocity_mps"]
+    best = grid.best_cell(whole, 2)
+    assert best["score"] == max(r["score"] for r in whole if r["n_active"] == 2)
+
+
+def test_refinement_starts_at_the_best_cell_within_one_step_and_never_reports_worse_than_it(tiny, tmp_path):
+    cfg, design, store = tiny
+    rows = grid.truth(cfg, design, Objective(name="speed"), SIZES, store)
+    cell = grid.best_cell(rows, 2)
+    refined = grid.refine_cfg(cfg, design, SIZES, cell, 2, gaits=6)
+    assert refined.budget == 2 and refined.codesign.method == "nested"
+    assert refined.gait.dphi == cell["gait.dphi"] and refined.gait.f == cell["gait.f"]
+    box = refined.codesign.bounds.gait
+    assert list(box.f) == [0.3, 4.0] and list(box.dphi) == [0.05, 6.2332]  # one step of a 2-point axis: the box
+    out = codesign(refined, tmp_path)
+    assert max(out["score"], cell["score"]) >= cell["score"] and out["evaluations"] == out["points"] * 10

@@ -1,0 +1,91 @@
+"""The truth at small N: a grid over the free keys times every configuration, cell by cell through the oracle's
+store, then refined locally around a budget's best cell.
+
+Each cell is one physics, so its table of every configuration (no budget: one table serves every budget) is one
+store entry: the grid's shards are slices of its cells (shard i of n computes cells ``shard_range``), and a merge
+reads every cell's table back from the store without simulating. At N = 11 the issue's grid (16 dphi x 8 f x 8 a,
+1,024 cells x 2,048 configurations) is 2.1 M simulations.
+"""
+
+from __future__ import annotations
+
+import itertools
+from typing import Any, Optional
+
+import numpy as np
+from omegaconf import OmegaConf
+
+from wormopt.calibrate.space import model_at
+from wormopt.model.constraint import Constraint
+from wormopt.model.objective import Objective
+from wormopt.simulator.answer import answer_key
+from wormopt.simulator.faults import failure_source
+from wormopt.simulator.oracle import DEFAULT_LIMIT, shard_range
+from wormopt.simulator.store import OracleStore
+
+from .space import Design
+
+GRID_COLUMNS = ["cell", "n_active", "config", "velocity_mps", "score"]
+
+
+def cells(design: Design, sizes: list[int]) -> list[dict[str, float]]:
+    """The grid's points: ``sizes[i]`` evenly spaced values of free key i over its box, both ends included (a size
+    of 1: the box's middle), in the product's order (the last key fastest)."""
+    space = design.space
+    if len(sizes) != len(space.params) or any(int(s) < 1 for s in sizes):
+        raise ValueError(f"one size >= 1 per free key {list(space.params)}, got {sizes}")
+    axes = [
+        np.linspace(lo, hi, int(s)) if int(s) > 1 else np.array([(lo + hi) / 2])
+        for (lo, hi), s in zip(space.bounds, sizes)
+    ]
+    return [dict(zip(space.params, map(float, values))) for values in itertools.product(*axes)]
+
+
+def truth(
+    cfg: Any,
+    design: Design,
+    objective: Objective,
+    sizes: list[int],
+    store: OracleStore,
+    shard: Optional[tuple[int, int]] = None,
+    limit: int = DEFAULT_LIMIT,
+) -> list[dict[str, Any]]:
+    """Per cell of shard ``shard`` (None: every cell) and per number of active actuators, the best configuration by
+    ``objective`` (GRID_COLUMNS). Every configuration the mask allows is enumerated once per cell, through ``store``."""
+    points = cells(design, sizes)
+    lo, hi = shard_range(len(points), shard)
+    constraint = Constraint(design.problem.constraint.n_segments, None, design.problem.constraint.masked)
+    rows = []
+    for i in range(lo, hi):
+        model = model_at(cfg, points[i])
+        table = answer_key(model, constraint, store, limit)
+        if table is None:
+            raise ValueError(f"{constraint.label} at N={constraint.n_segments} is over the oracle's limit")
+        failed = failure_source(model, constraint, table, store, limit) if objective.needs_failures else None
+        for row in table.best_per_budget(None if objective.ranks_velocity else objective, failed):
+            score = row["velocity_mps"] if objective.ranks_velocity else row["score"]
+            if objective.name == "study":  # ranked by velocity within a budget; the score is alpha v + beta n
+                score = objective.alpha * row["velocity_mps"] + objective.beta * row["n_active"]
+            rows.append({"cell": i, **points[i], **{k: row[k] for k in GRID_COLUMNS[1:4]}, "score": score})
+    return rows
+
+
+def best_cell(rows: list[dict[str, Any]], budget: int) -> dict[str, Any]:
+    """The grid's best row of ``budget`` actuators (ties: the first cell)."""
+    return max((r for r in rows if r["n_active"] == budget), key=lambda r: r["score"])
+
+
+def refine_cfg(cfg: Any, design: Design, sizes: list[int], cell: dict[str, Any], budget: int, gaits: int) -> Any:
+    """A codesign config that refines ``cell`` of budget ``budget``: nested, started at the cell, within one grid step
+    of it on every free key (inside the box)."""
+    out = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
+    out.budget = budget
+    bounds: dict[str, dict[str, list[float]]] = {}
+    for key, (lo, hi), size in zip(design.space.params, design.space.bounds, sizes):
+        step = (hi - lo) / max(int(size) - 1, 1)
+        section, name = key.split(".")
+        bounds.setdefault(section, {})[name] = [max(lo, cell[key] - step), min(hi, cell[key] + step)]
+        OmegaConf.update(out, key, cell[key])  # the start point
+    out.codesign.bounds = bounds
+    out.codesign.method, out.codesign.gaits = "nested", int(gaits)
+    return out
