@@ -1,0 +1,175 @@
+"""Benchmark: the co-design methods per budget and objective at N = 11, against a reference; and the fault table.
+
+``codesign`` (default): for each budget and objective, ``nested``, ``joint`` and ``fixed`` (each a fresh run in a
+temporary directory, one core each), then writes per method: its design and score, evaluations and cycles, wall
+time, and the evaluations after which its best so far was first within 1 % of the reference (points.csv read back).
+The reference is the refined truth grid (``--truth SIZES``, e.g. ``16 8 8``: the grid through the store, then a
+nested refinement one grid step around the budget's best cell), else the best score any method found.
+
+``faults``: per budget, the fastest configuration, its worst single failure and the share of speed it loses, and the
+most fault-tolerant configuration (report.faults, the oracle's tables of the default model through the store).
+
+Outputs bench/codesign.{csv,md} or bench/faults.{csv,md}.
+
+Usage: python bench/bench_codesign.py [codesign|faults] [--budgets 5] [--objectives speed speed_minus_power]
+       [--truth 16 8 8] [OVERRIDES...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import os
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
+import pandas as pd  # noqa: E402
+
+HERE = Path(__file__).parent
+METHODS = ("nested", "joint", "fixed")
+OBJECTIVE = {"speed": ["reward=speed"], "speed_minus_power": ["reward=energy"]}  # energy: lambda = 0.22
+
+
+def within(score: float, reference: float) -> bool:
+    """Within 1 % of the reference score (of |reference|)."""
+    return reference - score <= 0.01 * abs(reference)
+
+
+def evaluations_to(points_csv: Path, reference: float) -> int | None:
+    """Evaluations after which a run's best so far was first within 1 % of ``reference`` (None: never)."""
+    best = -math.inf
+    for row in csv.DictReader(open(points_csv)):
+        best = max(best, float(row["score"]))
+        if within(best, reference):
+            return int(row["evaluations"])
+    return None
+
+
+def run_method(overrides: list[str], method: str) -> tuple[dict, Path, tempfile.TemporaryDirectory]:
+    from wormopt.codesign.run import codesign
+    from wormopt.config.compose import compose
+
+    tmp = tempfile.TemporaryDirectory()
+    start = time.perf_counter()
+    out = codesign(compose([*overrides, f"codesign.method={method}", "sim.threads=1"]), Path(tmp.name))
+    out["wall_s"] = time.perf_counter() - start
+    return out, Path(tmp.name) / "points.csv", tmp
+
+
+def refined_truth(overrides: list[str], sizes: list[int], budget: int) -> float:
+    """The grid's best score of ``budget``, refined by a nested run one grid step around its cell."""
+    from wormopt.codesign import grid
+    from wormopt.codesign.run import codesign
+    from wormopt.codesign.space import build
+    from wormopt.config import oracle as oracle_conf
+    from wormopt.config.compose import compose
+    from wormopt.model.objective import Objective
+    from wormopt.simulator.store import OracleStore
+
+    cfg = compose([*overrides, "budget=null"])
+    design = build(cfg)
+    rows = grid.truth(cfg, design, Objective.from_conf(cfg.reward), sizes, OracleStore(oracle_conf.store_root(cfg)))
+    cell = grid.best_cell(rows, budget)
+    with tempfile.TemporaryDirectory() as tmp:
+        refined = codesign(grid.refine_cfg(cfg, design, sizes, cell, budget, gaits=40), Path(tmp))
+    return max(cell["score"], refined["score"])
+
+
+def bench_codesign(args: argparse.Namespace) -> None:
+    rows = []
+    for objective in args.objectives:
+        for budget in args.budgets:
+            overrides = [*OBJECTIVE[objective], f"budget={budget}", *args.overrides]
+            runs = {m: run_method(overrides, m) for m in METHODS}
+            reference = max(r[0]["score"] for r in runs.values())
+            source = "best found"
+            if args.truth:
+                reference, source = max(reference, refined_truth(overrides, args.truth, budget)), "refined grid"
+            for method, (out, points, tmp) in runs.items():
+                rows.append(
+                    {
+                        "objective": objective,
+                        "budget": budget,
+                        "method": method,
+                        "config": out["config"],
+                        **{k: out["design"].get(k) for k in ("gait.dphi", "gait.f", "gait.a")},
+                        "velocity_mps": out["velocity_mps"],
+                        "score": out["score"],
+                        "reference": reference,
+                        "reference_from": source,
+                        "within_1pct": within(out["score"], reference),
+                        "evaluations": out["evaluations"],
+                        "cycles": out["cycles"],
+                        "evaluations_to_1pct": evaluations_to(points, reference),
+                        "wall_s": out["wall_s"],
+                        "at_bound": " ".join(f"{k}:{s}" for k, s in out["at_bound"].items()),
+                        "fixed_score": out["fixed_score"],
+                        "gain": out["gain"],
+                    }
+                )
+                tmp.cleanup()
+    write(pd.DataFrame(rows), "codesign", "Co-design at N = 11: each method against the reference")
+
+
+def bench_faults(args: argparse.Namespace) -> None:
+    from wormopt.config import oracle as oracle_conf
+    from wormopt.config.compose import compose
+    from wormopt.config.problem import Problem
+    from wormopt.model.constraint import Constraint
+    from wormopt.report.faults import fault_cells
+    from wormopt.simulator.answer import answer_key
+    from wormopt.simulator.faults import table_failures
+    from wormopt.simulator.store import OracleStore
+
+    cfg = compose(args.overrides)
+    model, store = Problem.from_cfg(cfg).model, OracleStore(oracle_conf.store_root(cfg))
+    full = answer_key(model, Constraint(model.n), store)
+    assert full is not None
+    source = table_failures(full)  # the default model's failures are idle: rows of the whole table
+    rows = []
+    for k in range(1, model.n + 1):
+        table = full.take(full.n_active == k)
+        rows.append({"budget": k, "fastest": table.optimum()[0], "velocity_mps": table.optimum()[1]})
+        rows[-1].update(fault_cells(table, rows[-1]["fastest"], source, k))
+    write(
+        pd.DataFrame(rows),
+        "faults",
+        "Faults at N = 11: the fastest configuration's worst failure, and the most tolerant",
+    )
+
+
+def write(frame: pd.DataFrame, name: str, title: str) -> None:
+    frame.to_csv(HERE / f"{name}.csv", index=False)
+
+    def cell(x: object) -> str:
+        return (
+            ""
+            if x is None or (isinstance(x, float) and math.isnan(x))
+            else f"{x:.4g}"
+            if isinstance(x, float)
+            else str(x)
+        )
+
+    lines = ["| " + " | ".join(frame.columns) + " |", "|" + "---|" * len(frame.columns)]
+    lines += ["| " + " | ".join(cell(x) for x in row) + " |" for row in frame.itertuples(index=False)]
+    (HERE / f"{name}.md").write_text(f"### {title}\n\n" + "\n".join(lines) + "\n")
+    print(frame.to_string(index=False))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("part", nargs="?", default="codesign", choices=("codesign", "faults"))
+    parser.add_argument("--budgets", type=int, nargs="+", default=list(range(1, 11)))
+    parser.add_argument("--objectives", nargs="+", default=list(OBJECTIVE), choices=list(OBJECTIVE))
+    parser.add_argument("--truth", type=int, nargs="*", default=None, help="grid sizes per free key, e.g. 16 8 8")
+    parser.add_argument("overrides", nargs="*")
+    args = parser.parse_args()
+    bench_codesign(args) if args.part == "codesign" else bench_faults(args)
+
+
+if __name__ == "__main__":
+    main()
