@@ -19,18 +19,18 @@ def test_every_included_block_equals_what_its_committed_file_gives():
 
 
 def test_readme_includes_tables_3_and_4_and_the_methods_verdict():
-    included = [(b.path, b.view) for b in readme.blocks((ROOT / "README.md").read_text())]
-    assert [path for path, _ in included] == ["reports/table3.md", "reports/table4.md", "bench/methods.csv"]
-    assert included[0][1].startswith("columns: actuators; learned (RL);") and included[2][1] == "methods summary"
+    included = {b.path: b.view for b in readme.blocks((ROOT / "README.md").read_text())}
+    assert included["reports/table3.md"].startswith("columns: actuators; learned (RL);")
+    assert included["reports/table4.md"] == "" and included["bench/methods.csv"] == "methods summary"
 
 
-def test_a_changed_number_in_a_readme_block_is_named_stale_and_refresh_restores_it():
+def test_a_changed_cell_in_a_readme_block_is_named_stale_and_refresh_restores_it():
     text = (ROOT / "README.md").read_text()
-    row = "| 5 | `.....XXXX.X` |"
-    assert text.count(row) == 1  # Table 3's budget-5 row, inside its block
-    tampered = text.replace("| 0.0663 ± 0.0000 |", "| 0.0664 ± 0.0000 |", 1)
+    table3 = next(b for b in readme.blocks(text) if b.path == "reports/table3.md")
+    last_row = [line for line in table3.body.splitlines() if line.startswith("| ")][-1]
+    tampered = text.replace(table3.body, table3.body.replace(last_row, last_row[:-1] + "edited by hand |"))
     assert tampered != text
-    assert readme.stale(tampered, ROOT) == ["reports/table3.md | " + readme.blocks(text)[0].view]
+    assert readme.stale(tampered, ROOT) == ["reports/table3.md | " + table3.view]
     assert readme.refresh(tampered, ROOT) == text
 
 
