@@ -45,6 +45,8 @@ def test_table3_gains_the_most_fault_tolerant_configuration_and_the_fastests_los
         assert fastest == max((c for c in v if c.count("X") == k), key=lambda c: v[c])
         worst, _ = worst_and_mean(v, fastest)
         assert row["oracle_worst_failure_mps"] == pytest.approx(worst, rel=1e-8)
+        j = int(row["oracle_worst_segment"])  # 1-based: that actuator's failure is the worst
+        assert fastest[j - 1] == "X" and v[fastest[: j - 1] + "." + fastest[j:]] == pytest.approx(worst, rel=1e-8)
         if v[fastest] > 0:
             assert row["oracle_failure_loss"] == pytest.approx(1 - worst / v[fastest], rel=1e-8)
         else:  # a loss of a speed it does not have is undefined

@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 
 from wormopt.model import configuration
-from wormopt.model.objective import FailedVelocities, failures
+from wormopt.model.objective import FailedVelocities, single_failures
 from wormopt.model.params import WormModel
 from wormopt.report.pareto import row_constraint
 from wormopt.simulator.faults import failure_is_idle, failure_source, table_failures
@@ -19,6 +19,7 @@ from wormopt.simulator.store import OracleStore
 FAULT_COLUMNS = [
     "oracle_worst_failure_mps",  # the fastest configuration's velocity with its worst actuator failed [m/s]
     "oracle_failure_loss",  # 1 - that / its velocity: the share of its speed that failure costs
+    "oracle_worst_segment",  # which actuator's failure that is (1-based; the first of equals)
     "tolerant_config",  # the configuration of the best worst case (ties: first in enumeration order)
     "tolerant_velocity_mps",  # its velocity, no failure [m/s]
     "tolerant_worst_failure_mps",  # its worst case [m/s]
@@ -36,8 +37,11 @@ def fault_cells(
     if table is None or source is None or not isinstance(fastest, str):
         return cells
     v = table.velocity(fastest)
-    worst = float(failures(configuration.parse(fastest, table.config.n_segments)[None], [v], source).worst[0])
+    failed, _, segment = single_failures(configuration.parse(fastest, table.config.n_segments)[None])
+    velocities = np.asarray(source(failed, segment), dtype=float)
+    worst = float(velocities.min())
     cells.update(oracle_worst_failure_mps=worst, oracle_failure_loss=1.0 - worst / v if v > 0 else math.nan)
+    cells["oracle_worst_segment"] = int(segment[int(np.argmin(velocities))]) + 1
     if budget != 1:
         fails = table.failures(source)
         i = int(np.argmax(fails.worst))

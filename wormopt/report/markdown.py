@@ -85,8 +85,9 @@ def _faults(row: pd.Series) -> list[str]:
     tolerant = f"`{row['tolerant_config']}`" if isinstance(row["tolerant_config"], str) else ""
     worst, mean = _num(row["tolerant_worst_failure_mps"]), _num(row["tolerant_mean_failure_mps"])
     loss = row["oracle_failure_loss"]
+    segment = row["oracle_worst_segment"]
     return [
-        _num(row["oracle_worst_failure_mps"]),
+        _num(row["oracle_worst_failure_mps"]) + ("" if _missing(segment) else f" (segment {int(segment)})"),
         "" if _missing(loss) else percent(float(loss)),
         tolerant,
         _num(row["tolerant_velocity_mps"]),
