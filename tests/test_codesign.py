@@ -38,9 +38,11 @@ def run(tmp_path, *overrides):
 
 def test_nested_charges_every_placement_of_every_gait_and_picks_the_oracles_best_at_its_design(tmp_path):
     cfg, out, points = run(tmp_path, "codesign.free=[gait.dphi]", "codesign.gaits=4")
-    assert out["method"] == "nested" and out["points"] == 4 == len(points)  # 1-D CMA-ES: 4 a generation
-    assert out["evaluations"] == 4 * 10 and out["cycles"] == out["evaluations"] * 2
-    assert [int(p["evaluations"]) for p in points] == [10, 20, 30, 40]
+    # the start, a scan of 3 (one key: no CMA-ES), then Brent's search with the rest
+    assert out["method"] == "nested" and out["points"] == len(points) >= 4
+    assert [float(p["gait.dphi"]) for p in points[:4]] == pytest.approx([2 * np.pi / 5, 0.05, 3.1416, 6.2332])
+    assert out["evaluations"] == len(points) * 10 and out["cycles"] == out["evaluations"] * 2
+    assert [int(p["evaluations"]) for p in points] == [10 * (i + 1) for i in range(len(points))]
     best = max(points, key=lambda p: float(p["score"]))
     assert out["design"] == {"gait.dphi": float(best["gait.dphi"])} and out["config"] == best["config"]
     model = model_at(cfg, out["design"])
@@ -82,13 +84,15 @@ def test_the_same_seed_gives_the_same_design_and_another_seed_another_path(tmp_p
     c = run(tmp_path / "c", "codesign.free=[gait.dphi,gait.a]", "codesign.gaits=5", "seed=3")[1]
     assert {k: v for k, v in a.items() if k != "wall_s"} == {k: v for k, v in b.items() if k != "wall_s"}
     points = [(tmp_path / d / "points.csv").read_text() for d in "abc"]
-    assert points[0] == points[1] != points[2] and c["evaluations"] == a["evaluations"] == 6 * 10  # 6 a generation
+    assert points[0] == points[1] != points[2]
+    assert c["evaluations"] == a["evaluations"] == 7 * 10  # the start, then 6 a generation
 
 
 def test_recovery_retunes_the_gait_of_a_placement_with_a_failed_actuator(tmp_path):
     place = ["budget=null", "codesign.placement=XXX..", "codesign.failed=2", "codesign.free=[gait.f]"]
     cfg, out, points = run(tmp_path, *place, "codesign.gaits=4")
-    assert out["evaluations"] == 4 and all(p["config"] == "XXX.." for p in points)  # one pair a gait
+    assert out["evaluations"] == len(points) and all(p["config"] == "XXX.." for p in points)  # one pair a gait
+    assert out["velocity_mps"] >= out["fixed_velocity_mps"]  # the start (the config's own gait) is among them
     model = model_at(cfg, {})
     intact = Simulator(model).steady_state(configuration.parse("XXX..", 5)[None]).velocity[0]
     masked = np.array([False, True, False, False, False])  # the failed actuator, as dynamics.masked_as says

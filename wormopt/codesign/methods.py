@@ -2,8 +2,9 @@
 per seed; the designer keeps the bill.
 
 - ``nested``: CMA-ES (pycma) over the free keys scaled to [0, 1], from the config's own values; at every point the
-  best placement (:meth:`Designer.best_at`). ``codesign.gaits`` points, rounded up to whole generations. With one
-  free key (pycma needs two or more) scipy's bounded Brent search instead, at most ``codesign.gaits`` iterations.
+  best placement (:meth:`Designer.best_at`). The start first, then ``codesign.gaits`` points, rounded up to whole
+  generations. With one free key (pycma needs two or more) a scan of a third of them, then scipy's bounded Brent
+  search around the scan's best with the rest.
 - ``joint``: Optuna's TPE over the free keys and the placement (one categorical choice among the constraint's
   configurations), ask/tell, its first trial the config's own values; ``codesign.trials`` pairs.
 - ``fixed``: the config's own values (docs/model.md §3's gait by default) and the best placement there: the baseline.
@@ -25,17 +26,30 @@ def nested(designer: Designer, space: Space, x0: list[float], conf: Any, seed: i
     def loss(u: Any) -> float:
         return -designer.best_at(dict(zip(space.params, space.from_unit(u)))).score
 
+    loss(space.to_unit(x0))  # the start is a design too: the answer is never worse than the config's own values
     d = len(space.params)
-    if d == 1:  # pycma does not do one dimension: bounded Brent over [0, 1] (deterministic), codesign.gaits at most
-        from scipy.optimize import minimize_scalar
-
-        minimize_scalar(lambda u: loss([u]), bounds=(0.0, 1.0), method="bounded", options={"maxiter": int(conf.gaits)})
+    if d == 1:
+        _scan_then_brent(loss, int(conf.gaits))
         return
     options = {"bounds": [[0.0] * d, [1.0] * d], "seed": seed + 1, "verbose": -9, "maxfevals": int(conf.gaits)}
     es = cma.CMAEvolutionStrategy(space.to_unit(x0), float(conf.sigma0), options)  # seed + 1: pycma's 0 is random
     while not es.stop():
         population = es.ask()
         es.tell(population, [loss(u) for u in population])
+
+
+def _scan_then_brent(loss: Callable[[Any], float], gaits: int) -> None:
+    """One free key (pycma needs two or more): a third of the points evenly over [0, 1], then scipy's bounded Brent
+    search on the best one's neighbours with the rest (Brent alone finds the optimum near where it starts)."""
+    from scipy.optimize import minimize_scalar
+
+    scan = max(3, gaits // 3)
+    grid = [i / (scan - 1) for i in range(scan)]
+    values = [loss([u]) for u in grid]
+    i = min(range(scan), key=lambda k: values[k])
+    lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, scan - 1)]
+    if gaits > scan:
+        minimize_scalar(lambda u: loss([u]), bounds=(lo, hi), method="bounded", options={"maxiter": gaits - scan})
 
 
 def joint(designer: Designer, space: Space, x0: list[float], conf: Any, seed: int) -> None:
