@@ -1,4 +1,4 @@
-"""Time the pictures of a default simulate run: ``python -m wormopt.viz.bench [CONFIG] [REPEATS]``.
+"""Time the pictures of a default simulate run: ``python bench/bench_pictures.py [CONFIG] [REPEATS]``.
 
 Simulates CONFIG (default full activation) with the default model (10 gait cycles recorded at 100 Hz), then draws
 the MP4's frames alone (no encoding) and writes the kymograph, the MP4 and the GIF, each REPEATS times (default 3)

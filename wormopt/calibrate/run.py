@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-import sys
 import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -37,8 +38,8 @@ def fingerprint(cfg: Any) -> dict[str, Any]:
 class _Objective:
     """Loss of a point: from the log if it was evaluated before, else simulated and logged."""
 
-    def __init__(self, cfg: Any, targets: list, log: EvalLog, bar: Any) -> None:
-        self.cfg, self.targets, self.log, self.bar = cfg, targets, log, bar
+    def __init__(self, cfg: Any, targets: list, log: EvalLog, tick: Callable[[str], None]) -> None:
+        self.cfg, self.targets, self.log, self.tick = cfg, targets, log, tick
         self.layouts: dict[bool, ev.Layout] = {}
         self.order: list[dict[str, Any]] = []  # entries in the order the optimiser asked for them
         self.simulated = 0
@@ -69,13 +70,26 @@ class _Objective:
             self.log.append(entry)
             self.simulated += 1
         self.order.append(entry)
-        self.bar.update(1)
         best = min(e["loss"] for e in self.order)
-        self.bar.set_postfix_str(f"loss {entry['loss']:.4g} best {best:.4g}", refresh=False)
+        self.tick(f"loss {entry['loss']:.4g} best {best:.4g}")
         return entry
 
     def __call__(self, point: dict[str, Any]) -> float:
         return float(self.entry(point)["loss"])
+
+
+@contextmanager
+def progress_bar(label: str, total: int, enabled: bool) -> Iterator[Callable[[str], None]]:
+    """A rich bar of loss evaluations on stderr (rich, as training's and the sweep's bars); ``tick(note)``
+    counts one evaluation and shows ``note`` (the loss) beside the bar."""
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+    noted = TextColumn("{task.fields[note]}")
+    with Progress(*columns, noted, console=Console(stderr=True), disable=not enabled) as bar:
+        task = bar.add_task(label, total=total, note="")
+        yield lambda note: bar.update(task, advance=1, note=note)
 
 
 def check(cfg: Any) -> None:
@@ -116,10 +130,8 @@ def calibrate(cfg: Any, run_dir: Path, progress: bool = True) -> dict:
     cal = cfg["calibrate"]
     combos = space.combinations()
     total = 1 + (int(cal["max_evals"]) * len(combos) if cal["method"] == "scipy" else int(cal["max_evals"]))
-    from tqdm import tqdm
-
-    with tqdm(total=total, desc=f"calibrate {name}", unit="eval", disable=not progress, file=sys.stderr) as bar:
-        objective = _Objective(cfg, targets, log, bar)
+    with progress_bar(f"calibrate {name}", total, progress) as tick:
+        objective = _Objective(cfg, targets, log, tick)
         x0 = start_point(cfg, space)
         start = {**dict(zip(space.params, x0)), **{k: str(OmegaConf.select(cfg, k)) for k in space.options}}
         start_entry = objective.entry(start)

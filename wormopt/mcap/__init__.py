@@ -9,7 +9,7 @@ Units are SI throughout: seconds, metres, metres per second, newtons. Log times 
 nanoseconds since the start of the run (``t = 0 s`` is log time 0).
 """
 
-from wormopt.mcap.reader import message_to_dict, read_attachments, read_messages, read_metadata
+from wormopt.mcap.reader import message_to_dict, read_attachments, read_messages, read_metadata, read_rows
 from wormopt.mcap.recover import RecoveryReport, recover
 from wormopt.mcap.schemas import PROTOBUF_TOPICS, TOPICS
 from wormopt.mcap.trajectory import scene_update, write_trajectory
@@ -24,6 +24,7 @@ __all__ = [
     "read_attachments",
     "read_messages",
     "read_metadata",
+    "read_rows",
     "recover",
     "scene_update",
     "write_trajectory",

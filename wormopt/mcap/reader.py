@@ -1,4 +1,5 @@
-"""Reading finished MCAP logs: messages decoded to dicts, the metadata record, the attachments.
+"""Reading finished MCAP logs: messages decoded to dicts (or flat rows for pandas), the metadata record, the
+attachments.
 
 JSON messages are returned as parsed. Protobuf messages (``/worm/scene``) are decoded by the
 schema stored in the file itself (its FileDescriptorSet), so a file needs nothing else to be read,
@@ -78,6 +79,12 @@ def read_messages(path: Path, topic: str | None = None) -> list[tuple[str, int, 
                 decode = decoders[channel.id] = _decoder(path, schema, channel.topic, channel.message_encoding)
             out.append((channel.topic, message.log_time, decode(message.data)))
     return out
+
+
+def read_rows(path: Path, topic: str | None = None) -> list[dict[str, Any]]:
+    """The messages of :func:`read_messages` as flat rows for ``pandas.DataFrame``: ``topic``, ``log_time_ns``
+    and the message's own top-level fields (nested ones stay dicts and lists)."""
+    return [{"topic": name, "log_time_ns": ns, **message} for name, ns, message in read_messages(path, topic)]
 
 
 def read_metadata(path: Path) -> dict[str, str]:

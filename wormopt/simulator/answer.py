@@ -40,28 +40,31 @@ def answer_key(
 
 @contextmanager
 def progress_bar(label: str, enabled: bool = True) -> Iterator[Progress | None]:
-    """A tqdm bar on stderr for an enumeration, as a ``progress(done, total)`` callback; None (no bar) when
+    """A rich bar on stderr for an enumeration, as a ``progress(done, total)`` callback; None (no bar) when
     ``enabled`` is false or stderr is not a terminal. The bar appears only once a first chunk is done, so an
     enumeration of one chunk shows none."""
     if not enabled or not sys.stderr.isatty():
         yield None
         return
-    from tqdm import tqdm
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn
+    from rich.progress import Progress as Bar
 
-    bar: tqdm | None = None
-    last = 0
+    bar: Bar | None = None
 
     def update(done: int, total: int) -> None:
-        nonlocal bar, last
+        nonlocal bar
         if bar is None:
             if done >= total:  # finished in one chunk: nothing to watch
                 return
-            bar = tqdm(total=total, desc=label, unit="config", file=sys.stderr)
-        bar.update(done - last)
-        last = done
+            columns = (TextColumn(label), BarColumn(), MofNCompleteColumn(), TextColumn("configs"), TimeElapsedColumn())
+            bar = Bar(*columns, console=Console(stderr=True))
+            bar.start()
+            bar.add_task(label, total=total)
+        bar.update(bar.task_ids[0], completed=done)
 
     try:
         yield update
     finally:
         if bar is not None:
-            bar.close()
+            bar.stop()

@@ -1,0 +1,1 @@
+"""MaskablePPO training of placement and paper policies: the run, its callbacks, resume points and evaluation."""
