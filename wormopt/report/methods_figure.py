@@ -44,7 +44,9 @@ def gap_curves(curves: dict[str, dict[str, list[Curve]]], path: Path) -> Path:
     # method's colour, dashed
     methods = sorted({m.removesuffix(SIMULATED_LABEL) for per in curves.values() for m in per})
     index = {m: i for i, m in enumerate(methods)}
-    colour = {m: f"C{index[m.removesuffix(SIMULATED_LABEL)] % 10}" for per in curves.values() for m in per}
+    # matplotlib's 10 cycle colours while they suffice, else tab20's 20 (the classical baselines make 12 methods)
+    palette = [f"C{i}" for i in range(10)] if len(methods) <= 10 else [plt.get_cmap("tab20")(i) for i in range(20)]
+    colour = {m: palette[index[m.removesuffix(SIMULATED_LABEL)] % len(palette)] for per in curves.values() for m in per}
     cols = min(3, len(problems))
     rows = math.ceil(len(problems) / cols)
     fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 3.4 * rows), squeeze=False)
