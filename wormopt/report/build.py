@@ -14,7 +14,7 @@ from wormopt.errors import WormoptError
 from wormopt.model import configuration
 from wormopt.model.params import WormModel
 from wormopt.record.files import write_atomic
-from wormopt.report import aggregate, faults, figures, markdown, methods, pareto, study, study_check
+from wormopt.report import aggregate, codesign_table, faults, figures, markdown, methods, pareto, study, study_check
 from wormopt.report.collect import Excluded, NoTrainingRuns, collect, read_runs
 from wormopt.simulator.answer import answer_key
 from wormopt.simulator.engine import Simulator
@@ -127,6 +127,7 @@ def build_report(roots: Iterable[Path], out: Path | None = None) -> dict:
     compared = methods.build(
         everything, out, lambda group: methods.oracle_local_optima(group, *_oracle_settings(group))
     )
+    compared = [*compared, *codesign_table.build(everything, out)]  # codesign.{csv,md}: docs/codesign.md
     try:
         runs, excluded = collect(roots, read=everything)
     except NoTrainingRuns:
