@@ -32,10 +32,12 @@ def _default(f: Any) -> Any:
 
 
 METHODS = [  # one string per paragraph: Typer rewraps each paragraph, so a sentence split in two would read as two
-    "method=ppo|random|greedy|anneal|ga|tpe|exhaustive (default ppo: training); method.max_evaluations=N caps the "
-    "distinct configurations simulated (presets: 100 random, anneal, ga, tpe; 1000 greedy; 100000 ppo, exhaustive).",
+    "method=ppo|random|greedy|anneal|ga|tpe|exhaustive|nevergrad|ea|poss|block (default ppo: training); "
+    "method.max_evaluations=N caps the distinct configurations simulated (presets: 100 random, anneal, ga, tpe; "
+    "1000 greedy; 100000 ppo, exhaustive). The baselines of docs/baselines.md: 100 nevergrad, ea, poss; 1000 block.",
     "method.{random.batch_size, anneal.{t_start,t_end,steps}, ga.{pop_size,crossover_prob,mutation_prob,generations,"
-    "patience}, tpe.{n_startup_trials,multivariate,patience}}: see conf/method/*.yaml.",
+    "patience}, tpe.{n_startup_trials,multivariate,patience}, nevergrad.{optimizer,patience,lamarckian}, "
+    "ea.{variant,rate,beta,steps,patience}, poss.{iterations,patience}}: see conf/method/*.yaml.",
 ]
 
 
