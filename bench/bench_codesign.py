@@ -9,10 +9,14 @@ nested refinement one grid step around the budget's best cell), else the best sc
 ``faults``: per budget, the fastest configuration, its worst single failure and the share of speed it loses, and the
 most fault-tolerant configuration (report.faults, the oracle's tables of the default model through the store).
 
-Outputs bench/codesign.{csv,md} or bench/faults.{csv,md}.
+``map``: the grid over (dphi, f) (``--truth`` sizes, default 8 8; ``a`` at the config's value) for the first of
+``--budgets`` under the first of ``--objectives``, and which placement is best in each cell: bench/placement_map.png
+and bench/placement_map.csv.
 
-Usage: python bench/bench_codesign.py [codesign|faults] [--budgets 5] [--objectives speed speed_minus_power]
-       [--truth 16 8 8] [OVERRIDES...]
+Outputs bench/codesign.{csv,md}, bench/faults.{csv,md} or bench/placement_map.{png,csv}.
+
+Usage: python bench/bench_codesign.py [codesign|faults|map] [--budgets 5] [--objectives speed speed_minus_power]
+       [--truth 16 8 8] [-- OVERRIDES...]
 """
 
 from __future__ import annotations
@@ -142,6 +146,25 @@ def bench_faults(args: argparse.Namespace) -> None:
     )
 
 
+def bench_map(args: argparse.Namespace) -> None:
+    from wormopt.codesign import grid
+    from wormopt.codesign.placement_map import placement_map
+    from wormopt.codesign.space import build
+    from wormopt.config import oracle as oracle_conf
+    from wormopt.config.compose import compose
+    from wormopt.model.objective import Objective
+    from wormopt.simulator.store import OracleStore
+
+    budget, sizes = args.budgets[0], args.truth or [8, 8]
+    cfg = compose([*OBJECTIVE[args.objectives[0]], "codesign.free=[gait.dphi,gait.f]", "sim.threads=1", *args.overrides])
+    design, store = build(cfg), OracleStore(oracle_conf.store_root(cfg))
+    start = time.perf_counter()
+    rows = grid.truth(cfg, design, Objective.from_conf(cfg.reward), sizes, store, budget=budget)
+    print(f"{len(rows)} cells of budget {budget}: {time.perf_counter() - start:.1f} s")
+    placement_map(rows, ("gait.dphi", "gait.f"), budget, HERE / "placement_map.png")
+    pd.DataFrame(rows).to_csv(HERE / "placement_map.csv", index=False)
+
+
 def write(frame: pd.DataFrame, name: str, title: str) -> None:
     frame.to_csv(HERE / f"{name}.csv", index=False)
 
@@ -162,13 +185,13 @@ def write(frame: pd.DataFrame, name: str, title: str) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("part", nargs="?", default="codesign", choices=("codesign", "faults"))
+    parser.add_argument("part", nargs="?", default="codesign", choices=("codesign", "faults", "map"))
     parser.add_argument("--budgets", type=int, nargs="+", default=list(range(1, 11)))
     parser.add_argument("--objectives", nargs="+", default=list(OBJECTIVE), choices=list(OBJECTIVE))
     parser.add_argument("--truth", type=int, nargs="*", default=None, help="grid sizes per free key, e.g. 16 8 8")
     parser.add_argument("overrides", nargs="*")
     args = parser.parse_args()
-    bench_codesign(args) if args.part == "codesign" else bench_faults(args)
+    {"codesign": bench_codesign, "faults": bench_faults, "map": bench_map}[args.part](args)
 
 
 if __name__ == "__main__":

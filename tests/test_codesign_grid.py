@@ -56,3 +56,13 @@ def test_refinement_starts_at_the_best_cell_within_one_step_and_never_reports_wo
     assert list(box.f) == [0.3, 4.0] and list(box.dphi) == [0.05, 6.2332]  # one step of a 2-point axis: the box
     out = codesign(refined, tmp_path)
     assert max(out["score"], cell["score"]) >= cell["score"] and out["evaluations"] == out["points"] * 10
+
+
+def test_a_budgets_grid_holds_only_that_budget_and_its_placement_map_is_a_png(tiny, tmp_path):
+    from wormopt.codesign.placement_map import placement_map
+
+    cfg, design, store = tiny
+    rows = grid.truth(cfg, design, Objective(name="speed"), SIZES, store, budget=2)
+    assert [r["n_active"] for r in rows] == [2] * 4 and store.simulated == 4 * 10  # C(5, 2) a cell
+    path = placement_map(rows, ("gait.dphi", "gait.f"), 2, tmp_path / "placement_map.png")
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -49,12 +49,14 @@ def truth(
     store: OracleStore,
     shard: Optional[tuple[int, int]] = None,
     limit: int = DEFAULT_LIMIT,
+    budget: Optional[int] = None,
 ) -> list[dict[str, Any]]:
     """Per cell of shard ``shard`` (None: every cell) and per number of active actuators, the best configuration by
-    ``objective`` (GRID_COLUMNS). Every configuration the mask allows is enumerated once per cell, through ``store``."""
+    ``objective`` (GRID_COLUMNS). Every configuration the mask allows (of ``budget`` actuators only, if given) is
+    enumerated once per cell, through ``store``."""
     points = cells(design, sizes)
     lo, hi = shard_range(len(points), shard)
-    constraint = Constraint(design.problem.constraint.n_segments, None, design.problem.constraint.masked)
+    constraint = Constraint(design.problem.constraint.n_segments, budget, design.problem.constraint.masked)
     rows = []
     for i in range(lo, hi):
         model = model_at(cfg, points[i])

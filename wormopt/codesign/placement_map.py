@@ -1,0 +1,53 @@
+"""placement_map.png: over two free keys (the grid's first two), which placement is best in each cell of one
+budget, a phase diagram of designs (docs/codesign.md)."""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+from typing import Any
+
+from wormopt.record.files import write_atomic
+
+
+def placement_map(rows: list[dict[str, Any]], keys: tuple[str, str], budget: int, path: Path) -> Path:
+    """Cells of the grid ``rows`` (:func:`wormopt.codesign.grid.truth`) of ``budget`` actuators over ``keys``, each
+    coloured by its best placement (a legend names them, most cells first); other free keys must be single-valued."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    mine = [r for r in rows if r["n_active"] == budget]
+    xs, ys = sorted({r[keys[0]] for r in mine}), sorted({r[keys[1]] for r in mine})
+    counts: dict[str, int] = {}
+    for r in mine:
+        counts[r["config"]] = counts.get(r["config"], 0) + 1
+    configs = sorted(counts, key=lambda c: (-counts[c], c))
+    grid = np.full((len(ys), len(xs)), np.nan)
+    for r in mine:
+        grid[ys.index(r[keys[1]]), xs.index(r[keys[0]])] = configs.index(r["config"])
+    cmap = plt.get_cmap("tab20", max(len(configs), 1))
+    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    ax.pcolormesh(_edges(xs), _edges(ys), grid, cmap=cmap, vmin=-0.5, vmax=len(configs) - 0.5, shading="flat")
+    handles = [plt.Rectangle((0, 0), 1, 1, color=cmap(i)) for i in range(len(configs))]
+    ax.legend(handles, configs, title=f"best of {budget}", fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
+    ax.set_xlabel(keys[0])
+    ax.set_ylabel(keys[1])
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    return write_atomic(path, buf.getvalue())
+
+
+def _edges(values: list[float]) -> Any:
+    """Cell edges around sorted centres (half a step beyond each end; a single centre gets a unit cell)."""
+    import numpy as np
+
+    v = np.asarray(values, dtype=float)
+    if v.size == 1:
+        return np.array([v[0] - 0.5, v[0] + 0.5])
+    mid = (v[1:] + v[:-1]) / 2
+    return np.concatenate([[v[0] - (mid[0] - v[0])], mid, [v[-1] + (v[-1] - mid[-1])]])
