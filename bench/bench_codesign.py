@@ -156,7 +156,8 @@ def bench_map(args: argparse.Namespace) -> None:
     from wormopt.simulator.store import OracleStore
 
     budget, sizes = args.budgets[0], args.truth or [8, 8]
-    cfg = compose([*OBJECTIVE[args.objectives[0]], "codesign.free=[gait.dphi,gait.f]", "sim.threads=1", *args.overrides])
+    free = "codesign.free=[gait.dphi,gait.f]"
+    cfg = compose([*OBJECTIVE[args.objectives[0]], free, "sim.threads=1", *args.overrides])
     design, store = build(cfg), OracleStore(oracle_conf.store_root(cfg))
     start = time.perf_counter()
     rows = grid.truth(cfg, design, Objective.from_conf(cfg.reward), sizes, store, budget=budget)
