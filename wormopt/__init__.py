@@ -6,3 +6,7 @@ try:
     __version__ = _metadata.version("wormopt")
 except _metadata.PackageNotFoundError:  # a source tree that was never installed
     __version__ = "0+unknown"
+
+from wormopt import determinism
+
+determinism.pin()  # before anything below imports torch (docs/reproducibility.md)

@@ -1,0 +1,80 @@
+"""Training's numbers do not depend on the host's instruction set (docs/reproducibility.md): importing wormopt
+pins torch's, MKL's and oneDNN's dispatch over whatever the environment held, so runs started under other
+pre-set capabilities save bitwise the same policy, and only a torch that computed before wormopt differs."""
+
+import io
+import json
+import os
+import subprocess
+import sys
+import zipfile
+
+import torch as th
+from settings import TINY
+
+from wormopt.determinism import PINNED
+
+RUN = [*TINY, "budget=3", "ppo.total_timesteps=256"]  # 8 updates of 4 envs x 8 steps
+# values a host or a user may have set: native AVX2 kernels, MKL's own branch, oneDNN below the pinned ISA
+NATIVE = {"ATEN_CPU_CAPABILITY": "avx2", "MKL_CBWR": "AUTO", "ONEDNN_MAX_CPU_ISA": "SSE41"}
+PRESETS = {"unset": {}, "avx2": NATIVE, "default": {"ATEN_CPU_CAPABILITY": "default"}}
+SEG = ("unset", "avx2")  # ppo.policy=segments under these: its convolutions run in oneDNN, the dense layers never
+# the control: torch chooses its kernels (and MKL its branch) under NATIVE before wormopt is imported
+TORCH_FIRST = "import torch; torch.ones(4, 4).mm(torch.ones(4, 4)).tanh(); "
+MAIN = "import runpy; runpy.run_module('wormopt.cli.main', run_name='__main__')"
+
+
+def environment(preset: dict) -> dict:
+    """This process's environment without the pinned variables (importing wormopt set them here), plus ``preset``."""
+    return {**{k: v for k, v in os.environ.items() if k not in PINNED}, **preset}
+
+
+def start(cwd, preset: dict, *overrides: str, first: str = "") -> subprocess.Popen:
+    """``wormopt train`` in a fresh interpreter with ``preset`` in its environment (``first`` runs before wormopt)."""
+    cwd.mkdir()
+    args = [sys.executable, "-c", first + MAIN, "train", *RUN, *overrides, "hydra.run.dir=run"]
+    return subprocess.Popen(args, cwd=cwd, env=environment(preset), stderr=subprocess.PIPE, text=True)
+
+
+def finished(proc: subprocess.Popen, cwd) -> tuple[dict, dict, str]:
+    """The run's policy weights as bytes by name, its record and its stderr."""
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    with zipfile.ZipFile(cwd / "run" / "model.zip") as z:
+        state = th.load(io.BytesIO(z.read("policy.pth")), map_location="cpu", weights_only=True)
+    weights = {name: t.numpy().tobytes() for name, t in state.items()}
+    return weights, json.loads((cwd / "run" / "result.json").read_text()), err
+
+
+def outcome(record: dict) -> dict:
+    return {k: record[k] for k in ("status", "config", "velocity_mps", "best_episode", "timesteps_to_optimum")}
+
+
+def test_importing_wormopt_pins_the_dispatch_over_the_values_the_environment_held():
+    code = (
+        "import os, json, torch, wormopt; from wormopt.determinism import PINNED; "
+        "print(json.dumps([torch.backends.cpu.get_cpu_capability(), {k: os.environ[k] for k in PINNED}]))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], env=environment(NATIVE), capture_output=True, text=True)
+    capability, pinned = json.loads(out.stdout)
+    # torch imported but not yet computing: its kernels are still chosen under the pinned values, no warning
+    assert capability == "DEFAULT" and pinned == PINNED and out.stderr == ""
+
+
+def test_runs_under_other_preset_capabilities_save_bitwise_the_same_policy_and_configuration(tmp_path):
+    mlp = {name: start(tmp_path / name, preset) for name, preset in PRESETS.items()}
+    segments = {name: start(tmp_path / f"seg-{name}", PRESETS[name], "ppo.policy=segments") for name in SEG}
+    control = start(tmp_path / "torch-first", NATIVE, first=TORCH_FIRST)
+    runs = {name: finished(proc, tmp_path / name) for name, proc in mlp.items()}
+    seg = {name: finished(proc, tmp_path / f"seg-{name}") for name, proc in segments.items()}
+    weights, record, err = runs["unset"]
+    assert record["status"] == "done" and record["timesteps"] == 256 and len(weights) > 0
+    for name, (other_weights, other_record, other_err) in runs.items():
+        assert other_weights == weights, name
+        assert outcome(other_record) == outcome(record) and "RuntimeWarning" not in other_err, name
+    assert seg["avx2"][0] == seg["unset"][0] and outcome(seg["avx2"][1]) == outcome(seg["unset"][1])
+    assert seg["unset"][0].keys() != weights.keys()  # a different network indeed
+    native_weights, _, native_err = finished(control, tmp_path / "torch-first")
+    # the pins are what makes them equal: torch's own choice on this host trains other weights, and says so
+    assert native_weights.keys() == weights.keys() and native_weights != weights
+    assert "RuntimeWarning: torch ran with its" in native_err
