@@ -84,6 +84,9 @@ def test_every_evaluation_keeps_mask_and_budget_and_the_cap(variant, key):
         else:
             assert (sizes == constraint.budget).all()
     assert constraint.allows(configuration.parse(result.best_config, N))
+    n = result.notes
+    if variant != "block":  # every proposal is simulated, a repeat, or (poss) rejected without simulation
+        assert n["proposals"] == result.evaluations + n["repeats"] + n.get("rejected", 0)
 
 
 @pytest.mark.parametrize("variant", [v for v in VARIANTS if v != "block"])

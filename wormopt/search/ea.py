@@ -11,9 +11,9 @@ replaces the parent if its score is at least the parent's (ties accepted: platea
   P(s) ~ s^-``beta`` on 1..s_max, s_max the most distinct swaps the parent allows; beta = 1.5 as they
   recommend. Large jumps stay likely enough to leave local optima that a single swap cannot.
 
-An offspring already simulated costs nothing and is told its stored score; ``patience`` consecutive
+An offspring already simulated costs nothing (its stored score decides); ``patience`` consecutive
 repeats end the run (converged), and so does ``steps`` offspring. ``proposals`` and ``repeats`` go to
-result.json (proposals = offspring, repeats = those already simulated).
+result.json (the start and every offspring; those already simulated): proposals = evaluations + repeats.
 """
 
 from __future__ import annotations
