@@ -185,3 +185,14 @@ def test_the_codesign_group_yaml_holds_the_schemas_defaults():
 
     shipped = yaml.safe_load((Path(wormopt.__file__).parent / "conf" / "codesign" / "default.yaml").read_text())
     assert shipped == asdict(CodesignConf())
+
+
+def test_pymoos_mixed_variable_ga_charges_one_pair_a_distinct_individual(tmp_path):
+    over = ["codesign.method=ga", "codesign.trials=16", "codesign.pop_size=8", "codesign.free=[gait.dphi]"]
+    _, out, points = run(tmp_path, *over)
+    pairs = {(p["config"], p["gait.dphi"]) for p in points}
+    assert 8 <= out["points"] <= 16 and out["evaluations"] == len(pairs)  # pymoo drops duplicate individuals
+    assert all(p["config"].count("X") == 2 for p in points)
+    assert out["score"] == max(float(p["score"]) for p in points)
+    again = run(tmp_path / "again", *over)[1]
+    assert {k: v for k, v in again.items() if k != "wall_s"} == {k: v for k, v in out.items() if k != "wall_s"}

@@ -7,6 +7,8 @@ per seed; the designer keeps the bill.
   search around the scan's best with the rest.
 - ``joint``: Optuna's TPE over the free keys and the placement (one categorical choice among the constraint's
   configurations), ask/tell, its first trial the config's own values; ``codesign.trials`` pairs.
+- ``ga``: pymoo's mixed-variable GA over the same mixed space (real free keys, the placement one choice),
+  seeded, population ``codesign.pop_size``, stopped after ``codesign.trials`` pairs asked.
 - ``fixed``: the config's own values (docs/model.md §3's gait by default) and the best placement there: the baseline.
 """
 
@@ -70,9 +72,33 @@ def joint(designer: Designer, space: Space, x0: list[float], conf: Any, seed: in
         study.tell(trial, point.score)
 
 
+def ga(designer: Designer, space: Space, x0: list[float], conf: Any, seed: int) -> None:
+    from pymoo.core.mixed import MixedVariableGA
+    from pymoo.core.problem import ElementwiseProblem
+    from pymoo.core.variable import Choice, Real
+    from pymoo.optimize import minimize
+
+    placement = designer.design.placement
+    variables: dict[str, Any] = {k: Real(bounds=(lo, hi)) for k, (lo, hi) in zip(space.params, space.bounds)}
+    if placement is None:
+        variables["config"] = Choice(options=[configuration.format(c) for c in designer.constraint.configurations()])
+
+    class Mixed(ElementwiseProblem):
+        def __init__(self) -> None:
+            super().__init__(vars=variables, n_obj=1)
+
+        def _evaluate(self, x: dict[str, Any], out: dict[str, Any], *args: Any, **kwargs: Any) -> None:
+            values = {k: float(x[k]) for k in space.params}
+            point = designer.best_at(values) if placement is not None else designer.pair(values, str(x["config"]))
+            out["F"] = -point.score
+
+    algorithm = MixedVariableGA(pop_size=int(conf.pop_size))
+    minimize(Mixed(), algorithm, ("n_evals", int(conf.trials)), seed=seed, verbose=False)
+
+
 def fixed(designer: Designer, space: Space, x0: list[float], conf: Any, seed: int) -> None:
     designer.best_at(dict(zip(space.params, x0)))
 
 
 Method = Callable[[Designer, Space, list[float], Any, int], None]
-METHODS: dict[str, Method] = {"nested": nested, "joint": joint, "fixed": fixed}
+METHODS: dict[str, Method] = {"nested": nested, "joint": joint, "ga": ga, "fixed": fixed}

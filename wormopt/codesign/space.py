@@ -36,7 +36,7 @@ def build(cfg: Any) -> Design:
     method = str(conf.method)
     if method not in CODESIGN_METHODS:
         raise ConfigError(f"codesign.method={method!r} is unknown: allowed {', '.join(CODESIGN_METHODS)}")
-    for key, low in (("gaits", 1), ("trials", 1), ("inner_evaluations", 1)):
+    for key, low in (("gaits", 1), ("trials", 1), ("inner_evaluations", 1), ("pop_size", 2)):
         if int(conf[key]) < low:
             raise ConfigError(f"codesign.{key}={conf[key]} is out of range: allowed >= {low}")
     if not 0 < float(conf.sigma0) <= 1:
@@ -59,11 +59,11 @@ def build(cfg: Any) -> Design:
         if key == "gait.dphi" and not (0 < lo and hi < 2 * math.pi):  # a phase: 0 and 2 pi are one gait
             raise ConfigError(f"codesign.bounds.gait.dphi=[{lo:g}, {hi:g}] is not inside (0, 2 pi)")
     placement, failed = _placement(conf, problem)
-    if method == "joint" and placement is None:
+    if method in ("joint", "ga") and placement is None:
         count = count_configurations(problem.constraint)
         if count > JOINT_LIMIT:
             raise ConfigError(
-                f"codesign.method=joint chooses among {count:,} placements of {problem.constraint.label}, over "
+                f"codesign.method={method} chooses among {count:,} placements of {problem.constraint.label}, over "
                 f"{JOINT_LIMIT:,}: use a budget, a mask, or codesign.method=nested"
             )
     return Design(Space(free, bounds, (), ()), problem, placement, failed)

@@ -13,7 +13,7 @@ from typing import Any, Dict, List, Optional
 
 from wormopt.config.calibrate import _default_bounds as calibrate_bounds
 
-CODESIGN_METHODS = ("nested", "joint", "fixed")
+CODESIGN_METHODS = ("nested", "joint", "ga", "fixed")
 # dphi is a phase: 0 and 2 pi both put every segment in phase (no travelling wave); the box stays this far inside
 DPHI_MARGIN = 0.05
 
@@ -32,7 +32,8 @@ class CodesignConf:
     method: str = "nested"  # nested: CMA-ES over the free keys, the best placement per point; joint: TPE over both
     gaits: int = 40  # nested: points of the free keys CMA-ES evaluates (rounded up to whole generations)
     sigma0: float = 0.25  # nested: CMA-ES's initial step, the box scaled to [0, 1]
-    trials: int = 400  # joint: (placement, point) pairs TPE asks for
+    trials: int = 400  # joint, ga: (placement, point) pairs the optimiser asks for
+    pop_size: int = 20  # ga: population of pymoo's mixed-variable GA
     inner: str = "greedy"  # nested beyond the oracle's limit: the classical search per point (method.* names)
     inner_evaluations: int = 200  # its cap of evaluations per point
     placement: Optional[str] = None  # a fixed placement (head first): only the free keys are designed

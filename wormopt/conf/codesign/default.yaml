@@ -5,10 +5,11 @@ bounds:                            # the actuators' limits: a box per free key [
     a: [0.05, 0.6]      # strain amplitude [-]: calibration's box (a segment shortens to 0.4 L0 at most)
     f: [0.3, 4.0]       # gait frequency [Hz]: calibration's box, 4 Hz standing in for the actuator bandwidth
     dphi: [0.05, 6.2332]  # phase difference [rad]: (0, 2 pi), 0.05 inside each end (both ends: no travelling wave)
-method: nested      # nested: CMA-ES over the free keys, the best placement per point; joint: TPE over both; fixed
+method: nested      # nested: CMA-ES, the best placement per point; joint: TPE over both; ga: pymoo's; fixed
 gaits: 40           # nested: points CMA-ES evaluates (rounded up to whole generations)
 sigma0: 0.25        # nested: CMA-ES's initial step, the box scaled to [0, 1]
-trials: 400         # joint: (placement, point) pairs TPE asks for
+trials: 400         # joint, ga: (placement, point) pairs the optimiser asks for
+pop_size: 20        # ga: population of pymoo's mixed-variable GA
 inner: greedy       # nested, constraint over oracle.limit: the classical search per point
 inner_evaluations: 200  # its cap of evaluations per point
 placement: null     # a fixed placement (e.g. ....XXXXX..): only the free keys are designed
