@@ -1,7 +1,7 @@
 """Benchmark: the co-design methods per budget and objective at N = 11, against a reference; and the fault table.
 
-``codesign`` (default): for each budget and objective, ``nested``, ``joint`` and ``fixed`` (each a fresh run in a
-temporary directory, one core each), then writes per method: its design and score, evaluations and cycles, wall
+``codesign`` (default): for each budget and objective, ``nested``, ``joint``, ``ga`` and ``fixed`` (each a fresh run
+in a temporary directory, one core each), then writes per method: its design and score, evaluations and cycles, wall
 time, and the evaluations after which its best so far was first within 1 % of the reference (points.csv read back).
 The reference is the refined truth grid (``--truth SIZES``, e.g. ``16 8 8``: the grid through the store, then a
 nested refinement one grid step around the budget's best cell), else the best score any method found.
@@ -34,7 +34,7 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 import pandas as pd  # noqa: E402
 
 HERE = Path(__file__).parent
-METHODS = ("nested", "joint", "fixed")
+METHODS = ("nested", "joint", "ga", "fixed")
 OBJECTIVE = {"speed": ["reward=speed"], "speed_minus_power": ["reward=energy"]}  # energy: lambda = 0.22
 
 
