@@ -169,3 +169,22 @@ def test_the_oracle_command_ranks_by_the_worst_failure(tmp_path, monkeypatch, fu
     best = max(configs, key=lambda c: (brute_worst(table, c), -table.row(c)))
     assert result["objective"] == "fault_tolerant" and result["objective_config"] == best
     assert result["best_per_budget"][0]["score"] == brute_worst(table, best)
+
+
+def test_the_search_command_under_fault_tolerant_reaches_the_oracles_most_tolerant_design(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    small = ["dynamics.n_segments=5", "budget=3", "reward=fault_tolerant", *SHORT]
+    out = CliRunner().invoke(app, ["search", "method=exhaustive", *small], prog_name="wormopt")
+    assert out.exit_code == 0, out.output
+    (run_dir,) = (Path(tmp_path) / "runs" / "search").iterdir()
+    result = json.loads((run_dir / "result.json").read_text())
+    problem = Problem.from_cfg(compose(small))
+    table = oracle.enumerate_velocities(problem.model, problem.constraint)
+    fewer = oracle.enumerate_velocities(problem.model, Constraint(5, 2))
+    worst = {c: min(fewer.velocity(c[:j] + "." + c[j + 1 :]) for j in range(5) if c[j] == "X") for c in table.config}
+    best = max(worst, key=lambda c: (worst[c], -table.row(c)))
+    assert (result["config"], result["score"]) == (best, worst[best])
+    assert (result["oracle_config"], result["oracle_score"]) == (best, worst[best])
+    assert result["evaluations"] == 10 + 10 and result["gap_score"] == 0.0  # C(5,3) designs and C(5,2) failures
+    fails = [fewer.velocity(best[:j] + "." + best[j + 1 :]) for j in range(5) if best[j] == "X"]
+    assert result["mean_failure_velocity_mps"] == pytest.approx(np.mean(fails))
