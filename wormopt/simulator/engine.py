@@ -15,10 +15,13 @@ from wormopt.errors import PhysicsError, WormoptError
 from wormopt.model import configuration
 from wormopt.model.objective import cost_of_transport
 from wormopt.model.params import Dynamics, WormModel
-from wormopt.simulator import kernels
+from wormopt.simulator import body_kernel, kernels
 
 FRICTION_CODES = {"own": kernels.FRICTION_OWN, "prev": kernels.FRICTION_PREV, "mean": kernels.FRICTION_MEAN}
 NO_ENERGY = np.iinfo(np.int64).max  # energy_from that sums no energy
+# Batches smaller than this run laid out along the body (body_kernel), larger ones (mass, configuration) in parallel
+# chunks (kernels.advance_batch): the same numbers bitwise, so the choice is only one of speed (docs/simulator-speed.md)
+SMALL_BATCH = 16
 
 
 @dataclass(frozen=True)
@@ -82,12 +85,19 @@ def drive_params(a: float, w: float, dphi: float, Kp: float, Kd: float, L0: floa
 
 
 def step_params(
-    dt: float, step0: int, n_steps: int, marks: np.ndarray | None, energy_from: int | None
+    dt: float,
+    step0: int,
+    n_steps: int,
+    marks: np.ndarray | None,
+    energy_from: int | None,
+    wave: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> kernels.Steps:
-    """The kernels' :data:`kernels.Steps`; energy_from None sums no energy."""
+    """The kernels' :data:`kernels.Steps`; energy_from None sums no energy. wave: the steps' (sin(w t), cos(w t)),
+    which the fast kernels need (:meth:`Simulator.wave`); None leaves them empty (enough for the reference kernel)."""
     marks = np.zeros(0, dtype=np.int64) if marks is None else np.asarray(marks, dtype=np.int64)
     start = NO_ENERGY if energy_from is None else int(energy_from)
-    return kernels.Steps(float(dt), int(step0), int(n_steps), marks, start)
+    sin_wt, cos_wt = (np.zeros(0), np.zeros(0)) if wave is None else wave
+    return kernels.Steps(float(dt), int(step0), int(n_steps), marks, start, sin_wt, cos_wt)
 
 
 def recording(n_segments: int, n_rec: int, stride: int = 1) -> kernels.Recording:
@@ -154,6 +164,15 @@ class Simulator:
         if d.masked_as == "passive":
             self.idle[self.masked] = 0.0
         self.drive = drive_params(gait.a, self.w, self.dphi, d.Kp, d.Kd, d.L0, n)
+        self._wave = (np.zeros(0), np.zeros(0))  # sin(w t_n), cos(w t_n) of global steps 0.., grown on demand
+
+    def wave(self, step0: int, n_steps: int) -> tuple[np.ndarray, np.ndarray]:
+        """sin(w t_n) and cos(w t_n) of the global steps step0 .. step0 + n_steps - 1 (:func:`kernels.drive_wave`),
+        kept for the next call: a sequential search simulates the same steps for every configuration it asks for."""
+        end = step0 + n_steps
+        if end > self._wave[0].size:
+            self._wave = kernels.drive_wave(self.w, self.model.sim.dt, 0, max(end, 2 * self._wave[0].size))
+        return self._wave[0][step0:end], self._wave[1][step0:end]
 
     def ranked_drive(self, active: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """Per-configuration drive coefficients (B, N) each for gait.phase=rank, None for index (shared drive)."""
@@ -211,7 +230,8 @@ class Simulator:
         """
         active = self.check(active)
         d, sim = self.model.dynamics, self.model.sim
-        steps = step_params(sim.dt, step0, n_steps, marks, energy_from if energy is not None else None)
+        wave = self.wave(step0, n_steps)
+        steps = step_params(sim.dt, step0, n_steps, marks, energy_from if energy is not None else None, wave)
         B = active.shape[0]
         out = kernels.BatchOut(np.zeros((B, steps.marks.size)), np.full(B, np.inf))
         K, C, G = self.gains(active)
@@ -219,7 +239,13 @@ class Simulator:
         x0, v0 = x.copy(), v.copy()
         cores = numba.config.NUMBA_NUM_THREADS  # type: ignore[attr-defined]  # set at import, untyped
         numba.set_num_threads(cores if sim.threads is None else min(sim.threads, cores))
-        kernels.advance_batch(x, v, K, C, G, self.chain, self.drive, steps, out, ranked, energy)
+        if B < SMALL_BATCH:
+            # one compiled variant: the drive's rows per configuration, and energy sums that may sum nothing
+            rows = ranked or (np.tile(self.drive.drive_sin, (B, 1)), np.tile(self.drive.drive_cos, (B, 1)))
+            sums = np.zeros((B, kernels.N_ENERGY)) if energy is None else energy
+            body_kernel.advance_body(x, v, K, C, G, self.chain, steps, out, rows[0], rows[1], sums)
+        else:
+            kernels.advance_batch(x, v, K, C, G, self.chain, self.drive, steps, out, ranked, energy)
         xc, lmin = out.xc, out.lmin
         bad = (lmin <= kernels.COLLAPSE_FRACTION * d.L0) | ~np.isfinite(x).all(axis=1) | ~np.isfinite(v).all(axis=1)
         if bad.any():

@@ -8,8 +8,10 @@ Two kernels integrate the same scheme:
   ``T_j = -K_j (l_j - L0) - C_j l_j' + G_j D_j(t)`` with ``K_j = k + e_j Kp``, ``C_j = c + e_j Kd``
   (``e_j`` 1 if active, the idle gain otherwise) and the PD drive
   ``D_j(t) = Kp a L0 sin(w t - phi_j) + Kd a L0 w cos(w t - phi_j)`` computed once per step from
-  ``sin(w t)`` and ``cos(w t)`` alone (shared by all configurations, or given per configuration
-  for ``gait.phase=rank``).
+  ``sin(w t)`` and ``cos(w t)`` alone (read from ``Steps.wave_*``; the coefficients are shared by all
+  configurations, or given per configuration for ``gait.phase=rank``).
+* :func:`wormopt.simulator.body_kernel.advance_body` -- the same numbers, bitwise, for small batches: one
+  configuration at a time, laid out along the body.
 * :func:`reference_run` -- one configuration, the formulas exactly as docs/model.md writes them, with
   collapse detection at every step and optional trajectory recording. It is the reference that
   tests and the benchmark compare the fast path against.
@@ -51,10 +53,23 @@ friction: FRICTION_OWN | FRICTION_PREV | FRICTION_MEAN (which segment sets a mas
 Drive = namedtuple("Drive", "a w dphi drive_sin drive_cos")
 Drive.__doc__ = """Gait: deformation a [-], w = 2 pi f [rad/s], phase step dphi [rad]; drive_sin, drive_cos (N,):
 coefficients [N] of sin(w t) and cos(w t) in the drive D_j(t) with phi_j = (j-1) dphi."""
-Steps = namedtuple("Steps", "dt step0 n_steps marks energy_from")
+Steps = namedtuple("Steps", "dt step0 n_steps marks energy_from wave_sin wave_cos")
 Steps.__doc__ = """Run n_steps steps of dt [s] from global step step0;
 marks: sorted step counts in 1..n_steps after which
-the centroid is stored; energy is summed over global steps n >= energy_from."""
+the centroid is stored; energy is summed over global steps n >= energy_from;
+wave_sin, wave_cos (n_steps,): sin(w t_n), cos(w t_n) of each step, t_n = n dt (the fast kernels read the drive's
+phase from them, :func:`drive_wave`; the reference kernel computes its own)."""
+
+
+def drive_wave(w: float, dt: float, step0: int, n_steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """sin(w t_n) and cos(w t_n) at t_n = n dt for the global steps n = step0 .. step0 + n_steps - 1.
+
+    Computed once for every configuration and call that runs these steps: for a lone configuration the two
+    transcendental calls of every step cost about as much as the step's arithmetic at N = 11."""
+    t = np.arange(step0, step0 + n_steps, dtype=np.int64) * dt
+    return np.sin(w * t), np.cos(w * t)
+
+
 BatchOut = namedtuple("BatchOut", "xc lmin")
 BatchOut.__doc__ = (
     """xc (B, len(marks)) centroid [m]; lmin (B,) running minimum segment length [m], updated in place."""
@@ -114,8 +129,7 @@ def _run_steps(ch, chain, drive, steps, s_from, s_to, mark, xc, ranked, energy):
     pf = dt * chain.mu * chain.g
     power = beta_int if beta_int >= 0 else 1  # non-integer beta: P holds S, raised in a second pass
     for s in range(s_from, s_to):
-        t = (steps.step0 + s) * dt
-        st, ct = np.sin(drive.w * t), np.cos(drive.w * t)
+        st, ct = steps.wave_sin[s], steps.wave_cos[s]
         for j in range(N):
             D[j] = st * drive.drive_sin[j] + ct * drive.drive_cos[j]
         for j in range(N):

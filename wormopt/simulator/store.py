@@ -29,7 +29,7 @@ from wormopt.simulator.oracle import COLUMNS, OracleTable
 
 FORMAT = 2  # bump when the stored columns or the scheme change
 # the code that turns parameters into velocities: an edited kernel must not read tables of the old one
-SIMULATOR_SOURCES = ("kernels.py", "engine.py", "steady.py")
+SIMULATOR_SOURCES = ("kernels.py", "body_kernel.py", "engine.py", "steady.py")
 
 
 @lru_cache(maxsize=1)
