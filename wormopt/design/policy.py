@@ -26,7 +26,7 @@ def masked_mean(h: th.Tensor, present: th.Tensor) -> th.Tensor:
 class FamilyFeatures(BaseFeaturesExtractor):
     """(B, N_FEATURES * n) -> (B, (n + 1) * channels): n segments' features, then the body's masked mean."""
 
-    def __init__(self, observation_space: gym.spaces.Box, channels: int = 32, kernel: int = 5, depth: int = 3) -> None:
+    def __init__(self, observation_space: gym.spaces.Box, channels: int = 16, kernel: int = 5, depth: int = 2) -> None:
         if channels < 1 or depth < 1 or kernel < 1 or kernel % 2 == 0:
             raise ValueError(f"channels={channels}, depth={depth} must be >= 1 and kernel={kernel} odd")
         n = int(observation_space.shape[0]) // N_FEATURES

@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from wormopt.config import oracle as oracle_conf
-from wormopt.config.method import TRAINING_METHODS, from_cfg
+from wormopt.config.method import DESIGN_METHODS, TRAINING_METHODS, from_cfg
 from wormopt.config.method import check as check_method
 from wormopt.config.problem import Problem
 from wormopt.config.schema import WormoptConf
@@ -43,6 +43,7 @@ from wormopt.record.record import Status
 
 if TYPE_CHECKING:
     from wormopt.search.run import SearchResult
+    from wormopt.search.task import Searcher
 
 NS_PER_EVALUATION = 1_000_000  # /search/anytime log time per evaluation [ns]
 ANYTIME_FILE, MCAP_FILE = "anytime.csv", "search.mcap"
@@ -75,10 +76,23 @@ def check(cfg: WormoptConf) -> None:
     Objective.from_conf(cfg.reward)  # what the method maximises
     if is_training(cfg):
         train_task.check(cfg)
+    elif from_cfg(cfg).name in DESIGN_METHODS:
+        from wormopt.design import method as design
+
+        design.check(cfg)
     elif is_oracle_shards(cfg):
         from wormopt.runs import oracle_task
 
         oracle_task.check(cfg)
+
+
+def _searcher(cfg: WormoptConf) -> Searcher | None:
+    """method=policy's search (wormopt.design, above this layer's search package); None for the classical ones."""
+    if from_cfg(cfg).name not in DESIGN_METHODS:
+        return None
+    from wormopt.design import method as design
+
+    return design.searcher(cfg)
 
 
 def write_mcap(cfg: WormoptConf, problem: Problem, result: SearchResult, path: Path) -> int:
@@ -131,7 +145,7 @@ def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None, progress
         for stale in (ANYTIME_FILE, MCAP_FILE, MCAP_FILE + ".part", FRONT_FILE):
             (run_dir / stale).unlink(missing_ok=True)
         try:
-            result, fields = search_from_cfg(cfg)
+            result, fields = search_from_cfg(cfg, _searcher(cfg))
             write_atomic(run_dir / ANYTIME_FILE, anytime_csv(result))
             if front := front_csv(result):
                 write_atomic(run_dir / FRONT_FILE, front)

@@ -6,14 +6,14 @@ The runs layer writes what this returns: ``anytime_csv(result)`` as ``anytime.cs
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Callable
 
 from wormopt.config import oracle as oracle_conf
-from wormopt.config.method import check, from_cfg
+from wormopt.config.method import MethodConf, check, from_cfg
 from wormopt.config.problem import Problem
 from wormopt.config.schema import WormoptConf
 from wormopt.model.objective import Objective
-from wormopt.search.problem import velocity_problem
+from wormopt.search.problem import SearchProblem, velocity_problem
 from wormopt.search.run import SearchResult, search, summary
 from wormopt.simulator.answer import answer_key
 from wormopt.simulator.cache import VelocityCache
@@ -21,13 +21,15 @@ from wormopt.simulator.engine import Simulator
 from wormopt.simulator.faults import failure_source
 from wormopt.simulator.store import OracleStore
 
+Searcher = Callable[[SearchProblem, MethodConf, int], SearchResult]
 NO_ORACLE = dict.fromkeys(
     ("oracle_config", "oracle_velocity_mps", "gap", "gap_mps", "reached_optimum", "evaluations_to_optimum")
 )
 
 
-def search_from_cfg(cfg: WormoptConf) -> tuple[SearchResult, dict[str, Any]]:
-    """Run ``cfg.method`` on ``cfg``'s constraint with ``cfg.seed``; returns the result and the fields of
+def search_from_cfg(cfg: WormoptConf, searcher: Searcher | None = None) -> tuple[SearchResult, dict[str, Any]]:
+    """Run ``cfg.method`` on ``cfg``'s constraint with ``cfg.seed`` (by ``searcher``, a method from above this
+    layer such as method=policy's, instead of :func:`search`); returns the result and the fields of
     result.json. The search's cache starts empty, so its wall times and costs are honest; afterwards the
     answer key (not charged to the search) comes from the oracle's store, or is enumerated (and stored)
     within ``oracle.limit``; over it, with nothing stored, the oracle's fields are None."""
@@ -38,7 +40,7 @@ def search_from_cfg(cfg: WormoptConf) -> tuple[SearchResult, dict[str, Any]]:
     objective = Objective.from_conf(cfg.reward)  # the one PPO's rewards use
     cache = VelocityCache(Simulator(problem.model, problem.constraint.mask_vector()))
     searched = velocity_problem(problem.model, problem.constraint, method.max_evaluations, objective, cache)
-    result = search(searched, method, cfg.seed)
+    result = (search if searcher is None else searcher)(searched, method, cfg.seed)
     store = OracleStore(oracle_conf.store_root(cfg))
     table = answer_key(problem.model, problem.constraint, store, conf.limit)
     optimum, oracle_score = None, None

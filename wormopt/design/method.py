@@ -1,0 +1,211 @@
+"""``method=policy``: a pretrained family policy designs one problem under ``method.max_evaluations``.
+
+Order of evaluation: the policy's greedy choice first (argmax at every pick); then the most probable
+configurations of a beam of ``method.design.beam`` over its probabilities, most probable first (distinct by
+construction, deterministic); then configurations sampled from it (seeded), skipping those already evaluated,
+until the cap, every allowed configuration, or ``method.design.patience`` repeats in a row (converged). A beam
+before sampling: a sharp policy's samples mostly repeat its favourite, while the beam lists the runners-up in
+order of the policy's belief, which is what a handful of evaluations should be spent on. No fine-tune is built.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import torch as th
+
+from wormopt.config.family import DesignProblem
+from wormopt.config.method import MethodConf, from_cfg
+from wormopt.config.problem import Problem
+from wormopt.config.schema import WormoptConf
+from wormopt.design.policy import FamilyFeatures, FamilyPolicy, logits
+from wormopt.env.family import N_FEATURES, FamilyCore, Task
+from wormopt.errors import ConfigError
+from wormopt.model import configuration
+from wormopt.model.params import WormModel
+from wormopt.record.record import Status, try_read
+from wormopt.search.problem import SearchProblem, StopSearch
+from wormopt.search.run import SearchResult
+
+SHIPPED = Path(__file__).resolve().parent / "policies" / "default.zip"
+BATCH = 8  # configurations simulated per batched call after the greedy one
+
+
+def policy_file(conf: MethodConf) -> Path:
+    """The model.zip ``method.policy`` names: a finished pretraining run, its model.zip, or (null) the shipped one."""
+    if conf.policy is None:
+        return SHIPPED
+    source = Path(conf.policy)
+    if source.is_file() and source.suffix == ".zip":
+        return source
+    record = try_read(source) if source.is_dir() else None
+    if record is None or record.command != "pretrain" or record.status is not Status.done:
+        raise ConfigError(f"method.policy={source}: not a finished pretraining run (wormopt pretrain, status done)")
+    if not (source / "model.zip").is_file():
+        raise ConfigError(f"method.policy={source}: the run has no model.zip")
+    return source / "model.zip"
+
+
+def load_policy(path: Path) -> FamilyPolicy:
+    """The family policy in ``path``; one line if it is not one or reads other inputs than this wormopt builds."""
+    from wormopt.training.policy import TwoRateMaskablePPO
+
+    try:
+        policy = TwoRateMaskablePPO.load(path, device="cpu").policy
+    except Exception as exc:  # a zip that is no SB3 model, or a class it names that does not exist
+        raise ConfigError(f"method.policy={path}: cannot be loaded as a policy ({type(exc).__name__})") from None
+    if not isinstance(policy, FamilyPolicy) or not isinstance(policy.features_extractor, FamilyFeatures):
+        raise ConfigError(
+            f"method.policy={path}: a {type(policy).__name__} (wormopt train) reads one problem's observation, "
+            "not a problem's segments: pretrain one with wormopt pretrain"
+        )
+    inputs = policy.features_extractor.convs[0].in_channels
+    if inputs != N_FEATURES:
+        raise ConfigError(
+            f"method.policy={path}: reads {inputs} inputs per segment, this wormopt gives {N_FEATURES}: pretrain again"
+        )
+    policy.set_training_mode(False)
+    return policy
+
+
+def design_problem(cfg: WormoptConf) -> DesignProblem:
+    """The config's problem in the policy's terms; one line where the policy cannot read it."""
+    problem = Problem.from_cfg(cfg)
+    c, model = problem.constraint, problem.model
+    if c.budget is None:
+        raise ConfigError("method=policy picks exactly k segments: set budget=k")
+    if model.gait.phase != "index":
+        raise ConfigError(
+            f"gait.phase={model.gait.phase}: the policy reads each segment's phase as j dphi (gait.phase=index)"
+        )
+    waves = model.gait.phase_step(model.n) * model.n / (2 * math.pi)
+    d = model.dynamics
+    return DesignProblem(model.n, c.budget, tuple(sorted(c.masked)), waves, model.gait.f, model.gait.a, d.mu, d.beta)
+
+
+def check(cfg: WormoptConf) -> None:
+    conf = from_cfg(cfg)
+    for key, value in (("beam", conf.design.beam), ("patience", conf.design.patience)):
+        if value < 1:
+            raise ConfigError(f"method.design.{key}={value} is invalid: must be >= 1")
+    design_problem(cfg)
+    load_policy(policy_file(conf))
+
+
+class Designer:
+    """The policy posed on one problem: its probabilities over the next pick from any partial configuration."""
+
+    def __init__(self, policy: FamilyPolicy, problem: DesignProblem, model: WormModel) -> None:
+        self.policy, self.problem = policy, problem
+        self.task = Task.of(problem, model)  # its cache stays unused: the search problem counts the evaluations
+
+    def core(self, picked: np.ndarray) -> FamilyCore:
+        """A core whose copies are the partial configurations ``picked`` (B, N), picked in increasing order."""
+        core = FamilyCore([self.task], len(picked))
+        core.chosen[...] = picked
+        n_picked = picked.sum(axis=1)
+        core.last[...] = np.where(n_picked > 0, picked.shape[1] - 1 - np.argmax(picked[:, ::-1], axis=1), -1)
+        core.remaining[...] = self.problem.budget - n_picked
+        core.steps[...] = n_picked
+        return core
+
+    def log_probs(self, core: FamilyCore) -> np.ndarray:
+        """(B, N) log-probabilities of the next pick; -inf where not allowed."""
+        obs = th.as_tensor(core.observe())
+        masks = th.as_tensor(core.action_masks())
+        return th.log_softmax(logits(self.policy, obs, masks), dim=1).double().numpy()
+
+    def beam(self, width: int) -> list[np.ndarray]:
+        """Up to ``width`` complete configurations, most probable first (ties: lower segment indices first);
+        width 1 is the greedy choice."""
+        n = self.problem.n_segments
+        picked = np.zeros((1, n), dtype=bool)
+        score = np.zeros(1)
+        for _ in range(self.problem.budget):
+            lp = score[:, None] + self.log_probs(self.core(picked))
+            flat = np.flatnonzero(np.isfinite(lp.ravel()))
+            order = flat[np.lexsort((flat, -lp.ravel()[flat]))][:width]  # stable: by score, then index
+            rows, cols = np.divmod(order, n)
+            picked = picked[rows].copy()
+            picked[np.arange(len(rows)), cols] = True
+            score = lp[rows, cols]
+        return list(picked)
+
+    def sample(self, count: int, rng: np.random.Generator) -> np.ndarray:
+        """``count`` configurations drawn from the policy (B, N)."""
+        picked = np.zeros((count, self.problem.n_segments), dtype=bool)
+        for _ in range(self.problem.budget):
+            p = np.exp(self.log_probs(self.core(picked)))
+            cdf = np.cumsum(p, axis=1)
+            j = np.argmax(cdf > rng.random(count)[:, None] * cdf[:, -1:], axis=1)
+            picked[np.arange(count), j] = True
+        return picked
+
+
+def _evaluate(searched: SearchProblem, rows: np.ndarray, note: str) -> None:
+    """Evaluate ``rows``, counting in ``notes[note]`` the evaluations they cost (the cap may cut the batch)."""
+    before = searched.evaluations
+    try:
+        searched.evaluate(rows)
+    finally:
+        searched.notes[note] += searched.evaluations - before
+
+
+def run(designer: Designer, searched: SearchProblem, conf: MethodConf, seed: int) -> None:
+    """Evaluate greedy, then beam, then samples (see the module docstring); StopSearch or return (converged)."""
+    greedy = designer.beam(1)[0]
+    searched.notes.update(greedy_config=configuration.format(greedy), from_beam=0, sampled=0)
+    searched.evaluate(greedy[None])
+    beam = [c for c in designer.beam(conf.design.beam) if not searched.seen(c)]
+    for start in range(0, len(beam), BATCH):
+        _evaluate(searched, np.array(beam[start : start + BATCH]), "from_beam")
+    rng = np.random.default_rng(seed)
+    repeats = 0
+    while repeats < conf.design.patience:
+        fresh: list[np.ndarray] = []
+        for row in designer.sample(BATCH, rng):
+            if searched.seen(row) or any((row == f).all() for f in fresh):
+                repeats += 1
+            else:
+                repeats = 0
+                fresh.append(row)
+        if fresh:
+            _evaluate(searched, np.array(fresh), "sampled")
+
+
+def searcher(cfg: WormoptConf) -> Callable[[SearchProblem, MethodConf, int], SearchResult]:
+    """The search a runner calls for ``cfg`` (as wormopt.search.run.search for the classical methods)."""
+    conf = from_cfg(cfg)
+    path = policy_file(conf)
+    policy = load_policy(path)
+    problem = design_problem(cfg)
+    model = Problem.from_cfg(cfg).model
+
+    def search(searched: SearchProblem, method: MethodConf, seed: int) -> SearchResult:
+        designer = Designer(policy, problem, model)
+        searched.start()
+        stop = "converged"
+        try:
+            run(designer, searched, method, int(seed))
+        except StopSearch as done:
+            stop = done.reason
+        return SearchResult(
+            "policy",
+            int(seed),
+            searched.best_config,
+            searched.best_velocity,
+            searched.evaluations,
+            searched.cycles,
+            searched.clock() - searched.t0,
+            searched.max_evaluations,
+            stop,
+            list(searched.rows),
+            searched.objective.name,
+            searched.best_score if searched.best_config else math.nan,
+            {"policy": str(path), **searched.notes},
+        )
+
+    return search
