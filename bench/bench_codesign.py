@@ -13,6 +13,9 @@ most fault-tolerant configuration (report.faults, the oracle's tables of the def
 ``--budgets`` under the first of ``--objectives``, and which placement is best in each cell: bench/placement_map.png
 and bench/placement_map.csv.
 
+``grid``: shard ``--shard I N`` of the truth grid (``--truth`` sizes) into the store, so N processes (or cluster
+jobs sharing ``oracle.store``) compute it in parallel; ``codesign --truth`` then reads it back.
+
 Outputs bench/codesign.{csv,md}, bench/faults.{csv,md} or bench/placement_map.{png,csv}.
 
 Usage: python bench/bench_codesign.py [codesign|faults|map] [--budgets 5] [--objectives speed speed_minus_power]
@@ -166,6 +169,24 @@ def bench_map(args: argparse.Namespace) -> None:
     pd.DataFrame(rows).to_csv(HERE / "placement_map.csv", index=False)
 
 
+def bench_grid(args: argparse.Namespace) -> None:
+    from wormopt.codesign import grid
+    from wormopt.codesign.space import build
+    from wormopt.config import oracle as oracle_conf
+    from wormopt.config.compose import compose
+    from wormopt.model.objective import Objective
+    from wormopt.simulator.store import OracleStore
+
+    cfg = compose([*OBJECTIVE[args.objectives[0]], "budget=null", "sim.threads=1", *args.overrides])
+    store = OracleStore(oracle_conf.store_root(cfg))
+    start = time.perf_counter()
+    rows = grid.truth(cfg, build(cfg), Objective.from_conf(cfg.reward), args.truth, store, tuple(args.shard))
+    print(
+        f"shard {args.shard[0]} of {args.shard[1]}: {len(rows)} rows, {store.simulated:,} simulated, "
+        f"{time.perf_counter() - start:.1f} s"
+    )
+
+
 def write(frame: pd.DataFrame, name: str, title: str) -> None:
     frame.to_csv(HERE / f"{name}.csv", index=False)
 
@@ -186,13 +207,15 @@ def write(frame: pd.DataFrame, name: str, title: str) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("part", nargs="?", default="codesign", choices=("codesign", "faults", "map"))
+    parser.add_argument("part", nargs="?", default="codesign", choices=("codesign", "faults", "map", "grid"))
+    parser.add_argument("--shard", type=int, nargs=2, default=[0, 1], metavar=("I", "N"), help="grid: shard I of N")
     parser.add_argument("--budgets", type=int, nargs="+", default=list(range(1, 11)))
     parser.add_argument("--objectives", nargs="+", default=list(OBJECTIVE), choices=list(OBJECTIVE))
     parser.add_argument("--truth", type=int, nargs="*", default=None, help="grid sizes per free key, e.g. 16 8 8")
     parser.add_argument("overrides", nargs="*")
-    args = parser.parse_args()
-    {"codesign": bench_codesign, "faults": bench_faults, "map": bench_map}[args.part](args)
+    args, extra = parser.parse_known_args()  # overrides may follow the options (after --)
+    args.overrides = [*args.overrides, *(e for e in extra if e != "--")]
+    {"codesign": bench_codesign, "faults": bench_faults, "map": bench_map, "grid": bench_grid}[args.part](args)
 
 
 if __name__ == "__main__":
