@@ -47,8 +47,8 @@ def test_unconstrained_oracle_has_every_configuration(short_model):
     assert best[5]["config"] == "XXXXX"
 
 
-def test_full_oracle_best_is_full_activation(model):
-    table = oracle.enumerate_velocities(model, Constraint(11))
+def test_full_oracle_best_is_full_activation(full_oracle):
+    table = full_oracle
     assert len(table) == 2048
     config, velocity = table.optimum()
     assert config == "X" * 11 and velocity == pytest.approx(0.1214, rel=0.005)

@@ -107,10 +107,10 @@ def test_energy_is_conserved_without_friction_and_damping(short_model):
     assert abs(energy[-1000:].mean() / energy[:1000].mean() - 1) < 1e-3  # and no drift
 
 
-def test_dt_convergence_every_configuration(model):
+def test_dt_convergence_every_configuration(model, full_oracle):
     """dt = 1e-4 against 2.5e-5: within 0.5 % (plus 3e-5 m/s for speeds near zero)."""
-    configs = enumerate_configs(11)
-    coarse = Simulator(model).steady_state(configs).velocity
+    configs, coarse = full_oracle.config.active(), full_oracle.velocity_mps
+    assert len(np.unique(configs, axis=0)) == 2048
     fine = Simulator(model.with_(sim={"dt": 2.5e-5})).steady_state(configs).velocity
     assert np.all(np.abs(coarse - fine) <= 0.005 * np.abs(fine) + 3e-5)
     fast = np.abs(fine) > 0.01
