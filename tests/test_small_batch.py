@@ -91,3 +91,12 @@ def test_wave_table_grows_and_reads_back_sin_and_cos(short_model):
     s2, _ = sim.wave(100, 50)  # past the table: it grows, earlier steps unchanged
     np.testing.assert_array_equal(s2, np.sin(sim.w * (np.arange(100, 150) * short_model.sim.dt)))
     np.testing.assert_array_equal(sim.wave(3, 5)[0], s)
+
+
+def test_small_batch_split_over_threads_gives_the_single_thread_numbers(short_model):
+    model = short_model.with_(dynamics={"n_segments": N})
+    configs = configurations(5, seed=3)  # two parts on two threads, one part on one
+    split = Simulator(model.with_(sim={"threads": 2})).steady_state(configs)
+    single = Simulator(model.with_(sim={"threads": 1})).steady_state(configs)
+    for name in FIELDS:
+        np.testing.assert_array_equal(getattr(split, name), getattr(single, name), err_msg=name)

@@ -6,7 +6,10 @@ Shapes: B configurations, N segments, M = N + 1 masses. Configurations are boole
 from __future__ import annotations
 
 import math
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from functools import cache
 
 import numba
 import numpy as np
@@ -140,6 +143,13 @@ class Trajectory:
     power: np.ndarray
 
 
+@cache
+def _pool(threads: int, pid: int) -> ThreadPoolExecutor:
+    """Worker threads for the small-batch kernel, a batch of a few configurations split into one part per thread
+    (per process: a forked child does not inherit the parent's threads)."""
+    return ThreadPoolExecutor(threads, thread_name_prefix="wormopt-sim")
+
+
 class Simulator:
     """Runs docs/model.md's worm for many configurations at once.
 
@@ -238,12 +248,10 @@ class Simulator:
         ranked = self.ranked_drive(active)
         x0, v0 = x.copy(), v.copy()
         cores = numba.config.NUMBA_NUM_THREADS  # type: ignore[attr-defined]  # set at import, untyped
-        numba.set_num_threads(cores if sim.threads is None else min(sim.threads, cores))
+        threads = cores if sim.threads is None else min(sim.threads, cores)
+        numba.set_num_threads(threads)
         if B < SMALL_BATCH:
-            # one compiled variant: the drive's rows per configuration, and energy sums that may sum nothing
-            rows = ranked or (np.tile(self.drive.drive_sin, (B, 1)), np.tile(self.drive.drive_cos, (B, 1)))
-            sums = np.zeros((B, kernels.N_ENERGY)) if energy is None else energy
-            body_kernel.advance_body(x, v, K, C, G, self.chain, steps, out, rows[0], rows[1], sums)
+            self._advance_small(x, v, K, C, G, steps, out, ranked, energy, threads)
         else:
             kernels.advance_batch(x, v, K, C, G, self.chain, self.drive, steps, out, ranked, energy)
         xc, lmin = out.xc, out.lmin
@@ -252,6 +260,26 @@ class Simulator:
             b = int(np.flatnonzero(bad)[0])
             self._explain_failure(x0[b], v0[b], active[b], step0, n_steps)
         return xc
+
+    def _advance_small(self, x, v, K, C, G, steps, out, ranked, energy, threads: int) -> None:
+        """:func:`body_kernel.advance_body` on (B, .) rows in place, one part per thread (the kernel frees the GIL)."""
+        B = x.shape[0]
+        # one compiled variant: the drive's rows per configuration, and energy sums that may sum nothing
+        rows = ranked or (np.tile(self.drive.drive_sin, (B, 1)), np.tile(self.drive.drive_cos, (B, 1)))
+        sums = np.zeros((B, kernels.N_ENERGY)) if energy is None else energy
+
+        def part(lo: int, hi: int) -> None:  # rows lo..hi-1, through views
+            o = kernels.BatchOut(out.xc[lo:hi], out.lmin[lo:hi])
+            args = (x[lo:hi], v[lo:hi], K[lo:hi], C[lo:hi], G[lo:hi], self.chain, steps, o)
+            body_kernel.advance_body(*args, rows[0][lo:hi], rows[1][lo:hi], sums[lo:hi])
+
+        cuts = np.linspace(0, B, min(threads, B) + 1).astype(int)
+        if cuts.size == 2:
+            part(0, B)  # a lone configuration: no thread hand-off
+            return
+        pool = _pool(threads, os.getpid())
+        for f in [pool.submit(part, lo, hi) for lo, hi in zip(cuts[:-1], cuts[1:])]:
+            f.result()
 
     def _explain_failure(self, x, v, active, step0, n_steps) -> None:
         """Re-run one failed configuration with the reference kernel to say where and when it failed."""
