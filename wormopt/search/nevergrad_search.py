@@ -11,7 +11,7 @@ swap, the other methods' local move); an optimiser that cannot be told a candida
 the score for its proposal as asked (Baldwinian; ``lamarckian: false`` asks for it). Why repair rather
 than a penalty: a penalty spends most proposals far from the budget (at N = 40, k = 10 only
 C(40, 10) / 2^40 = 0.08 % of bit vectors are allowed). Lamarckian against Baldwinian side by side:
-bench/bench_nevergrad_repair.py.
+docs/baselines.md (bench/baselines/nevergrad_*.csv).
 
 Counts in result.json: ``proposals`` (asked), ``repaired`` (asked with the wrong number of active segments),
 ``repeats`` (proposals whose configuration, after repair, was already simulated: told its stored score, no
