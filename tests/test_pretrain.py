@@ -91,9 +91,8 @@ def test_a_policy_gives_the_same_logits_and_value_padded_or_not():
         obs, masks = th.as_tensor(core.observe()), th.as_tensor(core.action_masks())
         out.append((logits(policy, obs, masks)[:, :9], policy.predict_values(obs).detach()))
     (padded, v_padded), (alone, v_alone) = out[1], out[0]
-    assert (
-        th.equal(th.isinf(padded), th.isinf(alone)) and th.isinf(padded).sum() == 2 + 6
-    )  # taken, behind a pick, or no room after
+    # not allowed: taken, behind the pick, or leaving no room for the picks left (2 + 6 segments)
+    assert th.equal(th.isinf(padded), th.isinf(alone)) and th.isinf(padded).sum() == 2 + 6
     assert th.allclose(padded.nan_to_num(neginf=0), alone.nan_to_num(neginf=0), atol=1e-6)
     assert th.allclose(v_padded, v_alone, atol=1e-6) and not th.allclose(padded[0, 1:], padded[0, 1])
 
