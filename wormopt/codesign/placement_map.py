@@ -12,7 +12,8 @@ from wormopt.record.files import write_atomic
 
 def placement_map(rows: list[dict[str, Any]], keys: tuple[str, str], budget: int, path: Path) -> Path:
     """Cells of the grid ``rows`` (:func:`wormopt.codesign.grid.truth`) of ``budget`` actuators over ``keys``, each
-    coloured by its best placement (a legend names them, most cells first); other free keys must be single-valued."""
+    coloured and numbered by its best placement (the legend names them, most cells first; colours repeat past 20, the
+    numbers do not); other free keys must be single-valued."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -28,11 +29,18 @@ def placement_map(rows: list[dict[str, Any]], keys: tuple[str, str], budget: int
     grid = np.full((len(ys), len(xs)), np.nan)
     for r in mine:
         grid[ys.index(r[keys[1]]), xs.index(r[keys[0]])] = configs.index(r["config"])
-    cmap = plt.get_cmap("tab20", max(len(configs), 1))
-    fig, ax = plt.subplots(figsize=(7.5, 4.5))
-    ax.pcolormesh(_edges(xs), _edges(ys), grid, cmap=cmap, vmin=-0.5, vmax=len(configs) - 0.5, shading="flat")
-    handles = [plt.Rectangle((0, 0), 1, 1, color=cmap(i)) for i in range(len(configs))]
-    ax.legend(handles, configs, title=f"best of {budget}", fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
+    cmap = plt.get_cmap("tab20", min(max(len(configs), 1), 20))
+    fig, ax = plt.subplots(figsize=(8.0, 5.0))
+    colour = np.where(np.isnan(grid), np.nan, grid % 20)
+    ax.pcolormesh(_edges(xs), _edges(ys), colour, cmap=cmap, vmin=-0.5, vmax=cmap.N - 0.5, shading="flat")
+    for r in mine:
+        ax.text(r[keys[0]], r[keys[1]], str(configs.index(r["config"]) + 1), ha="center", va="center", fontsize=7)
+    handles = [plt.Rectangle((0, 0), 1, 1, color=cmap(i % 20)) for i in range(len(configs))]
+    labels = [f"{i + 1:>2} {c}" for i, c in enumerate(configs)]
+    legend = ax.legend(
+        handles, labels, title=f"best of {budget}", fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5)
+    )
+    plt.setp(legend.get_texts(), family="monospace")
     ax.set_xlabel(keys[0])
     ax.set_ylabel(keys[1])
     fig.tight_layout()
