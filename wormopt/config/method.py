@@ -8,14 +8,15 @@ the search code, which itself reads them.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Optional
 
 from wormopt.errors import ConfigError
 from wormopt.model.constraint import Constraint
 
 TRAINING_METHODS = ("ppo",)
 SEARCH_METHODS = ("random", "greedy", "anneal", "ga", "tpe", "exhaustive", "nevergrad", "ea", "poss", "block")
-METHOD_NAMES = TRAINING_METHODS + SEARCH_METHODS
+DESIGN_METHODS = ("policy",)  # a pretrained policy designs the problem (wormopt/design, above training and search)
+METHOD_NAMES = TRAINING_METHODS + SEARCH_METHODS + DESIGN_METHODS
 
 
 @dataclass
@@ -77,6 +78,15 @@ class POSSConf:
 
 
 @dataclass
+class PolicyConf:
+    """method=policy: after the policy's greedy choice, a beam of ``beam`` over its probabilities, then samples
+    from it; ``patience`` consecutive samples already evaluated end the run (converged)."""
+
+    beam: int = 32
+    patience: int = 200
+
+
+@dataclass
 class MethodConf:
     """``name`` is one of METHOD_NAMES; ``max_evaluations`` bounds distinct configurations simulated (for
     ``ppo`` those simulated for rewards, counted as in wormopt.training.budget; its preset never binds)."""
@@ -90,6 +100,8 @@ class MethodConf:
     nevergrad: NevergradConf = field(default_factory=NevergradConf)
     ea: EAConf = field(default_factory=EAConf)
     poss: POSSConf = field(default_factory=POSSConf)
+    policy: Optional[str] = None  # method=policy: a pretraining run directory or model.zip; null = the shipped one
+    design: PolicyConf = field(default_factory=PolicyConf)  # method=policy: beam and sampling
 
 
 def _positive(key: str, value: float) -> None:
@@ -182,4 +194,6 @@ def from_cfg(cfg: Any) -> MethodConf:
         nevergrad=NevergradConf(**data.get("nevergrad", {})),
         ea=EAConf(**data.get("ea", {})),
         poss=POSSConf(**data.get("poss", {})),
+        policy=None if data.get("policy") is None else str(data["policy"]),
+        design=PolicyConf(**data.get("design", {})),
     )
