@@ -10,6 +10,7 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
 import torch as th
 from settings import TINY
 from typer.testing import CliRunner
@@ -78,6 +79,15 @@ def log_messages(run_dir, topic):
     return read_messages(Path(run_dir) / "training.mcap", topic)
 
 
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory):
+    """``train budget=3`` LONGER, never interrupted: the numbers a killed run of it must resume to."""
+    run_dir = tmp_path_factory.mktemp("uninterrupted") / "run"
+    out = CliRunner().invoke(app, ["train", *LONGER, "budget=3", f"hydra.run.dir={run_dir}"])
+    assert out.exit_code == 0, out.output
+    return run_dir
+
+
 def test_sigterm_ends_a_run_as_interrupted_with_a_resume_point_and_exit_130(tmp_path):
     run_dir = tmp_path / "term"
     proc = wormopt("train", *LONGER, "budget=3", f"hydra.run.dir={run_dir}", cwd=tmp_path)
@@ -89,10 +99,9 @@ def test_sigterm_ends_a_run_as_interrupted_with_a_resume_point_and_exit_130(tmp_
     assert not is_alive(run_dir) and (run_dir / "checkpoint.pt").is_file()
 
 
-def test_a_killed_run_resumes_through_the_cli_to_the_uninterrupted_numbers(tmp_path):
-    whole, cut = tmp_path / "whole", tmp_path / "cut"
+def test_a_killed_run_resumes_through_the_cli_to_the_uninterrupted_numbers(tmp_path, uninterrupted):
+    whole, cut = uninterrupted, tmp_path / "cut"
     runner = CliRunner()
-    assert runner.invoke(app, ["train", *LONGER, "budget=3", f"hydra.run.dir={whole}"]).exit_code == 0
     proc = wormopt("train", *LONGER, "budget=3", f"hydra.run.dir={cut}", cwd=tmp_path)
     assert wait_for_resume_point(cut)
     os.killpg(proc.pid, signal.SIGKILL)
@@ -183,13 +192,11 @@ def test_two_sweeps_on_one_directory_never_run_a_job_twice(tmp_path):
         assert json.loads((tmp_path / "runs" / "s" / job / "result.json").read_text())["status"] == "done"
 
 
-def test_a_submitit_job_killed_and_requeued_resumes_to_the_uninterrupted_result(tmp_path):
+def test_a_submitit_job_killed_and_requeued_resumes_to_the_uninterrupted_result(tmp_path, uninterrupted):
     """The SLURM path (submitit, here its local executor): the job's process is killed mid-run, as a node
     failure or a time limit without grace does, and the job is submitted again, as a requeue does."""
-    (tmp_path / "calm").mkdir()
     (tmp_path / "cluster").mkdir()
     job = ["budget=3", *LONGER, "hydra.sweep.dir=runs/s"]
-    assert wormopt("sweep", *job, cwd=tmp_path / "calm").wait(timeout=600) == 0
     submitit = [*job, "hydra/launcher=submitit_local"]
     first = wormopt("sweep", *submitit, cwd=tmp_path / "cluster")
     run_dir = tmp_path / "cluster" / "runs" / "s" / "0"
@@ -201,4 +208,4 @@ def test_a_submitit_job_killed_and_requeued_resumes_to_the_uninterrupted_result(
     assert json.loads((run_dir / "result.json").read_text())["status"] == "running" and not is_alive(run_dir)
     requeued = wormopt("sweep", *submitit, cwd=tmp_path / "cluster")
     assert requeued.wait(timeout=600) == 0, requeued.stderr.read()
-    same_outcome(tmp_path / "calm" / "runs" / "s" / "0", run_dir)
+    same_outcome(uninterrupted, run_dir)  # the one-job sweep's job is that train run
