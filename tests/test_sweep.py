@@ -44,6 +44,7 @@ def test_sweep_runs_skips_what_is_done_and_forces_on_request(tmp_path, monkeypat
         "budget=3",
     ]
     assert "2 done, 0 skipped, 0 failed" in first.output
+    assert not any("resumed_from_timestep" in r for r in results)  # ran from the start: no resume to report
     again = invoke("sweep", "budget=2,3", *ONE_UPDATE, "hydra.sweep.dir=runs/s2")
     assert again.exit_code == 0 and "0 done, 2 skipped" in again.output
     skipped = json.loads((tmp_path / "runs/s2/0/result.json").read_text())

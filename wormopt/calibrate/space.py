@@ -103,6 +103,9 @@ def build_space(cfg: Any) -> Space:
         raise ConfigError(f"calibrate.method={method!r} is unknown: allowed scipy or optuna")
     if int(cal["max_evals"]) < 1:
         raise ConfigError(f"calibrate.max_evals={cal['max_evals']} is out of range: allowed >= 1")
+    for key in ("xtol", "ftol"):  # scipy's convergence tests (0: run to max_evals)
+        if not (math.isfinite(cal[key]) and cal[key] >= 0):
+            raise ConfigError(f"calibrate.{key}={cal[key]} is out of range: allowed finite and >= 0")
     return Space(params, bounds, options, tuple(OPTIONS[o] for o in options))
 
 

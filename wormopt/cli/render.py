@@ -111,7 +111,10 @@ def sweep(sweep_dir, rows: list[dict]) -> None:
     for r in rows:
         gap = "" if r["gap"] is None else f"{r['gap']:.2%}"
         detail = r["config"] or r["error"] or ""
-        table.add_row(str(r["job"]), r["overrides"], r["status"], detail, gap, r["run_dir"])
+        status, resumed_at = r["status"], r.get("resumed_from_timestep")
+        if resumed_at is not None:  # a resume, not a restart from zero ("resumed": a run outside the sweep)
+            status = ("" if status == "resumed" else f"{status}, ") + f"resumed from timestep {resumed_at}"
+        table.add_row(str(r["job"]), r["overrides"], status, detail, gap, r["run_dir"])
     console.print(table)
     counts = {s: sum(r["status"] == s for r in rows) for s in ("done", "skipped", "failed")}
     resumed = sum(r["status"] == "resumed" for r in rows)

@@ -9,6 +9,7 @@ directory removed, and the error is re-raised to the CLI.
 
 from __future__ import annotations
 
+import os
 import shutil
 import sys
 from collections.abc import Callable, Sequence
@@ -32,11 +33,37 @@ def _fresh(run_dir: Path) -> bool:
     return all(p.name == ".hydra" or p.suffix == ".log" for p in run_dir.iterdir())
 
 
-def make_dir(path: Path, key: str) -> Path:
-    """Create ``path`` (and its parents) or raise one line naming ``key``: a file in the way, no permission."""
+def check_dir(path: Path, key: str) -> Path:
+    """Raise one line naming ``key`` if ``path`` cannot be a directory of this run: it is a file, or it would
+    be made under one, or where it would be made is not writable. Makes nothing, so a command refused
+    afterwards leaves no directory behind; returns ``path`` made absolute."""
     path = Path(path).absolute()
     if path.exists() and not path.is_dir():
         raise ConfigError(f"{key}={path} is a file, not a directory")
+    existing = path
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise ConfigError(f"{key}={path} cannot be made: Not a directory ({existing} is a file)")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        where = "is not writable" if existing == path else f"cannot be made: {existing} is not writable"
+        raise ConfigError(f"{key}={path} {where}")
+    return path
+
+
+def check_places(cfg: WormoptConf) -> None:
+    """Every directory a run writes beside its own (``runs_root``'s index, the oracle's store) can be made:
+    checked before the run directory exists."""
+    from wormopt.config import oracle as oracle_conf
+
+    check_dir(Path(str(cfg.runs_root)), "runs_root")
+    if oracle_conf.from_cfg(cfg).store is not None:  # else it is under runs_root
+        check_dir(oracle_conf.store_root(cfg), "oracle.store")
+
+
+def make_dir(path: Path, key: str) -> Path:
+    """Create ``path`` (and its parents) or raise one line naming ``key``: a file in the way, no permission."""
+    path = check_dir(path, key)
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -92,6 +119,7 @@ def launch(
             cfg = compose(overrides, with_hydra=True)
             if check is not None:
                 check(cfg)
+            check_places(cfg)
             existed = run_dir_of(cfg).exists()
             run_dir = make_dir(run_dir_of(cfg), "hydra.run.dir")
             try:

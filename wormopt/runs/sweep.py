@@ -32,6 +32,7 @@ from wormopt.record.record import Marker, RunRecord, Status, try_read
 RANGE = re.compile(r"^([\w./@-]+)=(-?\d+)\.\.(-?\d+)$")
 ONE_CORE = ["sim.threads=1", "ppo.torch_threads=1"]  # a job per core; a later override wins
 FINAL = ("done", "failed", "skipped", "resumed", "interrupted")  # a job directory that says one of these is over
+RESUMED_FROM = "resumed_from_timestep"  # a job's record: the checkpoint's timestep its run continued from
 
 
 def _user_overrides(job: Sequence[str]) -> list[str]:
@@ -79,7 +80,7 @@ def plan(overrides: Sequence[str], force: bool = False) -> Plan:
 
     A sweep directory may be used again by the same sweep (to finish or resume it), never by another:
     a job directory whose run has another configuration stops the sweep before anything runs."""
-    from wormopt.runs.launcher import make_dir
+    from wormopt.runs.launcher import check_places, make_dir
     from wormopt.runs.search_task import check, command_of  # the method's checks: training's for ppo
 
     args = [*ONE_CORE, *expand_ranges(overrides), *(["force=true"] if force else [])]
@@ -97,6 +98,7 @@ def plan(overrides: Sequence[str], force: bool = False) -> Plan:
         try:
             cfg = compose(job_args)
             check(cfg)
+            check_places(cfg)
         except ConfigError as exc:
             raise ConfigError(f"job {' '.join(_user_overrides(job_args))}: {exc}") from None
         cfgs.append(cfg)
@@ -146,10 +148,25 @@ def _resumable(run_dir: Path, cfg: WormoptConf, key: str, index: RunIndex) -> Pa
     return None
 
 
-def _mark(run_dir: Path, marker: Marker, key: str, existing: Path) -> dict:
+def _mark(run_dir: Path, marker: Marker, key: str, existing: Path, **result: Any) -> dict:
     rec = RunRecord(
-        command="sweep-job", status=marker, run_dir=str(run_dir), config_key=key, existing_run=str(existing)
+        command="sweep-job",
+        status=marker,
+        run_dir=str(run_dir),
+        config_key=key,
+        existing_run=str(existing),
+        result=result,
     )
+    records.write(rec)
+    return rec.to_json()
+
+
+def _note_resume(run_dir: Path, timestep: int) -> dict:
+    """Add ``resumed_from_timestep`` to the record a resumed run just wrote in ``run_dir`` (its own job
+    directory): the table and the record then tell a resume from a restart."""
+    rec = records.read(run_dir)
+    assert rec is not None  # train wrote it
+    rec.result[RESUMED_FROM] = timestep
     records.write(rec)
     return rec.to_json()
 
@@ -181,7 +198,11 @@ def job(cfg: WormoptConf, run_dir: Path, index: RunIndex) -> dict:
             if done is not None and done.path.absolute() != run_dir:
                 return _mark(run_dir, Marker.skipped, key, done.path)
         target = _resumable(run_dir, cfg, key, index) if command == "train" else None
+        resumed_from = None
         if target is not None:
+            from wormopt.training import checkpoint
+
+            resumed_from = int(checkpoint.load(target)["num_timesteps"])
             with open_dict(cast(DictConfig, cfg)):  # the typed schema has no room for a new value
                 cfg.resume = str(target)
         try:
@@ -202,12 +223,15 @@ def job(cfg: WormoptConf, run_dir: Path, index: RunIndex) -> dict:
             records.write(failed)
             return failed.to_json()
         if target is not None and target != run_dir:
-            _mark(run_dir, Marker.resumed, key, target)
+            _mark(run_dir, Marker.resumed, key, target, **{RESUMED_FROM: resumed_from})
+        elif target is not None:
+            result = _note_resume(run_dir, cast(int, resumed_from))
         return result
 
 
 def summary(sweep_dir: Path) -> list[dict]:
-    """One row per job directory of the sweep: job number, overrides, status, where the result is."""
+    """One row per job directory of the sweep: job number, overrides, status, where the result is, and the
+    timestep a resumed job continued from (None for a job that ran from the start)."""
     import yaml
 
     rows: list[dict[str, Any]] = []
@@ -233,6 +257,8 @@ def summary(sweep_dir: Path) -> list[dict]:
                 "gap": result.get("gap"),
                 "reached": result.get("reached_optimum"),
                 "error": result.get("error"),
+                # the job's own record only: a skipped job's earlier run may have been resumed in its own sweep
+                RESUMED_FROM: None if rec is None else rec.get(RESUMED_FROM),
             }
         )
     # show what varies between jobs; what they share is the same for all
