@@ -1,0 +1,152 @@
+"""method=policy: the greedy choice first, then the beam's most probable configurations, never a repeat, never past the
+cap; bad policies refused in one line; the policy shipped in the package designs a problem."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+import torch as th
+from settings import SHORT
+from typer.testing import CliRunner
+
+from wormopt.cli.main import app
+from wormopt.config.family import DesignProblem
+from wormopt.config.method import MethodConf, PolicyConf
+from wormopt.design import method as design
+from wormopt.env.family import N_FEATURES, FamilyCore, Task
+from wormopt.env.vec import BatchedVecEnv, EpisodeMonitor
+from wormopt.model import configuration
+from wormopt.model.params import WormModel
+from wormopt.search.problem import SearchProblem, StopSearch
+from wormopt.training.policy import TwoRateMaskablePPO
+
+BASE = WormModel().with_(sim={"warmup_cycles": 1, "measure_cycles": 1})
+PROBLEM = DesignProblem(8, 3, (4,), 1.0, 1.335, 0.3, 0.4, 5.0)  # C(7, 3) = 35 configurations
+CLI_PROBLEM = [*SHORT, "dynamics.n_segments=8", "budget=3", "mask.segments=[4]"]
+
+
+@pytest.fixture(scope="module")
+def policy_zip(tmp_path_factory):
+    """An untrained family policy saved as a pretraining run saves it (weights seeded, no simulation)."""
+    from wormopt.design.policy import FamilyPolicy
+
+    th.manual_seed(0)
+    env = EpisodeMonitor(BatchedVecEnv(FamilyCore([Task.of(PROBLEM, BASE)], 2, 12)))
+    path = tmp_path_factory.mktemp("policy") / "model.zip"
+    TwoRateMaskablePPO(FamilyPolicy, env, n_steps=8, batch_size=16, seed=0, device="cpu").save(path)
+    return path
+
+
+def designer(path):
+    return design.Designer(design.load_policy(path), PROBLEM, BASE)
+
+
+def log_prob(d, config):
+    """The policy's log-probability of picking ``config``'s segments in increasing order."""
+    total, picked = 0.0, np.zeros(PROBLEM.n_segments, dtype=bool)
+    for j in np.flatnonzero(config):
+        total += d.log_probs(d.core(picked[None]))[0, j]
+        picked[j] = True
+    return total
+
+
+def test_the_beam_lists_distinct_configurations_most_probable_first_and_width_1_is_greedy(policy_zip):
+    d = designer(policy_zip)
+    greedy, picked = d.beam(1)[0], np.zeros(8, dtype=bool)
+    for _ in range(3):  # argmax at every pick
+        picked[np.argmax(d.log_probs(d.core(picked[None]))[0])] = True
+    assert np.array_equal(greedy, picked)
+    beam = d.beam(35)
+    keys = [configuration.format(c) for c in beam]
+    assert len(set(keys)) == len(keys) == 35  # a beam as wide as the space lists all of it
+    scores = [log_prob(d, c) for c in beam]
+    assert all(a >= b - 1e-9 for a, b in zip(scores, scores[1:]))
+    assert math.isclose(sum(math.exp(s) for s in scores), 1.0, rel_tol=1e-6)  # the whole distribution
+
+
+def fake_problem(cap, calls):
+    def velocities(active):
+        calls.extend(configuration.format(r) for r in active)
+        return active @ np.arange(1.0, 9.0)  # a deterministic stand-in: later segments are faster
+
+    constraint = PROBLEM.constraint()
+    return SearchProblem(constraint, velocities, cap, cycles_per_evaluation=2)
+
+
+@pytest.mark.parametrize("cap, beam, stop", [(12, 4, "max_evaluations"), (35, 40, "complete")])
+def test_greedy_first_never_a_repeat_never_past_the_cap(policy_zip, cap, beam, stop):
+    calls: list[str] = []
+    searched = fake_problem(cap, calls)
+    d = designer(policy_zip)
+    with pytest.raises(StopSearch) as done:
+        conf = MethodConf(name="policy", max_evaluations=cap, design=PolicyConf(beam=beam, patience=5000))
+        design.run(d, searched, conf, 0)
+    assert done.value.reason == stop and searched.evaluations == len(calls) == len(set(calls)) == cap
+    greedy = configuration.format(d.beam(1)[0])
+    assert calls[0] == greedy == searched.notes["greedy_config"]
+    assert 1 + searched.notes["from_beam"] + searched.notes["sampled"] == cap
+    from_beam = [k for k in map(configuration.format, d.beam(beam)) if k != greedy]
+    assert (
+        searched.notes["from_beam"] == min(len(from_beam), cap - 1)
+        and calls[1 : 1 + len(from_beam)] == (from_beam[: cap - 1])
+    )  # the beam's configurations next, most probable first
+    assert searched.rows[-1].cycles == 2 * cap
+    if stop == "complete":
+        assert searched.best_config == ".....XXX"  # the stand-in's fastest
+
+
+def test_the_search_command_writes_the_greedy_choice_first(tmp_path, policy_zip):
+    run_dir = tmp_path / "run"
+    args = ["search", "method=policy", f"method.policy={policy_zip}", "method.max_evaluations=5", *CLI_PROBLEM]
+    out = CliRunner().invoke(app, [*args, f"hydra.run.dir={run_dir}"])
+    assert out.exit_code == 0, out.output
+    record = json.loads((run_dir / "result.json").read_text())
+    rows = (run_dir / "anytime.csv").read_text().splitlines()
+    assert record["method"] == "policy" and record["evaluations"] == 5 and len(rows) == 1 + 5
+    assert record["greedy_config"] == configuration.format(designer(policy_zip).beam(1)[0]) == rows[1].split(",")[4]
+    assert record["oracle_config"] is not None and record["policy"] == str(policy_zip)
+
+
+@pytest.fixture(scope="module")
+def mlp_zip(tmp_path_factory):
+    from wormopt.env.placement import PlacementEnv
+
+    env = PlacementEnv(budget=3, n_segments=8, sim={"warmup_cycles": 1, "measure_cycles": 1})
+    path = tmp_path_factory.mktemp("mlp") / "model.zip"
+    TwoRateMaskablePPO("MlpPolicy", env, n_steps=8, batch_size=8, device="cpu").save(path)
+    return path
+
+
+@pytest.mark.parametrize(
+    "extra, words",
+    [
+        (["method.policy=/nonexistent/run"], "method.policy=/nonexistent/run: not a finished pretraining run"),
+        (["method.policy=TRAIN_RUN"], "not a finished pretraining run (wormopt pretrain, status done)"),
+        (["method.policy=MLP_ZIP"], "(wormopt train) reads one problem's observation, not a problem's segments"),
+        (["budget=null"], "method=policy picks exactly k segments: set budget=k"),
+        (["gait.phase=rank"], "the policy reads each segment's phase as j dphi (gait.phase=index)"),
+        (["method.design.beam=0"], "method.design.beam=0 is invalid: must be >= 1"),
+    ],
+)
+def test_bad_policy_input_is_one_line_exit_2_and_no_run_dir(tmp_path, monkeypatch, mlp_zip, extra, words):
+    train_run = tmp_path / "train_run"
+    train_run.mkdir()
+    (train_run / "result.json").write_text(json.dumps({"command": "train", "status": "done", "run_dir": "x"}))
+    extra = [e.replace("TRAIN_RUN", str(train_run)).replace("MLP_ZIP", str(mlp_zip)) for e in extra]
+    monkeypatch.chdir(tmp_path)
+    out = CliRunner().invoke(app, ["search", "method=policy", *CLI_PROBLEM, *extra], prog_name="wormopt")
+    assert out.exit_code == 2 and words in out.stderr and len(out.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "runs").exists()
+
+
+def test_the_shipped_policy_loads_and_designs_n_11_budget_5(tmp_path):
+    policy = design.load_policy(design.SHIPPED)
+    assert policy.features_extractor.convs[0].in_channels == N_FEATURES
+    run_dir = tmp_path / "shipped"
+    args = ["search", "method=policy", "budget=5", "method.max_evaluations=10", *SHORT, f"hydra.run.dir={run_dir}"]
+    out = CliRunner().invoke(app, args)
+    assert out.exit_code == 0, out.output
+    record = json.loads((run_dir / "result.json").read_text())
+    assert record["evaluations"] == 10 and record["config"].count("X") == 5 and len(record["config"]) == 11
+    assert record["policy"] == str(design.SHIPPED) and record["stop"] == "max_evaluations"
