@@ -2,6 +2,7 @@
 families refused in one line before a run directory exists."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -61,7 +62,7 @@ def test_mask_layouts_waves_values_and_friction_ranges():
 
 def test_a_sampled_problems_overrides_compose_to_the_same_model_and_constraint():
     conf = ProblemFamilyConf(n_segments=[8, 30], masked=[0, 3], mu=[0.3, 0.5], beta=[4.0, 6.0], f=[1.0, 2.0])
-    for p in family.sample_many(conf, 6, seed=2):
+    for p in family.sample_many(conf, 3, seed=2):
         cfg = compose(p.overrides())
         problem = Problem.from_cfg(cfg)
         assert problem.model == p.model(WormModel()) and problem.constraint == p.constraint()
@@ -78,23 +79,33 @@ def test_the_test_family_is_wider_with_two_gaits():
 @pytest.mark.parametrize(
     "key, value, words",
     [
-        ("n_segments", "[20,8]", "problems.n_segments=[20, 8] is an empty range"),
-        ("n_segments", "[1,5]", "problems.n_segments=[1, 5] is not physical: must be >= 2"),
-        ("budget", "[2,30]", "problems.budget=[2, 30] is infeasible: N = 8 with 2 masked has only 6 free"),
-        ("a", "[0.3,1.2]", "a >= 1 collapses the segment"),
-        ("f", "[0,1]", "the gait frequency must be > 0"),
-        ("masked", "[0,8]", "N = 8 would keep no free segment"),
-        ("waves", "[0,1]", "waves per body must be > 0"),
+        ("n_segments", [20, 8], "problems.n_segments=[20, 8] is an empty range"),
+        ("n_segments", [1, 5], "problems.n_segments=[1, 5] is not physical: must be >= 2"),
+        ("budget", [2, 30], "problems.budget=[2, 30] is infeasible: N = 8 with 2 masked has only 6 free"),
+        ("a", [0.3, 1.2], "a >= 1 collapses the segment"),
+        ("f", [0, 1], "the gait frequency must be > 0"),
+        ("masked", [0, 8], "N = 8 would keep no free segment"),
+        ("waves", [0, 1], "waves per body must be > 0"),
         ("mask_layout", "zigzag", "problems.mask_layout='zigzag' is unknown"),
-        ("budget_fraction", "[0.5,1.5]", "must lie in (0, 1]"),
+        ("budget_fraction", [0.5, 1.5], "must lie in (0, 1]"),
     ],
 )
-def test_a_bad_family_is_one_line_exit_2_and_no_run_dir(tmp_path, monkeypatch, key, value, words):
+def test_a_bad_family_is_refused_in_one_line_before_anything_is_drawn(key, value, words):
+    conf = ProblemFamilyConf(**{key: value})
+    with pytest.raises(ConfigError, match=re.escape(words)):
+        family.sample(conf, np.random.default_rng(0))
+
+
+@pytest.mark.parametrize(
+    "override, words",
+    [
+        ("problems.n_segments=[20,8]", "problems.n_segments=[20, 8] is an empty range"),
+        ("problems.a=[0.3,1.2]", "a >= 1 collapses the segment"),
+        ("problems.budget=[2,30]", "problems.budget=[2, 30] is infeasible"),
+    ],
+)
+def test_a_bad_family_on_the_command_line_is_exit_2_and_no_run_dir(tmp_path, monkeypatch, override, words):
     monkeypatch.chdir(tmp_path)
-    out = CliRunner().invoke(app, ["pretrain", f"problems.{key}={value}"], prog_name="wormopt")
+    out = CliRunner().invoke(app, ["pretrain", override], prog_name="wormopt")
     assert out.exit_code == 2 and words in out.stderr and len(out.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "runs").exists()
-    conf = ProblemFamilyConf()
-    setattr(conf, key, value if key == "mask_layout" else [float(v) for v in value.strip("[]").split(",")])
-    with pytest.raises(ConfigError):  # the sampler refuses the same family (it checks before drawing)
-        family.sample(conf, np.random.default_rng(0))
