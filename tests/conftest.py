@@ -21,3 +21,14 @@ def full_oracle(model):
     from wormopt.simulator import oracle
 
     return oracle.enumerate_velocities(model, Constraint(11))
+
+
+@pytest.fixture(scope="session", autouse=True)
+def scratch_working_directory(tmp_path_factory):
+    """Every test runs from a scratch directory: commands default to ./runs for their runs, the runs' index and
+    the oracle's store, and a store left in the repository would answer the next session's oracles (a fresh
+    clone's tests would simulate what these read back)."""
+    patch = pytest.MonkeyPatch()
+    patch.chdir(tmp_path_factory.mktemp("cwd"))
+    yield
+    patch.undo()
