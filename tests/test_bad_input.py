@@ -65,8 +65,8 @@ def _tree(root: Path) -> set[str]:
     return {str(p.relative_to(root)) for p in root.rglob("*")}
 
 
-@pytest.fixture(autouse=True)
-def _no_simulation(monkeypatch):
+@pytest.fixture
+def no_simulation(monkeypatch):
     """A case that got past validation would simulate: make that a failure of its own (exit 1)."""
     from wormopt.simulator.engine import Simulator
 
@@ -77,7 +77,7 @@ def _no_simulation(monkeypatch):
 
 
 @pytest.mark.parametrize("args, words", CASES, ids=[" ".join(a) for a, _ in CASES])
-def test_bad_input_is_one_line_exit_2_and_leaves_no_directory(tmp_path, monkeypatch, args, words):
+def test_bad_input_is_one_line_exit_2_and_leaves_no_directory(tmp_path, monkeypatch, no_simulation, args, words):
     monkeypatch.chdir(tmp_path)
     (tmp_path / FILE).write_text("not a folder")
     before = _tree(tmp_path)
@@ -87,3 +87,18 @@ def test_bad_input_is_one_line_exit_2_and_leaves_no_directory(tmp_path, monkeypa
     assert len(lines) == 1 and lines[0].startswith("wormopt: error: ") and words in lines[0], result.stderr
     assert "Traceback" not in result.output
     assert _tree(tmp_path) == before
+
+
+def test_a_run_refused_by_its_physics_takes_away_its_directory_the_runs_folder_and_the_index_it_started(
+    tmp_path, monkeypatch
+):
+    monkeypatch.chdir(tmp_path)
+    # passes validation, then collapses a segment while simulating (tests/test_cli.py); short and cheap
+    collapse = ["config=XXXXXXXXXXX", "gait.a=0.97", "dynamics.Kp=20", "dynamics.Kd=1", "dynamics.k=5", *SHORT]
+    result = CliRunner().invoke(app, ["simulate", *collapse], prog_name="wormopt")
+    assert result.exit_code == 2 and "collapsed" in result.stderr
+    assert _tree(tmp_path) == set()
+    (tmp_path / "runs" / "simulate").mkdir(parents=True)  # another run's: kept, with its index line
+    (tmp_path / "runs" / "index.jsonl").write_text('{"run_dir": "/elsewhere", "command": "train"}\n')
+    result = CliRunner().invoke(app, ["simulate", *collapse], prog_name="wormopt")
+    assert result.exit_code == 2 and _tree(tmp_path) == {"runs", "runs/simulate", "runs/index.jsonl"}

@@ -4,7 +4,8 @@ A task is ``task(cfg, run_dir, index) -> dict``. :func:`launch` composes and val
 the run directory (bad input, including a directory that cannot be made, never leaves one behind),
 then runs the task through Hydra's ``run_job`` (a single run: ``.hydra/``, the job log) or ``hydra.main``
 (a sweep: Hydra's sweeper and launchers). A task that raises a :class:`WormoptError` has its fresh run
-directory removed, and the error is re-raised to the CLI.
+directory removed, with the directories and the runs index the run made around it, and the error is
+re-raised to the CLI.
 """
 
 from __future__ import annotations
@@ -114,24 +115,55 @@ def launch(
 
     if multirun:
         _multirun(command, job, overrides)
+        if "remove" in outcome:
+            shutil.rmtree(outcome["remove"], ignore_errors=True)
     else:
         with session():
             cfg = compose(overrides, with_hydra=True)
             if check is not None:
                 check(cfg)
             check_places(cfg)
-            existed = run_dir_of(cfg).exists()
+            index = RunIndex(Path(str(cfg.runs_root))).path
+            # what this run makes around its directory, so a refused run takes it away again
+            made = _missing(run_dir_of(cfg)) + _missing(index.parent)
+            fresh_index = not index.exists()
             run_dir = make_dir(run_dir_of(cfg), "hydra.run.dir")
             try:
                 _run_once(cfg, run_dir, job)
             finally:
-                if not existed and not any(run_dir.iterdir()):
-                    run_dir.rmdir()  # Hydra failed before writing anything
-    if "remove" in outcome:
-        shutil.rmtree(outcome["remove"], ignore_errors=True)
+                if run_dir in made and not any(run_dir.iterdir()):
+                    outcome["remove"] = run_dir  # Hydra failed before writing anything
+                if "remove" in outcome:
+                    shutil.rmtree(outcome["remove"], ignore_errors=True)
+                    _tidy(made, index if fresh_index else None, run_dir)
     if "error" in outcome:
         raise outcome["error"]
     return outcome.get("result", {})
+
+
+def _missing(path: Path) -> list[Path]:
+    """``path`` and those of its parents that do not exist yet, deepest first."""
+    out, path = [], Path(path).absolute()
+    while not path.exists():
+        out.append(path)
+        path = path.parent
+    return out
+
+
+def _tidy(made: list[Path], index: Path | None, run_dir: Path) -> None:
+    """After a refused run's directory is removed: the index it started (if it lists only that run) and the
+    directories it made around it that are empty again (``runs/``, ``runs/COMMAND/``)."""
+    if index is not None and index.is_file():
+        import json
+
+        lines = [json.loads(line).get("run_dir") for line in index.read_text().splitlines() if line.strip()]
+        if all(Path(d) == run_dir.resolve() for d in lines):
+            index.unlink()
+    for path in sorted(set(made), key=lambda p: len(p.parts), reverse=True):
+        try:
+            path.rmdir()
+        except OSError:
+            pass  # not empty (another run's files) or already gone
 
 
 def _run_once(cfg: DictConfig, run_dir: Path, job: Callable[[Any], None]) -> None:
