@@ -31,7 +31,7 @@ class CodesignConf:
     bounds: Dict[str, Any] = field(default_factory=_default_bounds)
     method: str = "nested"  # nested: CMA-ES over the free keys, the best placement per point; joint: TPE over both
     gaits: int = 40  # nested: points of the free keys CMA-ES evaluates (rounded up to whole generations)
-    sigma0: float = 0.25  # nested: CMA-ES's initial step, the box scaled to [0, 1]
+    sigma0: float = 0.5  # nested: CMA-ES's initial step, the box scaled to [0, 1] (docs/codesign.md: why not 0.25)
     trials: int = 400  # joint, ga: (placement, point) pairs the optimiser asks for
     pop_size: int = 20  # ga: population of pymoo's mixed-variable GA
     inner: str = "greedy"  # nested beyond the oracle's limit: the classical search per point (method.* names)

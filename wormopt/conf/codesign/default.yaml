@@ -7,7 +7,7 @@ bounds:                            # the actuators' limits: a box per free key [
     dphi: [0.05, 6.2332]  # phase difference [rad]: (0, 2 pi), 0.05 inside each end (both ends: no travelling wave)
 method: nested      # nested: CMA-ES, the best placement per point; joint: TPE over both; ga: pymoo's; fixed
 gaits: 40           # nested: points CMA-ES evaluates (rounded up to whole generations)
-sigma0: 0.25        # nested: CMA-ES's initial step, the box scaled to [0, 1]
+sigma0: 0.5         # nested: CMA-ES's initial step, the box scaled to [0, 1] (docs/codesign.md: why not 0.25)
 trials: 400         # joint, ga: (placement, point) pairs the optimiser asks for
 pop_size: 20        # ga: population of pymoo's mixed-variable GA
 inner: greedy       # nested, constraint over oracle.limit: the classical search per point
