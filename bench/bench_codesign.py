@@ -13,10 +13,14 @@ most fault-tolerant configuration (report.faults, the oracle's tables of the def
 ``--budgets`` under the first of ``--objectives``, and which placement is best in each cell: bench/placement_map.png
 and bench/placement_map.csv.
 
+``recovery``: per budget (``--budgets``), the fastest configuration with its worst actuator failed (the ``faults``
+part's), its gait re-tuned with the placement fixed (nested over ``--free`` keys, default dphi and f with f at most
+the intact gait's 1.335 Hz): how much of the lost velocity it wins back. bench/recovery.{csv,md}.
+
 ``grid``: shard ``--shard I N`` of the truth grid (``--truth`` sizes) into the store, so N processes (or cluster
 jobs sharing ``oracle.store``) compute it in parallel; ``codesign --truth`` then reads it back.
 
-Outputs bench/codesign.{csv,md}, bench/faults.{csv,md} or bench/placement_map.{png,csv}.
+Outputs bench/codesign.{csv,md}, bench/faults.{csv,md}, bench/recovery.{csv,md} or bench/placement_map.{png,csv}.
 
 Usage: python bench/bench_codesign.py [codesign|faults|map] [--budgets 5] [--objectives speed speed_minus_power]
        [--truth 16 8 8] [-- OVERRIDES...]
@@ -169,6 +173,35 @@ def bench_map(args: argparse.Namespace) -> None:
     pd.DataFrame(rows).to_csv(HERE / "placement_map.csv", index=False)
 
 
+def bench_recovery(args: argparse.Namespace) -> None:
+    from wormopt.codesign.run import codesign
+    from wormopt.config.compose import compose
+
+    faults = pd.read_csv(HERE / "faults.csv", dtype={"fastest": str})
+    rows = []
+    for k in args.budgets:
+        row = faults[faults["budget"] == k].iloc[0]
+        if k == 1 or not row["velocity_mps"] > 0:
+            continue  # nothing to recover: no design advances, or none survives
+        overrides = [
+            *OBJECTIVE[args.objectives[0]],
+            f"budget={k}",
+            f"codesign.placement={row['fastest']}",
+            f"codesign.failed={int(row['oracle_worst_segment'])}",
+            "codesign.free=[gait.dphi,gait.f]",
+            "codesign.bounds.gait.f=[0.3,1.335]",
+            "sim.threads=1",
+            *args.overrides,
+        ]
+        with tempfile.TemporaryDirectory() as tmp:
+            start = time.perf_counter()
+            out = codesign(compose(overrides), Path(tmp))
+        keys = ("placement", "failed", "intact_velocity_mps", "fixed_velocity_mps", "velocity_mps", "recovered")
+        rows.append({"budget": k, **{key: out[key] for key in keys}, **out["design"]})
+        rows[-1].update(evaluations=out["evaluations"], wall_s=time.perf_counter() - start)
+    write(pd.DataFrame(rows), "recovery", "Recovery at N = 11: the fastest configuration's worst failure, re-tuned")
+
+
 def bench_grid(args: argparse.Namespace) -> None:
     from wormopt.codesign import grid
     from wormopt.codesign.space import build
@@ -207,7 +240,14 @@ def write(frame: pd.DataFrame, name: str, title: str) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("part", nargs="?", default="codesign", choices=("codesign", "faults", "map", "grid"))
+    parts = {
+        "codesign": bench_codesign,
+        "faults": bench_faults,
+        "map": bench_map,
+        "grid": bench_grid,
+        "recovery": bench_recovery,
+    }
+    parser.add_argument("part", nargs="?", default="codesign", choices=list(parts))
     parser.add_argument("--shard", type=int, nargs=2, default=[0, 1], metavar=("I", "N"), help="grid: shard I of N")
     parser.add_argument("--budgets", type=int, nargs="+", default=list(range(1, 11)))
     parser.add_argument("--objectives", nargs="+", default=list(OBJECTIVE), choices=list(OBJECTIVE))
@@ -215,7 +255,7 @@ def main() -> None:
     parser.add_argument("overrides", nargs="*")
     args, extra = parser.parse_known_args()  # overrides may follow the options (after --)
     args.overrides = [*args.overrides, *(e for e in extra if e != "--")]
-    {"codesign": bench_codesign, "faults": bench_faults, "map": bench_map, "grid": bench_grid}[args.part](args)
+    parts[args.part](args)
 
 
 if __name__ == "__main__":
