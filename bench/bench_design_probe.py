@@ -4,7 +4,7 @@ A handful of problems from ``conf/problems/test.yaml`` (stream ``PROBE_SEED``, n
 another family and another stream, checked) whose constraint the oracle enumerates (N <= ``--max-n``), at the
 model's defaults. Per problem: the oracle's optimum (stored under ``OUT/oracle-store``, not charged), then
 ``method=policy`` and ``method=block`` under a cap of 32 evaluations; for each, whether the best configuration
-after 1, 10 and 32 evaluations is within 1 % of the optimum (wormopt.search.run.optimality_gap). Writes
+after 1, 10 and 32 evaluations is within 1 % of the optimum (wormopt.model.gap.velocity_gap). Writes
 ``bench/design_probe.csv`` (``--table``) and prints the counts. The full benchmark (bench_design.py) is another.
 
 Usage: python bench/bench_design_probe.py [--policy RUN_DIR_OR_ZIP] [--problems 8] [--max-n 14] [--out bench-out]
@@ -21,7 +21,7 @@ from pathlib import Path
 from wormopt.config import family
 from wormopt.config.compose import compose
 from wormopt.design.method import searcher
-from wormopt.search.run import optimality_gap
+from wormopt.model.gap import velocity_gap
 from wormopt.search.task import search_from_cfg
 
 PROBE_SEED = 7  # the probe's stream of the test family
@@ -62,8 +62,8 @@ def main() -> None:
             row = {"problem": p.label, "method": method, "oracle_velocity_mps": optimum, "wall_s": 0.0}
             for n in AFTER:
                 v = best_after(result.rows, n)
-                row[f"within_1pct_after_{n}"] = optimality_gap(v, optimum)["reached_optimum"]
-                row[f"gap_after_{n}"] = optimality_gap(v, optimum)["gap"]
+                row[f"within_1pct_after_{n}"] = velocity_gap(v, optimum)["reached_optimum"]
+                row[f"gap_after_{n}"] = velocity_gap(v, optimum)["gap"]
             row["wall_s"] = round(time.perf_counter() - start, 2)
             rows.append(row)
             print({k: (round(v, 4) if isinstance(v, float) else v) for k, v in row.items()}, flush=True)

@@ -15,7 +15,7 @@ from wormopt.env.placement import PlacementEnv
 from wormopt.errors import ConfigError
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
-from wormopt.model.objective import COT_CAP, OBJECTIVES, Failures, Objective, cost_of_transport, score_gap
+from wormopt.model.objective import COT_CAP, OBJECTIVES, Failures, Objective, cost_of_transport
 from wormopt.model.params import WormModel
 from wormopt.search.task import search_from_cfg
 from wormopt.simulator import oracle
@@ -61,16 +61,6 @@ def test_each_objective_scores_its_closed_form():
     # a worm creeping at 1e-6 m/s has a COT of order 5e5: capped, never better than standing still
     creeping = Objective(name="cost_of_transport").score(np.array([1e-6]), np.array([0.4]), np.array([5]), None)
     assert creeping.tolist() == [-COT_CAP]
-
-
-def test_score_gap_is_relative_to_the_oracles_best_score():
-    assert score_gap(-0.55, -0.5) == {
-        "gap": pytest.approx(0.1),
-        "gap_score": pytest.approx(0.05),
-        "reached_optimum": False,
-    }
-    assert score_gap(-0.504, -0.5)["reached_optimum"] and score_gap(0.0, 0.0)["reached_optimum"]
-    assert score_gap(math.nan, 1.0) == {"gap": None, "gap_score": None, "reached_optimum": False}
 
 
 @pytest.mark.parametrize(

@@ -21,7 +21,6 @@ from wormopt.mcap import read_messages, recover
 from wormopt.model import configuration
 from wormopt.simulator.engine import Simulator
 from wormopt.training.callbacks import NS_PER_TIMESTEP
-from wormopt.training.evaluate import gap
 from wormopt.training.policy import TwoRateMaskablePPO
 from wormopt.training.train import train
 
@@ -30,18 +29,6 @@ run = train_tiny
 
 def params(run_dir):
     return TwoRateMaskablePPO.load(run_dir / "model.zip", device="cpu").policy.state_dict()
-
-
-def test_gap_is_relative_for_a_moving_optimum_and_absolute_near_zero_or_below():
-    assert gap(0.1069, 0.1087) == {
-        "gap": pytest.approx(0.01656, abs=1e-5),
-        "gap_mps": pytest.approx(0.0018),
-        "reached_optimum": False,
-    }
-    assert gap(0.0975, 0.0978)["reached_optimum"] and gap(-1e-7, 1e-7)["reached_optimum"]
-    assert not gap(0.0, 0.001)["reached_optimum"]  # 0.001 m/s short where the optimum is near zero
-    assert gap(-0.1205, -0.1204) == {"gap": None, "gap_mps": pytest.approx(1e-4), "reached_optimum": True}
-    assert not gap(-0.13, -0.12)["reached_optimum"]
 
 
 def test_actor_and_critic_keep_their_own_learning_rates(tmp_path):

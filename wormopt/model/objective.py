@@ -178,15 +178,3 @@ class Objective:
                 return np.where(p > 0, v / np.where(p > 0, p, 1.0), 0.0)
         c = np.asarray(cot, dtype=float)
         return np.where((v > 0) & np.isfinite(c), -np.minimum(c, COT_CAP), -COT_CAP)
-
-
-def score_gap(score: float, best: float) -> dict[str, Any]:
-    """A run's gap under an objective that is not the velocity: ``gap`` = (best - score) / |best| relative to
-    the oracle's best score (None where best = 0), ``gap_score`` = best - score in the objective's units, and
-    ``reached_optimum``: within 1 % of |best| (exactly at it where best = 0)."""
-    if math.isnan(score):  # nothing allowed was evaluated
-        return {"gap": None, "gap_score": None, "reached_optimum": False}
-    gap_score = best - score
-    relative = gap_score / abs(best) if best != 0 else None
-    reached = relative <= 0.01 if relative is not None else gap_score <= 0
-    return {"gap": relative, "gap_score": gap_score, "reached_optimum": bool(reached)}

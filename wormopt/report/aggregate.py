@@ -17,6 +17,7 @@ import pandas as pd
 from scipy import stats
 
 from wormopt.model import configuration
+from wormopt.model.gap import relative_gap
 from wormopt.report import settings, study
 from wormopt.report.settings import differing_keys
 
@@ -89,6 +90,7 @@ def per_constraint(runs: pd.DataFrame, keys: Sequence[str] | None = None) -> pd.
         words = configuration.pattern(configuration.parse(learned, len(learned)))
         v = group["velocity_mps"].to_numpy(float)
         oracle_v = float(group["oracle_velocity_mps"].iloc[0])
+        gap = relative_gap(v.mean(), oracle_v)
         first = group.iloc[0]
         rows.append(
             {
@@ -101,7 +103,7 @@ def per_constraint(runs: pd.DataFrame, keys: Sequence[str] | None = None) -> pd.
                 "n_runs": len(group),
                 "n_seeds": group["seed"].nunique(),
                 # two rules, both shown: the oracle's very configuration, and within 1 % of its velocity
-                # (0.0005 m/s where the optimum is near zero or negative; training.evaluate.gap)
+                # (0.0005 m/s where the optimum is near zero or negative; wormopt.model.gap.reached)
                 "runs_at_optimum": int((group["config"] == group["oracle_config"]).sum()),
                 "runs_within_1pct": int(group["reached_optimum"].fillna(False).astype(bool).sum()),
                 "learned_config": learned,
@@ -113,7 +115,7 @@ def per_constraint(runs: pd.DataFrame, keys: Sequence[str] | None = None) -> pd.
                 "rl_velocity_ci95_mps": _ci95(v),
                 "oracle_config": first["oracle_config"],
                 "oracle_velocity_mps": oracle_v,
-                "gap": 1 - v.mean() / oracle_v if oracle_v > 0 else float("nan"),
+                "gap": float("nan") if gap is None else gap,
             }
         )
     summary = pd.DataFrame(rows)

@@ -7,7 +7,7 @@ where any run's record has it (``truth = oracle``), otherwise the fastest config
 found (``truth = best_found``: a lower bound of the optimum, so gaps are at least as small as the true ones).
 
 Per (problem, method), over runs (seeds): the median final gap ``1 - v / v_truth``, the fraction within 1 %
-(the rule of :func:`wormopt.search.run.optimality_gap`: 0.0005 m/s where the truth is near zero) and on the
+(the rule of :func:`wormopt.model.gap.reached`: 0.0005 m/s where the truth is near zero) and on the
 truth's very configuration, and from each run's anytime curve (``anytime.csv``) the evaluations and wall time
 until its best first came within 1 %: median and max when every seed got there, otherwise ``n/a (r/n reached)``.
 
@@ -26,9 +26,9 @@ from typing import Any, Callable, Optional
 import numpy as np
 import pandas as pd
 
+from wormopt.model.gap import reached, relative_gap, velocity_gap
 from wormopt.record.files import write_atomic
 from wormopt.report.settings import differing_keys, label
-from wormopt.search.run import optimality_gap
 from wormopt.simulator.store import OracleStore
 
 METHOD_SECTIONS = ("method", "ppo", "env", "reward")  # a method's own settings: no velocity depends on them
@@ -169,7 +169,7 @@ def read_curve(path: str) -> pd.DataFrame:
 def first_within(curve: pd.DataFrame, v_truth: float) -> tuple[float, float] | None:
     """(evaluations, wall time [s]) of the first anytime row within 1 % of ``v_truth``, or None."""
     for e, w, v in zip(curve["evaluations"], curve["wall_s"], curve["best_velocity_mps"]):
-        if not pd.isna(v) and optimality_gap(float(v), v_truth)["reached_optimum"]:
+        if not pd.isna(v) and reached(float(v), v_truth):
             return float(e), float(w)
     return None
 
@@ -178,9 +178,9 @@ CURVE_DIGITS = 5e-9  # anytime curves keep 9 significant digits: a gap this smal
 
 
 def _gap(v: Any, v_truth: float) -> float:
-    if v is None or pd.isna(v) or not v_truth > 0:
+    gap = None if v is None or pd.isna(v) else relative_gap(float(v), v_truth)
+    if gap is None:
         return math.nan
-    gap = 1.0 - float(v) / v_truth
     return 0.0 if abs(gap) < CURVE_DIGITS else gap
 
 
@@ -211,7 +211,7 @@ def summarize(runs: pd.DataFrame, local_optima: Tables | None = None) -> tuple[p
         figure[problem] = {}
         for method, mine in group.groupby("method_label", sort=True):
             n = len(mine)
-            verdicts = [optimality_gap(math.nan if v is None else float(v), t_v) for v in mine["velocity_mps"]]
+            verdicts = [velocity_gap(math.nan if v is None else float(v), t_v) for v in mine["velocity_mps"]]
             reached = [first_within(curves[c], t_v) for c in mine["curve"]]
             got = [r for r in reached if r is not None]
             e_med, e_max = _spread([r[0] for r in got], n)

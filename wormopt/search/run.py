@@ -10,7 +10,7 @@ from typing import Any, Callable, Optional
 from wormopt.config.method import METHOD_NAMES, SEARCH_METHODS, MethodConf, check
 from wormopt.errors import ConfigError
 from wormopt.model import configuration
-from wormopt.model.objective import score_gap
+from wormopt.model.gap import score_gap, velocity_gap
 from wormopt.search import anneal, block, ea, exhaustive, ga, greedy, nevergrad_search, poss, random_search, tpe
 from wormopt.search.problem import AnytimeRow, SearchProblem, StopSearch
 
@@ -30,7 +30,6 @@ METHODS: dict[str, Method] = {
 ANYTIME_COLUMNS = ["evaluations", "cycles", "wall_s", "best_velocity_mps", "best_config"]  # training's too
 SEARCH_ANYTIME_COLUMNS = [*ANYTIME_COLUMNS, "best_score"]  # a search's anytime.csv: the objective's score too
 FRONT_COLUMNS = ["budget", "config", "velocity_mps", "score", "pareto"]  # front.csv (poss): every size's best
-NEAR_ZERO_MPS = 0.0005  # below this an optimum is "near zero" and the gap is judged in m/s
 
 
 @dataclass(frozen=True)
@@ -110,21 +109,6 @@ def front_csv(result: SearchResult) -> str:
     return out.getvalue()
 
 
-def optimality_gap(velocity: float, optimum: float) -> dict[str, Any]:
-    """docs/model.md §7's gap ``1 - v/v_opt`` (None where v_opt <= 0) and whether the optimum counts as reached:
-    within 1 %, or within 0.0005 m/s where the optimum is near zero or negative. The same rule as
-    ``wormopt.training.evaluate.gap``, repeated here because training sits beside search, not below it."""
-    if math.isnan(velocity):  # nothing allowed was evaluated
-        return {"gap": None, "gap_mps": None, "reached_optimum": False}
-    gap_mps = optimum - velocity
-    relative = 1.0 - velocity / optimum if optimum > 0 else None
-    if relative is not None and optimum >= 10 * NEAR_ZERO_MPS:
-        reached = relative <= 0.01
-    else:
-        reached = gap_mps <= NEAR_ZERO_MPS
-    return {"gap": relative, "gap_mps": gap_mps, "reached_optimum": bool(reached)}
-
-
 def summary(
     result: SearchResult, optimum: Optional[tuple[str, float]] = None, oracle_score: Optional[float] = None
 ) -> dict[str, Any]:
@@ -134,7 +118,7 @@ def summary(
     ``optimum`` is the fastest configuration under the objectives ranked by velocity (study, speed: the gap is
     the velocity gap). Under another objective it is the oracle's best configuration by that objective, and
     ``oracle_score`` its score: the gap is then the score's
-    (:func:`~wormopt.model.objective.score_gap`, with ``gap_score`` in the objective's units and ``gap_mps``
+    (:func:`~wormopt.model.gap.score_gap`, with ``gap_score`` in the objective's units and ``gap_mps``
     the velocity difference to that configuration)."""
     out: dict[str, Any] = {
         "method": result.method,
@@ -155,7 +139,7 @@ def summary(
     if optimum is not None:
         config, v_opt = optimum
         out.update(oracle_config=config, oracle_velocity_mps=v_opt)
-        out.update(optimality_gap(result.best_velocity_mps, v_opt))
+        out.update(velocity_gap(result.best_velocity_mps, v_opt))
         if oracle_score is not None:
             out.update(oracle_score=oracle_score, **score_gap(result.best_score, oracle_score))
         out["evaluations_to_optimum"] = result.evaluations_to(config)
@@ -169,7 +153,6 @@ __all__ = [
     "SearchResult",
     "anytime_csv",
     "front_csv",
-    "optimality_gap",
     "search",
     "summary",
 ]

@@ -14,11 +14,10 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from wormopt.mcap.schemas import TOPICS
 from wormopt.model import configuration
-from wormopt.model.objective import Objective, score_gap
+from wormopt.model.gap import score_gap, velocity_gap
+from wormopt.model.objective import Objective
 from wormopt.simulator.cache import VelocityCache
 from wormopt.training.callbacks import NS_PER_TIMESTEP
-
-NEAR_ZERO_MPS = 0.0005  # where the optimum is near zero, "reached" means within this of it
 
 
 def learned_configuration(model: Any, env: gym.Env) -> tuple[str, float]:
@@ -49,29 +48,11 @@ def learned_configuration(model: Any, env: gym.Env) -> tuple[str, float]:
     return next(c for c in reversed(applied) if counts[c] == top), float(returns[0])
 
 
-def gap(velocity: float, optimum: float) -> dict[str, Any]:
-    """Optimality gap ``1 - v/v_opt`` (None where v_opt <= 0), in m/s, and whether it counts as reached:
-    within 1 %, or within 0.0005 m/s where the optimum is near zero (one actuator) or negative (a
-    reversed gait), where a relative gap means nothing."""
-    gap_mps = optimum - velocity
-    relative = 1.0 - velocity / optimum if optimum > 0 else None
-    if optimum >= 10 * NEAR_ZERO_MPS and relative is not None:
-        reached = relative <= 0.01
-    else:
-        reached = gap_mps <= NEAR_ZERO_MPS
-    return {"gap": relative, "gap_mps": gap_mps, "reached_optimum": bool(reached)}
-
-
-def unknown_gap() -> dict[str, Any]:
-    """The gap fields of a run whose optimum is unknown (over the oracle's limit, nothing stored)."""
-    return {"gap": None, "gap_mps": None, "reached_optimum": None}
-
-
 def objective_fields(table: Any, learned: str, objective: Objective, known: bool = True) -> dict[str, Any]:
     """What the record of a learned configuration gains under ``objective``: its name and the score. Under an
     objective not ranked by velocity (the energy ones) and a ``known`` answer key also the oracle's best
     configuration by that objective (``oracle_config``, ``oracle_velocity_mps``, ``oracle_score``) and the score's
-    gap (:func:`~wormopt.model.objective.score_gap`; ``gap_mps`` = its velocity minus the learned one's), in place
+    gap (:func:`~wormopt.model.gap.score_gap`; ``gap_mps`` = its velocity minus the learned one's), in place
     of the velocity gap. ``table``: the constraint's :class:`~wormopt.simulator.oracle.OracleTable` (with
     ``known=False`` one holding at least the learned configuration)."""
     score = float(table.scores(objective)[table.row(learned)])
@@ -126,7 +107,7 @@ class OptimumWatch(BaseCallback):
         config, ret = learned_configuration(self.model, self.env)
         self.last_config = config
         velocity = self.velocity(config)
-        verdict = {"reached_optimum": None} if self.optimum is None else gap(velocity, self.optimum)
+        verdict = {"reached_optimum": None} if self.optimum is None else velocity_gap(velocity, self.optimum)
         if verdict["reached_optimum"] and self.first_reached is None:
             self.first_reached = timesteps
         self.log.write(

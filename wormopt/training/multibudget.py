@@ -28,13 +28,13 @@ from wormopt.env.reward import Reward
 from wormopt.mcap.schemas import TOPICS
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
+from wormopt.model.gap import unknown_gap, velocity_gap
 from wormopt.simulator.answer import answer_key, progress_bar
 from wormopt.simulator.cache import VelocityCache
 from wormopt.simulator.engine import Simulator
 from wormopt.simulator.oracle import DEFAULT_LIMIT, OracleTable
 from wormopt.simulator.store import OracleStore
 from wormopt.training.callbacks import NS_PER_TIMESTEP
-from wormopt.training.evaluate import gap, unknown_gap
 
 
 def budget_tables(
@@ -127,7 +127,7 @@ class BudgetsWatch(BaseCallback):
             velocity = self.velocity(config)
             optimum = self.optima[k]
             # reached_optimum null: no answer key for this budget, never counted as reached
-            verdict = {"reached_optimum": None} if optimum is None else gap(velocity, optimum[1])
+            verdict = {"reached_optimum": None} if optimum is None else velocity_gap(velocity, optimum[1])
             self.log.write(
                 "/train/eval",
                 timesteps * NS_PER_TIMESTEP,
@@ -169,7 +169,7 @@ class BudgetsWatch(BaseCallback):
                     "velocity_mps": velocity,
                     "oracle_config": best_config,
                     "oracle_velocity_mps": best_velocity,
-                    **(unknown_gap() if optimum is None else gap(velocity, optimum[1])),
+                    **(unknown_gap() if optimum is None else velocity_gap(velocity, optimum[1])),
                     "timesteps_to_optimum": self.first_reached[k],
                 }
             )

@@ -20,6 +20,7 @@ from wormopt.config.schema import Regularizer, WormoptConf
 from wormopt.env.factory import env_kind, make_single_env, make_vec_env, multi_budgets
 from wormopt.mcap import McapLog, write_trajectory
 from wormopt.model import configuration
+from wormopt.model.gap import unknown_gap, velocity_gap
 from wormopt.model.objective import Objective
 from wormopt.record import record as records
 from wormopt.record.files import mcap_header
@@ -34,7 +35,7 @@ from wormopt.simulator.store import OracleStore
 from wormopt.training import checkpoint, logs
 from wormopt.training.budget import CapReached, EvaluationBudget
 from wormopt.training.callbacks import NS_PER_TIMESTEP, McapMetrics, Progress, RegularizerSchedule, ResumePoint
-from wormopt.training.evaluate import OptimumWatch, gap, objective_fields, unknown_gap
+from wormopt.training.evaluate import OptimumWatch, objective_fields
 from wormopt.training.multibudget import BudgetsWatch, budget_tables
 from wormopt.training.policy import SharedLayers, TwoRateMaskablePPO, TwoRatePolicy
 from wormopt.training.segments import SegmentPolicy
@@ -130,7 +131,7 @@ def evaluate(problem: Problem, learned: str, table: OracleTable | None, objectiv
         "oracle_config": best_config,
         "oracle_velocity_mps": best_velocity,
         **table.energy(learned),
-        **gap(velocity, best_velocity),
+        **velocity_gap(velocity, best_velocity),
         **({} if objective is None else objective_fields(table, learned, objective)),
     }
 
