@@ -38,7 +38,7 @@ def start(cwd, preset: dict, *overrides: str, first: str = "") -> subprocess.Pop
 
 def finished(proc: subprocess.Popen, cwd) -> tuple[dict, dict, str]:
     """The run's policy weights as bytes by name, its record and its stderr."""
-    _, err = proc.communicate(timeout=300)
+    _, err = proc.communicate(timeout=900)  # seconds on an idle machine; generous for a loaded one
     assert proc.returncode == 0, err
     with zipfile.ZipFile(cwd / "run" / "model.zip") as z:
         state = th.load(io.BytesIO(z.read("policy.pth")), map_location="cpu", weights_only=True)
