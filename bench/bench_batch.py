@@ -10,15 +10,17 @@ calls); the ratio to the same round's share of 256 is taken per round, and every
 CPU time is recorded too, for the ratios an idle machine would give (see ``markdown``).
 
 Optionally (``--search ROUNDS``) it also times ``wormopt search method=anneal dynamics.n_segments=30 budget=10
-method.max_evaluations=400`` and ``method=greedy`` on both paths, each a fresh process (start-up included).
+method.max_evaluations=400`` and ``method=greedy`` on both paths, each a fresh process (start-up included), and
+(``--compile``) what each kernel's first compile and cached load cost.
 
-Usage: python bench/bench_batch.py [--rounds 5] [--lone 8] [--search ROUNDS] [--out bench/batch]
+Usage: python bench/bench_batch.py [--rounds 5] [--lone 8] [--search ROUNDS] [--compile] [--out bench/batch]
 Writes OUT.csv (one row per N, batch and path) and OUT.md.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import subprocess
 import sys
 import tempfile
@@ -108,6 +110,38 @@ def time_search(rounds: int) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+COMPILE = """
+import time, numpy as np, numba
+from wormopt.model.params import WormModel
+from wormopt.simulator import engine
+from wormopt.simulator.engine import Simulator
+numba.njit(lambda x: x + 1)(1)  # numba's own start-up out of the figures
+sim = Simulator(WormModel().with_(dynamics={"n_segments": 5}, sim={"warmup_cycles": 1, "measure_cycles": 1}))
+for small in (engine.SMALL_BATCH, 0):
+    engine.SMALL_BATCH = small
+    start = time.process_time()
+    sim.steady_state(np.ones((1, 5), bool))
+    print(time.process_time() - start)
+"""
+
+
+def time_compile() -> pd.DataFrame:
+    """CPU seconds of the first steady_state call on each path in a fresh process: with an empty numba cache
+    (compiling the energy variant of each kernel), then again with the cache that run wrote."""
+    rows = []
+    with tempfile.TemporaryDirectory() as cache:
+        for state in ("cold", "cached"):
+            got = subprocess.run(
+                [sys.executable, "-c", COMPILE],
+                check=True,
+                capture_output=True,
+                text=True,
+                env={**os.environ, "NUMBA_CACHE_DIR": cache},
+            ).stdout.split()
+            rows += [dict(cache=state, kernel=k, s=float(t)) for k, t in zip(("body", "batched"), got)]
+    return pd.DataFrame(rows)
+
+
 def markdown(batches: pd.DataFrame, searches: pd.DataFrame | None, command: str) -> str:
     med = batches.groupby(["n", "batch", "path"])[["ms", "ratio", "cpu_ratio"]].median()
     lines = [
@@ -170,6 +204,7 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--lone", type=int, default=8, help="lone calls timed per round (their mean)")
     parser.add_argument("--search", type=int, default=0, metavar="ROUNDS", help="also time wormopt search (rounds)")
+    parser.add_argument("--compile", action="store_true", help="also time both kernels' first compile and load")
     parser.add_argument("--out", default="bench/batch", help="writes OUT.csv and OUT.md")
     args = parser.parse_args()
     command = "python bench/bench_batch.py " + " ".join(sys.argv[1:])
@@ -178,8 +213,17 @@ def main() -> None:
     table = batches.assign(kind="steady_state")
     if searches is not None:
         table = pd.concat([table, searches.assign(kind="search")], ignore_index=True)
-    table.to_csv(f"{args.out}.csv", index=False)
     text = markdown(batches, searches, command.strip())
+    if args.compile:
+        compiled = time_compile()
+        table = pd.concat([table, compiled.assign(kind="compile")], ignore_index=True)
+        c = compiled.set_index(["cache", "kernel"])["s"]
+        text += (
+            "\nFirst `steady_state` call in a fresh process, CPU seconds (energy variant of each kernel): empty numba "
+            f"cache: body kernel {c['cold', 'body']:.1f}, batched kernel {c['cold', 'batched']:.1f}; cached: "
+            f"{c['cached', 'body']:.2f} and {c['cached', 'batched']:.2f}.\n"
+        )
+    table.to_csv(f"{args.out}.csv", index=False)
     Path(f"{args.out}.md").write_text(text)
     print(text)
 
