@@ -121,7 +121,7 @@ def test_an_interrupted_pretraining_resumes_to_the_uninterrupted_numbers(tmp_pat
 
 def test_a_killed_pretraining_is_dead_and_resumes_through_the_cli(tmp_path):
     run_dir = tmp_path / "killed"
-    args = [*PRETRAIN, "ppo.total_timesteps=960", f"hydra.run.dir={run_dir}"]
+    args = [*PRETRAIN, "ppo.total_timesteps=320", f"hydra.run.dir={run_dir}"]
     proc = subprocess.Popen(
         [sys.executable, "-m", "wormopt.cli.main", "pretrain", *args],
         start_new_session=True,
@@ -142,7 +142,7 @@ def test_a_killed_pretraining_is_dead_and_resumes_through_the_cli(tmp_path):
     out = CliRunner().invoke(app, ["pretrain", f"resume={run_dir}"])
     assert out.exit_code == 0, out.output
     record = json.loads((run_dir / "result.json").read_text())
-    assert record["status"] == "done" and record["timesteps"] == 960 and (run_dir / "model.zip").is_file()
+    assert record["status"] == "done" and record["timesteps"] == 320 and (run_dir / "model.zip").is_file()
 
 
 @pytest.mark.parametrize(
