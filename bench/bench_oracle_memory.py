@@ -67,7 +67,7 @@ def enumerate_main(args: argparse.Namespace) -> None:
         OracleStore(Path(out) / "store").save(merged, model, constraint)
         oracle_task.write_csv(merged, Path(out) / "oracle.csv")
     print(
-        f"N={n}: {rows:,} of {oracle.count_configurations(constraint):,} configurations in {args.shards}/{args.of} "
+        f"N={n}: {rows:,} of {constraint.count:,} configurations in {args.shards}/{args.of} "
         f"shards, chunk {oracle.CHUNK_ROWS:,}: {time.perf_counter() - start:.1f} s wall; peak RSS {before:.0f} MB "
         f"after start-up, {enumerated:.0f} MB after the enumeration, {peak_mb():.0f} MB after storing it and "
         "writing oracle.csv"
@@ -98,7 +98,7 @@ def check_order() -> None:
     """The fabricated order is the oracle's (:func:`oracle.iter_configurations`), on small N of 1 and 2 bytes."""
     for n in (5, 8, 11):
         c = Constraint(n)
-        rows = np.concatenate(list(oracle.iter_configurations(c, 0, oracle.count_configurations(c))))
+        rows = np.concatenate(list(oracle.iter_configurations(c, 0, c.count)))
         assert np.array_equal(packed(ordered_codes(n), n), np.packbits(rows, axis=1)), n
 
 

@@ -18,7 +18,7 @@ CONSTRAINTS = [Constraint(4), Constraint(11, masked=frozenset({6, 7})), Constrai
 
 def strings_of(constraint: Constraint) -> tuple[np.ndarray, list[str]]:
     """The constraint's enumeration, boolean (R, N), and its rows as configuration.format strings."""
-    active = np.concatenate(list(oracle.iter_configurations(constraint, 0, oracle.count_configurations(constraint))))
+    active = np.concatenate(list(oracle.iter_configurations(constraint, 0, constraint.count)))
     return active, [configuration.format(row) for row in active]
 
 

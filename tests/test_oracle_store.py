@@ -13,9 +13,9 @@ from wormopt.simulator.store import OracleStore, physics_key
 
 
 def test_counts_come_from_binomials_without_enumerating():
-    assert oracle.count_configurations(Constraint(20)) == 1_048_576
-    assert oracle.count_configurations(Constraint(11, budget=3, masked=frozenset({6, 7}))) == comb(9, 3)
-    assert oracle.count_configurations(Constraint(200)) == 2**200
+    assert Constraint(20).count == 1_048_576
+    assert Constraint(11, budget=3, masked=frozenset({6, 7})).count == comb(9, 3)
+    assert Constraint(200).count == 2**200
     assert oracle.check_count(Constraint(21)) == 2**21  # the default limit is inclusive
 
 
@@ -112,5 +112,5 @@ def test_physics_key_covers_what_changes_a_velocity_only(short_model):
 def test_worms_of_4_to_40_segments_enumerate(short_model, n, budget):
     model = short_model.with_(dynamics={"n_segments": n})
     table = oracle.enumerate_velocities(model, Constraint(n, budget=budget))
-    assert len(table) == oracle.count_configurations(Constraint(n, budget=budget))
+    assert len(table) == Constraint(n, budget=budget).count
     assert np.isfinite(table.velocity_mps).all() and np.isfinite(table.power_w).all()

@@ -16,7 +16,7 @@ from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
 from wormopt.model.objective import Objective
 from wormopt.search.moves import swaps
-from wormopt.search.problem import SearchProblem, StopSearch, count_configurations, velocity_problem
+from wormopt.search.problem import SearchProblem, StopSearch, velocity_problem
 from wormopt.search.run import SEARCH_ANYTIME_COLUMNS, anytime_csv, search, summary
 from wormopt.search.task import search_from_cfg
 from wormopt.simulator import oracle
@@ -76,7 +76,7 @@ def test_every_evaluated_configuration_keeps_mask_and_budget(name, constraint):
     counts = rows.sum(axis=1)
     partial = counts != constraint.budget
     if name == "greedy":  # forward selection's partial sets: 1, 2, .. k-1 active, every free segment tried
-        free = N - len(constraint.masked)
+        free = constraint.free
         assert sorted(counts[partial]) == sorted(j + 1 for j in range(constraint.budget - 1) for _ in range(free - j))
     elif name == "poss":  # POSS's archive: every size below 2k (tests/test_baselines.py checks it further)
         assert partial.any() and counts.max() < 2 * constraint.budget
@@ -195,7 +195,7 @@ def test_objective_hook_changes_what_is_best():
     configs = c.configurations()
     score = value(configs) - 0.016 * configs.sum(axis=1)
     assert result.best_config == configuration.format(configs[np.argmax(score)]) == "..X...XXX."
-    assert result.evaluations == count_configurations(c) == 2**8
+    assert result.evaluations == c.count == 2**8
     plain, _ = run("exhaustive", c, 10_000)  # velocity alone: every segment worth its bonus joins
     assert plain.best_config == configuration.format(configs[np.argmax(value(configs))]) == "XXXX..XXX."
 
@@ -211,10 +211,11 @@ def test_summary_reports_the_oracle_optimum_and_gap():
     assert summary(result)["velocity_mps"] == result.best_velocity_mps and "gap" not in summary(result)
 
 
-def test_count_configurations_matches_enumeration():
+def test_constraint_count_matches_enumeration():
     for c in CONSTRAINTS + [Constraint(N), Constraint(N, budget=10)]:
-        assert count_configurations(c) == len(c.configurations())
-    assert [len(list(combinations(range(7), 3)))] == [count_configurations(CONSTRAINTS[2])]
+        assert c.count == len(c.configurations())
+    assert [len(list(combinations(range(7), 3)))] == [CONSTRAINTS[2].count]
+    assert CONSTRAINTS[2].free == 7
 
 
 @pytest.mark.parametrize(

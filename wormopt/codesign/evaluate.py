@@ -23,7 +23,6 @@ from wormopt.errors import PhysicsError
 from wormopt.model import configuration
 from wormopt.model.objective import Objective, failures
 from wormopt.model.params import WormModel
-from wormopt.simulator import oracle
 from wormopt.simulator.answer import answer_key
 from wormopt.simulator.engine import Simulator, sim_cycles
 from wormopt.simulator.faults import FailureSimulator, failure_source
@@ -97,9 +96,9 @@ class Designer:
             model = self.model(values)
         except PhysicsError as exc:
             return self._penalty(values, str(exc))
-        if oracle.count_configurations(self.constraint) > self.limit:
+        if self.constraint.count > self.limit:
             return self._searched(model, values)
-        count = oracle.count_configurations(self.constraint)
+        count = self.constraint.count
         try:
             table = answer_key(model, self.constraint, self.store, self.limit)
             assert table is not None  # within the limit

@@ -13,7 +13,6 @@ from wormopt.config.codesign import CODESIGN_METHODS
 from wormopt.config.method import SEARCH_METHODS
 from wormopt.config.problem import Problem
 from wormopt.errors import ConfigError
-from wormopt.simulator.oracle import count_configurations
 
 JOINT_LIMIT = 4096  # joint: TPE picks the placement as one categorical choice among at most this many
 
@@ -60,7 +59,7 @@ def build(cfg: Any) -> Design:
             raise ConfigError(f"codesign.bounds.gait.dphi=[{lo:g}, {hi:g}] is not inside (0, 2 pi)")
     placement, failed = _placement(conf, problem)
     if method in ("joint", "ga") and placement is None:
-        count = count_configurations(problem.constraint)
+        count = problem.constraint.count
         if count > JOINT_LIMIT:
             raise ConfigError(
                 f"codesign.method={method} chooses among {count:,} placements of {problem.constraint.label}, over "

@@ -77,7 +77,7 @@ class DesignProblem:
 
     @property
     def free(self) -> int:
-        return self.n_segments - len(self.masked)
+        return self.constraint().free
 
     def overrides(self) -> list[str]:
         """Hydra overrides that pose this problem to any command (floats as repr: they read back exactly)."""

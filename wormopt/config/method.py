@@ -119,7 +119,7 @@ def check(conf: MethodConf, constraint: Constraint) -> None:
         raise ConfigError(f"method.name={conf.name!r} is unknown: choose one of {', '.join(METHOD_NAMES)}")
     if int(conf.max_evaluations) < 1:
         raise ConfigError(f"method.max_evaluations={conf.max_evaluations} is invalid: must be >= 1")
-    free = constraint.n_segments - len(constraint.masked)
+    free = constraint.free
     if constraint.budget is not None and constraint.budget > free:
         raise ConfigError(f"budget={constraint.budget} is infeasible: only {free} segments are free")
     if conf.random.batch_size < 1:

@@ -28,7 +28,7 @@ def episode_budgets(constraint: Constraint, budgets: Sequence[int] | None = None
     if budgets is not None and len(budgets) > 0:
         if constraint.budget is not None:
             raise ConfigError(f"env.budgets={list(budgets)} and budget={constraint.budget}: set one of them")
-        free = constraint.n_segments - len(constraint.masked)
+        free = constraint.free
         if len(set(budgets)) != len(budgets) or any(not 1 <= int(k) <= free for k in budgets):
             raise ConfigError(
                 f"env.budgets={list(budgets)} must be distinct budgets in 1..{free} "

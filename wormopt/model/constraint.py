@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,12 +29,23 @@ class Constraint:
         if self.budget is not None:
             if not 1 <= self.budget <= n:
                 raise ConfigError(f"budget={self.budget} is out of range: allowed 1..{n} or null")
-            free = n - len(self.masked)
+            free = self.free
             if self.budget > free:
                 raise ConfigError(
                     f"budget={self.budget} is infeasible with mask.segments={sorted(self.masked)}: "
                     f"only {free} segments are available"
                 )
+
+    @property
+    def free(self) -> int:
+        """Segments that may carry an actuator: those not masked."""
+        return self.n_segments - len(self.masked)
+
+    @property
+    def count(self) -> int:
+        """How many configurations the constraint allows, without enumerating them: C(free, budget), or
+        2^free without a budget."""
+        return 2**self.free if self.budget is None else math.comb(self.free, self.budget)
 
     @property
     def label(self) -> str:

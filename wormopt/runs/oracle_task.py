@@ -105,7 +105,7 @@ def _whole(cfg: WormoptConf, problem: Problem, store: OracleStore, progress: boo
         missing = missing_shards(store, model, constraint, conf.shards)
         if missing:  # check() saw them; another process removed them since
             raise ConfigError(f"oracle.shards={conf.shards}: shard(s) {', '.join(map(str, missing))} left the store")
-        merged = oracle.merge(_shards(store, model, constraint, conf.shards), oracle.count_configurations(constraint))
+        merged = oracle.merge(_shards(store, model, constraint, conf.shards), constraint.count)
         store.save(merged, model, constraint)
         return merged, True
     with progress_bar(f"oracle {constraint.label}", progress) as bar:

@@ -52,12 +52,6 @@ class AnytimeRow:
     best_score: float = math.nan  # its score under the problem's objective (NaN before the first)
 
 
-def count_configurations(constraint: Constraint) -> int:
-    """How many configurations ``constraint`` allows: C(free, k), or 2^free without a budget."""
-    free = constraint.n_segments - len(constraint.masked)
-    return 2**free if constraint.budget is None else math.comb(free, constraint.budget)
-
-
 class SearchProblem:
     """Maximise ``objective``'s score (:class:`~wormopt.model.objective.Objective`, default the velocity) over
     the configurations ``constraint`` allows.
@@ -99,7 +93,7 @@ class SearchProblem:
         self.clock = clock
         self.n_segments = constraint.n_segments
         self.free = ~constraint.mask_vector()  # (N,) True where a segment may be active
-        self.n_configurations = count_configurations(constraint)
+        self.n_configurations = constraint.count
         self.velocity: dict[str, float] = {}  # every configuration simulated, by string
         self.score: dict[str, float] = {}
         self.allowed_seen = 0  # simulated configurations the constraint allows (not greedy's partial ones)

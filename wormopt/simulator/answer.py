@@ -33,7 +33,7 @@ def answer_key(
         stored = store.load(model, constraint)
         if stored is not None:
             return stored
-    if oracle.count_configurations(constraint) > limit:
+    if constraint.count > limit:
         return None
     return oracle.enumerate_velocities(model, constraint, limit=limit, progress=progress, store=store)
 

@@ -220,15 +220,9 @@ DEFAULT_LIMIT = 2**21  # configurations the oracle enumerates before it refuses
 CHUNK_ROWS = 65536  # configurations simulated per batch: bounds memory for any N (about 100 MB of state at N = 40)
 
 
-def count_configurations(constraint: Constraint) -> int:
-    """How many configurations ``constraint`` allows, without enumerating them."""
-    free = constraint.n_segments - len(constraint.masked)
-    return 2**free if constraint.budget is None else math.comb(free, constraint.budget)
-
-
 def check_count(constraint: Constraint, limit: int = DEFAULT_LIMIT) -> int:
-    """The count of :func:`count_configurations`; a one-line ConfigError when it exceeds ``limit``."""
-    count = count_configurations(constraint)
+    """``constraint.count``; a one-line ConfigError when it exceeds ``limit``."""
+    count = constraint.count
     if count > limit:
         raise ConfigError(
             f"constraint {constraint.label} with n_segments={constraint.n_segments} allows {count:,} configurations, "
@@ -253,7 +247,7 @@ def check_shard(constraint: Constraint, limit: int, shard: tuple[int, int] | Non
     ConfigError when the shard (the whole enumeration for None) holds more than ``limit`` configurations."""
     if shard is None:
         return 0, check_count(constraint, limit)
-    total = count_configurations(constraint)
+    total = constraint.count
     lo, hi = shard_range(total, shard)
     if hi - lo > limit:
         raise ConfigError(
