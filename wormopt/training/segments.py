@@ -18,10 +18,10 @@ import torch as th
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
+from wormopt.env.family import PICKS_SCALE  # one scale of picks left for both segment policies
 from wormopt.training.policy import TwoRatePolicy
 
 N_FEATURES = 6  # per segment, see the module docstring
-PICKS_SCALE = 10.0  # picks left are given / 10 as well as relative to the free segments: both stay O(1)
 
 
 def segment_inputs(observations: th.Tensor) -> th.Tensor:
