@@ -20,6 +20,10 @@ CASES = [
     (["search", "method=greedy", "budget=2", f"runs_root={FILE}"], "is a file, not a directory"),
     (["sweep", "budget=1,2", "method=exhaustive", f"hydra.sweep.dir={FILE}/s"], "hydra.sweep.dir="),
     (["sweep", "budget=1,2", "method=greedy", f"runs_root={FILE}/x"], "job budget=1"),
+    # an empty name would be the working directory
+    (["oracle", "hydra.run.dir="], "hydra.run.dir is empty"),
+    (["oracle", "runs_root="], "runs_root is empty"),
+    (["oracle", "oracle.store="], "oracle.store is empty"),
     # oracle.*
     (["oracle", "oracle.limit=0"], "oracle.limit=0"),
     (["oracle", "oracle.shards=0"], "oracle.shards=0"),

@@ -12,7 +12,7 @@ from typing import Any, Optional
 
 from wormopt.errors import ConfigError
 
-DEFAULT_LIMIT = 2**21  # wormopt.simulator.oracle.DEFAULT_LIMIT (a test holds the two equal)
+DEFAULT_LIMIT = 2**21  # configurations the oracle enumerates (per shard) before it refuses; the simulator's too
 STORE_DIR = "oracle-store"  # beside runs_root/oracle/, where the oracle command's run directories go
 
 
@@ -35,6 +35,8 @@ def check(conf: OracleConf) -> None:
         raise ConfigError(f"oracle.limit={conf.limit} is invalid: allowed an integer >= 1")
     if not isinstance(conf.shards, int) or conf.shards < 1:
         raise ConfigError(f"oracle.shards={conf.shards} is invalid: allowed an integer >= 1")
+    if conf.store is not None and not str(conf.store).strip():
+        raise ConfigError("oracle.store is empty: allowed null (<runs_root>/oracle-store) or a directory")
     if conf.shard is not None and not (isinstance(conf.shard, int) and 0 <= conf.shard < conf.shards):
         raise ConfigError(
             f"oracle.shard={conf.shard} is invalid: allowed null (all shards) or 0..{conf.shards - 1} "

@@ -53,13 +53,19 @@ def check_dir(path: Path, key: str) -> Path:
 
 
 def check_places(cfg: WormoptConf) -> None:
-    """Every directory a run writes beside its own (``runs_root``'s index, the oracle's store) can be made:
-    checked before the run directory exists."""
+    """Every directory a run writes beside its own (``runs_root``'s index, the oracle's store) is named and
+    can be made: checked before the run directory exists. An empty name would be the working directory."""
     from wormopt.config import oracle as oracle_conf
 
-    check_dir(Path(str(cfg.runs_root)), "runs_root")
+    check_dir(_named(cfg.runs_root, "runs_root"), "runs_root")
     if oracle_conf.from_cfg(cfg).store is not None:  # else it is under runs_root
         check_dir(oracle_conf.store_root(cfg), "oracle.store")
+
+
+def _named(value: Any, key: str) -> Path:
+    if not str(value).strip():
+        raise ConfigError(f"{key} is empty: name a directory")
+    return Path(str(value))
 
 
 def make_dir(path: Path, key: str) -> Path:
@@ -81,7 +87,7 @@ def make_dir(path: Path, key: str) -> Path:
 def run_dir_of(cfg: DictConfig) -> Path:
     """The run directory the composed config names, resolved once (Hydra's own resolution would draw a
     new random suffix)."""
-    return Path(str(cfg.hydra.run.dir))
+    return _named(cfg.hydra.run.dir, "hydra.run.dir")
 
 
 def launch(
