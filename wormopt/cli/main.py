@@ -132,7 +132,7 @@ def train(overrides: Optional[List[str]] = OVERRIDES) -> None:
             "wormopt pretrain resume=runs/pretrain/RUN      # continue an interrupted or killed run exactly",
             "wormopt search method=policy method.policy=runs/pretrain/RUN budget=5   # design with it",
         ],
-        sections=TRAINING,
+        sections=(*TRAINING, "problems", "pretrain"),
         extra=(RESUME_HELP, "docs/design.md: the family, the policy's inputs, the reward's normalisation."),
     ),
 )
