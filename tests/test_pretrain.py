@@ -159,3 +159,20 @@ def test_bad_pretrain_input_is_one_line_exit_2_and_no_run_dir(tmp_path, monkeypa
     out = CliRunner().invoke(app, ["pretrain", *SHORT, *args], prog_name="wormopt")
     assert out.exit_code == 2 and words in out.stderr and len(out.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "runs").exists()
+
+
+def test_a_steps_terminal_configurations_are_simulated_in_one_call_per_problem():
+    one_pick = [DesignProblem(6, 1, (), 1.0, 1.335, 0.3), DesignProblem(9, 1, (2,), 2.0, 1.335, 0.3)]
+    core = core_of(*one_pick, n=8, seed=0)
+    calls = []
+    for p, task in enumerate(core.tasks):
+        simulate = task.cache.simulator.steady_state
+        task.cache.simulator.steady_state = lambda active, p=p, simulate=simulate: (
+            calls.append((p, len(active))) or (simulate(active))
+        )
+    core.reset(np.arange(8))
+    core.task[:] = [0, 1, 0, 1, 0, 1, 0, 1]
+    result = core.step(np.array([0, 0, 1, 2, 2, 3, 3, 4]))  # budget 1: every copy ends its episode here
+    assert result.terminated.all() and not result.invalid.any()
+    # one call per problem: its four new configurations and its full activation together
+    assert sorted(calls) == [(0, 4 + 1), (1, 4 + 1)] and core.evaluations == 10
