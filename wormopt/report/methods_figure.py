@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from wormopt.model.gap import REACHED_WITHIN
 from wormopt.report.figures import _save, plt
 from wormopt.report.methods import SIMULATED_LABEL
 
@@ -68,7 +69,7 @@ def gap_curves(curves: dict[str, dict[str, list[Curve]]], path: Path) -> Path:
         if not drawn:
             ax.text(0.5, 0.5, "no relative gap\n(truth <= 0 m/s)", ha="center", va="center", transform=ax.transAxes)
             continue
-        ax.axhline(0.01, color="k", lw=0.6, ls=":")
+        ax.axhline(REACHED_WITHIN, color="k", lw=0.6, ls=":")
         ax.set(xscale="log", yscale="log")
         ax.set_ylim(FLOOR / 1.5, 1.5)
         ax.legend(fontsize=7, loc="lower left")
