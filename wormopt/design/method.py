@@ -10,6 +10,7 @@ order of the policy's belief, which is what a handful of evaluations should be s
 
 from __future__ import annotations
 
+import functools
 import math
 from pathlib import Path
 from typing import Callable
@@ -50,9 +51,16 @@ def policy_file(conf: MethodConf) -> Path:
 
 
 def load_policy(path: Path) -> FamilyPolicy:
-    """The family policy in ``path``; one line if it is not one or reads other inputs than this wormopt builds."""
+    """The family policy in ``path``; one line if it is not one or reads other inputs than this wormopt builds.
+    Loaded once per file version (the run's check and the search read the same file)."""
+    return _load(str(path), path.stat().st_mtime_ns)
+
+
+@functools.lru_cache(maxsize=4)
+def _load(name: str, version: int) -> FamilyPolicy:  # version: the file's mtime, part of the cache key
     from wormopt.training.policy import TwoRateMaskablePPO
 
+    path = Path(name)
     try:
         policy = TwoRateMaskablePPO.load(path, device="cpu").policy
     except Exception as exc:  # a zip that is no SB3 model, or a class it names that does not exist
@@ -119,8 +127,8 @@ class Designer:
         return th.log_softmax(logits(self.policy, obs, masks), dim=1).double().numpy()
 
     def beam(self, width: int) -> list[np.ndarray]:
-        """Up to ``width`` complete configurations, most probable first (ties: lower segment indices first);
-        width 1 is the greedy choice."""
+        """Up to ``width`` complete configurations, most probable first (ties: the earlier beam entry, then the
+        lower segment); width 1 is the greedy choice."""
         n = self.problem.n_segments
         picked = np.zeros((1, n), dtype=bool)
         score = np.zeros(1)
