@@ -1,0 +1,111 @@
+"""bench/bench_design.py's bookkeeping: the fixed problem set, the truth, evaluations to 1 %, the ECDF and the
+break-even on hand-made rows with known answers, and a resumed run that skips what is done."""
+
+import dataclasses
+import importlib.util
+import math
+import sys
+from pathlib import Path
+
+import pytest
+from settings import SHORT
+
+BENCH = Path(__file__).resolve().parents[1] / "bench" / "bench_design.py"
+
+
+@pytest.fixture(scope="module")
+def bench():
+    spec = importlib.util.spec_from_file_location("bench_design", BENCH)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["bench_design"] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def row(problem, method, curve, role="run", seed=0, cap=100, config="XX......", velocity=""):
+    return {
+        "problem": str(problem), "label": f"p{problem}", "overrides": "", "role": role, "method": method,
+        "seed": str(seed), "cap": str(cap), "evaluations": "0", "wall_s": "0", "fresh_cache": "0", "stop": "",
+        "best_config": config, "best_velocity_mps": velocity or curve.rsplit(":", 1)[-1], "curve": curve,
+    }  # fmt: skip
+
+
+# problem 0: the oracle's optimum 0.1 m/s, a block; problem 1: no oracle, the truth a truth run's 0.2, not a block
+ROWS = [
+    row(0, "oracle", "", role="oracle", config="XX......", velocity="0.1"),
+    row(0, "a", "1:0.05;5:0.0995", seed=0),  # within 1 % after 5
+    row(0, "a", "3:0.0992;40:0.1", seed=1),  # after 3
+    row(0, "b", "1:0.1", config="XX......"),  # after 1
+    row(1, "a", "2:0.1;50:0.199", seed=0, config=".X.X....", velocity="0.199"),  # after 50
+    row(1, "a", "7:0.15", seed=1, config=".X..X...", velocity="0.15"),  # never
+    row(1, "b", "1:0.18;90:0.1985", config="X.X.....", velocity="0.1985"),  # after 90
+    row(1, "anneal", "600:0.2", role="truth", cap=2000, config="X...X...", velocity="0.2"),
+]
+
+
+def test_truth_is_the_oracle_else_the_best_run_and_says_which_and_whether_a_block(bench):
+    truth = bench.truths(ROWS)
+    assert truth[0] == {"velocity": 0.1, "config": "XX......", "source": "oracle", "block": True, "label": "p0"}
+    assert truth[1]["velocity"] == 0.2 and truth[1]["config"] == "X...X..." and not truth[1]["block"]
+    assert truth[1]["source"] == "best found (anneal seed 0, cap 2000)"
+
+
+def test_evaluations_to_one_percent_ecdf_and_percentiles_on_known_rows(bench):
+    runs = bench.method_runs(ROWS, bench.truths(ROWS), 100)
+    assert runs == {"a": [5.0, 3.0, 50.0, math.inf], "b": [1.0, 90.0]}  # the truth run at cap 2000 is not a run
+    assert bench.ecdf(runs["a"], (1, 10, 32, 100)) == [(1, 0, 4), (10, 2, 4), (32, 2, 4), (100, 3, 4)]
+    assert bench.ecdf(runs["b"], (1, 10, 100)) == [(1, 1, 2), (10, 1, 2), (100, 2, 2)]
+    assert bench.nearest_rank(runs["a"], 0.5) == 5.0 and bench.nearest_rank(runs["a"], 0.9) == math.inf
+    assert bench.nearest_rank(runs["b"], 0.5) == 1.0 and bench.nearest_rank(runs["b"], 0.9) == 90.0
+    only_block = bench.method_runs(ROWS, bench.truths(ROWS), 100, problems={0})
+    assert only_block == {"a": [5.0, 3.0], "b": [1.0]}
+
+
+def test_break_even_is_the_smallest_p_with_pretraining_plus_p_policy_below_p_classical(bench):
+    assert bench.break_even(100, 5, 15) == 11  # 100 + 10 x 5 = 10 x 15 is not below; 100 + 55 < 165
+    assert bench.break_even(99, 5, 15) == 10  # 99 + 50 < 150
+    assert bench.break_even(100, 15, 15) is None and bench.break_even(100, math.inf, 15) is None
+    assert bench.break_even(100, 5, math.inf) == 1
+
+
+def test_problem_set_poses_every_draw_at_both_gaits_and_refuses_one_met_in_pretraining(bench):
+    problems = bench.test_problems(6, [])
+    assert [p.waves for p in problems] == [1.0, 2.0] * 3
+    for one, two in zip(problems[::2], problems[1::2]):
+        assert dataclasses.replace(one, waves=2.0) == two
+    assert all(8 <= p.n_segments <= 40 and len(p.masked) <= 3 for p in problems)
+    assert bench.test_problems(6, []) == problems  # seeded: the same set every time
+    with pytest.raises(AssertionError, match="met in pretraining"):
+        bench.test_problems(6, [dataclasses.replace(problems[3], seed=1)])  # the problem's own seed= is not physics
+
+
+def test_a_rerun_skips_done_rows_and_redoes_a_torn_last_one(bench, tmp_path, capsys):
+    out = tmp_path / "design.csv"
+    args = ["--problems", "2", "--seeds", "1", "--cap", "4", "--methods", "policy,block", "--truth-factor", "2"]
+    args += ["--oracle-limit", "0", "--out", str(out), *SHORT, f"runs_root={tmp_path}"]
+    assert bench.main(args) == 0
+    first = out.read_text()
+    rows = bench.read_rows(out)
+    # per problem: policy and block at cap 4, then the truth methods at cap 8
+    assert [(r["problem"], r["role"], r["method"], r["cap"]) for r in rows] == [
+        (str(i), role, m, str(cap))
+        for i in range(2)
+        for role, m, cap in [("run", "policy", 4), ("run", "block", 4), ("truth", "anneal", 8), ("truth", "ea-fast", 8)]
+    ]
+    assert all(int(r["evaluations"]) == int(r["cap"]) for r in rows)
+    assert [r["fresh_cache"] for r in rows] == ["1", "1", "0", "0"] * 2  # seed 0 of a method: a fresh cache
+    capsys.readouterr()
+    assert bench.main(args) == 0
+    assert out.read_text() == first and " seed 0: " not in capsys.readouterr().out  # nothing run again
+    out.write_text(first[: first.rstrip("\n").rfind("\n") + 1] + "1,N=")  # the last row cut mid-write
+    assert bench.main(args) == 0
+    again = bench.read_rows(out)
+    assert len(again) == len(rows) and [bench.key(r) for r in again] == [bench.key(r) for r in rows]
+    md = out.with_suffix(".md").read_text()
+    assert "| policy | 2 |" in md and "| block | 2 |" in md and out.with_suffix(".png").stat().st_size > 0
+
+
+def test_unknown_method_is_one_line_and_exit_2(bench, tmp_path, capsys):
+    assert bench.main(["--methods", "policy,bogus", "--out", str(tmp_path / "d.csv")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "bogus" in err and not (tmp_path / "d.csv").exists()
