@@ -58,7 +58,6 @@ def test_oracle_section_defaults_and_store_beside_the_runs(tmp_path):
     cfg = compose([f"runs_root={tmp_path}"])
     conf = oracle_conf.from_cfg(cfg)
     assert (conf.limit, conf.store, conf.shard, conf.shards) == (2**21, None, None, 1)
-    assert oracle_conf.DEFAULT_LIMIT == oracle.DEFAULT_LIMIT
     assert oracle_conf.store_root(cfg) == tmp_path / "oracle-store"
     assert oracle_conf.store_root(compose([f"oracle.store={tmp_path / 's'}"])) == tmp_path / "s"
     assert not oracle_conf.is_sharded(conf)

@@ -16,11 +16,12 @@ from wormopt.config.method import EAConf, MethodConf, NevergradConf, POSSConf, f
 from wormopt.config.problem import Problem
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
+from wormopt.record.curves import FRONT_COLUMNS
 from wormopt.search.block import blocks
 from wormopt.search.ea import power_law, strength
 from wormopt.search.moves import mutate
 from wormopt.search.problem import SearchProblem
-from wormopt.search.run import FRONT_COLUMNS, search, summary
+from wormopt.search.run import search, summary
 from wormopt.simulator import oracle
 
 N = 10

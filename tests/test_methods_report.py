@@ -13,6 +13,7 @@ from wormopt.config.compose import compose
 from wormopt.config.problem import Problem
 from wormopt.model.constraint import Constraint
 from wormopt.record import record as records
+from wormopt.record.curves import SIMULATED_FILE
 from wormopt.record.record import Status
 from wormopt.report import methods
 from wormopt.report.build import build_report
@@ -124,7 +125,7 @@ def test_methods_csv_has_the_medians_fractions_and_not_reached_text(searches, tm
 def test_ppo_with_a_simulated_curve_is_read_a_second_time_as_a_search(searches, tmp_path):
     # the PPO run's policy ends at X..X (0.5 % short); it had simulated the optimum XX.. after 4 evaluations
     # (its curve's 9 digits round the optimum up: still a gap of 0, not -0.00 %)
-    (searches / "ppo-0" / methods.SIMULATED).write_text(HEADER + "2,4,0.5,0.0995,X..X\n4,8,0.9,0.1000000001,XX..\n")
+    (searches / "ppo-0" / SIMULATED_FILE).write_text(HEADER + "2,4,0.5,0.0995,X..X\n4,8,0.9,0.1000000001,XX..\n")
     out = tmp_path / "report"
     methods.build(read_runs([searches]), out)
     table = pd.read_csv(out / "methods.csv", dtype={"evaluations_to_1pct_median": str})
@@ -136,12 +137,6 @@ def test_ppo_with_a_simulated_curve_is_read_a_second_time_as_a_search(searches, 
     assert found["median_gap"] == 0 and found["frac_at_truth_config"] == 1 and found["n_runs"] == 1
     assert found["median_evaluations"] == policy["median_evaluations"] == 6  # the same run's cost
     assert "| ppo (best simulated) | 1 | 0.00% | 100% | 100% | 2 / 2 |" in (out / "methods.md").read_text()
-
-
-def test_the_report_reads_the_simulated_curve_training_writes():
-    from wormopt.training import budget
-
-    assert methods.SIMULATED == budget.SIMULATED
 
 
 def test_a_report_of_searches_only_writes_the_comparison_and_no_tables(searches, tmp_path):

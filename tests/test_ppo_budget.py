@@ -14,7 +14,7 @@ from typer.testing import CliRunner
 
 from wormopt.cli.main import app
 from wormopt.config.compose import compose
-from wormopt.search.run import ANYTIME_COLUMNS
+from wormopt.record.curves import ANYTIME_COLUMNS, SIMULATED_FILE
 from wormopt.simulator.cache import VelocityCache
 from wormopt.training import budget as budgets
 from wormopt.training import train as training
@@ -53,7 +53,7 @@ def test_placement_training_stops_at_the_cap_of_distinct_simulated_configuration
     assert rows[-1]["best_config"] == result["config"]
     assert float(rows[-1]["best_velocity_mps"]) == pytest.approx(result["velocity_mps"], rel=1e-8)
     # the best configuration simulated for a reward, a row per improvement: at least as good as the policy's
-    found = curve(tmp_path / "cap", budgets.SIMULATED)
+    found = curve(tmp_path / "cap", SIMULATED_FILE)
     assert list(found[0]) == ANYTIME_COLUMNS and 1 <= len(found) <= 7
     assert [int(r["evaluations"]) for r in found] == sorted({int(r["evaluations"]) for r in found})
     velocities = [float(r["best_velocity_mps"]) for r in found]
@@ -150,17 +150,13 @@ def test_a_resumed_run_is_charged_as_the_uninterrupted_one(tmp_path, overrides):
     ]
     assert without_wall[0] == without_wall[1] and len(without_wall[0]) == 3  # one row per policy check
     if not overrides:  # the paper env: no configuration has a velocity of its own, so no simulated curve
-        assert not (tmp_path / "whole" / budgets.SIMULATED).exists()
+        assert not (tmp_path / "whole" / SIMULATED_FILE).exists()
         return
     found = [
-        [{k: v for k, v in r.items() if k != "wall_s"} for r in curve(tmp_path / n, budgets.SIMULATED)]
+        [{k: v for k, v in r.items() if k != "wall_s"} for r in curve(tmp_path / n, SIMULATED_FILE)]
         for n in ("whole", "cut")
     ]
     assert found[0] == found[1] and len(found[0]) >= 1  # kept at the resume point, continued as before
-
-
-def test_training_and_search_curves_share_their_columns():
-    assert list(budgets.ANYTIME_COLUMNS) == ANYTIME_COLUMNS
 
 
 def test_search_method_ppo_trains_like_train(tmp_path, monkeypatch):

@@ -20,10 +20,10 @@ from wormopt.config.compose import compose
 from wormopt.config.method import SEARCH_METHODS
 from wormopt.config.problem import Problem
 from wormopt.mcap import read_messages, read_metadata
+from wormopt.record.curves import SEARCH_ANYTIME_COLUMNS
 from wormopt.record.index import RunIndex
 from wormopt.runs import search_task, sweep
 from wormopt.search import run as search_run
-from wormopt.search.run import SEARCH_ANYTIME_COLUMNS
 from wormopt.simulator import oracle
 
 CAP = {"tpe": 15, "ga": 30}  # keep Optuna and pymoo short; the others end by the preset cap or by themselves

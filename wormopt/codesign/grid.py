@@ -16,11 +16,12 @@ import numpy as np
 from omegaconf import OmegaConf
 
 from wormopt.calibrate.space import model_at
+from wormopt.config.oracle import DEFAULT_LIMIT
 from wormopt.model.constraint import Constraint
 from wormopt.model.objective import Objective
 from wormopt.simulator.answer import answer_key
 from wormopt.simulator.faults import failure_source
-from wormopt.simulator.oracle import DEFAULT_LIMIT, shard_range
+from wormopt.simulator.oracle import shard_range
 from wormopt.simulator.store import OracleStore
 
 from .space import Design

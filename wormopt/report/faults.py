@@ -8,12 +8,13 @@ import math
 import numpy as np
 import pandas as pd
 
+from wormopt.config.oracle import DEFAULT_LIMIT
 from wormopt.model import configuration
 from wormopt.model.objective import FailedVelocities, single_failures
 from wormopt.model.params import WormModel
 from wormopt.report.pareto import row_constraint
 from wormopt.simulator.faults import failure_is_idle, failure_source, table_failures
-from wormopt.simulator.oracle import DEFAULT_LIMIT, OracleTable
+from wormopt.simulator.oracle import OracleTable
 from wormopt.simulator.store import OracleStore
 
 FAULT_COLUMNS = [

@@ -27,6 +27,7 @@ import numpy as np
 import pandas as pd
 
 from wormopt.model.gap import reached, relative_gap, velocity_gap
+from wormopt.record.curves import ANYTIME_COLUMNS, ANYTIME_FILE, SIMULATED_FILE
 from wormopt.record.files import write_atomic
 from wormopt.report.settings import differing_keys, label
 from wormopt.simulator.store import OracleStore
@@ -34,8 +35,6 @@ from wormopt.simulator.store import OracleStore
 METHOD_SECTIONS = ("method", "ppo", "env", "reward")  # a method's own settings: no velocity depends on them
 OBJECTIVE_KEYS = ("reward.objective", "reward.weight")  # but what every method maximises is the problem's
 TRAINING_SECTIONS = ("ppo", "env", "reward")  # what else a training method's result depends on
-ANYTIME = "anytime.csv"
-SIMULATED = "anytime_simulated.csv"  # wormopt.training.budget.SIMULATED (not imported: torch); a test holds them equal
 SIMULATED_LABEL = " (best simulated)"
 COLUMNS = [
     "problem",
@@ -144,10 +143,10 @@ def truth(runs: pd.DataFrame, curves: dict[str, pd.DataFrame]) -> tuple[str, str
 def with_simulated(runs: pd.DataFrame) -> pd.DataFrame:
     """Labelled runs, each with the path of its curve (``curve``), then every PPO run with a simulated curve once
     more as ``<label> (best simulated)``: its answer (``config``, ``velocity_mps``) the curve's last row."""
-    runs = runs.assign(curve=[str(Path(d) / ANYTIME) for d in runs["run_dir"]])
+    runs = runs.assign(curve=[str(Path(d) / ANYTIME_FILE) for d in runs["run_dir"]])
     found = []
     for _, run in runs[runs["method"] == "ppo"].iterrows():
-        path = Path(run["run_dir"]) / SIMULATED
+        path = Path(run["run_dir"]) / SIMULATED_FILE
         curve = read_curve(str(path))
         if len(curve):
             last = curve.iloc[-1]
@@ -159,10 +158,10 @@ def with_simulated(runs: pd.DataFrame) -> pd.DataFrame:
 
 
 def read_curve(path: str) -> pd.DataFrame:
-    """An anytime curve file (columns evaluations, cycles, wall_s, best_velocity_mps, best_config); empty
-    if there is none."""
+    """An anytime curve file (columns ANYTIME_COLUMNS, a search's best_score after them); empty if there is
+    none."""
     if not Path(path).is_file():
-        return pd.DataFrame(columns=["evaluations", "cycles", "wall_s", "best_velocity_mps", "best_config"])
+        return pd.DataFrame(columns=ANYTIME_COLUMNS)
     return pd.read_csv(path, dtype={"best_config": str})
 
 

@@ -20,12 +20,13 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from wormopt.config.oracle import DEFAULT_LIMIT  # noqa: E402
 from wormopt.model.constraint import Constraint  # noqa: E402
 from wormopt.model.params import WormModel  # noqa: E402
 from wormopt.record.files import write_atomic  # noqa: E402
 from wormopt.report import study  # noqa: E402
 from wormopt.simulator.answer import answer_key  # noqa: E402
-from wormopt.simulator.oracle import DEFAULT_LIMIT, OracleTable  # noqa: E402
+from wormopt.simulator.oracle import OracleTable  # noqa: E402
 from wormopt.simulator.store import OracleStore  # noqa: E402
 
 FRONT_COLUMNS = ["constraint", "config", "n_active", "velocity_mps", "power_w", "cost_of_transport"]

@@ -10,7 +10,7 @@ A classical method (wormopt.config.method.SEARCH_METHODS) writes in its run dire
   trajectory from that time on;
 - ``result.json``: method, evaluations, cycles, max_evaluations, stop, config, velocity_mps and, when the
   oracle can enumerate the constraint, oracle_config, oracle_velocity_mps, gap, reached_optimum;
-- ``front.csv`` (``method=poss``): the best configuration simulated of every size (:data:`FRONT_FILE`).
+- ``front.csv`` (``method=poss``): the best configuration simulated of every size (``record.curves.FRONT_FILE``).
 
 ``method=ppo`` trains instead (``wormopt train`` with the same overrides); ``method=exhaustive`` with
 ``oracle.shards=n`` runs the oracle's shard ``oracle.shard`` of n instead, through the oracle's store (a
@@ -36,6 +36,7 @@ from wormopt.mcap.schemas import TOPICS
 from wormopt.model import configuration
 from wormopt.model.objective import Objective
 from wormopt.record import record as records
+from wormopt.record.curves import ANYTIME_FILE, FRONT_FILE
 from wormopt.record.files import mcap_header, write_atomic
 from wormopt.record.index import RunIndex
 from wormopt.record.life import RunLife
@@ -46,8 +47,7 @@ if TYPE_CHECKING:
     from wormopt.search.task import Searcher
 
 NS_PER_EVALUATION = 1_000_000  # /search/anytime log time per evaluation [ns]
-ANYTIME_FILE, MCAP_FILE = "anytime.csv", "search.mcap"
-FRONT_FILE = "front.csv"  # method=poss: the best configuration of every size (wormopt.search.run.front_csv)
+MCAP_FILE = "search.mcap"
 RECORD_FIELDS = ("status", "constraint", "seed")  # in search_from_cfg's fields, but the record's own
 
 

@@ -11,6 +11,7 @@ from wormopt.config.method import METHOD_NAMES, SEARCH_METHODS, MethodConf, chec
 from wormopt.errors import ConfigError
 from wormopt.model import configuration
 from wormopt.model.gap import score_gap, velocity_gap
+from wormopt.record.curves import FRONT_COLUMNS, SEARCH_ANYTIME_COLUMNS
 from wormopt.search import anneal, block, ea, exhaustive, ga, greedy, nevergrad_search, poss, random_search, tpe
 from wormopt.search.problem import AnytimeRow, SearchProblem, StopSearch
 
@@ -27,9 +28,6 @@ METHODS: dict[str, Method] = {
     "poss": poss.run,
     "block": block.run,
 }
-ANYTIME_COLUMNS = ["evaluations", "cycles", "wall_s", "best_velocity_mps", "best_config"]  # training's too
-SEARCH_ANYTIME_COLUMNS = [*ANYTIME_COLUMNS, "best_score"]  # a search's anytime.csv: the objective's score too
-FRONT_COLUMNS = ["budget", "config", "velocity_mps", "score", "pareto"]  # front.csv (poss): every size's best
 
 
 @dataclass(frozen=True)
@@ -149,7 +147,6 @@ def summary(
 __all__ = [
     "METHODS",
     "METHOD_NAMES",
-    "SEARCH_ANYTIME_COLUMNS",
     "SearchResult",
     "anytime_csv",
     "front_csv",

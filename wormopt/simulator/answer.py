@@ -10,10 +10,11 @@ import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
+from wormopt.config.oracle import DEFAULT_LIMIT
 from wormopt.model.constraint import Constraint
 from wormopt.model.params import WormModel
 from wormopt.simulator import oracle
-from wormopt.simulator.oracle import DEFAULT_LIMIT, OracleTable
+from wormopt.simulator.oracle import OracleTable
 from wormopt.simulator.store import OracleStore
 
 Progress = Callable[[int, int], None]  # (configurations done, of total), after each chunk

@@ -11,12 +11,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from wormopt.config.oracle import DEFAULT_LIMIT
 from wormopt.model.constraint import Constraint
 from wormopt.model.objective import FailedVelocities
 from wormopt.model.params import Dynamics, WormModel
 from wormopt.simulator.answer import answer_key
 from wormopt.simulator.configs import Configurations
-from wormopt.simulator.oracle import DEFAULT_LIMIT, OracleTable
+from wormopt.simulator.oracle import OracleTable
 from wormopt.simulator.store import OracleStore
 
 

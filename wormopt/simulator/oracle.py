@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from wormopt.config.oracle import DEFAULT_LIMIT
 from wormopt.errors import ConfigError
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
@@ -216,7 +217,6 @@ class TableVelocities(MutableMapping[str, float]):
         return len(self.table) + len(self.extra)
 
 
-DEFAULT_LIMIT = 2**21  # configurations the oracle enumerates before it refuses
 CHUNK_ROWS = 65536  # configurations simulated per batch: bounds memory for any N (about 100 MB of state at N = 40)
 
 

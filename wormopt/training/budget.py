@@ -42,15 +42,10 @@ from wormopt.config.schema import WormoptConf
 from wormopt.env.factory import env_kind
 from wormopt.env.vec import BatchedVecEnv
 from wormopt.model import configuration
+from wormopt.record.curves import ANYTIME_COLUMNS, ANYTIME_FILE, SIMULATED_FILE
 from wormopt.record.files import write_atomic, write_json
 
 FILE = "budget.json"  # the counts at the last resume point, so a resumed run keeps charging the same set
-SIMULATED = "anytime_simulated.csv"  # placement: the best configuration simulated so far
-
-
-# the columns of a search's anytime.csv (wormopt.search.run.ANYTIME_COLUMNS; training sits beside search, not
-# above it, so they are repeated here and a test holds the two equal)
-ANYTIME_COLUMNS = ("evaluations", "cycles", "wall_s", "best_velocity_mps", "best_config")
 Row = tuple[int, float, float, float, str]  # one row of ANYTIME_COLUMNS
 
 
@@ -268,7 +263,7 @@ class EvaluationBudget(BaseCallback):
 
     def write_csv(self, run_dir: Path) -> list[Path]:
         """``anytime.csv`` and, for placement, ``anytime_simulated.csv`` in ``run_dir``."""
-        paths = [write_atomic(Path(run_dir) / "anytime.csv", self.csv())]
+        paths = [write_atomic(Path(run_dir) / ANYTIME_FILE, self.csv())]
         if self.kind == "placement":
-            paths.append(write_atomic(Path(run_dir) / SIMULATED, self.csv(self.simulated_rows)))
+            paths.append(write_atomic(Path(run_dir) / SIMULATED_FILE, self.csv(self.simulated_rows)))
         return paths

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
+from wormopt.config.oracle import DEFAULT_LIMIT
 from wormopt.config.problem import Problem
 from wormopt.config.schema import WormoptConf
 from wormopt.env.placement import PlacementCore
@@ -32,7 +33,7 @@ from wormopt.model.gap import unknown_gap, velocity_gap
 from wormopt.simulator.answer import answer_key, progress_bar
 from wormopt.simulator.cache import VelocityCache
 from wormopt.simulator.engine import Simulator
-from wormopt.simulator.oracle import DEFAULT_LIMIT, OracleTable
+from wormopt.simulator.oracle import OracleTable
 from wormopt.simulator.store import OracleStore
 from wormopt.training.callbacks import NS_PER_TIMESTEP
 
