@@ -3,7 +3,8 @@
 :func:`kernels.advance_batch` lays a chunk out ``(mass, configuration)`` and vectorises over configurations; with
 one configuration its inner loops are one element wide and every row view costs more than the arithmetic. Here
 each configuration's state is a row ``(mass,)`` and the inner loops run over segments and masses, so they vectorise
-at any batch size; configurations run in parallel (``prange``).
+at any batch size; configurations run one after another (``Simulator`` splits a batch over threads, as the
+kernel frees the GIL: no ``prange``, whose compile costs several times this kernel's).
 
 Every number is computed by the same floating-point operations in the same order as in
 :func:`kernels.advance_batch` (the step's drive ``st s_j + ct c_j``, the folded axial force
