@@ -19,7 +19,6 @@ from wormopt.config.problem import Problem
 from wormopt.errors import ConfigError, WormoptError
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
-from wormopt.report.study import TABLE3, TABLE4
 from wormopt.simulator import oracle
 from wormopt.simulator.engine import Simulator
 
@@ -44,13 +43,8 @@ def tiny(tmp_path, monkeypatch):
     return tmp_path
 
 
-def test_study_target_holds_the_study_tables_and_calibrate_yaml_equals_schema():
+def test_study_target_loads_its_ten_rows_and_calibrate_yaml_equals_schema():
     cfg = compose([])
-    rows = OmegaConf.to_container(cfg.target.rows)
-    budgets = {r["budget"]: (r["pattern"], r["velocity_mps"]) for r in rows if r["budget"] is not None}
-    masks = {tuple(r["mask"]): (r["pattern"], r["velocity_mps"]) for r in rows if r["budget"] is None}
-    assert budgets == TABLE3
-    assert masks == {m: (words, v) for m, (_, words, v) in TABLE4.items()}
     assert OmegaConf.to_container(cfg.calibrate) == OmegaConf.to_container(OmegaConf.structured(CalibrateConf()))
     name, targets = load_targets(cfg, 11)
     assert name == "study" and [len(t.configs) for t in targets] == [11, 165, 462, 330, 11, 1, 2048, 512, 256, 64]

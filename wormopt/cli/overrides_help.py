@@ -6,9 +6,21 @@ from dataclasses import MISSING, fields, is_dataclass
 from enum import Enum
 from typing import Any
 
+from wormopt.config.presets import mask_presets
 from wormopt.config.schema import WormoptConf
 
-MASKS = "none, center2 {6,7}, center3 {5,6,7}, center5 {4..8}; custom: mask.segments=[2,9] (1-based)"
+
+def _segments(masked: tuple[int, ...]) -> str:
+    """``{6,7}``; a longer run of consecutive segments as ``{4..8}``."""
+    if len(masked) > 3 and masked == tuple(range(masked[0], masked[-1] + 1)):
+        return f"{{{masked[0]}..{masked[-1]}}}"
+    return "{" + ",".join(map(str, masked)) + "}"
+
+
+MASKS = (  # the presets of conf/mask, read from their files
+    ", ".join(f"{name} {_segments(m)}" if m else name for name, m in mask_presets().items())
+    + "; custom: mask.segments=[2,9] (1-based)"
+)
 PHYSICS = ("dynamics", "gait", "sim")
 TRAINING = (*PHYSICS, "env", "reward", "ppo")
 RESUME_HELP = (  # the keys are runs/train_task.RESUME_MAY_CHANGE (a test holds them together)

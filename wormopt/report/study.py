@@ -1,23 +1,27 @@
-"""The study's own numbers (docs/model.md §7), for the report's "study" columns."""
+"""The study's own numbers (docs/model.md §7), for the report's "study" columns, read from their one home:
+the rows of ``conf/target/study.yaml`` (what ``target=study`` calibrates against) and the mask presets'
+names from ``conf/mask/*.yaml``."""
 
 from __future__ import annotations
 
+from wormopt.config.presets import mask_presets, read
+
 SEGMENTS = 11  # the study's robot: its rows and marks only make sense beside a worm of as many segments
 
+_ROWS = read("target", "study")["rows"]
+_PRESETS = {segments: name for name, segments in mask_presets().items()}
+
 # budget -> (pattern in the study, velocity m/s); 11 is full activation
-TABLE3 = {
-    1: ("posterior segment only", 0.012),
-    3: ("clustered in posterior-central region", 0.035),
-    5: ("symmetric around centre, posterior bias", 0.068),
-    7: ("nearly full, minor anterior gaps", 0.095),
-    10: ("all except one anterior segment", 0.112),
-    11: ("full activation", 0.120),
+TABLE3: dict[int, tuple[str, float]] = {
+    int(r["budget"]): (str(r["pattern"]), float(r["velocity_mps"])) for r in _ROWS if "budget" in r
 }
 
+
+def _masked(row: dict) -> tuple[int, ...]:
+    return tuple(int(s) for s in row["mask"])
+
+
 # masked segments -> (preset, configuration in the study, velocity m/s)
-TABLE4 = {
-    (): ("none", "full activation", 0.120),
-    (6, 7): ("center2", "posterior clusters with anterior fill", 0.098),
-    (5, 6, 7): ("center3", "strong posterior priority", 0.085),
-    (4, 5, 6, 7, 8): ("center5", "extreme posterior activation", 0.070),
+TABLE4: dict[tuple[int, ...], tuple[str, str, float]] = {
+    _masked(r): (_PRESETS[_masked(r)], str(r["pattern"]), float(r["velocity_mps"])) for r in _ROWS if "mask" in r
 }

@@ -1,4 +1,5 @@
 # The study's Tables 3 and 4 (paper.md; docs/model.md §7): constraint -> published velocity and pattern words.
+# Their one home: the report's study columns read these rows (wormopt/report/study.py).
 # side is our reading of the words for the pattern check: posterior = mean active segment behind the
 # middle (bias > 0), anterior = bias < 0, central = |bias| <= 0.1 (wormopt/model/configuration.py).
 name: study
