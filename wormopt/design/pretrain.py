@@ -15,7 +15,7 @@ from typing import Sequence
 
 import numpy as np
 import torch as th
-from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+from stable_baselines3.common.callbacks import BaseCallback
 
 from wormopt.config import family
 from wormopt.config.schema import WormoptConf
@@ -30,8 +30,8 @@ from wormopt.record.index import RunIndex
 from wormopt.record.life import RunLife
 from wormopt.record.record import Status
 from wormopt.training import checkpoint, logs
-from wormopt.training.callbacks import McapMetrics, Progress, RegularizerSchedule, ResumePoint
-from wormopt.training.train import build_algorithm
+from wormopt.training.callbacks import McapMetrics, Progress, ResumePoint
+from wormopt.training.train import build_algorithm, learn, regularizer_schedule
 
 COUNTS = "pretrain.json"  # cost and wall time at the last resume point
 POLICY = "model.zip"
@@ -82,7 +82,6 @@ def pretrain(
         if resume_at is None:
             logs.clear(run_dir)
         earlier = [] if resume_at is None else logs.earlier_messages(run_dir, resume_at)
-        status = Status.done
 
         def costs() -> dict:
             return {
@@ -105,25 +104,10 @@ def pretrain(
                 if topic == "/train/episode":
                     metrics.track(message)
             bar = Progress(metrics, total, f"pretrain problems={conf.name}")
-            schedule = (
-                []
-                if cfg.ppo.ent_coef_final is None
-                else [RegularizerSchedule(cfg.ppo.ent_coef, cfg.ppo.ent_coef_final, total)]
-            )
+            schedule = regularizer_schedule(cfg, total)
             resume_point = ResumePoint(run_dir, before_save=log.flush, on_saved=on_saved)
             chain = [metrics, resume_point, *schedule, *([bar] if progress else []), *callbacks]
-            try:
-                algorithm.learn(
-                    max(total - algorithm.num_timesteps, 0),
-                    callback=CallbackList(chain),
-                    reset_num_timesteps=resume_at is None,
-                    tb_log_name="ppo",
-                )
-            except KeyboardInterrupt:  # Ctrl-C, or SIGTERM (record.life.Preempted)
-                status = Status.interrupted
-            finally:
-                if bar.bar is not None:
-                    bar.bar.stop()
+            status = learn(algorithm, total, chain, resume_at is None, bar)
             timesteps = algorithm.num_timesteps if status is Status.done else resume_point.saved_at
             if status is Status.done:
                 algorithm.save(run_dir / POLICY)

@@ -20,6 +20,7 @@ import numpy as np
 
 from wormopt.config.family import DesignProblem
 from wormopt.env.core import StepResult
+from wormopt.env.placement import exploring_start
 from wormopt.errors import ConfigError
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
@@ -192,13 +193,7 @@ class FamilyCore:
         self.steps[index] = 0
         if self.exploring_starts == 0.0:
             return
-        allowed = self.action_masks()
-        for b in index[self.budget[index] >= 2]:
-            if rng.random() < self.exploring_starts:
-                j = int(rng.choice(np.flatnonzero(allowed[b])))
-                self.chosen[b, j] = True
-                self.last[b] = j
-                self.remaining[b] -= 1
+        exploring_start(self, index, rng)
 
     def seed(self, seed: int | None) -> None:
         self.rng = np.random.default_rng(seed)

@@ -40,6 +40,19 @@ def episode_budgets(constraint: Constraint, budgets: Sequence[int] | None = None
     return (constraint.budget,)
 
 
+def exploring_start(core: Any, index: np.ndarray, rng: np.random.Generator) -> None:
+    """With probability ``core.exploring_starts`` each copy in ``index`` (budget >= 2: one pick would end a
+    budget-1 episode) begins with one random allowed pick made: ``core`` has ``chosen``, ``last``, ``remaining``,
+    ``budget`` and ``action_masks()``, as PlacementCore and the family core do."""
+    allowed = core.action_masks()  # rows are independent: one copy's pick leaves the others' rows as they are
+    for b in index[core.budget[index] >= 2]:
+        if rng.random() < core.exploring_starts:
+            j = int(rng.choice(np.flatnonzero(allowed[b])))
+            core.chosen[b, j] = True
+            core.last[b] = j
+            core.remaining[b] -= 1
+
+
 class PlacementCore:
     """B copies of the placement MDP. Segments are picked in increasing order (one ordering per set).
 
@@ -103,13 +116,7 @@ class PlacementCore:
         self.steps[index] = 0
         if self.exploring_starts == 0.0:
             return
-        allowed = self.action_masks()  # rows are independent: one copy's pick leaves the others' rows as they are
-        for b in index[self.budget[index] >= 2]:  # one pick would end a budget-1 episode
-            if rng.random() < self.exploring_starts:
-                j = int(rng.choice(np.flatnonzero(allowed[b])))
-                self.chosen[b, j] = True
-                self.last[b] = j
-                self.remaining[b] -= 1
+        exploring_start(self, index, rng)
 
     def seed(self, seed: int | None) -> None:
         self.rng = np.random.default_rng(seed)

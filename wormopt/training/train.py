@@ -143,6 +143,35 @@ def answer_key_of(problem: Problem, store: OracleStore, limit: int, progress: bo
         return answer_key(problem.model, problem.constraint, store, limit, bar)
 
 
+def regularizer_schedule(cfg: WormoptConf, total: int) -> list[BaseCallback]:
+    """The regulariser's weight annealed from ``ppo.ent_coef`` to ``ppo.ent_coef_final`` over ``total`` timesteps
+    (none when the final weight is unset)."""
+    if cfg.ppo.ent_coef_final is None:
+        return []
+    return [RegularizerSchedule(cfg.ppo.ent_coef, cfg.ppo.ent_coef_final, total)]
+
+
+def learn(algorithm: Any, total: int, chain: Sequence[BaseCallback], fresh: bool, bar: Progress) -> Status:
+    """PPO on to ``total`` timesteps under the callbacks ``chain``: ``done``, or ``interrupted`` by Ctrl-C or
+    SIGTERM (record.life.Preempted) at the last resume point. Reaching ``method.max_evaluations`` ends a run
+    as done. ``fresh``: a new run (not resumed), whose timestep count starts at 0."""
+    try:
+        algorithm.learn(
+            max(total - algorithm.num_timesteps, 0),
+            callback=CallbackList(list(chain)),
+            reset_num_timesteps=fresh,
+            tb_log_name="ppo",
+        )
+    except KeyboardInterrupt:
+        return Status.interrupted
+    except CapReached:  # the next step would have passed method.max_evaluations: a finished run
+        pass
+    finally:
+        if bar.bar is not None:
+            bar.bar.stop()
+    return Status.done
+
+
 def train(
     cfg: WormoptConf,
     run_dir: Path,
@@ -180,7 +209,6 @@ def train(
         if resume_at is None:
             logs.clear(run_dir)
         earlier = [] if resume_at is None else logs.earlier_messages(run_dir, resume_at)
-        status = Status.done
         with McapLog(logs.segment_path(run_dir, resume_at), **mcap_header(cfg)) as log:
             metrics = McapMetrics(log)
             if budgets:
@@ -199,30 +227,13 @@ def train(
             if budgets:  # a multi-budget run: its budgets, then the mask if any
                 label = f"budgets={','.join(map(str, budgets))}" + ("" if label == "full" else f",{label}")
             bar = Progress(metrics, total, label)
-            schedule = (
-                []
-                if cfg.ppo.ent_coef_final is None
-                else [RegularizerSchedule(cfg.ppo.ent_coef, cfg.ppo.ent_coef_final, total)]
-            )
+            schedule = regularizer_schedule(cfg, total)
             resume_point = ResumePoint(
                 run_dir, before_save=log.flush, on_saved=lambda ts: _saved(budget, run_dir, life, ts)
             )
             # the resume point after the messages it must cover (the update and evaluation logged at its timestep)
             chain = [metrics, watch, budget, resume_point, *schedule, *([bar] if progress else []), *callbacks]
-            try:
-                algorithm.learn(
-                    max(total - algorithm.num_timesteps, 0),
-                    callback=CallbackList(chain),
-                    reset_num_timesteps=resume_at is None,
-                    tb_log_name="ppo",
-                )
-            except KeyboardInterrupt:  # Ctrl-C, or SIGTERM (record.life.Preempted)
-                status = Status.interrupted
-            except CapReached:  # the next step would have passed method.max_evaluations: a finished run
-                pass
-            finally:
-                if bar.bar is not None:
-                    bar.bar.stop()
+            status = learn(algorithm, total, chain, resume_at is None, bar)
             # an interrupted run continues from its last resume point, so that is its timestep count
             timesteps = algorithm.num_timesteps if status is Status.done else resume_point.saved_at
             best = metrics.best and {"return": metrics.best[0], "configuration": metrics.best[1]}
