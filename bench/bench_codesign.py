@@ -40,14 +40,16 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 import pandas as pd  # noqa: E402
 
+from wormopt.model.gap import score_gap  # noqa: E402
+
 HERE = Path(__file__).parent
 METHODS = ("nested", "joint", "ga", "fixed")
 OBJECTIVE = {"speed": ["reward=speed"], "speed_minus_power": ["reward=energy"]}  # energy: lambda = 0.22
 
 
 def within(score: float, reference: float) -> bool:
-    """Within 1 % of the reference score (of |reference|)."""
-    return reference - score <= 0.01 * abs(reference)
+    """Within 1 % of the reference score (of |reference|): the score gap's reached rule."""
+    return bool(score_gap(score, reference)["reached_optimum"])
 
 
 def evaluations_to(points_csv: Path, reference: float) -> int | None:
