@@ -461,6 +461,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     record = pretraining_record(args.policy)
     problems = test_problems(args.problems, pretraining_pool(record))
     if not args.report_only:
+        import torch
+
+        # the policy's convolutions are tiny (a few segments x 21 channels): on 2 loaded cores torch's second
+        # thread made each forward pass 18 times slower (3.4 ms against 0.19 ms for one conv1d); the numbers are
+        # the same on any number of threads (wormopt pins torch's kernels), so the policy's wall time is one thread's
+        torch.set_num_threads(1)
         for index, p in enumerate(problems):
             run_problem(index, p, args, {key(r) for r in read_rows(args.out)}, args.out)
     rows = [  # the problems and seeds asked for (a larger earlier run's rows stay in the csv)
