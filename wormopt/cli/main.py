@@ -248,7 +248,9 @@ def calibrate(overrides: Optional[List[str]] = OVERRIDES) -> None:
             "wormopt codesign budget=5 reward=speed_minus_power codesign.method=joint",
             "wormopt codesign codesign.placement=....XXXXX.. codesign.failed=7   # recovery: re-tune the gait",
         ],
-        extra=("codesign.{free,bounds,method=nested|joint|ga|fixed,gaits,sigma0,trials,pop_size,inner,placement,failed}.",),
+        extra=(
+            "codesign.{free,bounds,method=nested|joint|ga|fixed,gaits,sigma0,trials,pop_size,inner,placement,failed}.",
+        ),
     ),
 )
 def codesign(overrides: Optional[List[str]] = OVERRIDES) -> None:
