@@ -188,6 +188,16 @@ def runner(label: str, cfg: Any) -> Callable[[Constraint, Any, int], SearchResul
     return run
 
 
+def warm_up() -> None:
+    """Load numba's compiled kernels (both small-batch and batched paths) before the first timed run."""
+    from wormopt.model.params import WormModel
+    from wormopt.simulator.engine import Simulator
+
+    model = WormModel().with_(sim={"warmup_cycles": 1, "measure_cycles": 1, "steady": "detect"})
+    for rows in (1, 32):
+        Simulator(model).steady_state(np.ones((rows, model.n), dtype=bool))
+
+
 def run_problem(index: int, p: family.DesignProblem, args: Any, done: set, out: Path) -> None:
     """Every missing row of problem ``index``: the oracle (or, without it, the truth runs) and every method's runs."""
     from wormopt.simulator.answer import answer_key
@@ -313,7 +323,11 @@ def method_table(runs: dict[str, list[float]], walls: dict[str, float], cap: int
     marks = [m for m in MARKS if m <= cap]
     head = ["method", "runs", "to 1 %, median", "to 1 %, 90th pct", *(f"within 1 % after {m}" for m in marks)]
     lines = ["| " + " | ".join([*head, "wall per problem, median (s)"]) + " |", "|" + "---|" * (len(head) + 1)]
-    for label, needed in sorted(runs.items(), key=lambda kv: (nearest_rank(kv[1], 0.5), kv[0])):
+
+    def rank(kv: tuple[str, list[float]]) -> tuple:  # by the median, then by the share within 1 % at the cap
+        return (nearest_rank(kv[1], 0.5), -sum(e <= cap for e in kv[1]) / len(kv[1]), kv[0])
+
+    for label, needed in sorted(runs.items(), key=rank):
         cells = [label, str(len(needed)), fmt(nearest_rank(needed, 0.5)), fmt(nearest_rank(needed, 0.9))]
         cells += [f"{k} of {n}" for _, k, n in ecdf(needed, marks)]
         wall = walls.get(label)
@@ -467,6 +481,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         # thread made each forward pass 18 times slower (3.4 ms against 0.19 ms for one conv1d); the numbers are
         # the same on any number of threads (wormopt pins torch's kernels), so the policy's wall time is one thread's
         torch.set_num_threads(1)
+        warm_up()
         for index, p in enumerate(problems):
             run_problem(index, p, args, {key(r) for r in read_rows(args.out)}, args.out)
     rows = [  # the problems and seeds asked for (a larger earlier run's rows stay in the csv)

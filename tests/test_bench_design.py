@@ -94,13 +94,14 @@ def test_a_rerun_skips_done_rows_and_redoes_a_torn_last_one(bench, tmp_path, cap
     ]
     assert all(int(r["evaluations"]) == int(r["cap"]) for r in rows)
     assert [r["fresh_cache"] for r in rows] == ["1", "1", "0", "0"] * 2  # seed 0 of a method: a fresh cache
+    kept = first[: first.rstrip("\n").rfind("\n") + 1]
+    out.write_text(kept + "1,N=")  # the last row cut mid-write
     capsys.readouterr()
     assert bench.main(args) == 0
-    assert out.read_text() == first and " seed 0: " not in capsys.readouterr().out  # nothing run again
-    out.write_text(first[: first.rstrip("\n").rfind("\n") + 1] + "1,N=")  # the last row cut mid-write
-    assert bench.main(args) == 0
+    ran = [line for line in capsys.readouterr().out.splitlines() if " seed 0: " in line]
+    assert len(ran) == 1 and " truth ea-fast seed 0: 8 evaluations" in ran[0]  # only the torn row ran again
     again = bench.read_rows(out)
-    assert len(again) == len(rows) and [bench.key(r) for r in again] == [bench.key(r) for r in rows]
+    assert out.read_text().startswith(kept) and [bench.key(r) for r in again] == [bench.key(r) for r in rows]
     md = out.with_suffix(".md").read_text()
     assert "| policy | 2 |" in md and "| block | 2 |" in md and out.with_suffix(".png").stat().st_size > 0
 
