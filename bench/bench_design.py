@@ -335,11 +335,11 @@ def method_table(runs: dict[str, list[float]], walls: dict[str, float], cap: int
     return lines
 
 
-def fresh_walls(rows: list[dict], cap: int) -> dict[str, float]:
-    """Per method: the median over problems of seed 0's wall time on a fresh cache."""
+def fresh_walls(rows: list[dict], cap: int, problems: set[int]) -> dict[str, float]:
+    """Per method: the median over ``problems`` of seed 0's wall time on a fresh cache."""
     walls: dict[str, list[float]] = {}
     for r in rows:
-        if r["role"] == "run" and int(r["cap"]) == cap and r["fresh_cache"] == "1":
+        if r["role"] == "run" and int(r["cap"]) == cap and r["fresh_cache"] == "1" and int(r["problem"]) in problems:
             walls.setdefault(r["method"], []).append(float(r["wall_s"]))
     return {m: float(np.median(w)) for m, w in walls.items()}
 
@@ -354,7 +354,9 @@ def figure(runs_by_split: dict[str, dict[str, list[float]]], cap: int, path: Pat
     grid = np.unique(np.geomspace(1, cap, 200).astype(int))
     for ax, (title, runs) in zip(np.atleast_1d(axes), runs_by_split.items()):
         for label, needed in sorted(runs.items()):
-            style = {"color": "black", "linewidth": 2.5} if label == "policy" else {"linewidth": 1.2}
+            style = {"color": plt.get_cmap("tab20")(list(METHODS).index(label) % 20), "linewidth": 1.2}
+            style.update({"color": "black", "linewidth": 2.5} if label == "policy" else {})
+            style.update({"linestyle": "--", "linewidth": 2.0} if label == "block" else {})
             ax.step(grid, [k / n for _, k, n in ecdf(needed, grid)], where="post", label=label, **style)
         ax.set_xscale("log")
         ax.set_xlabel("evaluations (distinct configurations simulated)")
@@ -373,13 +375,13 @@ def report(rows: list[dict], record: dict, args: Any, command: str, started: str
     cap = args.cap
     truth = truths(rows)
     block = {i for i, t in truth.items() if t["block"]}
-    split = {
-        f"all {len(truth)} problems": method_runs(rows, truth, cap),
-        f"optimum a contiguous block ({len(block)})": method_runs(rows, truth, cap, block),
-        f"optimum not a block ({len(truth) - len(block)})": method_runs(rows, truth, cap, set(truth) - block),
+    subsets = {
+        f"all {len(truth)} problems": set(truth),
+        f"optimum a contiguous block ({len(block)})": block,
+        f"optimum not a block ({len(truth) - len(block)})": set(truth) - block,
     }
+    split = {title: method_runs(rows, truth, cap, problems) for title, problems in subsets.items()}
     figure(split, cap, args.out.with_suffix(".png"))
-    walls = fresh_walls(rows, cap)
     lines = [
         "# Design benchmark: the pretrained policy against the classical searches (issue 16 §5)",
         "",
@@ -406,7 +408,7 @@ def report(rows: list[dict], record: dict, args: Any, command: str, started: str
             f"{'yes' if t['block'] else 'no'} |"
         )
     for title, runs in split.items():
-        lines += ["", f"## Per method: {title}", "", *method_table(runs, walls, cap)]
+        lines += ["", f"## Per method: {title}", "", *method_table(runs, fresh_walls(rows, cap, subsets[title]), cap)]
     lines += [
         "",
         "To 1 %: evaluations until the run's best so far was first within 1 % of the truth (nearest-rank median "
