@@ -418,9 +418,38 @@ def report(rows: list[dict], record: dict, args: Any, command: str, started: str
         "",
         f"![fraction of runs within 1 % against evaluations]({args.out.with_suffix('.png').name})",
         "",
+        *full_cost(rows),
         *policy_section(split[f"all {len(truth)} problems"], record),
     ]
     return "\n".join(lines) + "\n"
+
+
+def full_cost(rows: list[dict], problems: int = 40, seeds: int = 5, cap: int = 1000, factor: int = 20) -> list[str]:
+    """The full benchmark's time, estimated as this run's measured rates x its size."""
+    rate: dict[str, list[float]] = {}
+    for r in rows:
+        if r["role"] == "truth" or r["fresh_cache"] == "1":
+            name = "truth runs" if r["role"] == "truth" else r["method"]
+            rate.setdefault(name, [0.0, 0.0])
+            rate[name][0] += float(r["wall_s"])
+            rate[name][1] += int(r["evaluations"])
+    per = {m: w / e for m, (w, e) in rate.items() if e}
+    if not per:
+        return []
+    no_oracle = 1 - len({r["problem"] for r in rows if r["role"] == "oracle"}) / len({r["problem"] for r in rows})
+    runs = sum((1 if m in DETERMINISTIC else seeds) * cap * s for m, s in per.items() if m != "truth runs")
+    total = problems * (runs + no_oracle * len(TRUTH_METHODS) * factor * cap * per.get("truth runs", 0.0))
+    rates = ", ".join(f"{m} {1000 * s:.1f}" for m, s in sorted(per.items(), key=lambda kv: kv[1]))
+    return [
+        "## The full benchmark's cost, estimated",
+        "",
+        f"Wall time per evaluation in this run (ms; seed 0's fresh-cache runs, and the truth runs): {rates}. Times "
+        f"the full size ({problems} problems x (every method x {seeds} seeds, block and greedy 1) x {cap:,} "
+        f"evaluations, and {len(TRUTH_METHODS)} x {factor * cap:,} for the {no_oracle:.0%} of problems here "
+        f"without an oracle): about {total / 3600:.0f} hours on this machine (more where TPE's time per trial grows "
+        "with its trials).",
+        "",
+    ]
 
 
 def policy_section(runs: dict[str, list[float]], record: dict) -> list[str]:
