@@ -187,6 +187,9 @@ def run(designer: Designer, searched: SearchProblem, conf: MethodConf, seed: int
 def searcher(cfg: WormoptConf) -> Callable[[SearchProblem, MethodConf, int], SearchResult]:
     """The search a runner calls for ``cfg`` (as wormopt.search.run.search for the classical methods)."""
     conf = from_cfg(cfg)
+    # as in training (ppo.torch_threads, 1 by default): the policy's convolutions are tiny, and on a loaded 2-core
+    # machine a second torch thread made each conv1d many times slower (bench/bench_design.py measured it)
+    th.set_num_threads(cfg.ppo.torch_threads)
     path = policy_file(conf)
     policy = load_policy(path)
     problem = design_problem(cfg)
