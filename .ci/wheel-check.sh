@@ -21,4 +21,8 @@ test "$(wc -l < runs/oracle/oracle.csv)" -eq 56  # header + C(11,2) configuratio
 for job in 0 1; do
   grep -q '"status": "done"' "runs/sweep/$job/result.json"
 done
-echo "wheel check: oracle and a 2-job sweep ran from the installed wheel"
+# the policy shipped inside the package designs a problem with no pretraining
+"$work/venv/bin/wormopt" search method=policy budget=2 method.max_evaluations=4 sim.warmup_cycles=1 \
+  sim.measure_cycles=1 hydra.run.dir=runs/policy
+grep -q '"method": "policy"' runs/policy/result.json
+echo "wheel check: oracle, a 2-job sweep and the shipped policy ran from the installed wheel"
