@@ -28,8 +28,8 @@ from wormopt.errors import ConfigError
 from wormopt.model import configuration
 from wormopt.model.params import WormModel
 from wormopt.record.record import Status, try_read
-from wormopt.search.problem import SearchProblem, StopSearch
-from wormopt.search.run import SearchResult
+from wormopt.search.problem import SearchProblem
+from wormopt.search.run import SearchResult, run_search
 
 SHIPPED = Path(__file__).resolve().parent / "policies" / "default.zip"
 BATCH = 8  # configurations simulated per batched call after the greedy one
@@ -197,26 +197,8 @@ def searcher(cfg: WormoptConf) -> Callable[[SearchProblem, MethodConf, int], Sea
 
     def search(searched: SearchProblem, method: MethodConf, seed: int) -> SearchResult:
         designer = Designer(policy, problem, model)
-        searched.start()
-        stop = "converged"
-        try:
-            run(designer, searched, method, int(seed))
-        except StopSearch as done:
-            stop = done.reason
-        return SearchResult(
-            "policy",
-            int(seed),
-            searched.best_config,
-            searched.best_velocity,
-            searched.evaluations,
-            searched.cycles,
-            searched.clock() - searched.t0,
-            searched.max_evaluations,
-            stop,
-            list(searched.rows),
-            searched.objective.name,
-            searched.best_score if searched.best_config else math.nan,
-            {"policy": str(path), **searched.notes},
+        return run_search(
+            searched, "policy", seed, lambda: run(designer, searched, method, int(seed)), {"policy": str(path)}
         )
 
     return search

@@ -62,14 +62,22 @@ def search(problem: SearchProblem, conf: MethodConf, seed: int) -> SearchResult:
         )
     if int(conf.max_evaluations) != problem.max_evaluations:
         raise ValueError(f"problem built for {problem.max_evaluations} evaluations, method asks {conf.max_evaluations}")
+    return run_search(problem, conf.name, seed, lambda: METHODS[conf.name](problem, conf, int(seed)))
+
+
+def run_search(
+    problem: SearchProblem, method: str, seed: int, body: Callable[[], None], notes: Optional[dict[str, Any]] = None
+) -> SearchResult:
+    """Run ``body`` (a method working on ``problem``) on a fresh clock until it returns (converged) or ends the
+    search (:class:`StopSearch`), and what it found; ``notes`` go before the problem's own in the result's."""
     problem.start()
     stop = "converged"
     try:
-        METHODS[conf.name](problem, conf, int(seed))
+        body()
     except StopSearch as done:
         stop = done.reason
     return SearchResult(
-        conf.name,
+        method,
         int(seed),
         problem.best_config,
         problem.best_velocity,
@@ -81,7 +89,7 @@ def search(problem: SearchProblem, conf: MethodConf, seed: int) -> SearchResult:
         list(problem.rows),
         problem.objective.name,
         problem.best_score if problem.best_config else math.nan,
-        dict(problem.notes),
+        {**(notes or {}), **problem.notes},
     )
 
 
