@@ -20,7 +20,7 @@ import numpy as np
 
 from wormopt.config.family import DesignProblem
 from wormopt.env.core import StepResult
-from wormopt.env.placement import exploring_start
+from wormopt.env.placement import start_episodes
 from wormopt.errors import ConfigError
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
@@ -187,13 +187,7 @@ class FamilyCore:
         rng = self.rng if rng is None else rng
         self.task[index] = rng.integers(0, len(self.tasks), size=len(index))
         self.budget[index] = self.budgets[self.task[index]]
-        self.chosen[index] = False
-        self.last[index] = -1
-        self.remaining[index] = self.budget[index]
-        self.steps[index] = 0
-        if self.exploring_starts == 0.0:
-            return
-        exploring_start(self, index, rng)
+        start_episodes(self, index, rng)
 
     def seed(self, seed: int | None) -> None:
         self.rng = np.random.default_rng(seed)

@@ -40,10 +40,17 @@ def episode_budgets(constraint: Constraint, budgets: Sequence[int] | None = None
     return (constraint.budget,)
 
 
-def exploring_start(core: Any, index: np.ndarray, rng: np.random.Generator) -> None:
-    """With probability ``core.exploring_starts`` each copy in ``index`` (budget >= 2: one pick would end a
-    budget-1 episode) begins with one random allowed pick made: ``core`` has ``chosen``, ``last``, ``remaining``,
-    ``budget`` and ``action_masks()``, as PlacementCore and the family core do."""
+def start_episodes(core: Any, index: np.ndarray, rng: np.random.Generator) -> None:
+    """New episodes in the copies ``index`` of ``core`` (whose ``budget`` is already set): nothing picked, the
+    budget left; with probability ``core.exploring_starts`` each (budget >= 2: one pick would end a budget-1
+    episode) begins with one random allowed pick made. ``core`` has ``chosen``, ``last``, ``remaining``,
+    ``steps``, ``budget`` and ``action_masks()``, as PlacementCore and the family core do."""
+    core.chosen[index] = False
+    core.last[index] = -1
+    core.remaining[index] = core.budget[index]
+    core.steps[index] = 0
+    if core.exploring_starts == 0.0:
+        return
     allowed = core.action_masks()  # rows are independent: one copy's pick leaves the others' rows as they are
     for b in index[core.budget[index] >= 2]:
         if rng.random() < core.exploring_starts:
@@ -110,13 +117,7 @@ class PlacementCore:
         rng = self.rng if rng is None else rng
         if len(self.budgets) > 1:
             self.budget[index] = rng.choice(self.budgets, size=len(index))
-        self.chosen[index] = False
-        self.last[index] = -1
-        self.remaining[index] = self.budget[index]
-        self.steps[index] = 0
-        if self.exploring_starts == 0.0:
-            return
-        exploring_start(self, index, rng)
+        start_episodes(self, index, rng)
 
     def seed(self, seed: int | None) -> None:
         self.rng = np.random.default_rng(seed)
