@@ -17,7 +17,8 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 test: $(STAMP) lint
-	$(BIN)/python -m pytest -q
+	# one worker per core (pytest-xdist): most tests are one process waiting on one core
+	$(BIN)/python -m pytest -q -n auto
 
 # the habits that keep the code readable: lint, format check, types
 lint: $(STAMP)
