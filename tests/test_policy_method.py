@@ -150,3 +150,129 @@ def test_the_shipped_policy_loads_and_designs_n_11_budget_5(tmp_path):
     record = json.loads((run_dir / "result.json").read_text())
     assert record["evaluations"] == 10 and record["config"].count("X") == 5 and len(record["config"]) == 11
     assert record["policy"] == str(design.SHIPPED) and record["stop"] == "max_evaluations"
+
+
+# the fine-tune: the shipped policy on a problem of 220 configurations, a stand-in's velocities
+WIDE = DesignProblem(12, 3, (), 1.0, 1.335, 0.3, 0.4, 5.0)
+
+
+def shipped_designer():
+    return design.Designer(design.load_policy(design.SHIPPED), WIDE, BASE)
+
+
+def wide_problem(cap, calls):
+    weights = np.sin(np.arange(1.0, 13.0) * 1.7)  # a stand-in with its optimum away from the policy's favourites
+
+    def velocities(active):
+        calls.extend(configuration.format(r) for r in active)
+        return active @ weights
+
+    return SearchProblem(WIDE.constraint(), velocities, cap, cycles_per_evaluation=2)
+
+
+def state(policy):
+    return {k: v.clone() for k, v in policy.state_dict().items()}
+
+
+def test_a_step_moves_the_copy_toward_the_better_sample_and_leaves_the_cached_policy_alone():
+    d = shipped_designer()
+    before = state(d.policy)
+    tune = design.FineTune(d, lr=1e-3)
+    rows = d.sample(6, np.random.default_rng(0))
+    lp = tune.log_prob(rows)
+    # with gradients, the same numbers as sampling's log-probabilities (picks in increasing order)
+    want = [sum(d.log_probs(d.core(np.isin(np.arange(12), np.flatnonzero(r)[:t])[None]))[0, j]
+                for t, j in enumerate(np.flatnonzero(r))) for r in rows]  # fmt: skip
+    assert lp.requires_grad and np.allclose(lp.detach().numpy(), want, atol=1e-5)
+    good, bad = rows[0], next(r for r in rows if not (r == rows[0]).all())
+    pair = np.array([good, bad])
+    gap = float(tune.log_prob(pair).detach().diff()[0])  # log pi(bad) - log pi(good)
+    tune.step(pair, np.array([2.0, 1.0]))
+    assert tune.steps == 1 and float(tune.log_prob(pair).detach().diff()[0]) < gap  # the better one gained on the worse
+    changed = [k for k, v in tune.designer.policy.state_dict().items() if not th.equal(v, before[k])]
+    assert "action_net.score.weight" in changed and "features_extractor.convs.0.weight" in changed
+    assert all(th.equal(v, before[k]) for k, v in d.policy.state_dict().items())  # the cached one: untouched
+    assert design.load_policy(design.SHIPPED) is d.policy
+    tune.step(pair, np.array([1.5, 1.5]))  # equal scores teach nothing: no step
+    assert tune.steps == 1
+
+
+def run_wide(cap, after, seed=0, lr=1e-2):
+    calls: list[str] = []
+    searched = wide_problem(cap, calls)
+    conf = MethodConf(
+        name="policy",
+        max_evaluations=cap,
+        design=PolicyConf(beam=4, patience=5000, finetune_after=after, lr=lr),
+    )
+    with pytest.raises(StopSearch) as done:
+        design.run(shipped_designer(), searched, conf, seed)
+    assert done.value.reason == "max_evaluations"
+    return searched, calls
+
+
+@pytest.mark.parametrize("after", [0, 13])
+def test_the_fine_tune_starts_after_finetune_after_evaluations_and_the_cap_holds(after):
+    cached = state(design.load_policy(design.SHIPPED))
+    plain, plain_calls = run_wide(40, -1)
+    tuned, calls = run_wide(40, after)
+    assert plain.notes["finetune_steps"] == plain.notes["sampled_finetuned"] == 0
+    for s, c in ((plain, plain_calls), (tuned, calls)):  # the cap, exactly, each configuration once
+        assert s.evaluations == len(c) == len(set(c)) == 40 and 1 + s.notes["from_beam"] + s.notes["sampled"] == 40
+    notes = tuned.notes
+    assert notes["from_beam"] == 3 and 0 < notes["sampled_finetuned"] < notes["sampled"]
+    assert notes["finetune_steps"] >= 1
+    untuned = 40 - notes["sampled_finetuned"]  # evaluations before the first sample from a tuned copy
+    assert untuned >= max(after, 4) and calls[:untuned] == plain_calls[:untuned]  # until then the same run
+    assert calls != plain_calls  # and then another
+    if after == 13:  # the first batch sampled once 13 were spent is the last sampled by the pretrained policy
+        assert untuned - 13 <= design.BATCH and calls[:13] == plain_calls[:13]
+    assert all(th.equal(v, cached[k]) for k, v in design.load_policy(design.SHIPPED).state_dict().items())
+
+
+def test_the_same_seed_gives_the_same_fine_tuned_run_and_another_seed_another():
+    (a, calls_a), (b, calls_b), (c, calls_c) = run_wide(40, 0, 3), run_wide(40, 0, 3), run_wide(40, 0, 4)
+    assert calls_a == calls_b and a.notes == b.notes and a.best_score == b.best_score
+    assert [r.best_score for r in a.rows] == [r.best_score for r in b.rows]
+    assert calls_c != calls_a and c.notes["finetune_steps"] >= 1  # another seed: other samples, another copy
+
+
+def test_the_search_command_fine_tunes_the_same_per_seed(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    problem = [*SHORT, "dynamics.n_segments=10", "budget=3", "method.max_evaluations=30", "method.design.beam=4"]
+
+    def record(seed, name):
+        run_dir = tmp_path / name
+        args = [
+            "search",
+            "method=policy",
+            *problem,
+            "method.design.finetune_after=0",
+            "method.design.lr=0.01",
+            f"seed={seed}",
+        ]
+        out = CliRunner().invoke(app, [*args, f"hydra.run.dir={run_dir}"])
+        assert out.exit_code == 0, out.output
+        result = json.loads((run_dir / "result.json").read_text())
+        return result, [line.split(",")[4] for line in (run_dir / "anytime.csv").read_text().splitlines()[1:]]
+
+    (a, rows_a), (b, rows_b), (c, rows_c) = record(5, "a"), record(5, "b"), record(6, "c")
+    numbers = ("config", "velocity_mps", "evaluations", "cycles", "finetune_steps", "sampled_finetuned", "sampled")
+    assert all(a[k] == b[k] for k in numbers) and rows_a == rows_b
+    assert a["finetune_steps"] >= 1 and a["sampled_finetuned"] > 0 and a["evaluations"] == 30
+    assert rows_c != rows_a and c["evaluations"] == 30  # another seed, another path
+
+
+@pytest.mark.parametrize(
+    "extra, words",
+    [
+        (["method.design.finetune_after=-2"], "method.design.finetune_after=-2 is invalid: must be >= 0, or -1"),
+        (["method.design.lr=0"], "method.design.lr=0.0 is invalid: must be finite and > 0"),
+        (["method.design.lr=nan"], "method.design.lr=nan is invalid: must be finite and > 0"),
+    ],
+)
+def test_bad_fine_tune_settings_are_one_line_exit_2_and_no_run_dir(tmp_path, monkeypatch, extra, words):
+    monkeypatch.chdir(tmp_path)
+    out = CliRunner().invoke(app, ["search", "method=policy", *CLI_PROBLEM, *extra], prog_name="wormopt")
+    assert out.exit_code == 2 and words in out.stderr and len(out.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "runs").exists()

@@ -5,11 +5,24 @@ configurations of a beam of ``method.design.beam`` over its probabilities, most 
 construction, deterministic); then configurations sampled from it (seeded), skipping those already evaluated,
 until the cap, every allowed configuration, or ``method.design.patience`` repeats in a row (converged). A beam
 before sampling: a sharp policy's samples mostly repeat its favourite, while the beam lists the runners-up in
-order of the policy's belief, which is what a handful of evaluations should be spent on. No fine-tune is built.
+order of the policy's belief, which is what a handful of evaluations should be spent on.
+
+The fine-tune: once ``method.design.finetune_after`` evaluations are spent (0: from the first batch of samples;
+-1: never), the samples come from a private copy of the policy (the loaded one, cached, is never touched), and
+each batch of 8 samples moves the copy by one REINFORCE step with Adam (``method.design.lr``): the loss is minus
+the mean over the batch of advantage x log pi(configuration), the log-probability of its picks in increasing
+order recomputed with gradients on the very observations sampling read, the advantage the batch's scores
+normalised (minus their mean, over their std; a batch whose scores are all equal takes no step). Samples already
+evaluated cost nothing and enter the step with their known score (they were drawn from the policy as much as the
+new ones; leaving them out would bias the gradient against what the policy already likes). No torch randomness
+is involved: the samples come from numpy's generator seeded by ``seed``, and each step is a function of them, so
+a seed gives the same run. ``result.json`` adds ``finetune_steps`` and ``sampled_finetuned`` (evaluations
+sampled from the copy after its first step).
 """
 
 from __future__ import annotations
 
+import copy
 import functools
 import math
 from pathlib import Path
@@ -99,6 +112,11 @@ def check(cfg: WormoptConf) -> None:
     for key, value in (("beam", conf.design.beam), ("patience", conf.design.patience)):
         if value < 1:
             raise ConfigError(f"method.design.{key}={value} is invalid: must be >= 1")
+    if conf.design.finetune_after < -1:
+        after = conf.design.finetune_after
+        raise ConfigError(f"method.design.finetune_after={after} is invalid: must be >= 0, or -1 (no fine-tune)")
+    if not (math.isfinite(conf.design.lr) and conf.design.lr > 0):
+        raise ConfigError(f"method.design.lr={conf.design.lr} is invalid: must be finite and > 0")
     design_problem(cfg)
     load_policy(policy_file(conf))
 
@@ -153,35 +171,90 @@ class Designer:
         return picked
 
 
-def _evaluate(searched: SearchProblem, rows: np.ndarray, note: str) -> None:
-    """Evaluate ``rows``, counting in ``notes[note]`` the evaluations they cost (the cap may cut the batch)."""
+def _logits(policy: FamilyPolicy, observations: th.Tensor, masks: th.Tensor) -> th.Tensor:
+    """wormopt.design.policy.logits with gradients (that one runs under no_grad): the same masked logits (B, n)."""
+    features = policy.extract_features(observations, policy.pi_features_extractor)
+    assert isinstance(features, th.Tensor)
+    scores = policy.action_net(policy.mlp_extractor.forward_actor(features))
+    return scores.masked_fill(~masks, -th.inf)
+
+
+class FineTune:
+    """A private copy of the designer's policy, moved by one REINFORCE step per batch of samples (module docstring)."""
+
+    def __init__(self, designer: Designer, lr: float) -> None:
+        self.designer = copy.copy(designer)  # the same problem and task, its own policy
+        self.designer.policy = copy.deepcopy(designer.policy)
+        self.optimizer = th.optim.Adam(self.designer.policy.parameters(), lr=lr)
+        self.steps = 0
+
+    def log_prob(self, rows: np.ndarray) -> th.Tensor:
+        """(B,) log pi of complete configurations ``rows`` (B, N): the sum over their picks, in increasing order,
+        of log pi(pick | the picks before), with gradients; the observations are those sampling read."""
+        d = self.designer
+        count, n = rows.shape
+        picks = np.array([np.flatnonzero(r) for r in rows]).reshape(count, d.problem.budget)
+        partial = np.zeros((d.problem.budget, count, n), dtype=bool)  # [t]: the first t picks of every row
+        for t in range(1, d.problem.budget):
+            partial[t] = partial[t - 1]
+            partial[t, np.arange(count), picks[:, t - 1]] = True
+        core = d.core(partial.reshape(-1, n))
+        lp = th.log_softmax(_logits(d.policy, th.as_tensor(core.observe()), th.as_tensor(core.action_masks())), dim=1)
+        chosen = lp.gather(1, th.as_tensor(picks.T.reshape(-1, 1)))  # row t * count + b: pick t of row b
+        return chosen.view(d.problem.budget, count).sum(dim=0)
+
+    def step(self, rows: np.ndarray, scores: np.ndarray) -> None:
+        """One step of REINFORCE on ``rows`` (B, N) with their ``scores`` (B,) normalised; none if all equal."""
+        std = float(scores.std())
+        if not (math.isfinite(std) and std > 0):
+            return
+        advantage = th.as_tensor((scores - scores.mean()) / std, dtype=th.float32)
+        loss = -(advantage * self.log_prob(rows)).mean()
+        self.optimizer.zero_grad()
+        loss.backward()
+        self.optimizer.step()
+        self.steps += 1
+
+
+def _evaluate(searched: SearchProblem, rows: np.ndarray, *notes: str) -> None:
+    """Evaluate ``rows``, counting in each ``notes[note]`` the evaluations they cost (the cap may cut the batch)."""
     before = searched.evaluations
     try:
         searched.evaluate(rows)
     finally:
-        searched.notes[note] += searched.evaluations - before
+        for note in notes:
+            searched.notes[note] += searched.evaluations - before
 
 
 def run(designer: Designer, searched: SearchProblem, conf: MethodConf, seed: int) -> None:
     """Evaluate greedy, then beam, then samples (see the module docstring); StopSearch or return (converged)."""
     greedy = designer.beam(1)[0]
-    searched.notes.update(greedy_config=configuration.format(greedy), from_beam=0, sampled=0)
+    searched.notes.update(
+        greedy_config=configuration.format(greedy), from_beam=0, sampled=0, finetune_steps=0, sampled_finetuned=0
+    )
     searched.evaluate(greedy[None])
     beam = [c for c in designer.beam(conf.design.beam) if not searched.seen(c)]
     for start in range(0, len(beam), BATCH):
         _evaluate(searched, np.array(beam[start : start + BATCH]), "from_beam")
     rng = np.random.default_rng(seed)
+    after, tune = conf.design.finetune_after, None
     repeats = 0
     while repeats < conf.design.patience:
+        if tune is None and 0 <= after <= searched.evaluations:
+            tune = FineTune(designer, conf.design.lr)
+        rows = (tune.designer if tune else designer).sample(BATCH, rng)
         fresh: list[np.ndarray] = []
-        for row in designer.sample(BATCH, rng):
+        for row in rows:
             if searched.seen(row) or any((row == f).all() for f in fresh):
                 repeats += 1
             else:
                 repeats = 0
                 fresh.append(row)
         if fresh:
-            _evaluate(searched, np.array(fresh), "sampled")
+            _evaluate(searched, np.array(fresh), "sampled", *(["sampled_finetuned"] if tune and tune.steps else []))
+        if tune:
+            tune.step(rows, np.array([searched.score[configuration.format(r)] for r in rows]))
+            searched.notes["finetune_steps"] = tune.steps
 
 
 def searcher(cfg: WormoptConf) -> Callable[[SearchProblem, MethodConf, int], SearchResult]:
