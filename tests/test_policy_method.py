@@ -276,3 +276,14 @@ def test_bad_fine_tune_settings_are_one_line_exit_2_and_no_run_dir(tmp_path, mon
     out = CliRunner().invoke(app, ["search", "method=policy", *CLI_PROBLEM, *extra], prog_name="wormopt")
     assert out.exit_code == 2 and words in out.stderr and len(out.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "runs").exists()
+
+
+def test_the_preset_holds_the_fine_tune_defaults():
+    from dataclasses import asdict
+
+    from omegaconf import OmegaConf
+
+    from wormopt.config.compose import compose
+
+    preset = OmegaConf.to_container(compose(["method=policy"]).method.design)
+    assert preset == asdict(PolicyConf()) == {"beam": 32, "patience": 200, "finetune_after": 0, "lr": 0.01}

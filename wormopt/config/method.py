@@ -86,8 +86,8 @@ class PolicyConf:
 
     beam: int = 32
     patience: int = 200
-    finetune_after: int = -1
-    lr: float = 1e-3
+    finetune_after: int = 0
+    lr: float = 0.01
 
 
 @dataclass

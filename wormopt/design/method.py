@@ -17,7 +17,9 @@ evaluated cost nothing and enter the step with their known score (they were draw
 new ones; leaving them out would bias the gradient against what the policy already likes). No torch randomness
 is involved: the samples come from numpy's generator seeded by ``seed``, and each step is a function of them, so
 a seed gives the same run. ``result.json`` adds ``finetune_steps`` and ``sampled_finetuned`` (evaluations
-sampled from the copy after its first step).
+sampled from the copy after its first step). Defaults (0, lr 0.01) and what they are worth: docs/design.md
+(``bench/bench_policy_finetune.py``); under the preset cap of 32 the beam spends every evaluation and nothing is
+fine-tuned.
 """
 
 from __future__ import annotations

@@ -6,6 +6,6 @@ policy: null           # a finished pretraining run directory (or its model.zip)
 design:
   beam: 32             # configurations the beam keeps per step (its most probable complete ones are evaluated in order)
   patience: 200        # consecutive samples already evaluated that end the run (converged)
-  finetune_after: -1   # evaluations spent before each batch of samples fine-tunes a copy of the policy (0: from
-                       # the first batch of samples; -1: never)
-  lr: 1.0e-3           # Adam's learning rate of the fine-tune (one REINFORCE step per batch of 8 samples)
+  finetune_after: 0    # evaluations spent before each batch of samples fine-tunes a copy of the policy (0: from
+                       # the first batch of samples; -1: never; docs/design.md has the measurement)
+  lr: 0.01             # Adam's learning rate of the fine-tune (one REINFORCE step per batch of 8 samples)
