@@ -173,14 +173,6 @@ class Designer:
         return picked
 
 
-def _logits(policy: FamilyPolicy, observations: th.Tensor, masks: th.Tensor) -> th.Tensor:
-    """wormopt.design.policy.logits with gradients (that one runs under no_grad): the same masked logits (B, n)."""
-    features = policy.extract_features(observations, policy.pi_features_extractor)
-    assert isinstance(features, th.Tensor)
-    scores = policy.action_net(policy.mlp_extractor.forward_actor(features))
-    return scores.masked_fill(~masks, -th.inf)
-
-
 class FineTune:
     """A private copy of the designer's policy, moved by one REINFORCE step per batch of samples (module docstring)."""
 
@@ -201,7 +193,8 @@ class FineTune:
             partial[t] = partial[t - 1]
             partial[t, np.arange(count), picks[:, t - 1]] = True
         core = d.core(partial.reshape(-1, n))
-        lp = th.log_softmax(_logits(d.policy, th.as_tensor(core.observe()), th.as_tensor(core.action_masks())), dim=1)
+        obs, masks = th.as_tensor(core.observe()), th.as_tensor(core.action_masks())
+        lp = th.log_softmax(logits(d.policy, obs, masks, grad=True), dim=1)
         chosen = lp.gather(1, th.as_tensor(picks.T.reshape(-1, 1)))  # row t * count + b: pick t of row b
         return chosen.view(d.problem.budget, count).sum(dim=0)
 

@@ -80,10 +80,10 @@ class FamilyPolicy(TwoRatePolicy):
         self.value_net = FamilyValue(channels)  # type: ignore[assignment]  # SB3 annotates it nn.Linear
 
 
-def logits(policy: FamilyPolicy, observations: th.Tensor, masks: th.Tensor) -> th.Tensor:
+def logits(policy: FamilyPolicy, observations: th.Tensor, masks: th.Tensor, grad: bool = False) -> th.Tensor:
     """Masked logits (B, n) for observations of any n (SB3's distribution is sized for the n it was built
-    with; this path is not): disallowed segments get -inf."""
-    with th.no_grad():
+    with; this path is not): disallowed segments get -inf. ``grad``: keep the graph (a fine-tune's step)."""
+    with th.set_grad_enabled(grad):
         features = policy.extract_features(observations, policy.pi_features_extractor)
         assert isinstance(features, th.Tensor)  # one extractor shared by actor and critic
         scores = policy.action_net(policy.mlp_extractor.forward_actor(features))
