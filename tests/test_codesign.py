@@ -79,13 +79,14 @@ def test_joint_charges_one_pair_a_distinct_trial_and_fixed_is_the_fixed_gaits_op
 
 
 def test_the_same_seed_gives_the_same_design_and_another_seed_another_path(tmp_path):
-    a = run(tmp_path / "a", "codesign.free=[gait.dphi,gait.a]", "codesign.gaits=5")[1]
-    b = run(tmp_path / "b", "codesign.free=[gait.dphi,gait.a]", "codesign.gaits=5")[1]
-    c = run(tmp_path / "c", "codesign.free=[gait.dphi,gait.a]", "codesign.gaits=5", "seed=3")[1]
+    nested = ["codesign.free=[gait.dphi,gait.a]", "codesign.gaits=8", "codesign.scan=2"]
+    a = run(tmp_path / "a", *nested)[1]
+    b = run(tmp_path / "b", *nested)[1]
+    c = run(tmp_path / "c", *nested, "seed=3")[1]
     assert {k: v for k, v in a.items() if k != "wall_s"} == {k: v for k, v in b.items() if k != "wall_s"}
     points = [(tmp_path / d / "points.csv").read_text() for d in "abc"]
     assert points[0] == points[1] != points[2]
-    assert c["evaluations"] == a["evaluations"] == 7 * 10  # the start, then 6 a generation
+    assert c["evaluations"] == a["evaluations"] == 9 * 10  # the start, a scan of 2, then one generation of 6
 
 
 def test_recovery_retunes_the_gait_of_a_placement_with_a_failed_actuator(tmp_path):
@@ -134,7 +135,11 @@ def test_fault_tolerant_codesign_charges_the_failures_too(tmp_path):
         (["codesign.failed=3"], "needs codesign.placement"),
         (["codesign.placement=XX...", "codesign.failed=4"], "is not an actuator of"),
         (["codesign.placement=XXX.."], "violates the constraint budget=2"),
-        (["codesign.method=grid"], "codesign.method='grid' is unknown"),
+        (["codesign.method=simplex"], "codesign.method='simplex' is unknown"),
+        (["codesign.method=grid", "codesign.grid=[4]"], "codesign.grid=[4]: one integer >= 1 per free key"),
+        (["codesign.method=grid", "codesign.grid=[4,0,2]"], "one integer >= 1 per free key"),
+        (["codesign.method=grid", "codesign.placement=XX..."], "grid enumerates every placement"),
+        (["codesign.scan=-1"], "codesign.scan=-1 is out of range"),
         (["reward=fault_tolerant", "budget=1"], "every design fails to a standstill"),
     ],
 )

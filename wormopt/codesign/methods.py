@@ -1,10 +1,12 @@
 """The co-design methods. Each asks a :class:`~wormopt.codesign.evaluate.Designer` for points and is deterministic
 per seed; the designer keeps the bill.
 
-- ``nested``: CMA-ES (pycma) over the free keys scaled to [0, 1], from the config's own values; at every point the
-  best placement (:meth:`Designer.best_at`). The start first, then ``codesign.gaits`` points, rounded up to whole
-  generations. With one free key (pycma needs two or more) a scan of a third of them, then scipy's bounded Brent
-  search around the scan's best with the rest.
+- ``nested``: at every point the best placement (:meth:`Designer.best_at`), over the free keys scaled to [0, 1]:
+  the config's own values first, then ``codesign.gaits`` points: ``codesign.scan`` of them a scrambled Sobol scan
+  (seeded), the rest CMA-ES (pycma) from the scan's best, restarted from the next best if it stops early (the last
+  generation may overrun the count). With one free key (pycma needs two or more) a scan of a third of them, then
+  scipy's bounded Brent search around the scan's best with the rest.
+- ``grid`` (:mod:`wormopt.codesign.grid`): the truth, every cell of a grid times every configuration.
 - ``joint``: Optuna's TPE over the free keys and the placement (one categorical choice among the constraint's
   configurations), ask/tell, its first trial the config's own values; ``codesign.trials`` pairs.
 - ``ga``: pymoo's mixed-variable GA over the same mixed space (real free keys, the placement one choice),
@@ -24,6 +26,7 @@ from .evaluate import Designer
 
 def nested(designer: Designer, space: Space, x0: list[float], conf: Any, seed: int) -> None:
     import cma
+    import numpy as np
 
     def loss(u: Any) -> float:
         return -designer.best_at(dict(zip(space.params, space.from_unit(u)))).score
@@ -33,11 +36,35 @@ def nested(designer: Designer, space: Space, x0: list[float], conf: Any, seed: i
     if d == 1:
         _scan_then_brent(loss, int(conf.gaits))
         return
-    options = {"bounds": [[0.0] * d, [1.0] * d], "seed": seed + 1, "verbose": -9, "maxfevals": int(conf.gaits)}
-    es = cma.CMAEvolutionStrategy(space.to_unit(x0), float(conf.sigma0), options)  # seed + 1: pycma's 0 is random
-    while not es.stop():
-        population = es.ask()
-        es.tell(population, [loss(u) for u in population])
+    starts = _sobol_scan(loss, d, min(int(conf.scan), int(conf.gaits)), seed)
+    left = int(conf.gaits) - len(starts)
+    starts.sort(key=lambda pair: pair[0])  # the scan's best first: each restart begins at the next best
+    start = 0
+    while left > 0:  # CMA-ES from the scan's best; a run that stops early restarts from the next best
+        u0 = starts[start][1] if starts else space.to_unit(x0)
+        options = {"bounds": [[0.0] * d, [1.0] * d], "seed": seed + 1 + start, "verbose": -9, "maxfevals": left}
+        es = cma.CMAEvolutionStrategy(np.asarray(u0), float(conf.sigma0), options)  # seed + 1: pycma's 0 is random
+        while not es.stop() and left > 0:
+            population = es.ask()
+            es.tell(population, [loss(u) for u in population])
+            left -= len(population)
+        start = (start + 1) % max(len(starts), 1)
+
+
+def _sobol_scan(loss: Callable[[Any], float], d: int, n: int, seed: int) -> list[tuple[float, list[float]]]:
+    """``n`` points of a scrambled Sobol sequence over [0, 1]^d (seeded), each with its loss: the global look
+    CMA-ES lacks when every point costs a whole oracle table (a local search from one start settled in a poorer
+    basin, docs/codesign.md)."""
+    if n <= 0:
+        return []
+    import warnings
+
+    from scipy.stats import qmc
+
+    with warnings.catch_warnings():  # a count that is not a power of 2 loses some balance, not correctness
+        warnings.simplefilter("ignore", UserWarning)
+        points = qmc.Sobol(d, scramble=True, seed=seed).random(n)
+    return [(loss(list(map(float, u))), list(map(float, u))) for u in points]
 
 
 def _scan_then_brent(loss: Callable[[Any], float], gaits: int) -> None:

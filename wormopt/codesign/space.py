@@ -11,8 +11,10 @@ from typing import Any, Optional
 from wormopt.calibrate.space import OPTIONS, PHYSICAL, Space, box_of
 from wormopt.config.codesign import CODESIGN_METHODS
 from wormopt.config.method import SEARCH_METHODS
+from wormopt.config.oracle import DEFAULT_LIMIT
 from wormopt.config.problem import Problem
 from wormopt.errors import ConfigError
+from wormopt.model.constraint import Constraint
 
 JOINT_LIMIT = 4096  # joint: TPE picks the placement as one categorical choice among at most this many
 
@@ -35,7 +37,7 @@ def build(cfg: Any) -> Design:
     method = str(conf.method)
     if method not in CODESIGN_METHODS:
         raise ConfigError(f"codesign.method={method!r} is unknown: allowed {', '.join(CODESIGN_METHODS)}")
-    for key, low in (("gaits", 1), ("trials", 1), ("inner_evaluations", 1), ("pop_size", 2)):
+    for key, low in (("gaits", 1), ("scan", 0), ("trials", 1), ("inner_evaluations", 1), ("pop_size", 2)):
         if int(conf[key]) < low:
             raise ConfigError(f"codesign.{key}={conf[key]} is out of range: allowed >= {low}")
     if not 0 < float(conf.sigma0) <= 1:
@@ -58,6 +60,8 @@ def build(cfg: Any) -> Design:
         if key == "gait.dphi" and not (0 < lo and hi < 2 * math.pi):  # a phase: 0 and 2 pi are one gait
             raise ConfigError(f"codesign.bounds.gait.dphi=[{lo:g}, {hi:g}] is not inside (0, 2 pi)")
     placement, failed = _placement(conf, problem)
+    if method == "grid":
+        _check_grid(conf, free, problem, placement)
     if method in ("joint", "ga") and placement is None:
         count = problem.constraint.count
         if count > JOINT_LIMIT:
@@ -66,6 +70,17 @@ def build(cfg: Any) -> Design:
                 f"{JOINT_LIMIT:,}: use a budget, a mask, or codesign.method=nested"
             )
     return Design(Space(free, bounds, (), ()), problem, placement, failed)
+
+
+def _check_grid(conf: Any, free: tuple[str, ...], problem: Problem, placement: Optional[str]) -> None:
+    sizes = list(conf.grid)
+    if len(sizes) != len(free) or any(not isinstance(v, int) or v < 1 for v in sizes):
+        raise ConfigError(f"codesign.grid={sizes}: one integer >= 1 per free key {list(free)}")
+    if placement is not None:
+        raise ConfigError("codesign.method=grid enumerates every placement: drop codesign.placement")
+    whole = Constraint(problem.constraint.n_segments, None, problem.constraint.masked)
+    if whole.count > DEFAULT_LIMIT:
+        raise ConfigError(f"codesign.method=grid: {whole.count:,} configurations a cell, over the oracle's limit")
 
 
 def _placement(conf: Any, problem: Problem) -> tuple[Optional[str], Optional[int]]:

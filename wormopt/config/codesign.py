@@ -13,7 +13,7 @@ from typing import Any, Dict, List, Optional
 
 from wormopt.config.calibrate import _default_bounds as calibrate_bounds
 
-CODESIGN_METHODS = ("nested", "joint", "ga", "fixed")
+CODESIGN_METHODS = ("nested", "joint", "ga", "fixed", "grid")
 # dphi is a phase: 0 and 2 pi both put every segment in phase (no travelling wave); the box stays this far inside
 DPHI_MARGIN = 0.05
 
@@ -30,8 +30,10 @@ class CodesignConf:
     free: List[str] = field(default_factory=lambda: ["gait.dphi", "gait.f", "gait.a"])
     bounds: Dict[str, Any] = field(default_factory=_default_bounds)
     method: str = "nested"  # nested: CMA-ES over the free keys, the best placement per point; joint: TPE over both
-    gaits: int = 40  # nested: points of the free keys CMA-ES evaluates (rounded up to whole generations)
-    sigma0: float = 0.5  # nested: CMA-ES's initial step, the box scaled to [0, 1] (docs/codesign.md: why not 0.25)
+    gaits: int = 160  # nested: points of the free keys after the start (the last generation may overrun)
+    scan: int = 32  # nested: the first of them a Sobol scan of the box, CMA-ES from its best (docs/codesign.md)
+    sigma0: float = 0.2  # nested: CMA-ES's initial step from the scan's best, the box scaled to [0, 1]
+    grid: List[int] = field(default_factory=lambda: [16, 8, 8])  # grid: values per free key (the truth)
     trials: int = 400  # joint, ga: (placement, point) pairs the optimiser asks for
     pop_size: int = 20  # ga: population of pymoo's mixed-variable GA
     inner: str = "greedy"  # nested beyond the oracle's limit: the classical search per point (method.* names)

@@ -5,9 +5,11 @@ bounds:                            # the actuators' limits: a box per free key [
     a: [0.05, 0.6]      # strain amplitude [-]: calibration's box (a segment shortens to 0.4 L0 at most)
     f: [0.3, 4.0]       # gait frequency [Hz]: calibration's box, 4 Hz standing in for the actuator bandwidth
     dphi: [0.05, 6.2332]  # phase difference [rad]: (0, 2 pi), 0.05 inside each end (both ends: no travelling wave)
-method: nested      # nested: CMA-ES, the best placement per point; joint: TPE over both; ga: pymoo's; fixed
-gaits: 40           # nested: points CMA-ES evaluates (rounded up to whole generations)
-sigma0: 0.5         # nested: CMA-ES's initial step, the box scaled to [0, 1] (docs/codesign.md: why not 0.25)
+method: nested      # nested: CMA-ES, the best placement per point; joint: TPE over both; ga: pymoo's; fixed; grid
+grid: [16, 8, 8]    # grid (the truth): values per free key, both ends of its box included, times every configuration
+gaits: 160          # nested: points after the start (the last generation may overrun)
+scan: 32            # nested: the first of them a Sobol scan of the box, CMA-ES from its best
+sigma0: 0.2         # nested: CMA-ES's initial step from the scan's best, the box scaled to [0, 1]
 trials: 400         # joint, ga: (placement, point) pairs the optimiser asks for
 pop_size: 20        # ga: population of pymoo's mixed-variable GA
 inner: greedy       # nested, constraint over oracle.limit: the classical search per point
