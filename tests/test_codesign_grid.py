@@ -66,3 +66,26 @@ def test_a_budgets_grid_holds_only_that_budget_and_its_placement_map_is_a_png(ti
     assert [r["n_active"] for r in rows] == [2] * 4 and store.simulated == 4 * 10  # C(5, 2) a cell
     path = placement_map(rows, ("gait.dphi", "gait.f"), 2, tmp_path / "placement_map.png")
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_the_grid_as_a_run_shards_then_merges_writes_its_cells_and_refines_the_budgets_best(tmp_path, monkeypatch):
+    import pandas as pd
+
+    monkeypatch.chdir(tmp_path)  # the store under ./runs/oracle-store
+    base = [*SHORT, "dynamics.n_segments=5", "reward=speed", "codesign.free=[gait.dphi,gait.f]"]
+    base += ["codesign.method=grid", "codesign.grid=[2,2]", "codesign.gaits=6"]
+    shards = [codesign(compose([*base, "oracle.shards=2", f"oracle.shard={i}"]), tmp_path / f"s{i}") for i in (0, 1)]
+    assert [s["cells"] for s in shards] == [2, 2] and [s["simulated"] for s in shards] == [64, 64]
+    assert all(s["evaluations"] == 2 * 32 and "refined_score" not in s for s in shards)
+    out = codesign(compose([*base, "budget=2"]), tmp_path / "whole")
+    assert out["simulated"] == 0 and out["cells"] == 4  # every cell read back from the store
+    cfg = compose([*base, "budget=2"])
+    rows = grid.truth(cfg, build(cfg), Objective(name="speed"), SIZES, OracleStore(tmp_path / "runs/oracle-store"))
+    written = pd.read_csv(tmp_path / "whole" / "grid.csv", dtype={"config": str})
+    assert written.to_dict("records") == rows
+    cell = grid.best_cell(rows, 2)
+    assert (out["grid_config"], out["grid_score"]) == (cell["config"], cell["score"])
+    refined = pd.read_csv(tmp_path / "whole" / "refined" / "points.csv")
+    assert out["refined_score"] == refined["score"].max()
+    assert out["score"] == max(cell["score"], out["refined_score"])
+    assert out["evaluations"] == 4 * 32 + int(refined["evaluations"].iloc[-1])

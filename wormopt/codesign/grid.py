@@ -10,6 +10,7 @@ reads every cell's table back from the store without simulating. At N = 11 the i
 from __future__ import annotations
 
 import itertools
+from pathlib import Path
 from typing import Any, Optional
 
 import numpy as np
@@ -19,6 +20,7 @@ from wormopt.calibrate.space import model_at
 from wormopt.config.oracle import DEFAULT_LIMIT
 from wormopt.model.constraint import Constraint
 from wormopt.model.objective import Objective
+from wormopt.record.files import write_atomic
 from wormopt.simulator.answer import answer_key
 from wormopt.simulator.faults import failure_source
 from wormopt.simulator.oracle import shard_range
@@ -92,3 +94,80 @@ def refine_cfg(cfg: Any, design: Design, sizes: list[int], cell: dict[str, Any],
     out.codesign.bounds = bounds
     out.codesign.method, out.codesign.gaits = "nested", int(gaits)
     return out
+
+
+def grid_run(cfg: Any, design: Design, objective: Objective, run_dir: Path) -> tuple[dict[str, Any], Any]:
+    """``codesign.method=grid``: the truth as a run. Every cell of ``codesign.grid`` (sizes per free key) through the
+    store, one table of every configuration per cell (every budget at once); ``oracle.shards`` / ``oracle.shard``
+    split the cells as they split an enumeration (a shard job stores its cells; the run without a shard reads them
+    back). Writes ``grid.csv`` (every cell's best per number of actuators). With a budget and no shard, the best cell
+    is refined: nested, one grid step around it (``codesign.gaits`` points), in ``run_dir/refined``.
+
+    Returns the bill and the best point (``Point``-like: the run's budget, else the best of any) for the result."""
+    from wormopt.codesign.evaluate import Point
+    from wormopt.config import oracle as oracle_conf
+    from wormopt.simulator.engine import sim_cycles
+
+    from .run import codesign
+
+    sizes = [int(s) for s in cfg.codesign.grid]
+    conf = oracle_conf.from_cfg(cfg)
+    shard = (int(conf.shard or 0), int(conf.shards)) if oracle_conf.is_sharded(conf) else None
+    store = OracleStore(oracle_conf.store_root(cfg))
+    rows = truth(cfg, design, objective, sizes, store, shard, conf.limit)
+    write_atomic(Path(run_dir) / "grid.csv", _rows_csv(rows, list(design.space.params)))
+    constraint = Constraint(design.problem.constraint.n_segments, None, design.problem.constraint.masked)
+    lo, hi = shard_range(len(cells(design, sizes)), shard)
+    model = model_at(cfg, {})
+    bill: dict[str, Any] = {
+        "evaluations": (hi - lo) * constraint.count,
+        "cycles": (hi - lo) * constraint.count * sim_cycles(model),
+        "points": hi - lo,
+        "cells": hi - lo,
+        "simulated": store.simulated,
+        "grid": sizes,
+        "shard": list(shard) if shard else None,
+    }
+    budget = design.problem.constraint.budget
+    mine = [r for r in rows if budget is None or r["n_active"] == budget]
+    cell = max(mine, key=lambda r: r["score"])  # ties: the first cell
+    values = {k: float(cell[k]) for k in design.space.params}
+    table = answer_key(model_at(cfg, values), constraint, store, conf.limit)
+    assert table is not None  # stored by truth() above
+    energy = table.energy(cell["config"])
+    cot = energy["cost_of_transport"]
+    best = Point(
+        values,
+        cell["config"],
+        float(cell["velocity_mps"]),
+        float(energy["power_w"] or 0.0),
+        float("nan") if cot is None else float(cot),
+        float(cell["score"]),
+        bill["evaluations"],
+        bill["cycles"],
+    )
+    bill.update(grid_config=best.config, grid_score=best.score, grid_design=dict(values))
+    if budget is not None and shard is None:
+        refined = codesign(refine_cfg(cfg, design, sizes, cell, budget, int(cfg.codesign.gaits)), run_dir / "refined")
+        bill["evaluations"] += refined["evaluations"]
+        bill["cycles"] += refined["cycles"]
+        bill["refined_score"] = refined["score"]
+        if refined["score"] > best.score:
+            best = Point(
+                dict(refined["design"]),
+                refined["config"],
+                refined["velocity_mps"],
+                refined["power_w"],
+                float("nan") if refined["cost_of_transport"] is None else refined["cost_of_transport"],
+                refined["score"],
+                0,
+                0,
+            )
+    return bill, best
+
+
+def _rows_csv(rows: list[dict[str, Any]], keys: list[str]) -> str:
+    columns = ["cell", *keys, *GRID_COLUMNS[1:]]
+    lines = [",".join(columns)]
+    lines += [",".join(repr(r[c]) if isinstance(r[c], float) else str(r[c]) for c in columns) for r in rows]
+    return "\n".join(lines) + "\n"

@@ -18,6 +18,7 @@ from wormopt.record.files import write_atomic
 from wormopt.simulator.store import OracleStore
 
 from .evaluate import Designer, Point
+from .grid import grid_run
 from .methods import METHODS
 from .space import build
 
@@ -41,18 +42,22 @@ def codesign(cfg: Any, run_dir: Path) -> dict[str, Any]:
     limit = oracle_conf.from_cfg(cfg).limit
     conf, seed, space = cfg.codesign, int(cfg.seed), design.space
     x0 = start_point(cfg, space)
-    designer = Designer(cfg, design, objective, limit, seed)
-    METHODS[str(conf.method)](designer, space, x0, conf, seed)
-    best = max(designer.points, key=lambda p: p.score)  # ties: the first asked for
+    if str(conf.method) == "grid":  # the truth: every cell's table through the store, then refined
+        bill, best = grid_run(cfg, design, objective, Path(run_dir))
+        points: list[Point] = []
+    else:
+        designer = Designer(cfg, design, objective, limit, seed)
+        METHODS[str(conf.method)](designer, space, x0, conf, seed)
+        best = max(designer.points, key=lambda p: p.score)  # ties: the first asked for
+        bill, points = {"evaluations": designer.evaluations, "cycles": designer.cycles}, designer.points
+        bill["points"] = len(points)
     # the answer key at the config's own gait (docs/model.md §3's by default), not charged, through the store
     key = Designer(cfg, design, objective, limit, seed, OracleStore(oracle_conf.store_root(cfg)))
     fixed = key.best_at({})
     out: dict[str, Any] = {
         "method": str(conf.method),
         "objective": objective.name,
-        "evaluations": designer.evaluations,
-        "cycles": designer.cycles,
-        "points": len(designer.points),
+        **bill,
         **_fields(best, "", objective),
         "design": dict(best.values),
         "at_bound": at_bound(best, space),
@@ -66,7 +71,7 @@ def codesign(cfg: Any, run_dir: Path) -> dict[str, Any]:
         out["recovered"] = recovered(intact.velocity_mps, fixed.velocity_mps, best.velocity_mps)
     title = f"wormopt codesign method={conf.method} objective={objective.name}: score {best.score:.6g} {objective.unit}"
     write_atomic(Path(run_dir) / "design.yaml", config_yaml({"config": best.config, **best.values}, title))
-    write_atomic(Path(run_dir) / "points.csv", points_csv(designer.points, list(space.params)))
+    write_atomic(Path(run_dir) / "points.csv", points_csv(points, list(space.params)))
     out["wall_s"] = time.perf_counter() - wall
     return out
 

@@ -38,6 +38,8 @@ def table(everything: pd.DataFrame) -> pd.DataFrame:
     runs = everything[(everything["command"] == "codesign") & (everything["status"] == "done")]
     if "failed" in runs:
         runs = runs[runs["failed"].isna()]
+    if "shard" in runs:  # a grid's shard holds some of its cells: the merged grid run is the row
+        runs = runs[runs["shard"].isna()]
     rows = []
     for _, r in runs.iterrows():
         design = " ".join(f"{k}={v:.4g}" for k, v in (r["design"] or {}).items())
@@ -83,12 +85,35 @@ def markdown(frame: pd.DataFrame) -> str:
     return "\n".join(lines)
 
 
+MAP_BUDGET = 5  # the placement map's budget where its grid run has none (every budget's cells)
+
+
+def placement_map(everything: pd.DataFrame, out: Path) -> list[Path]:
+    """``placement_map.png`` from the first done grid run (``codesign.method=grid``, by run directory) over two free
+    keys, whole (not a shard): which placement is best in each cell, for its budget (else ``MAP_BUDGET``)."""
+    from wormopt.codesign.placement_map import placement_map as draw
+
+    if everything.empty or "command" not in everything or "grid" not in everything:
+        return []
+    runs = everything[(everything["command"] == "codesign") & (everything["status"] == "done")]
+    for _, r in runs[runs["method"] == "grid"].iterrows():
+        if r.get("shard") is not None or len(r["design"] or {}) != 2:
+            continue
+        grid = pd.read_csv(Path(r["run_dir"]) / "grid.csv", dtype={"config": str})
+        budget = MAP_BUDGET if r["budget"] is None or pd.isna(r["budget"]) else int(r["budget"])
+        keys = tuple(r["design"])
+        return [draw(grid.to_dict("records"), (keys[0], keys[1]), budget, Path(out) / "placement_map.png")]
+    return []
+
+
 def build(everything: pd.DataFrame, out: Path) -> list[Path]:
-    """``codesign.csv`` and ``codesign.md`` in ``out``; nothing where no codesign run is done."""
+    """``codesign.csv``, ``codesign.md`` and ``placement_map.png`` in ``out``; nothing where no codesign run is
+    done."""
     frame = table(everything)
     if frame.empty:
         return []
     return [
         write_atomic(Path(out) / "codesign.csv", frame.to_csv(index=False)),
         write_atomic(Path(out) / "codesign.md", markdown(frame)),
+        *placement_map(everything, out),
     ]
