@@ -44,7 +44,10 @@ from wormopt.model.gap import score_gap  # noqa: E402
 
 HERE = Path(__file__).parent
 METHODS = ("nested", "joint", "ga", "fixed")
-OBJECTIVE = {"speed": ["reward=speed"], "speed_minus_power": ["reward=energy"]}  # energy: lambda = 0.22
+# speed_minus_power at lambda = LAMBDA m/s per W, not the energy preset's 0.22: with the gait free, 0.22 makes standing
+# still the best design at every budget (docs/codesign.md), a question with a trivial answer
+LAMBDA = 0.05
+OBJECTIVE = {"speed": ["reward=speed"], "speed_minus_power": ["reward=energy", f"reward.weight={LAMBDA}"]}
 
 
 def within(score: float, reference: float) -> bool:
@@ -125,7 +128,7 @@ def bench_codesign(args: argparse.Namespace) -> None:
                     }
                 )
                 tmp.cleanup()
-    write(pd.DataFrame(rows), "codesign", "Co-design at N = 11: each method against the reference")
+    write(pd.DataFrame(rows), args.name, "Co-design at N = 11: each method against the reference")
 
 
 def bench_faults(args: argparse.Namespace) -> None:
@@ -254,6 +257,7 @@ def main() -> None:
     parser.add_argument("--budgets", type=int, nargs="+", default=list(range(1, 11)))
     parser.add_argument("--objectives", nargs="+", default=list(OBJECTIVE), choices=list(OBJECTIVE))
     parser.add_argument("--truth", type=int, nargs="*", default=None, help="grid sizes per free key, e.g. 16 8 8")
+    parser.add_argument("--name", default="codesign", help="codesign: write bench/NAME.{csv,md}")
     parser.add_argument("overrides", nargs="*")
     args, extra = parser.parse_known_args()  # overrides may follow the options (after --)
     args.overrides = [*args.overrides, *(e for e in extra if e != "--")]

@@ -92,7 +92,8 @@ def refine_cfg(cfg: Any, design: Design, sizes: list[int], cell: dict[str, Any],
         bounds.setdefault(section, {})[name] = [max(lo, cell[key] - step), min(hi, cell[key] + step)]
         OmegaConf.update(out, key, cell[key])  # the start point
     out.codesign.bounds = bounds
-    out.codesign.method, out.codesign.gaits = "nested", int(gaits)
+    # a local search: a short scan of the small box, CMA-ES from the best of it and the cell
+    out.codesign.method, out.codesign.gaits, out.codesign.scan = "nested", int(gaits), min(8, int(gaits) // 4)
     return out
 
 

@@ -3,9 +3,9 @@ per seed; the designer keeps the bill.
 
 - ``nested``: at every point the best placement (:meth:`Designer.best_at`), over the free keys scaled to [0, 1]:
   the config's own values first, then ``codesign.gaits`` points: ``codesign.scan`` of them a scrambled Sobol scan
-  (seeded), the rest CMA-ES (pycma) from the scan's best, restarted from the next best if it stops early (the last
-  generation may overrun the count). With one free key (pycma needs two or more) a scan of a third of them, then
-  scipy's bounded Brent search around the scan's best with the rest.
+  (seeded), the rest CMA-ES (pycma) from the best of the start and the scan, restarted from the next best if it
+  stops early (the last generation may overrun the count). With one free key (pycma needs two or more) a scan of
+  a third of them, then scipy's bounded Brent search around the scan's best with the rest.
 - ``grid`` (:mod:`wormopt.codesign.grid`): the truth, every cell of a grid times every configuration.
 - ``joint``: Optuna's TPE over the free keys and the placement (one categorical choice among the constraint's
   configurations), ask/tell, its first trial the config's own values; ``codesign.trials`` pairs.
@@ -31,24 +31,25 @@ def nested(designer: Designer, space: Space, x0: list[float], conf: Any, seed: i
     def loss(u: Any) -> float:
         return -designer.best_at(dict(zip(space.params, space.from_unit(u)))).score
 
-    loss(space.to_unit(x0))  # the start is a design too: the answer is never worse than the config's own values
+    u0 = list(space.to_unit(x0))
+    first = loss(u0)  # the start is a design too: the answer is never worse than the config's own values
     d = len(space.params)
     if d == 1:
         _scan_then_brent(loss, int(conf.gaits))
         return
-    starts = _sobol_scan(loss, d, min(int(conf.scan), int(conf.gaits)), seed)
-    left = int(conf.gaits) - len(starts)
-    starts.sort(key=lambda pair: pair[0])  # the scan's best first: each restart begins at the next best
+    scan = _sobol_scan(loss, d, min(int(conf.scan), int(conf.gaits)), seed)
+    left = int(conf.gaits) - len(scan)
+    starts = sorted([(first, u0), *scan], key=lambda pair: pair[0])  # best first (ties: the start)
     start = 0
-    while left > 0:  # CMA-ES from the scan's best; a run that stops early restarts from the next best
-        u0 = starts[start][1] if starts else space.to_unit(x0)
+    while left > 0:  # CMA-ES from the best seen; a run that stops early restarts from the next best
+        u0 = starts[start][1]
         options = {"bounds": [[0.0] * d, [1.0] * d], "seed": seed + 1 + start, "verbose": -9, "maxfevals": left}
         es = cma.CMAEvolutionStrategy(np.asarray(u0), float(conf.sigma0), options)  # seed + 1: pycma's 0 is random
         while not es.stop() and left > 0:
             population = es.ask()
             es.tell(population, [loss(u) for u in population])
             left -= len(population)
-        start = (start + 1) % max(len(starts), 1)
+        start = (start + 1) % len(starts)
 
 
 def _sobol_scan(loss: Callable[[Any], float], d: int, n: int, seed: int) -> list[tuple[float, list[float]]]:
