@@ -76,8 +76,9 @@ def run_method(overrides: list[str], method: str) -> tuple[dict, Path, tempfile.
     return out, Path(tmp.name) / "points.csv", tmp
 
 
-def refined_truth(overrides: list[str], sizes: list[int], budget: int) -> float:
-    """The grid's best score of ``budget``, refined by a nested run one grid step around its cell."""
+def refined_truths(overrides: list[str], sizes: list[int], budgets: list[int]) -> dict[int, dict[str, float]]:
+    """Per budget, the grid's best score and its refinement's (a nested run one grid step around the best cell).
+    The grid is read once: its cells' tables through the store (computed first where missing)."""
     from wormopt.codesign import grid
     from wormopt.codesign.run import codesign
     from wormopt.codesign.space import build
@@ -86,48 +87,63 @@ def refined_truth(overrides: list[str], sizes: list[int], budget: int) -> float:
     from wormopt.model.objective import Objective
     from wormopt.simulator.store import OracleStore
 
-    cfg = compose([*overrides, "budget=null"])
+    cfg = compose([*overrides, "budget=null", "sim.threads=1"])
     design = build(cfg)
     rows = grid.truth(cfg, design, Objective.from_conf(cfg.reward), sizes, OracleStore(oracle_conf.store_root(cfg)))
-    cell = grid.best_cell(rows, budget)
-    with tempfile.TemporaryDirectory() as tmp:
-        refined = codesign(grid.refine_cfg(cfg, design, sizes, cell, budget, gaits=40), Path(tmp))
-    return max(cell["score"], refined["score"])
+    out = {}
+    for budget in budgets:
+        cell = grid.best_cell(rows, budget)
+        with tempfile.TemporaryDirectory() as tmp:
+            refined = codesign(grid.refine_cfg(cfg, design, sizes, cell, budget, gaits=40), Path(tmp))
+        out[budget] = {"grid_score": cell["score"], "refined_score": refined["score"]}
+    return out
 
 
 def bench_codesign(args: argparse.Namespace) -> None:
+    """Every method at every budget first, then the references (the grid may still be filling the store)."""
+    runs = {
+        (objective, budget): {
+            m: run_method([*OBJECTIVE[objective], f"budget={budget}", *args.overrides], m) for m in METHODS
+        }
+        for objective in args.objectives
+        for budget in args.budgets
+    }
+    truths = {
+        objective: refined_truths([*OBJECTIVE[objective], *args.overrides], args.truth, args.budgets)
+        if args.truth
+        else {}
+        for objective in args.objectives
+    }
     rows = []
-    for objective in args.objectives:
-        for budget in args.budgets:
-            overrides = [*OBJECTIVE[objective], f"budget={budget}", *args.overrides]
-            runs = {m: run_method(overrides, m) for m in METHODS}
-            reference = max(r[0]["score"] for r in runs.values())
-            source = "best found"
-            if args.truth:
-                reference, source = max(reference, refined_truth(overrides, args.truth, budget)), "refined grid"
-            for method, (out, points, tmp) in runs.items():
-                rows.append(
-                    {
-                        "objective": objective,
-                        "budget": budget,
-                        "method": method,
-                        "config": out["config"],
-                        **{k: out["design"].get(k) for k in ("gait.dphi", "gait.f", "gait.a")},
-                        "velocity_mps": out["velocity_mps"],
-                        "score": out["score"],
-                        "reference": reference,
-                        "reference_from": source,
-                        "within_1pct": within(out["score"], reference),
-                        "evaluations": out["evaluations"],
-                        "cycles": out["cycles"],
-                        "evaluations_to_1pct": evaluations_to(points, reference),
-                        "wall_s": out["wall_s"],
-                        "at_bound": " ".join(f"{k}:{s}" for k, s in out["at_bound"].items()),
-                        "fixed_score": out["fixed_score"],
-                        "gain": out["gain"],
-                    }
-                )
-                tmp.cleanup()
+    for (objective, budget), done in runs.items():
+        truth = truths[objective].get(budget, {})
+        reference = max([r[0]["score"] for r in done.values()] + list(truth.values()))
+        source = "refined grid or better" if truth else "best found"
+        for method, (out, points, tmp) in done.items():
+            rows.append(
+                {
+                    "objective": objective,
+                    "budget": budget,
+                    "method": method,
+                    "config": out["config"],
+                    **{k: out["design"].get(k) for k in ("gait.dphi", "gait.f", "gait.a")},
+                    "velocity_mps": out["velocity_mps"],
+                    "score": out["score"],
+                    "reference": reference,
+                    "reference_from": source,
+                    "grid_score": truth.get("grid_score"),
+                    "refined_score": truth.get("refined_score"),
+                    "within_1pct": within(out["score"], reference),
+                    "evaluations": out["evaluations"],
+                    "cycles": out["cycles"],
+                    "evaluations_to_1pct": evaluations_to(points, reference),
+                    "wall_s": out["wall_s"],
+                    "at_bound": " ".join(f"{k}:{s}" for k, s in out["at_bound"].items()),
+                    "fixed_score": out["fixed_score"],
+                    "gain": out["gain"],
+                }
+            )
+            tmp.cleanup()
     write(pd.DataFrame(rows), args.name, "Co-design at N = 11: each method against the reference")
 
 
