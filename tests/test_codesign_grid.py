@@ -89,3 +89,25 @@ def test_the_grid_as_a_run_shards_then_merges_writes_its_cells_and_refines_the_b
     assert out["refined_score"] == refined["score"].max()
     assert out["score"] == max(cell["score"], out["refined_score"])
     assert out["evaluations"] == 4 * 32 + int(refined["evaluations"].iloc[-1])
+
+
+def test_a_cell_where_some_configurations_collapse_keeps_the_budgets_that_do_not(tiny, monkeypatch):
+    from wormopt.errors import PhysicsError
+    from wormopt.simulator.answer import answer_key
+
+    cfg, design, store = tiny
+
+    def collapsing(model, constraint, store, limit):  # at the first cell, the 3-actuator configurations collapse
+        if model.gait.f == 0.3 and model.gait.dphi == 0.05 and constraint.budget in (None, 3):
+            raise PhysicsError("segment 2 collapsed")
+        return answer_key(model, constraint, store, limit)
+
+    monkeypatch.setattr(grid, "answer_key", collapsing)
+    rows = grid.truth(cfg, design, Objective(name="speed"), SIZES, store)
+    first = [r for r in rows if r["cell"] == 0]
+    assert [r["n_active"] for r in first] == [1, 2, 4, 5]  # one table per budget, none of 3 (nor of 0 actuators)
+    for row in first:
+        table = oracle.enumerate_velocities(model_at(cfg, grid.cells(design, SIZES)[0]), Constraint(5, row["n_active"]))
+        assert (row["config"], row["velocity_mps"]) == table.optimum()
+    assert len(rows) == 4 + 3 * 6  # the other cells whole: 0..5 actuators
+    assert grid.truth(cfg, design, Objective(name="speed"), SIZES, store, budget=3)[0]["cell"] == 1  # cell 0: none

@@ -18,6 +18,7 @@ from omegaconf import OmegaConf
 
 from wormopt.calibrate.space import model_at
 from wormopt.config.oracle import DEFAULT_LIMIT
+from wormopt.errors import PhysicsError
 from wormopt.model.constraint import Constraint
 from wormopt.model.objective import Objective
 from wormopt.record.files import write_atomic
@@ -63,16 +64,36 @@ def truth(
     rows = []
     for i in range(lo, hi):
         model = model_at(cfg, points[i])
-        table = answer_key(model, constraint, store, limit)
-        if table is None:
-            raise ValueError(f"{constraint.label} at N={constraint.n_segments} is over the oracle's limit")
-        failed = failure_source(model, constraint, table, store, limit) if objective.needs_failures else None
-        for row in table.best_per_budget(None if objective.ranks_velocity else objective, failed):
-            score = row["velocity_mps"] if objective.ranks_velocity else row["score"]
-            if objective.name == "study":  # ranked by velocity within a budget; the score is alpha v + beta n
-                score = objective.alpha * row["velocity_mps"] + objective.beta * row["n_active"]
-            rows.append({"cell": i, **points[i], **{k: row[k] for k in GRID_COLUMNS[1:4]}, "score": score})
+        for part, table in _tables(model, constraint, store, limit):
+            failed = failure_source(model, part, table, store, limit) if objective.needs_failures else None
+            for row in table.best_per_budget(None if objective.ranks_velocity else objective, failed):
+                score = row["velocity_mps"] if objective.ranks_velocity else row["score"]
+                if objective.name == "study":  # ranked by velocity within a budget; the score is alpha v + beta n
+                    score = objective.alpha * row["velocity_mps"] + objective.beta * row["n_active"]
+                rows.append({"cell": i, **points[i], **{k: row[k] for k in GRID_COLUMNS[1:4]}, "score": score})
     return rows
+
+
+def _tables(model: Any, constraint: Constraint, store: OracleStore, limit: int) -> list[tuple[Constraint, Any]]:
+    """The cell's table of ``constraint``; where a configuration collapses at this gait (a = 0.6 and f = 4 Hz do it
+    to some), one table per number of actuators instead, and none for the numbers whose configurations collapse:
+    a cell is not physical for a budget exactly when nested's point of that budget is not (codesign.evaluate)."""
+    try:
+        table = answer_key(model, constraint, store, limit)
+    except PhysicsError:
+        if constraint.budget is not None:
+            return []
+        parts = []
+        for k in range(1, constraint.free + 1):
+            part = Constraint(constraint.n_segments, k, constraint.masked)
+            try:
+                parts.append((part, answer_key(model, part, store, limit)))
+            except PhysicsError:
+                continue
+        return parts
+    if table is None:
+        raise ValueError(f"{constraint.label} at N={constraint.n_segments} is over the oracle's limit")
+    return [(constraint, table)]
 
 
 def best_cell(rows: list[dict[str, Any]], budget: int) -> dict[str, Any]:
