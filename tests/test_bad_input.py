@@ -45,7 +45,7 @@ CASES = [
     (["train", "budget=2", "ppo.policy=cnn"], "ppo.policy="),
     (["train", "ppo.policy=segments"], "needs the placement env"),
     (["train", "budget=2", "ppo.init_from=nowhere"], "ppo.init_from="),
-    (["train", "budget=2", "ppo.regularizer=none"], "ppo.regularizer=none"),
+    (["train", "budget=2", "ppo.regularizer=none"], "ppo.regularizer='none' is unknown: choose one of entropy"),
     # calibrate.*, target
     (["calibrate", "calibrate.method=nope"], "calibrate.method="),
     (["calibrate", "calibrate.max_evals=0"], "calibrate.max_evals="),

@@ -83,6 +83,8 @@ def test_mask_presets_hold_the_study_segments():
         (["mask=center4"], "unknown mask 'center4': choose one of center2, center3, center5, none"),
         (["budget=two"], "budget=two"),
         (["sim.threads=1.5"], "sim.threads"),
+        (["dynamics.inactive=floppy"], "dynamics.inactive='floppy' is unknown: choose one of locked, passive"),
+        (["gait.phase=random"], "gait.phase='random' is unknown: choose one of index, rank"),
     ],
 )
 def test_bad_overrides_are_one_line(override, words):
@@ -100,7 +102,6 @@ def test_bad_overrides_are_one_line(override, words):
         ("gait.a=1.0", "gait.a=1.0 is not physical: allowed 0 <= a < 1"),
         ("gait.f=0", "gait.f"),
         ("dynamics.n_segments=1", "dynamics.n_segments=1 is not physical: allowed an integer >= 2"),
-        ("dynamics.inactive=floppy", "dynamics.inactive='floppy'"),
         ("sim.dt=3e-4", "sim.dt=0.0003 is unstable"),
         ("sim.measure_cycles=0", "sim.measure_cycles"),
     ],
@@ -109,6 +110,11 @@ def test_non_physical_parameters_name_the_parameter_and_range(override, words):
     with pytest.raises(PhysicsError) as err:
         Problem.from_cfg(compose([override]))
     assert words in str(err.value) and "\n" not in str(err.value)
+
+
+def test_a_choice_outside_its_enum_in_a_hand_built_model_is_not_physical():
+    with pytest.raises(PhysicsError, match=r"dynamics.inactive='floppy' is not physical: allowed locked or passive"):
+        WormModel(Dynamics(inactive="floppy"))
 
 
 @pytest.mark.parametrize(
@@ -141,3 +147,31 @@ def test_critical_dt_is_about_2e_4_with_default_gains():
     ok.sim.dt = 2.3e-4  # bypass validation to show what it prevents
     with pytest.raises(PhysicsError, match="collapsed|diverged"):
         Simulator(ok).steady_state(np.ones((1, 11), bool))
+
+
+def _choices(cls: type) -> list[type]:
+    return [c for sub in cls.__subclasses__() for c in (sub, *_choices(sub))]
+
+
+def test_every_choice_reads_and_writes_as_its_value():
+    import json
+
+    from wormopt.config import calibrate, codesign, method, schema  # noqa: F401  # every Choice defined
+    from wormopt.model.choice import Choice
+
+    found = _choices(Choice)
+    assert {"EnvKind", "ObjectiveName", "PolicyKind", "MethodName", "CalibrateMethod", "CodesignMethod"} <= {
+        c.__name__ for c in found
+    }
+    for choice in found:
+        for member in choice:
+            assert member.name == member.value  # OmegaConf reads and writes the names
+            assert (str(member), f"{member}", f"{member:>0}", json.dumps(member)) == (
+                member.value,
+                member.value,
+                member.value,
+                json.dumps(member.value),
+            )
+    cfg = compose(["gait.phase=rank", "method=ea", "method.ea.variant=fast"])
+    assert OmegaConf.to_yaml(cfg.gait).splitlines()[-1] == "phase: rank"
+    assert (cfg.gait.phase, cfg.method.name, cfg.method.ea.variant) == ("rank", "ea", "fast")

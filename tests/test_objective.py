@@ -66,7 +66,7 @@ def test_each_objective_scores_its_closed_form():
 @pytest.mark.parametrize(
     "kwargs, words",
     [
-        ({"name": "fastest"}, "reward.objective='fastest' is not known: choose one of study, speed,"),
+        ({"name": "fastest"}, "reward.objective='fastest' is unknown: choose one of study, speed,"),
         ({"name": "speed_minus_power", "weight": -0.1}, "reward.weight=-0.1 must be a finite number >= 0"),
         ({"weight": math.inf}, "reward.weight=inf must be a finite number >= 0"),
         ({"alpha": math.nan}, "reward.alpha=nan must be a finite number"),
@@ -81,9 +81,9 @@ def test_a_bad_objective_is_a_one_line_config_error(kwargs, words):
 @pytest.mark.parametrize(
     "command, override, words",
     [
-        ("oracle", "reward.objective=fastest", "reward.objective='fastest' is not known"),
+        ("oracle", "reward.objective=fastest", "reward.objective='fastest' is unknown"),
         ("oracle", "reward.weight=-1", "reward.weight=-1.0 must be a finite number >= 0"),
-        ("search", "reward.objective=fastest", "reward.objective='fastest' is not known"),
+        ("search", "reward.objective=fastest", "reward.objective='fastest' is unknown"),
         ("train", "reward.weight=nan", "reward.weight=nan must be a finite number >= 0"),
     ],
 )

@@ -151,10 +151,10 @@ def test_train_command_writes_model_result_and_mcap(tmp_path):
     [
         (["env.kind=paper", "budget=3"], "env.kind=paper cannot hold an exact budget"),
         (["env.kind=placement"], "env.kind=placement needs budget=k"),
-        (["env.kind=magic"], "env.kind='magic' is not known"),
+        (["env.kind=magic"], "env.kind='magic' is unknown"),
         (["ppo.batch_size=0"], "ppo.batch_size=0 must be > 0"),
         (["ppo.gamma=1.5"], "ppo.gamma"),
-        (["ppo.regularizer=magic"], "expected one of [entropy, log_barrier]"),
+        (["ppo.regularizer=magic"], "ppo.regularizer='magic' is unknown: choose one of entropy, log_barrier"),
         (["env.vectorized=false"], "env.vectorized=false cannot train: resume points need"),
         (["resume=/nonexistent/run"], "not a wormopt run directory"),
     ],

@@ -12,15 +12,15 @@ from dataclasses import dataclass, fields
 from typing import Any
 
 from wormopt.errors import ConfigError, PhysicsError
-from wormopt.model.params import Dynamics, Gait, WormModel
+from wormopt.model.params import Dynamics, FrictionSegment, Gait, Inactive, MaskedAs, Phase, WormModel
 
 # Categorical model options and their candidate values (docs/model.md §2 and 8), default first. Keys the model
 # of this version lacks are refused with a one-line error when asked for.
 OPTIONS: dict[str, tuple[str, ...]] = {
-    "dynamics.inactive": ("locked", "passive"),
-    "dynamics.masked_as": ("inactive", "passive"),
-    "dynamics.friction_segment": ("own", "prev", "mean"),
-    "gait.phase": ("index", "rank"),
+    "dynamics.inactive": Inactive.values(),
+    "dynamics.masked_as": MaskedAs.values(),
+    "dynamics.friction_segment": FrictionSegment.values(),
+    "gait.phase": Phase.values(),
 }
 
 # Physical range of each continuous parameter: (low, high, low allowed, high allowed), docs/model.md §3 and 8.
@@ -98,9 +98,6 @@ def build_space(cfg: Any) -> Space:
     if len(set(params)) < len(params) or len(set(options)) < len(options):
         raise ConfigError(f"calibrate.params={list(params)} calibrate.options={list(options)}: a key is repeated")
     bounds = tuple(_bounds(cfg, key) for key in params)
-    method = str(cal["method"])
-    if method not in ("scipy", "optuna"):
-        raise ConfigError(f"calibrate.method={method!r} is unknown: allowed scipy or optuna")
     if int(cal["max_evals"]) < 1:
         raise ConfigError(f"calibrate.max_evals={cal['max_evals']} is out of range: allowed >= 1")
     for key in ("xtol", "ftol"):  # scipy's convergence tests (0: run to max_evals)

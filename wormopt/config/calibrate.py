@@ -12,6 +12,8 @@ from typing import Any, Dict, List, Optional
 
 from omegaconf import MISSING
 
+from wormopt.model.choice import Choice
+
 # conf/wormopt.yaml searches ./conf of the working directory for the user's own targets and presets;
 # Hydra warns when that folder does not exist, which is the usual case and not a problem.
 warnings.filterwarnings("ignore", message=r"provider=hydra\.searchpath in main, path=conf is not available")
@@ -48,6 +50,14 @@ def _default_bounds() -> Dict[str, Any]:
     return {"gait": {"f": [0.3, 4.0], "a": [0.05, 0.6], "dphi": [0.05, 3.14]}}
 
 
+class CalibrateMethod(Choice):
+    """``calibrate.method``: ``scipy`` enumerates the options, bounded Nelder-Mead per combination; ``optuna``: TPE
+    over both."""
+
+    scipy = "scipy"
+    optuna = "optuna"
+
+
 @dataclass
 class CalibrateConf:
     """What to fit and how. ``bounds`` is nested like the config: ``calibrate.bounds.gait.f=[0.5,3]``
@@ -56,7 +66,7 @@ class CalibrateConf:
     params: List[str] = field(default_factory=lambda: ["gait.f", "gait.a", "gait.dphi"])
     options: List[str] = field(default_factory=list)
     bounds: Dict[str, Any] = field(default_factory=_default_bounds)
-    method: str = "scipy"  # scipy: options enumerated, bounded Nelder-Mead per combination; optuna: TPE over both
+    method: CalibrateMethod = CalibrateMethod.scipy  # CalibrateMethod says what each does
     max_evals: int = 60  # loss evaluations: per option combination (scipy) or in all (optuna)
     xtol: float = 1e-3  # scipy: simplex size, parameters scaled to [0, 1] over their bounds
     ftol: float = 1e-6  # scipy: loss change that counts as converged

@@ -12,8 +12,22 @@ from dataclasses import dataclass, field
 from typing import Any, Dict, List, Optional
 
 from wormopt.config.calibrate import _default_bounds as calibrate_bounds
+from wormopt.model.choice import Choice
 
-CODESIGN_METHODS = ("nested", "joint", "ga", "fixed", "grid")
+
+class CodesignMethod(Choice):
+    """``codesign.method`` (docs/codesign.md): ``nested`` CMA-ES over the free keys, the best placement per point;
+    ``joint`` TPE over both; ``ga`` pymoo's mixed-variable GA; ``fixed`` the free keys of a fixed placement;
+    ``grid`` every cell of a grid of the free keys (the truth)."""
+
+    nested = "nested"
+    joint = "joint"
+    ga = "ga"
+    fixed = "fixed"
+    grid = "grid"
+
+
+CODESIGN_METHODS = CodesignMethod.values()
 # dphi is a phase: 0 and 2 pi both put every segment in phase (no travelling wave); the box stays this far inside
 DPHI_MARGIN = 0.05
 
@@ -29,7 +43,7 @@ class CodesignConf:
 
     free: List[str] = field(default_factory=lambda: ["gait.dphi", "gait.f", "gait.a"])
     bounds: Dict[str, Any] = field(default_factory=_default_bounds)
-    method: str = "nested"  # nested: CMA-ES over the free keys, the best placement per point; joint: TPE over both
+    method: CodesignMethod = CodesignMethod.nested  # CodesignMethod says what each does
     gaits: int = 160  # nested: points of the free keys after the start (the last generation may overrun)
     scan: int = 32  # nested: the first of them a Sobol scan of the box, CMA-ES from its best (docs/codesign.md)
     sigma0: float = 0.2  # nested: CMA-ES's initial step from the scan's best, the box scaled to [0, 1]

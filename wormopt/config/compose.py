@@ -31,8 +31,23 @@ def setup() -> None:
     _register_resolvers()
 
 
+def _unknown_choice(exc: BaseException) -> str | None:
+    """The one line of a value a choice (an Enum field of the schema) does not hold, or None for another error."""
+    from wormopt.model.choice import Choice, unknown
+
+    for err in (exc, exc.__cause__):
+        node = getattr(err, "child_node", None)
+        choice = getattr(node, "enum_type", None)
+        if isinstance(choice, type) and issubclass(choice, Choice) and getattr(err, "full_key", None):
+            return unknown(str(err.full_key), err.value, choice)  # type: ignore[union-attr]
+    return None
+
+
 def one_line(exc: BaseException) -> str:
     """The first meaningful line of a Hydra/OmegaConf error, with its options or key appended."""
+    choice = _unknown_choice(exc)
+    if choice is not None:
+        return choice
     text = str(exc).strip()
     missing = re.search(r"Could not find '([^/']+)/([^']+)'", text)
     if missing:

@@ -8,15 +8,39 @@ the search code, which itself reads them.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Optional
+from typing import TYPE_CHECKING, Any, Optional
 
 from wormopt.errors import ConfigError
+from wormopt.model.choice import Choice, unknown
 from wormopt.model.constraint import Constraint
 
-TRAINING_METHODS = ("ppo",)
-SEARCH_METHODS = ("random", "greedy", "anneal", "ga", "tpe", "exhaustive", "nevergrad", "ea", "poss", "block")
-DESIGN_METHODS = ("policy",)  # a pretrained policy designs the problem (wormopt/design, above training and search)
-METHOD_NAMES = TRAINING_METHODS + SEARCH_METHODS + DESIGN_METHODS
+
+class MethodName(Choice):
+    """``method.name``: PPO trains, the classical methods search (wormopt/search), a pretrained policy designs
+    (wormopt/design, above training and search)."""
+
+    ppo = "ppo"
+    random = "random"
+    greedy = "greedy"
+    anneal = "anneal"
+    ga = "ga"
+    tpe = "tpe"
+    exhaustive = "exhaustive"
+    nevergrad = "nevergrad"
+    ea = "ea"
+    poss = "poss"
+    block = "block"
+    policy = "policy"
+
+
+TRAINING_METHODS = (MethodName.ppo.value,)
+DESIGN_METHODS = (MethodName.policy.value,)
+SEARCH_METHODS = tuple(m for m in MethodName.values() if m not in TRAINING_METHODS + DESIGN_METHODS)
+METHOD_NAMES = MethodName.values()
+if TYPE_CHECKING:  # codesign's inner search hands dataclasses.replace a plain name (codesign.inner): let it type
+    MethodNameField = MethodName | str
+else:  # OmegaConf reads the annotation: an Enum node, checked at composition
+    MethodNameField = MethodName
 
 
 @dataclass
@@ -56,7 +80,14 @@ class NevergradConf:
     lamarckian: bool = True  # tell a repaired proposal's score for the repair (else for the proposal as asked)
 
 
-EA_VARIANTS = ("standard", "fast")
+class EAVariant(Choice):
+    """``method.ea.variant``: the (1+1) EA's mutation (EAConf)."""
+
+    standard = "standard"
+    fast = "fast"
+
+
+EA_VARIANTS = EAVariant.values()
 
 
 @dataclass
@@ -64,7 +95,7 @@ class EAConf:
     """(1+1) EA: ``standard`` mutates by 1 + Poisson(``rate``) swaps (flips without a budget); ``fast`` by a
     power-law number s, P(s) ~ s^-``beta`` (Doerr et al. 2017)."""
 
-    variant: str = "standard"
+    variant: EAVariant = EAVariant.standard
     rate: float = 1.0  # mean number of swaps beyond the first (standard)
     beta: float = 1.5  # the power law's exponent (fast), > 1
     steps: int = 100000  # offspring proposed at most; max_evaluations usually ends the run
@@ -95,7 +126,7 @@ class MethodConf:
     """``name`` is one of METHOD_NAMES; ``max_evaluations`` bounds distinct configurations simulated (for
     ``ppo`` those simulated for rewards, counted as in wormopt.training.budget; its preset never binds)."""
 
-    name: str = "ppo"
+    name: MethodNameField = MethodName.ppo
     max_evaluations: int = 100000
     random: RandomConf = field(default_factory=RandomConf)
     anneal: AnnealConf = field(default_factory=AnnealConf)
@@ -120,7 +151,7 @@ def check(conf: MethodConf, constraint: Constraint) -> None:
     than the free segments, but a hand-made one is checked here again.
     """
     if conf.name not in METHOD_NAMES:
-        raise ConfigError(f"method.name={conf.name!r} is unknown: choose one of {', '.join(METHOD_NAMES)}")
+        raise ConfigError(unknown("method.name", conf.name, MethodName))
     if int(conf.max_evaluations) < 1:
         raise ConfigError(f"method.max_evaluations={conf.max_evaluations} is invalid: must be >= 1")
     free = constraint.free
@@ -162,7 +193,7 @@ def check(conf: MethodConf, constraint: Constraint) -> None:
             raise ConfigError(f"method.{key}={value} is invalid: must be >= 1")
     e = conf.ea
     if e.variant not in EA_VARIANTS:
-        raise ConfigError(f"method.ea.variant={e.variant!r} is unknown: choose one of {', '.join(EA_VARIANTS)}")
+        raise ConfigError(unknown("method.ea.variant", e.variant, EAVariant))
     if not e.rate >= 0:
         raise ConfigError(f"method.ea.rate={e.rate} is invalid: must be >= 0")
     if not e.beta > 1:
@@ -189,7 +220,7 @@ def from_cfg(cfg: Any) -> MethodConf:
     data = OmegaConf.to_container(node, resolve=True) if OmegaConf.is_config(node) else dict(node)
     assert isinstance(data, dict)
     return MethodConf(
-        name=str(data.get("name", "ppo")),
+        name=data.get("name", MethodName.ppo),
         max_evaluations=int(data.get("max_evaluations", MethodConf.max_evaluations)),
         random=RandomConf(**data.get("random", {})),
         anneal=AnnealConf(**data.get("anneal", {})),

@@ -6,7 +6,6 @@ The physical sections reuse the model's own dataclasses, so docs/model.md's defa
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from enum import Enum
 from typing import List, Optional
 
 from wormopt.config.calibrate import CalibrateConf, TargetConf
@@ -14,6 +13,8 @@ from wormopt.config.codesign import CodesignConf
 from wormopt.config.family import PretrainConf, ProblemFamilyConf
 from wormopt.config.method import MethodConf
 from wormopt.config.oracle import OracleConf
+from wormopt.model.choice import Choice
+from wormopt.model.objective import ObjectiveName
 from wormopt.model.params import Dynamics, Gait, SimSettings
 
 
@@ -24,6 +25,14 @@ class MaskConf:
     segments: List[int] = field(default_factory=list)
 
 
+class EnvKind(Choice):
+    """``env.kind``: which MDP trains (docs/model.md §5, 6); ``auto`` is placement with a budget, else paper."""
+
+    auto = "auto"
+    paper = "paper"
+    placement = "placement"
+
+
 @dataclass
 class EnvConf:
     """docs/model.md §5 and 6. kind: auto (placement when a budget or budgets are set, else paper), paper, placement.
@@ -31,7 +40,7 @@ class EnvConf:
     budgets: one placement policy trained across these budgets (each episode draws its k from the list,
     seeded); [] trains the one ``budget``. Set one of ``budget`` and ``budgets``."""
 
-    kind: str = "auto"
+    kind: EnvKind = EnvKind.auto
     horizon: int = 20  # control periods per paper episode
     control_period_cycles: float = 1.0  # gait periods per control period (paper)
     n_envs: int = 32  # copies stepped together in one simulator call
@@ -44,15 +53,23 @@ class EnvConf:
 class RewardConf:
     alpha: float = 10.0  # weight of the velocity [s/m]
     beta: float = 0.33  # weight of the number of active actuators (the study's sign)
-    objective: str = "study"  # what is maximised: study, speed, cost_of_transport, speed_per_watt, speed_minus_power
+    # what is maximised: study, speed, cost_of_transport, speed_per_watt, speed_minus_power, fault_tolerant
+    objective: ObjectiveName = ObjectiveName.study
     weight: float = 0.0  # lambda of speed_minus_power [m/s per W] (wormopt/model/objective.py)
 
 
-class Regularizer(str, Enum):
+class Regularizer(Choice):
     """What PPO's ``ent_coef`` term maximises (wormopt/training/regularizer.py)."""
 
     entropy = "entropy"
     log_barrier = "log_barrier"
+
+
+class PolicyKind(Choice):
+    """``ppo.policy``: dense layers over the observation (``mlp``) or per-segment features (``segments``, placement)."""
+
+    mlp = "mlp"
+    segments = "segments"
 
 
 @dataclass
@@ -77,7 +94,7 @@ class PPOConf:
     critic_layers: List[int] = field(default_factory=lambda: [64])
     total_timesteps: int = 40000
     torch_threads: int = 1
-    policy: str = "mlp"  # mlp: dense layers over the observation; segments: per-segment features (placement)
+    policy: PolicyKind = PolicyKind.mlp  # mlp: dense layers over the observation; segments: per segment (placement)
     segment_channels: int = 32  # segments policy: channels per segment
     init_from: Optional[str] = None  # a run directory (or model.zip) whose policy weights start this run
 

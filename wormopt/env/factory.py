@@ -7,7 +7,7 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
 from wormopt.config.problem import Problem
-from wormopt.config.schema import WormoptConf
+from wormopt.config.schema import EnvKind, WormoptConf
 from wormopt.env.core import BatchedCore
 from wormopt.env.paper import EarthwormEnv, PaperCore
 from wormopt.env.placement import PlacementCore, PlacementEnv, episode_budgets
@@ -18,23 +18,19 @@ from wormopt.model.constraint import Constraint
 from wormopt.simulator.cache import VelocityCache
 from wormopt.simulator.engine import Simulator
 
-KINDS = ("auto", "paper", "placement")
-
 
 def env_kind(cfg: WormoptConf) -> str:
     """``paper`` without a budget, ``placement`` with one or with ``env.budgets`` (docs/model.md §5, 6),
     unless env.kind says."""
     kind = cfg.env.kind
-    if kind not in KINDS:
-        raise ConfigError(f"env.kind={kind!r} is not known: choose one of {', '.join(KINDS)}")
     has_budget = cfg.budget is not None or len(cfg.env.budgets) > 0
-    if kind == "auto":
-        return "placement" if has_budget else "paper"
-    if kind == "paper" and has_budget:
+    if kind == EnvKind.auto:
+        return EnvKind.placement.value if has_budget else EnvKind.paper.value
+    if kind == EnvKind.paper and has_budget:
         raise ConfigError("env.kind=paper cannot hold an exact budget: use env.kind=placement (or auto) with budget=k")
-    if kind == "placement" and not has_budget:
+    if kind == EnvKind.placement and not has_budget:
         raise ConfigError("env.kind=placement needs budget=k")
-    return kind
+    return str(kind)
 
 
 def multi_budgets(cfg: WormoptConf) -> list[int]:

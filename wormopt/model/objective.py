@@ -31,8 +31,21 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from wormopt.errors import ConfigError
+from wormopt.model.choice import Choice, unknown
 
-OBJECTIVES = ("study", "speed", "cost_of_transport", "speed_per_watt", "speed_minus_power", "fault_tolerant")
+
+class ObjectiveName(Choice):
+    """``reward.objective``: what is maximised (the module docstring's table)."""
+
+    study = "study"
+    speed = "speed"
+    cost_of_transport = "cost_of_transport"
+    speed_per_watt = "speed_per_watt"
+    speed_minus_power = "speed_minus_power"
+    fault_tolerant = "fault_tolerant"
+
+
+OBJECTIVES = ObjectiveName.values()
 UNITS = {
     "study": "-",
     "speed": "m/s",
@@ -109,7 +122,7 @@ class Objective:
 
     def __post_init__(self) -> None:
         if self.name not in OBJECTIVES:
-            raise ConfigError(f"reward.objective={self.name!r} is not known: choose one of {', '.join(OBJECTIVES)}")
+            raise ConfigError(unknown("reward.objective", self.name, ObjectiveName))
         if not (isinstance(self.weight, (int, float)) and math.isfinite(self.weight) and self.weight >= 0):
             raise ConfigError(f"reward.weight={self.weight} must be a finite number >= 0 [m/s per W]")
         for key in ("alpha", "beta"):

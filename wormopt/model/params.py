@@ -13,12 +13,51 @@ from dataclasses import dataclass, field, replace
 from typing import Any, Optional, Protocol
 
 from wormopt.errors import PhysicsError
+from wormopt.model.choice import Choice
 
-INACTIVE_MODES = ("locked", "passive")
-MASKED_MODES = ("inactive", "passive")
-FRICTION_SEGMENTS = ("own", "prev", "mean")
-PHASE_MODES = ("index", "rank")
-STEADY_MODES = ("fixed", "detect")
+
+class Inactive(Choice):
+    """``dynamics.inactive``: a non-activated actuator holds L0 (``locked``) or gives no force (``passive``)."""
+
+    locked = "locked"
+    passive = "passive"
+
+
+class MaskedAs(Choice):
+    """``dynamics.masked_as``: a masked segment behaves as a non-activated one (``inactive``) or ``passive``."""
+
+    inactive = "inactive"
+    passive = "passive"
+
+
+class FrictionSegment(Choice):
+    """``dynamics.friction_segment`` (docs/model.md §8): the length that sets mass i's radial factor."""
+
+    own = "own"  # l_i
+    prev = "prev"  # l_{i-1}
+    mean = "mean"
+
+
+class Phase(Choice):
+    """``gait.phase`` (docs/model.md §8): phi_j = (j-1) dphi (``index``) or (r_j-1) dphi, r_j the rank among the
+    active segments (``rank``)."""
+
+    index = "index"  # type: ignore[assignment]  # shadows str.index on Phase members; OmegaConf reads names
+    rank = "rank"
+
+
+class Steady(Choice):
+    """``sim.steady``: docs/model.md §4's fixed window (``fixed``) or the per-configuration detector (``detect``)."""
+
+    fixed = "fixed"
+    detect = "detect"
+
+
+INACTIVE_MODES = Inactive.values()
+MASKED_MODES = MaskedAs.values()
+FRICTION_SEGMENTS = FrictionSegment.values()
+PHASE_MODES = Phase.values()
+STEADY_MODES = Steady.values()
 
 
 @dataclass
@@ -35,10 +74,10 @@ class Dynamics:
     mu: float = 0.4  # Coulomb friction coefficient, static = kinetic [-]
     Kp: float = 2043.0  # actuator proportional gain [N/m]
     Kd: float = 158.9  # actuator derivative gain [N s/m]
-    inactive: str = "locked"  # non-activated actuator: 'locked' holds L0, 'passive' gives no force
-    masked_as: str = "inactive"  # masked segment behaves as 'inactive' or 'passive'
+    inactive: Inactive = Inactive.locked  # non-activated actuator: 'locked' holds L0, 'passive' gives no force
+    masked_as: MaskedAs = MaskedAs.inactive  # masked segment behaves as 'inactive' or 'passive'
     # docs/model.md §8: the segment length that sets mass i's radial factor: 'own' (l_i), 'prev' (l_{i-1}), 'mean'
-    friction_segment: str = "own"
+    friction_segment: FrictionSegment = FrictionSegment.own
     # docs/model.md §8: gain g in [0, 1] of a non-activated actuator, Fd = g (Kp (L0 - l) - Kd l'); applies where the
     # segment is 'locked' (inactive=locked, and masked_as=inactive for masked ones); a passive one has g = 0 regardless
     idle_gain: float = 1.0
@@ -52,7 +91,7 @@ class Gait:
     f: float = 1.335  # gait frequency [Hz]
     dphi: Optional[float] = None  # phase difference between segments [rad]; None = 2 pi / N
     # docs/model.md §8: phi_j = (j-1) dphi ('index') or (r_j-1) dphi with r_j the rank among active segments ('rank')
-    phase: str = "index"
+    phase: Phase = Phase.index
 
     def phase_step(self, n_segments: int) -> float:
         return 2.0 * math.pi / n_segments if self.dphi is None else float(self.dphi)
@@ -69,7 +108,7 @@ class SimSettings:
     threads: Optional[int] = None  # numba threads for batched runs; None = all cores
     # steady state: 'fixed' (docs/model.md §4's warm-up + measured window, the reference) or 'detect' (stop each
     # configuration once two successive cycle-to-cycle velocity changes are <= steady_rtol |v| + steady_atol)
-    steady: str = "fixed"
+    steady: Steady = Steady.fixed
     steady_rtol: float = 3e-4  # relative tolerance of the detector [-]
     steady_atol: float = 1e-7  # absolute tolerance of the detector [m/s]
 

@@ -9,7 +9,7 @@ import yaml
 from omegaconf import OmegaConf
 
 from wormopt.config.problem import Problem
-from wormopt.config.schema import WormoptConf
+from wormopt.config.schema import PolicyKind, WormoptConf
 from wormopt.errors import ConfigError
 from wormopt.record import settings
 from wormopt.record.index import RunIndex
@@ -66,9 +66,7 @@ def _check_policy(cfg: WormoptConf) -> None:
     from wormopt.env.factory import env_kind
 
     p = cfg.ppo
-    if p.policy not in ("mlp", "segments"):
-        raise ConfigError(f"ppo.policy={p.policy!r} is unknown: choose mlp or segments")
-    if p.policy == "segments" and env_kind(cfg) != "placement":
+    if p.policy == PolicyKind.segments and env_kind(cfg) != "placement":
         raise ConfigError("ppo.policy=segments scores segments to pick: it needs the placement env (a budget)")
     if p.segment_channels < 1:
         raise ConfigError(f"ppo.segment_channels={p.segment_channels} must be >= 1")
