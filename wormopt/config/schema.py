@@ -13,6 +13,7 @@ from wormopt.config.codesign import CodesignConf
 from wormopt.config.family import PretrainConf, ProblemFamilyConf
 from wormopt.config.method import MethodConf
 from wormopt.config.oracle import OracleConf
+from wormopt.errors import ConfigError
 from wormopt.model.choice import Choice
 from wormopt.model.objective import ObjectiveName
 from wormopt.model.params import Dynamics, Gait, SimSettings
@@ -47,6 +48,19 @@ class EnvConf:
     vectorized: bool = True  # false: a DummyVecEnv of single envs (same transitions, slower)
     exploring_starts: float = 0.8  # placement, training only: chance an episode starts with one random pick
     budgets: List[int] = field(default_factory=list)  # placement across budgets, e.g. [1, 2, ..., 10]
+
+
+def check_env(conf: EnvConf) -> None:
+    """Raise :class:`ConfigError` (one line) for an ``env`` setting out of range; the env factory checks the kind
+    and the budgets against the constraint (wormopt.env.factory.check_env_cfg)."""
+    for key, low in (("horizon", 1), ("n_envs", 1)):
+        value = getattr(conf, key)
+        if value < low:
+            raise ConfigError(f"env.{key}={value} must be >= {low}")
+    if not conf.control_period_cycles > 0:
+        raise ConfigError(f"env.control_period_cycles={conf.control_period_cycles} must be > 0")
+    if not 0 <= conf.exploring_starts < 1:
+        raise ConfigError(f"env.exploring_starts={conf.exploring_starts} must be in [0, 1)")
 
 
 @dataclass
@@ -97,6 +111,32 @@ class PPOConf:
     policy: PolicyKind = PolicyKind.mlp  # mlp: dense layers over the observation; segments: per segment (placement)
     segment_channels: int = 32  # segments policy: channels per segment
     init_from: Optional[str] = None  # a run directory (or model.zip) whose policy weights start this run
+
+
+def check_ppo(conf: PPOConf) -> None:
+    """Raise :class:`ConfigError` (one line) for a ``ppo`` setting out of range; the train task checks the rollout
+    against ``env.n_envs`` and the policy against the env."""
+    for key in (
+        "learning_rate",
+        "critic_learning_rate",
+        "total_timesteps",
+        "n_steps",
+        "batch_size",
+        "n_epochs",
+        "torch_threads",
+    ):
+        value = getattr(conf, key)
+        if not value > 0:
+            raise ConfigError(f"ppo.{key}={value} must be > 0")
+    for key, ok, allowed in (
+        ("gamma", 0 < conf.gamma <= 1, "in (0, 1]"),
+        ("gae_lambda", 0 <= conf.gae_lambda <= 1, "in [0, 1]"),
+        ("clip_range", conf.clip_range > 0, "> 0"),
+    ):
+        if not ok:
+            raise ConfigError(f"ppo.{key}={getattr(conf, key)} must be {allowed}")
+    if conf.segment_channels < 1:
+        raise ConfigError(f"ppo.segment_channels={conf.segment_channels} must be >= 1")
 
 
 @dataclass

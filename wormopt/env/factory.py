@@ -39,17 +39,10 @@ def multi_budgets(cfg: WormoptConf) -> list[int]:
 
 
 def check_env_cfg(cfg: WormoptConf) -> None:
-    """Validate the env section (and its budgets against the mask) and the reward; one-line ConfigErrors."""
+    """Validate the env's kind and its budgets against the mask, and the reward; one-line ConfigErrors. The env
+    section's ranges are :func:`wormopt.config.schema.check_env`'s."""
     if env_kind(cfg) == "placement":
         episode_budgets(Problem.from_cfg(cfg).constraint, multi_budgets(cfg))
-    for key, low in (("horizon", 1), ("n_envs", 1)):
-        value = getattr(cfg.env, key)
-        if value < low:
-            raise ConfigError(f"env.{key}={value} must be >= {low}")
-    if cfg.env.control_period_cycles <= 0:
-        raise ConfigError(f"env.control_period_cycles={cfg.env.control_period_cycles} must be > 0")
-    if not 0 <= cfg.env.exploring_starts < 1:
-        raise ConfigError(f"env.exploring_starts={cfg.env.exploring_starts} must be in [0, 1)")
     _reward(cfg)  # the objective validates itself
 
 

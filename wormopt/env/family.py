@@ -140,8 +140,6 @@ class FamilyCore:
     ) -> None:
         if not tasks:
             raise ConfigError("a family env needs at least one problem (pretrain.pool >= 1)")
-        if not 0.0 <= exploring_starts < 1.0:
-            raise ConfigError(f"env.exploring_starts={exploring_starts} must be in [0, 1)")
         self.tasks = list(tasks)
         sizes = np.array([t.model.n for t in self.tasks])
         self.n_max = int(sizes.max()) if n_max is None else int(n_max)

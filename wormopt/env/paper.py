@@ -39,10 +39,6 @@ class PaperCore:
         control_period_cycles: float = 1.0,
         horizon: int = HORIZON,
     ) -> None:
-        if control_period_cycles <= 0:
-            raise ConfigError(f"env.control_period_cycles={control_period_cycles} must be > 0")
-        if horizon < 1:
-            raise ConfigError(f"env.horizon={horizon} must be >= 1")
         self.model = model
         self.constraint = constraint
         self.reward = reward

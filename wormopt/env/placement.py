@@ -86,8 +86,6 @@ class PlacementCore:
         budgets: Sequence[int] | None = None,
     ) -> None:
         self.budgets = np.array(episode_budgets(constraint, budgets))
-        if not 0.0 <= exploring_starts < 1.0:
-            raise ConfigError(f"env.exploring_starts={exploring_starts} must be in [0, 1)")
         self.exploring_starts = exploring_starts
         self.rng = np.random.default_rng(seed)
         self.model = model

@@ -9,8 +9,9 @@ import yaml
 from omegaconf import OmegaConf
 
 from wormopt.config.problem import Problem
-from wormopt.config.schema import PolicyKind, WormoptConf
+from wormopt.config.schema import PolicyKind, WormoptConf, check_env, check_ppo
 from wormopt.errors import ConfigError
+from wormopt.model.objective import ObjectiveName
 from wormopt.record import settings
 from wormopt.record.index import RunIndex
 from wormopt.record.life import is_alive
@@ -27,26 +28,14 @@ def check(cfg: WormoptConf, command: str = "train") -> None:
 
     Problem.from_cfg(cfg)
     oracle.from_cfg(cfg)
+    check_env(cfg.env)
     check_env_cfg(cfg)
-    if cfg.reward.objective == "fault_tolerant":  # the envs score one configuration per episode, not its failures
+    if cfg.reward.objective == ObjectiveName.fault_tolerant:  # the envs score one configuration per episode
         raise ConfigError(
             "reward.objective=fault_tolerant is not a training reward: use wormopt oracle, search or codesign with it"
         )
+    check_ppo(cfg.ppo)
     p = cfg.ppo
-    for key in (
-        "learning_rate",
-        "critic_learning_rate",
-        "total_timesteps",
-        "n_steps",
-        "batch_size",
-        "n_epochs",
-        "torch_threads",
-    ):
-        value = getattr(p, key)
-        if value <= 0:
-            raise ConfigError(f"ppo.{key}={value} must be > 0")
-    if not (0 < p.gamma <= 1 and 0 <= p.gae_lambda <= 1 and p.clip_range > 0):
-        raise ConfigError("ppo.gamma must be in (0, 1], ppo.gae_lambda in [0, 1], ppo.clip_range > 0")
     if not cfg.env.vectorized:  # the DummyVecEnv path exists to hold the batched env to single envs (tests)
         raise ConfigError("env.vectorized=false cannot train: resume points need the batched env's state; use true")
     rollout = p.n_steps * cfg.env.n_envs
@@ -68,8 +57,6 @@ def _check_policy(cfg: WormoptConf) -> None:
     p = cfg.ppo
     if p.policy == PolicyKind.segments and env_kind(cfg) != "placement":
         raise ConfigError("ppo.policy=segments scores segments to pick: it needs the placement env (a budget)")
-    if p.segment_channels < 1:
-        raise ConfigError(f"ppo.segment_channels={p.segment_channels} must be >= 1")
     if p.init_from is not None:
         if cfg.resume is not None:
             raise ConfigError("ppo.init_from and resume: a resumed run keeps its own weights; drop ppo.init_from")
