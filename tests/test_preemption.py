@@ -17,20 +17,29 @@ from typer.testing import CliRunner
 
 from wormopt.cli.main import app
 from wormopt.record.life import is_alive
+from wormopt.runs.sweep import ONE_CORE
 from wormopt.training.logs import segments
 from wormopt.training.policy import TwoRateMaskablePPO
 
 LONG = [*TINY, "ppo.total_timesteps=960"]  # 30 rollouts: long enough to be killed in the middle
-LONGER = [*TINY, "ppo.total_timesteps=2400"]  # 75 rollouts: a kill after the 10th lands mid-run on any machine
-EARLY = 320  # timesteps of the resume point after which a run is killed (the 10th rollout's start)
+WHOLE = 1280  # timesteps of a run to be killed: 40 rollouts
+LONGER = [*TINY, f"ppo.total_timesteps={WHOLE}"]  # 40 rollouts: a kill after the 2nd lands mid-run on any machine
+EARLY = 64  # timesteps of the resume point after which a run is killed (the 3rd rollout's start)
 SWEEP = ["budget=2,3", *LONG]
 COMPARED = ("status", "config", "velocity_mps", "timesteps", "timesteps_to_optimum", "best_episode", "gap_mps")
 
 
-def wormopt(*args, cwd):
-    """The installed command in its own session (a cluster kills a job's whole process group)."""
+# submitit waits 15 s for the result file of a job that died without one (for a slow shared file system); the
+# test's sweeps write to a local disk, where a second is plenty: set before the command runs
+QUICK_SUBMITIT = "import submitit.core.core; submitit.core.core.Job._results_timeout_s = 1; "
+MAIN = "import runpy; runpy.run_module('wormopt.cli.main', run_name='__main__', alter_sys=True)"
+
+
+def wormopt(*args, cwd, first=""):
+    """The installed command in its own session (a cluster kills a job's whole process group); ``first`` runs
+    in its interpreter before the command."""
     return subprocess.Popen(
-        [sys.executable, "-m", "wormopt.cli.main", *args],
+        [sys.executable, *(["-c", first + MAIN] if first else ["-m", "wormopt.cli.main"]), *args],
         cwd=cwd,
         start_new_session=True,
         stdout=subprocess.DEVNULL,
@@ -95,7 +104,7 @@ def test_sigterm_ends_a_run_as_interrupted_with_a_resume_point_and_exit_130(tmp_
     os.killpg(proc.pid, signal.SIGTERM)
     assert proc.wait(timeout=60) == 130
     record = json.loads((run_dir / "result.json").read_text())
-    assert record["status"] == "interrupted" and EARLY <= record["timesteps"] < 2400
+    assert record["status"] == "interrupted" and EARLY <= record["timesteps"] < WHOLE
     assert not is_alive(run_dir) and (run_dir / "checkpoint.pt").is_file()
 
 
@@ -155,10 +164,12 @@ def test_resume_refuses_overrides_that_change_the_run_allows_longer_training_and
 
 
 def test_a_sweep_killed_at_random_moments_and_restarted_gives_the_uninterrupted_results(tmp_path):
-    (tmp_path / "calm").mkdir()
     (tmp_path / "chaos").mkdir()
-    calm = wormopt("sweep", *SWEEP, "hydra.sweep.dir=runs/s", cwd=tmp_path / "calm")
-    assert calm.wait(timeout=600) == 0, calm.stderr.read()
+    calm = tmp_path / "calm"  # the uninterrupted results: each job's train run (as a sweep job runs it), alone
+    for job, budget in (("0", 2), ("1", 3)):
+        args = [*ONE_CORE, *LONG, f"budget={budget}", f"runs_root={calm / 'runs'}", f"hydra.run.dir={calm / job}"]
+        out = CliRunner().invoke(app, ["train", *args])
+        assert out.exit_code == 0, out.output
     chaos_dir = tmp_path / "chaos" / "runs" / "s"
     rng = random.Random(7)
     kills = [signal.SIGKILL, signal.SIGTERM, signal.SIGKILL]
@@ -177,9 +188,9 @@ def test_a_sweep_killed_at_random_moments_and_restarted_gives_the_uninterrupted_
         restarts += 1
         assert restarts < 8, proc.stderr.read()
     for job in ("0", "1"):
-        same_outcome(tmp_path / "calm" / "runs" / "s" / job, chaos_dir / job)
+        same_outcome(calm / job, chaos_dir / job)
         for topic in ("/train/eval", "/train/episode"):
-            assert log_messages(tmp_path / "calm" / "runs" / "s" / job, topic) == log_messages(chaos_dir / job, topic)
+            assert log_messages(calm / job, topic) == log_messages(chaos_dir / job, topic)
 
 
 def test_two_sweeps_on_one_directory_never_run_a_job_twice(tmp_path):
@@ -198,7 +209,7 @@ def test_a_submitit_job_killed_and_requeued_resumes_to_the_uninterrupted_result(
     (tmp_path / "cluster").mkdir()
     job = ["budget=3", *LONGER, "hydra.sweep.dir=runs/s"]
     submitit = [*job, "hydra/launcher=submitit_local"]
-    first = wormopt("sweep", *submitit, cwd=tmp_path / "cluster")
+    first = wormopt("sweep", *submitit, cwd=tmp_path / "cluster", first=QUICK_SUBMITIT)
     run_dir = tmp_path / "cluster" / "runs" / "s" / "0"
     assert wait_for_resume_point(run_dir)
     worker = json.loads((run_dir / "result.json").read_text())["pid"]
