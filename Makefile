@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test lint demo reproduce bench clean
+.PHONY: install test lint demo reproduce codesign bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -40,6 +40,20 @@ reproduce: $(STAMP)
 	$(BIN)/wormopt sweep mask=none,center2,center3,center5 seed=0..2 hydra.sweep.dir=runs/reproduce/table4
 	$(BIN)/wormopt calibrate target=study hydra.run.dir=runs/reproduce/calibration
 	$(BIN)/wormopt report runs/reproduce --out reports
+
+# Co-design at N = 11, budget 5 (docs/codesign.md): placement and gait together by nested, joint and the fixed gait
+# under speed and under speed - 0.05 P+, and the grid over (dphi, f) behind the placement map -> reports/codesign/
+CODESIGN := runs/reproduce/codesign
+codesign: $(STAMP)
+	$(BIN)/wormopt codesign budget=5 reward=speed hydra.run.dir=$(CODESIGN)/speed-nested
+	$(BIN)/wormopt codesign budget=5 reward=speed codesign.method=joint hydra.run.dir=$(CODESIGN)/speed-joint
+	$(BIN)/wormopt codesign budget=5 reward=speed codesign.method=fixed hydra.run.dir=$(CODESIGN)/speed-fixed
+	$(BIN)/wormopt codesign budget=5 reward=energy reward.weight=0.05 hydra.run.dir=$(CODESIGN)/energy-nested
+	$(BIN)/wormopt codesign budget=5 reward=energy reward.weight=0.05 codesign.method=fixed \
+		hydra.run.dir=$(CODESIGN)/energy-fixed
+	$(BIN)/wormopt codesign budget=5 reward=speed codesign.method=grid codesign.free=[gait.dphi,gait.f] \
+		codesign.grid=[16,8] codesign.gaits=8 hydra.run.dir=$(CODESIGN)/speed-map
+	$(BIN)/wormopt report $(CODESIGN) --out reports/codesign
 
 # README.md's and docs/'s included blocks (Tables 3 and 4, the methods verdict) from the committed report files
 .PHONY: readme
