@@ -1,5 +1,6 @@
 """The report: aggregation numbers, Tables 3 and 4 read back, figures, and bad or partial run trees."""
 
+import functools
 import json
 import os
 import shutil
@@ -28,13 +29,20 @@ def runs_root(tmp_path_factory):
     root = tmp_path_factory.mktemp("runs")
     for i, constraint in enumerate(CONSTRAINTS):
         for seed in (0, 1):
-            train(compose([*ONE_UPDATE, *constraint, f"seed={seed}"]), root / f"{i}-{seed}", progress=False)
+            cfg = compose([*ONE_UPDATE, *constraint, f"seed={seed}"])
+            composed = OmegaConf.to_yaml(cfg)  # as composed, before the run
+            train(cfg, root / f"{i}-{seed}", progress=False)
             # the report reads the composed config of a run, as Hydra leaves it
             (root / f"{i}-{seed}" / ".hydra").mkdir()
-            (root / f"{i}-{seed}" / ".hydra" / "config.yaml").write_text(
-                OmegaConf.to_yaml(compose([*ONE_UPDATE, *constraint, f"seed={seed}"]))
-            )
+            (root / f"{i}-{seed}" / ".hydra" / "config.yaml").write_text(composed)
     return root
+
+
+@pytest.fixture(scope="module")
+def report_of_runs(runs_root, tmp_path_factory):
+    """The report of ``runs_root`` (its result and directory), built once for the tests that read it as is."""
+    out = tmp_path_factory.mktemp("report") / "rep"
+    return build_report([runs_root], out), out
 
 
 def test_mode_confidence_interval_and_both_optimum_counts():
@@ -63,12 +71,10 @@ def test_gaps_print_as_percent_without_a_negative_zero():
     assert [percent(g) for g in (0.0163, 0.00068, -1.1e-16, float("nan"))] == ["1.6%", "0.1%", "0.0%", ""]
 
 
-def test_tables_read_back_to_the_runs(runs_root, tmp_path):
-    result = build_report([runs_root], tmp_path / "rep")
+def test_tables_read_back_to_the_runs(runs_root, report_of_runs):
+    result, rep = report_of_runs
     assert result["runs"] == 8 and result["constraints"] == 4
-    t3 = pd.read_csv(
-        tmp_path / "rep" / "table3.csv", dtype={"learned_config": str, "oracle_config": str, "cheapest_config": str}
-    )
+    t3 = pd.read_csv(rep / "table3.csv", dtype={"learned_config": str, "oracle_config": str, "cheapest_config": str})
     assert list(t3["actuators"]) == [1, 3, 5, 7, 10, 11]  # the study's rows and the budgets run
     runs = [json.loads((runs_root / f"1-{s}" / "result.json").read_text()) for s in (0, 1)]
     row = t3[t3["actuators"] == 3].iloc[0]
@@ -80,17 +86,17 @@ def test_tables_read_back_to_the_runs(runs_root, tmp_path):
     assert pd.isna(not_run["rl_velocity_mps"]) and not_run["oracle_config"].count("X") == 5  # oracle filled in
     full = t3[t3["actuators"] == 11].iloc[0]
     assert full["constraint"] == "full" and full["n_seeds"] == 2
-    t4 = pd.read_csv(tmp_path / "rep" / "table4.csv", dtype={"learned_config": str})
+    t4 = pd.read_csv(rep / "table4.csv", dtype={"learned_config": str})
     assert list(t4["preset"]) == ["none", "center2", "center3", "center5"]
     assert t4.loc[1, "masked_segments"] == "6, 7" and t4.loc[1, "learned_config"][5:7] == ".."
-    md = (tmp_path / "rep" / "table4.md").read_text()
+    md = (rep / "table4.md").read_text()
     assert "| 6, 7 |" in md and "posterior clusters with anterior fill" in md and "not run" in md
     for png in ("velocity_vs_budget.png", "budget_map.png", "training_curves.png", "kymographs.png"):
-        data = (tmp_path / "rep" / png).read_bytes()
+        data = (rep / png).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
     assert result["written"][-1].name == "kymographs.png"  # the gaits of Table 3's best configurations
     # the speed-energy front of every row's constraint, and Table 3's fastest beside its cheapest per metre
-    front = pd.read_csv(tmp_path / "rep" / "pareto.csv", dtype={"config": str})
+    front = pd.read_csv(rep / "pareto.csv", dtype={"config": str})
     assert {"full", "budget=1", "budget=3", "budget=5", "mask=6,7"} <= set(front["constraint"])
     assert (front["config"].str.count("X") == front["n_active"]).all()
     three = t3[t3["actuators"] == 3].iloc[0]
@@ -98,11 +104,11 @@ def test_tables_read_back_to_the_runs(runs_root, tmp_path):
         three["cheapest_config"].count("X") == 3
         and three["cheapest_cost_of_transport"] <= (three["oracle_cost_of_transport"])
     )
-    assert (tmp_path / "rep" / "pareto.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (rep / "pareto.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_report_does_not_depend_on_the_order_runs_finished_in(runs_root, tmp_path):
-    build_report([runs_root], tmp_path / "first")
+def test_report_does_not_depend_on_the_order_runs_finished_in(runs_root, report_of_runs, tmp_path):
+    _, first = report_of_runs  # the runs as they finished
     reordered = tmp_path / "reordered"
     shutil.copytree(runs_root, reordered)
     for i, result in enumerate(sorted(reordered.glob("*/result.json"), reverse=True)):  # reverse finish order
@@ -116,7 +122,7 @@ def test_report_does_not_depend_on_the_order_runs_finished_in(runs_root, tmp_pat
         "velocity_vs_budget.png",
         "kymographs.png",
     ):
-        assert (tmp_path / "first" / name).read_bytes() == (tmp_path / "second" / name).read_bytes(), name
+        assert (first / name).read_bytes() == (tmp_path / "second" / name).read_bytes(), name
 
 
 def test_incomplete_interrupted_and_corrupt_runs_are_listed_not_fatal(runs_root, tmp_path):
@@ -152,10 +158,16 @@ def test_missing_or_empty_directory_is_one_line_exit_2(tmp_path):
 # Synthetic runs: the result.json and .hydra/config.yaml a training run leaves, with chosen numbers.
 
 
+@functools.cache
+def _composed(overrides: tuple[str, ...]):
+    """The config of ``overrides`` with the short simulation, composed once per module (only ever read)."""
+    return compose([*SHORT, *overrides])
+
+
 def write_run(root, name, overrides=(), **result):
     """A finished training run directory under ``root``: ``overrides`` compose its config (with the
     short simulation), ``result`` replaces result.json fields. Returns the directory."""
-    cfg = compose([*SHORT, *overrides])
+    cfg = _composed(tuple(overrides))
     run_dir = root / name
     (run_dir / ".hydra").mkdir(parents=True)
     (run_dir / ".hydra" / "config.yaml").write_text(OmegaConf.to_yaml(cfg))
