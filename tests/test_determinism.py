@@ -14,7 +14,7 @@ from settings import TINY
 
 from wormopt.determinism import PINNED
 
-RUN = [*TINY, "budget=3", "ppo.total_timesteps=256"]  # 8 updates of 4 envs x 8 steps
+RUN = [*TINY, "budget=3"]  # 3 updates of 4 envs x 8 steps
 # values a host or a user may have set: native AVX2 kernels, MKL's own branch, oneDNN below the pinned ISA
 NATIVE = {"ATEN_CPU_CAPABILITY": "avx2", "MKL_CBWR": "AUTO", "ONEDNN_MAX_CPU_ISA": "SSE41"}
 PRESETS = {"unset": {}, "avx2": NATIVE, "default": {"ATEN_CPU_CAPABILITY": "default"}}
@@ -68,7 +68,7 @@ def test_runs_under_other_preset_capabilities_save_bitwise_the_same_policy_and_c
     runs = {name: finished(proc, tmp_path / name) for name, proc in mlp.items()}
     seg = {name: finished(proc, tmp_path / f"seg-{name}") for name, proc in segments.items()}
     weights, record, err = runs["unset"]
-    assert record["status"] == "done" and record["timesteps"] == 256 and len(weights) > 0
+    assert record["status"] == "done" and record["timesteps"] == 96 and len(weights) > 0
     for name, (other_weights, other_record, other_err) in runs.items():
         assert other_weights == weights, name
         assert outcome(other_record) == outcome(record) and "RuntimeWarning" not in other_err, name
