@@ -1,5 +1,6 @@
 """Every config group composes, the YAML matches the schema's defaults, bad values fail in one line."""
 
+import re
 from dataclasses import asdict
 from enum import Enum
 
@@ -7,6 +8,7 @@ import pytest
 from omegaconf import OmegaConf
 
 from wormopt.config.compose import CONF_DIR, compose
+from wormopt.config.method import GAConf
 from wormopt.config.problem import Problem
 from wormopt.config.schema import EnvConf, PPOConf, RewardConf
 from wormopt.errors import ConfigError, PhysicsError
@@ -175,3 +177,23 @@ def test_every_choice_reads_and_writes_as_its_value():
     cfg = compose(["gait.phase=rank", "method=ea", "method.ea.variant=fast"])
     assert OmegaConf.to_yaml(cfg.gait).splitlines()[-1] == "phase: rank"
     assert (cfg.gait.phase, cfg.method.name, cfg.method.ea.variant) == ("rank", "ea", "fast")
+
+
+def test_method_and_oracle_sections_are_their_dataclasses_from_a_config_a_dict_or_nothing():
+    from wormopt.config import method, oracle
+    from wormopt.config.method import EAConf, MethodConf, MethodName
+    from wormopt.config.oracle import OracleConf
+
+    ea = method.from_cfg(compose(["method=ea", "method.ea.variant=fast"]))
+    assert isinstance(ea, MethodConf) and isinstance(ea.ea, EAConf)
+    assert (ea.name, ea.ea.variant, ea.max_evaluations) == (MethodName.ea, "fast", 100)
+    assert method.from_cfg({"name": "ga", "ga": {"pop_size": 7}}) == MethodConf(name="ga", ga=GAConf(pop_size=7))
+    assert oracle.from_cfg({}) == OracleConf() and oracle.from_cfg({"oracle": {"limit": 5}}) == OracleConf(limit=5)
+    for bad, words in (
+        ({"name": "ga", "ga": {"pop_sise": 7}}, "Key 'pop_sise' not in 'GAConf' (full_key: method.ga.pop_sise)"),
+        ({"name": "hill"}, "method.name='hill' is unknown: choose one of ppo, random"),
+    ):
+        with pytest.raises(ConfigError, match=re.escape(words)):
+            method.from_cfg(bad)
+    with pytest.raises(ConfigError, match=re.escape("could not be converted to Integer (full_key: oracle.limit)")):
+        oracle.from_cfg({"oracle": {"limit": "many"}})

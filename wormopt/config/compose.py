@@ -7,12 +7,13 @@ import secrets
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Sequence, TypeVar
 
 from wormopt.errors import ConfigError
 
 CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
 PRIMARY = "wormopt"
+T = TypeVar("T")
 
 
 def _register_resolvers() -> None:
@@ -89,3 +90,25 @@ def compose(overrides: Sequence[str] = (), *, with_hydra: bool = False) -> Any:
             return hydra_compose(config_name=PRIMARY, overrides=list(overrides), return_hydra_config=with_hydra)
     except (HydraException, OmegaConfBaseException, ValueError) as exc:
         raise ConfigError(one_line(exc)) from exc
+
+
+def typed(node: Any, cls: type[T], key: str) -> T:
+    """The section ``key`` as its dataclass through ``OmegaConf.to_object``: ``node`` is the composed section (a
+    DictConfig of ``cls``), an untyped DictConfig or a dict (merged onto ``cls``'s defaults), None (the defaults) or
+    already a ``cls``. A key ``cls`` lacks or a value of the wrong type is one line (:class:`ConfigError`)."""
+    if isinstance(node, cls):
+        return node
+    from omegaconf import DictConfig, OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    try:
+        if not (isinstance(node, DictConfig) and OmegaConf.get_type(node) is cls):
+            data = OmegaConf.to_container(node, resolve=True) if OmegaConf.is_config(node) else dict(node or {})
+            merged = OmegaConf.merge({key: OmegaConf.structured(cls)}, {key: data})  # errors name key.field
+            assert isinstance(merged, DictConfig)
+            node = merged[key]
+        out = OmegaConf.to_object(node)
+    except OmegaConfBaseException as exc:
+        raise ConfigError(one_line(exc)) from exc
+    assert isinstance(out, cls)
+    return out

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Optional
 
+from wormopt.config.compose import typed
 from wormopt.errors import ConfigError
 from wormopt.model.choice import Choice, unknown
 from wormopt.model.constraint import Constraint
@@ -213,22 +214,4 @@ def _check_optimizer(name: str) -> None:
 def from_cfg(cfg: Any) -> MethodConf:
     """The ``method`` section of a composed config (a DictConfig, a dict or a MethodConf) as a MethodConf."""
     node = cfg["method"] if not isinstance(cfg, MethodConf) and "method" in cfg else cfg
-    if isinstance(node, MethodConf):
-        return node
-    from omegaconf import OmegaConf
-
-    data = OmegaConf.to_container(node, resolve=True) if OmegaConf.is_config(node) else dict(node)
-    assert isinstance(data, dict)
-    return MethodConf(
-        name=data.get("name", MethodName.ppo),
-        max_evaluations=int(data.get("max_evaluations", MethodConf.max_evaluations)),
-        random=RandomConf(**data.get("random", {})),
-        anneal=AnnealConf(**data.get("anneal", {})),
-        ga=GAConf(**data.get("ga", {})),
-        tpe=TPEConf(**data.get("tpe", {})),
-        nevergrad=NevergradConf(**data.get("nevergrad", {})),
-        ea=EAConf(**data.get("ea", {})),
-        poss=POSSConf(**data.get("poss", {})),
-        policy=None if data.get("policy") is None else str(data["policy"]),
-        design=PolicyConf(**data.get("design", {})),
-    )
+    return typed(node, MethodConf, "method")

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Optional
 
+from wormopt.config.compose import typed
 from wormopt.errors import ConfigError
 
 DEFAULT_LIMIT = 2**21  # configurations the oracle enumerates (per shard) before it refuses; the simulator's too
@@ -47,14 +48,7 @@ def check(conf: OracleConf) -> None:
 def from_cfg(cfg: Any) -> OracleConf:
     """The validated ``oracle`` section of a composed config (a DictConfig, a dict or an OracleConf); a config
     without one gets the defaults."""
-    node = cfg if isinstance(cfg, OracleConf) else _get(cfg, "oracle", None)
-    if isinstance(node, OracleConf):
-        conf = node
-    else:
-        from omegaconf import OmegaConf
-
-        data = {} if node is None else OmegaConf.to_container(node) if OmegaConf.is_config(node) else dict(node)
-        conf = OracleConf(**data)  # type: ignore[arg-type]
+    conf = typed(cfg if isinstance(cfg, OracleConf) else _get(cfg, "oracle", None), OracleConf, "oracle")
     check(conf)
     return conf
 
