@@ -18,6 +18,7 @@ import numpy as np
 
 from wormopt.calibrate.run import PENALTY
 from wormopt.calibrate.space import model_at
+from wormopt.config.method import MethodName
 from wormopt.config.method import from_cfg as method_from_cfg
 from wormopt.errors import PhysicsError
 from wormopt.model import configuration
@@ -130,7 +131,8 @@ class Designer:
         from wormopt.search.run import search
 
         conf = self.cfg.codesign
-        method = replace(method_from_cfg(self.cfg), name=str(conf.inner), max_evaluations=int(conf.inner_evaluations))
+        inner = MethodName(str(conf.inner))
+        method = replace(method_from_cfg(self.cfg), name=inner, max_evaluations=int(conf.inner_evaluations))
         try:
             problem = velocity_problem(model, self.constraint, method.max_evaluations, self.objective)
             result = search(problem, method, self.seed)

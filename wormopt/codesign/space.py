@@ -9,7 +9,6 @@ from dataclasses import dataclass
 from typing import Any, Optional
 
 from wormopt.calibrate.space import OPTIONS, PHYSICAL, Space, box_of
-from wormopt.config.codesign import CODESIGN_METHODS
 from wormopt.config.method import SEARCH_METHODS
 from wormopt.config.oracle import DEFAULT_LIMIT
 from wormopt.config.problem import Problem
@@ -34,9 +33,7 @@ def build(cfg: Any) -> Design:
     """Validate ``cfg.codesign`` (module docstring); one-line ConfigError / PhysicsError."""
     conf = cfg.codesign
     problem = Problem.from_cfg(cfg)
-    method = str(conf.method)
-    if method not in CODESIGN_METHODS:
-        raise ConfigError(f"codesign.method={method!r} is unknown: allowed {', '.join(CODESIGN_METHODS)}")
+    method = str(conf.method)  # one of CodesignMethod: the schema checked it at composition
     for key, low in (("gaits", 1), ("scan", 0), ("trials", 1), ("inner_evaluations", 1), ("pop_size", 2)):
         if int(conf[key]) < low:
             raise ConfigError(f"codesign.{key}={conf[key]} is out of range: allowed >= {low}")

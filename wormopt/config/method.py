@@ -8,7 +8,7 @@ the search code, which itself reads them.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Optional
+from typing import Any, Optional
 
 from wormopt.config.compose import typed
 from wormopt.errors import ConfigError
@@ -38,10 +38,6 @@ TRAINING_METHODS = (MethodName.ppo.value,)
 DESIGN_METHODS = (MethodName.policy.value,)
 SEARCH_METHODS = tuple(m for m in MethodName.values() if m not in TRAINING_METHODS + DESIGN_METHODS)
 METHOD_NAMES = MethodName.values()
-if TYPE_CHECKING:  # codesign's inner search hands dataclasses.replace a plain name (codesign.inner): let it type
-    MethodNameField = MethodName | str
-else:  # OmegaConf reads the annotation: an Enum node, checked at composition
-    MethodNameField = MethodName
 
 
 @dataclass
@@ -127,7 +123,7 @@ class MethodConf:
     """``name`` is one of METHOD_NAMES; ``max_evaluations`` bounds distinct configurations simulated (for
     ``ppo`` those simulated for rewards, counted as in wormopt.training.budget; its preset never binds)."""
 
-    name: MethodNameField = MethodName.ppo
+    name: MethodName = MethodName.ppo
     max_evaluations: int = 100000
     random: RandomConf = field(default_factory=RandomConf)
     anneal: AnnealConf = field(default_factory=AnnealConf)
