@@ -41,16 +41,14 @@ reproduce: $(STAMP)
 	$(BIN)/wormopt calibrate target=study hydra.run.dir=runs/reproduce/calibration
 	$(BIN)/wormopt report runs/reproduce --out reports
 
-# Co-design at N = 11, budget 5 (docs/codesign.md): placement and gait together by nested, joint and the fixed gait
-# under speed and under speed - 0.05 P+, and the grid over (dphi, f) behind the placement map -> reports/codesign/
+# Co-design at N = 11, budget 5 (docs/codesign.md): placement and gait together by nested and joint under speed, by
+# nested under speed - 0.05 P+ (every run beside the fixed gait's optimum), and the grid over (dphi, f) behind the
+# placement map -> reports/codesign/
 CODESIGN := runs/reproduce/codesign
 codesign: $(STAMP)
 	$(BIN)/wormopt codesign budget=5 reward=speed hydra.run.dir=$(CODESIGN)/speed-nested
 	$(BIN)/wormopt codesign budget=5 reward=speed codesign.method=joint hydra.run.dir=$(CODESIGN)/speed-joint
-	$(BIN)/wormopt codesign budget=5 reward=speed codesign.method=fixed hydra.run.dir=$(CODESIGN)/speed-fixed
 	$(BIN)/wormopt codesign budget=5 reward=energy reward.weight=0.05 hydra.run.dir=$(CODESIGN)/energy-nested
-	$(BIN)/wormopt codesign budget=5 reward=energy reward.weight=0.05 codesign.method=fixed \
-		hydra.run.dir=$(CODESIGN)/energy-fixed
 	$(BIN)/wormopt codesign budget=5 reward=speed codesign.method=grid codesign.free=[gait.dphi,gait.f] \
 		codesign.grid=[16,8] codesign.gaits=8 hydra.run.dir=$(CODESIGN)/speed-map
 	$(BIN)/wormopt report $(CODESIGN) --out reports/codesign
