@@ -4,6 +4,7 @@ budget, a phase diagram of designs (docs/codesign.md)."""
 from __future__ import annotations
 
 import io
+import math
 from pathlib import Path
 from typing import Any
 
@@ -30,7 +31,8 @@ def placement_map(rows: list[dict[str, Any]], keys: tuple[str, str], budget: int
     for r in mine:
         grid[ys.index(r[keys[1]]), xs.index(r[keys[0]])] = configs.index(r["config"])
     cmap = plt.get_cmap("tab20", min(max(len(configs), 1), 20))
-    fig, ax = plt.subplots(figsize=(8.0, 5.0))
+    columns = 1 if len(configs) <= 20 else 2  # the legend beside the map, every placement in it
+    fig, ax = plt.subplots(figsize=(8.0, max(5.0, 0.17 * math.ceil(len(configs) / columns) + 1.0)))
     colour = np.where(np.isnan(grid), np.nan, grid % 20)
     ax.pcolormesh(_edges(xs), _edges(ys), colour, cmap=cmap, vmin=-0.5, vmax=cmap.N - 0.5, shading="flat")
     for r in mine:
@@ -38,14 +40,20 @@ def placement_map(rows: list[dict[str, Any]], keys: tuple[str, str], budget: int
     handles = [plt.Rectangle((0, 0), 1, 1, color=cmap(i % 20)) for i in range(len(configs))]
     labels = [f"{i + 1:>2} {c}" for i, c in enumerate(configs)]
     legend = ax.legend(
-        handles, labels, title=f"best of {budget}", fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5)
+        handles,
+        labels,
+        title=f"best of {budget}",
+        fontsize=7,
+        loc="center left",
+        bbox_to_anchor=(1.01, 0.5),
+        ncol=columns,
     )
     plt.setp(legend.get_texts(), family="monospace")
     ax.set_xlabel(keys[0])
     ax.set_ylabel(keys[1])
     fig.tight_layout()
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
+    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")  # the legend outside the axes included
     plt.close(fig)
     return write_atomic(path, buf.getvalue())
 
