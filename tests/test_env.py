@@ -14,9 +14,9 @@ from wormopt.config.problem import Problem
 from wormopt.env.factory import make_vec_env
 from wormopt.env.paper import EarthwormEnv
 from wormopt.env.placement import PlacementEnv
-from wormopt.env.reward import Reward
 from wormopt.errors import ConfigError
 from wormopt.model.constraint import Constraint
+from wormopt.model.objective import Objective
 from wormopt.model.params import WormModel
 
 SHORT = ["sim.warmup_cycles=1", "sim.measure_cycles=1"]
@@ -35,7 +35,7 @@ def test_registered_envs_pass_gymnasium_and_sb3_checks(env_id, kwargs):
 
 
 def test_paper_env_observation_and_reward_follow_model_md(short_model):
-    env = EarthwormEnv(short_model, Constraint(11), Reward(10.0, 0.33))
+    env = EarthwormEnv(short_model, Constraint(11), Objective(10.0, 0.33))
     obs, _ = env.reset(seed=0)
     assert obs.shape == (25,) and np.all(obs == 0)  # at rest, no displacement from the initial offsets
     obs, reward, terminated, truncated, info = env.step(np.ones(11, int))
@@ -108,7 +108,7 @@ def test_exploring_starts_begin_with_one_allowed_pick_and_are_seeded(short_model
         core = PlacementCore(
             short_model,
             Constraint(11, budget=budget, masked=frozenset({6, 7})),
-            Reward(),
+            Objective(),
             400,
             exploring_starts=p,
             seed=seed,

@@ -13,10 +13,10 @@ from wormopt.config.compose import compose
 from wormopt.config.problem import Problem
 from wormopt.env.factory import check_env_cfg, make_single_env, make_vec_env
 from wormopt.env.placement import PlacementCore
-from wormopt.env.reward import Reward
 from wormopt.errors import ConfigError
 from wormopt.mcap import read_messages
 from wormopt.model.constraint import Constraint
+from wormopt.model.objective import Objective
 from wormopt.simulator import oracle
 from wormopt.training.evaluate import learned_configuration
 from wormopt.training.policy import TwoRateMaskablePPO
@@ -28,7 +28,7 @@ MULTI = [*TINY, "env.budgets=[1,2,3]", "mask=center2"]
 def test_budget_draw_is_seeded_covers_the_list_and_resumes_exactly(short_model):
     def core(seed):
         return PlacementCore(
-            short_model, Constraint(11), Reward(), 300, exploring_starts=0.5, seed=seed, budgets=[1, 3, 5]
+            short_model, Constraint(11), Objective(), 300, exploring_starts=0.5, seed=seed, budgets=[1, 3, 5]
         )
 
     a, b = core(0), core(0)

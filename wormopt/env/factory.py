@@ -11,10 +11,10 @@ from wormopt.config.schema import EnvKind, WormoptConf
 from wormopt.env.core import BatchedCore
 from wormopt.env.paper import EarthwormEnv, PaperCore
 from wormopt.env.placement import PlacementCore, PlacementEnv, episode_budgets
-from wormopt.env.reward import Reward
 from wormopt.env.vec import BatchedVecEnv, EpisodeMonitor
 from wormopt.errors import ConfigError
 from wormopt.model.constraint import Constraint
+from wormopt.model.objective import Objective
 from wormopt.simulator.cache import VelocityCache
 from wormopt.simulator.engine import Simulator
 
@@ -46,9 +46,9 @@ def check_env_cfg(cfg: WormoptConf) -> None:
     _reward(cfg)  # the objective validates itself
 
 
-def _reward(cfg: WormoptConf) -> Reward:
+def _reward(cfg: WormoptConf) -> Objective:
     """The config's objective (reward.objective, .weight, .alpha, .beta); one-line ConfigError if invalid."""
-    return Reward.from_conf(cfg.reward)
+    return Objective.from_conf(cfg.reward)
 
 
 def _raw_env(

@@ -9,11 +9,10 @@ import gymnasium as gym
 import numpy as np
 
 from wormopt.env.core import StepResult
-from wormopt.env.reward import Reward
 from wormopt.env.single import CoreEnv, build_constraint, build_model, build_reward
 from wormopt.errors import ConfigError
 from wormopt.model.constraint import Constraint
-from wormopt.model.objective import cost_of_transport
+from wormopt.model.objective import Objective, cost_of_transport
 from wormopt.model.params import WormModel
 from wormopt.simulator import kernels
 from wormopt.simulator.engine import Simulator
@@ -34,7 +33,7 @@ class PaperCore:
         self,
         model: WormModel,
         constraint: Constraint,
-        reward: Reward,
+        reward: Objective,
         n: int,
         control_period_cycles: float = 1.0,
         horizon: int = HORIZON,
@@ -144,7 +143,7 @@ class EarthwormEnv(CoreEnv):
         self,
         model: WormModel | None = None,
         constraint: Constraint | None = None,
-        reward: Reward | None = None,
+        reward: Objective | None = None,
         control_period_cycles: float = 1.0,
         *,
         horizon: int = HORIZON,

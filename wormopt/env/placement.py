@@ -13,10 +13,10 @@ import gymnasium as gym
 import numpy as np
 
 from wormopt.env.core import StepResult
-from wormopt.env.reward import Reward
 from wormopt.env.single import CoreEnv, build_constraint, build_model, build_reward
 from wormopt.errors import ConfigError
 from wormopt.model.constraint import Constraint
+from wormopt.model.objective import Objective
 from wormopt.model.params import WormModel
 from wormopt.simulator.cache import VelocityCache
 from wormopt.simulator.engine import Simulator
@@ -78,7 +78,7 @@ class PlacementCore:
         self,
         model: WormModel,
         constraint: Constraint,
-        reward: Reward,
+        reward: Objective,
         n: int,
         cache: VelocityCache | None = None,
         exploring_starts: float = 0.0,
@@ -194,7 +194,7 @@ class PlacementEnv(CoreEnv):
         self,
         model: WormModel | None = None,
         constraint: Constraint | None = None,
-        reward: Reward | None = None,
+        reward: Objective | None = None,
         cache: VelocityCache | None = None,
         exploring_starts: float = 0.0,
         *,

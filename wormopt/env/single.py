@@ -9,9 +9,9 @@ import gymnasium as gym
 import numpy as np
 
 from wormopt.env.core import BatchedCore, step_info
-from wormopt.env.reward import Reward
 from wormopt.errors import ConfigError
 from wormopt.model.constraint import Constraint
+from wormopt.model.objective import Objective
 from wormopt.model.params import Dynamics, Gait, SimSettings, WormModel
 
 
@@ -93,20 +93,20 @@ def build_constraint(
 
 
 def build_reward(
-    reward: Reward | None,
+    reward: Objective | None,
     alpha: float | None,
     beta: float | None,
     objective: str | None = None,
     weight: float | None = None,
-) -> Reward:
+) -> Objective:
     """``reward`` as given, or docs/model.md's weights with the plain ``alpha`` [s/m] / ``beta`` replaced, and the
     plain ``objective`` name and ``weight`` lambda [m/s per W] (:mod:`wormopt.model.objective`)."""
     if reward is not None:
         if any(v is not None for v in (alpha, beta, objective, weight)):
             raise ConfigError("give the env either reward= or plain alpha=/beta=/objective=/weight=, not both")
         return reward
-    default = Reward()
-    return Reward(
+    default = Objective()
+    return Objective(
         default.alpha if alpha is None else float(alpha),
         default.beta if beta is None else float(beta),
         default.name if objective is None else str(objective),

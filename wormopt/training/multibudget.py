@@ -25,11 +25,11 @@ from wormopt.config.oracle import DEFAULT_LIMIT
 from wormopt.config.problem import Problem
 from wormopt.config.schema import WormoptConf
 from wormopt.env.placement import PlacementCore
-from wormopt.env.reward import Reward
 from wormopt.mcap.schemas import TOPICS
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
 from wormopt.model.gap import unknown_gap, velocity_gap
+from wormopt.model.objective import Objective
 from wormopt.simulator.answer import answer_key, progress_bar
 from wormopt.simulator.cache import VelocityCache
 from wormopt.simulator.engine import Simulator
@@ -90,7 +90,7 @@ class BudgetsWatch(BaseCallback):
                 known.values.update(table.velocities())  # a dict of C(N, k) strings: small for placement's N
         self.known = known
         self.optima = {k: None if t is None else t.optimum() for k, t in tables.items()}
-        reward = Reward.from_conf(cfg.reward)
+        reward = Objective.from_conf(cfg.reward)
         self.core = PlacementCore(
             problem.model, problem.constraint, reward, len(self.budgets), known, 0.0, 0, self.budgets
         )
