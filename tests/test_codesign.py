@@ -139,6 +139,7 @@ def test_fault_tolerant_codesign_charges_the_failures_too(tmp_path):
         (["codesign.method=grid", "codesign.grid=[4]"], "codesign.grid=[4]: one integer >= 1 per free key"),
         (["codesign.method=grid", "codesign.grid=[4,0,2]"], "one integer >= 1 per free key"),
         (["codesign.method=grid", "codesign.placement=XX..."], "grid enumerates every placement"),
+        (["codesign.method=grid", "oracle.limit=16"], "32 configurations a cell, over oracle.limit=16"),
         (["codesign.scan=-1"], "codesign.scan=-1 is out of range"),
         (["reward=fault_tolerant", "budget=1"], "every design fails to a standstill"),
     ],

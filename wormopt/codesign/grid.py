@@ -9,6 +9,8 @@ reads every cell's table back from the store without simulating. At N = 11 the i
 
 from __future__ import annotations
 
+import csv
+import io
 import itertools
 from pathlib import Path
 from typing import Any, Optional
@@ -96,9 +98,9 @@ def _tables(model: Any, constraint: Constraint, store: OracleStore, limit: int) 
     return [(constraint, table)]
 
 
-def best_cell(rows: list[dict[str, Any]], budget: int) -> dict[str, Any]:
-    """The grid's best row of ``budget`` actuators (ties: the first cell)."""
-    return max((r for r in rows if r["n_active"] == budget), key=lambda r: r["score"])
+def best_cell(rows: list[dict[str, Any]], budget: Optional[int]) -> dict[str, Any]:
+    """The grid's best row of ``budget`` actuators, of any number where None (ties: the first cell)."""
+    return max((r for r in rows if budget is None or r["n_active"] == budget), key=lambda r: r["score"])
 
 
 def refine_cfg(cfg: Any, design: Design, sizes: list[int], cell: dict[str, Any], budget: int, gaits: int) -> Any:
@@ -151,8 +153,7 @@ def grid_run(cfg: Any, design: Design, objective: Objective, run_dir: Path) -> t
         "shard": list(shard) if shard else None,
     }
     budget = design.problem.constraint.budget
-    mine = [r for r in rows if budget is None or r["n_active"] == budget]
-    cell = max(mine, key=lambda r: r["score"])  # ties: the first cell
+    cell = best_cell(rows, budget)
     values = {k: float(cell[k]) for k in design.space.params}
     table = answer_key(model_at(cfg, values), constraint, store, conf.limit)
     assert table is not None  # stored by truth() above
@@ -189,7 +190,10 @@ def grid_run(cfg: Any, design: Design, objective: Objective, run_dir: Path) -> t
 
 
 def _rows_csv(rows: list[dict[str, Any]], keys: list[str]) -> str:
+    """``rows`` as CSV, floats by repr (they read back to the same numbers), as points.csv writes its points."""
     columns = ["cell", *keys, *GRID_COLUMNS[1:]]
-    lines = [",".join(columns)]
-    lines += [",".join(repr(r[c]) if isinstance(r[c], float) else str(r[c]) for c in columns) for r in rows]
-    return "\n".join(lines) + "\n"
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(columns)
+    writer.writerows([repr(r[c]) if isinstance(r[c], float) else r[c] for c in columns] for r in rows)
+    return buf.getvalue()

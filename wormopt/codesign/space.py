@@ -9,8 +9,8 @@ from dataclasses import dataclass
 from typing import Any, Optional
 
 from wormopt.calibrate.space import OPTIONS, PHYSICAL, Space, box_of
+from wormopt.config import oracle as oracle_conf
 from wormopt.config.method import SEARCH_METHODS
-from wormopt.config.oracle import DEFAULT_LIMIT
 from wormopt.config.problem import Problem
 from wormopt.errors import ConfigError
 from wormopt.model.constraint import Constraint
@@ -58,7 +58,7 @@ def build(cfg: Any) -> Design:
             raise ConfigError(f"codesign.bounds.gait.dphi=[{lo:g}, {hi:g}] is not inside (0, 2 pi)")
     placement, failed = _placement(conf, problem)
     if method == "grid":
-        _check_grid(conf, free, problem, placement)
+        _check_grid(conf, free, problem, placement, oracle_conf.from_cfg(cfg).limit)
     if method in ("joint", "ga") and placement is None:
         count = problem.constraint.count
         if count > JOINT_LIMIT:
@@ -69,15 +69,15 @@ def build(cfg: Any) -> Design:
     return Design(Space(free, bounds, (), ()), problem, placement, failed)
 
 
-def _check_grid(conf: Any, free: tuple[str, ...], problem: Problem, placement: Optional[str]) -> None:
+def _check_grid(conf: Any, free: tuple[str, ...], problem: Problem, placement: Optional[str], limit: int) -> None:
     sizes = list(conf.grid)
     if len(sizes) != len(free) or any(not isinstance(v, int) or v < 1 for v in sizes):
         raise ConfigError(f"codesign.grid={sizes}: one integer >= 1 per free key {list(free)}")
     if placement is not None:
         raise ConfigError("codesign.method=grid enumerates every placement: drop codesign.placement")
     whole = Constraint(problem.constraint.n_segments, None, problem.constraint.masked)
-    if whole.count > DEFAULT_LIMIT:
-        raise ConfigError(f"codesign.method=grid: {whole.count:,} configurations a cell, over the oracle's limit")
+    if whole.count > limit:  # the limit answer_key enumerates a cell's table within
+        raise ConfigError(f"codesign.method=grid: {whole.count:,} configurations a cell, over oracle.limit={limit:,}")
 
 
 def _placement(conf: Any, problem: Problem) -> tuple[Optional[str], Optional[int]]:

@@ -30,12 +30,17 @@ COLUMNS = [
 ]
 
 
+def _done(everything: pd.DataFrame) -> pd.DataFrame:
+    """The done ``wormopt codesign`` runs among every command's."""
+    return everything[(everything["command"] == "codesign") & (everything["status"] == "done")]
+
+
 def table(everything: pd.DataFrame) -> pd.DataFrame:
     """One row per done codesign run (recovery runs, with a fixed placement, left out), by objective, budget,
     method and run directory."""
     if everything.empty or "command" not in everything:
         return pd.DataFrame(columns=COLUMNS)
-    runs = everything[(everything["command"] == "codesign") & (everything["status"] == "done")]
+    runs = _done(everything)
     if "failed" in runs:
         runs = runs[runs["failed"].isna()]
     if "shard" in runs:  # a grid's shard holds some of its cells: the merged grid run is the row
@@ -95,7 +100,7 @@ def placement_map(everything: pd.DataFrame, out: Path) -> list[Path]:
 
     if everything.empty or "command" not in everything or "grid" not in everything:
         return []
-    runs = everything[(everything["command"] == "codesign") & (everything["status"] == "done")]
+    runs = _done(everything)
     for _, r in runs[runs["method"] == "grid"].iterrows():
         if r.get("shard") is not None or len(r["design"] or {}) != 2:
             continue
