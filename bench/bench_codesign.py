@@ -82,14 +82,14 @@ def refined_truths(overrides: list[str], sizes: list[int], budgets: list[int]) -
     from wormopt.codesign import grid
     from wormopt.codesign.run import codesign
     from wormopt.codesign.space import build
-    from wormopt.config import oracle as oracle_conf
+    from wormopt.config import enumeration
     from wormopt.config.compose import compose
     from wormopt.model.objective import Objective
     from wormopt.simulator.store import OracleStore
 
     cfg = compose([*overrides, "budget=null", "sim.threads=1"])
     design = build(cfg)
-    rows = grid.truth(cfg, design, Objective.from_conf(cfg.reward), sizes, OracleStore(oracle_conf.store_root(cfg)))
+    rows = grid.truth(cfg, design, Objective.from_conf(cfg.reward), sizes, OracleStore(enumeration.store_root(cfg)))
     out = {}
     for budget in budgets:
         cell = grid.best_cell(rows, budget)
@@ -148,7 +148,7 @@ def bench_codesign(args: argparse.Namespace) -> None:
 
 
 def bench_faults(args: argparse.Namespace) -> None:
-    from wormopt.config import oracle as oracle_conf
+    from wormopt.config import enumeration
     from wormopt.config.compose import compose
     from wormopt.config.problem import Problem
     from wormopt.model.constraint import Constraint
@@ -158,7 +158,7 @@ def bench_faults(args: argparse.Namespace) -> None:
     from wormopt.simulator.store import OracleStore
 
     cfg = compose(args.overrides)
-    model, store = Problem.from_cfg(cfg).model, OracleStore(oracle_conf.store_root(cfg))
+    model, store = Problem.from_cfg(cfg).model, OracleStore(enumeration.store_root(cfg))
     full = answer_key(model, Constraint(model.n), store)
     assert full is not None
     source = table_failures(full)  # the default model's failures are idle: rows of the whole table
@@ -178,7 +178,7 @@ def bench_map(args: argparse.Namespace) -> None:
     from wormopt.codesign import grid
     from wormopt.codesign.placement_map import placement_map
     from wormopt.codesign.space import build
-    from wormopt.config import oracle as oracle_conf
+    from wormopt.config import enumeration
     from wormopt.config.compose import compose
     from wormopt.model.objective import Objective
     from wormopt.simulator.store import OracleStore
@@ -186,7 +186,7 @@ def bench_map(args: argparse.Namespace) -> None:
     budget, sizes = args.budgets[0], args.truth or [8, 8]
     free = "codesign.free=[gait.dphi,gait.f]"
     cfg = compose([*OBJECTIVE[args.objectives[0]], free, "sim.threads=1", *args.overrides])
-    design, store = build(cfg), OracleStore(oracle_conf.store_root(cfg))
+    design, store = build(cfg), OracleStore(enumeration.store_root(cfg))
     start = time.perf_counter()
     rows = grid.truth(cfg, design, Objective.from_conf(cfg.reward), sizes, store, budget=budget)
     print(f"{len(rows)} cells of budget {budget}: {time.perf_counter() - start:.1f} s")
@@ -226,13 +226,13 @@ def bench_recovery(args: argparse.Namespace) -> None:
 def bench_grid(args: argparse.Namespace) -> None:
     from wormopt.codesign import grid
     from wormopt.codesign.space import build
-    from wormopt.config import oracle as oracle_conf
+    from wormopt.config import enumeration
     from wormopt.config.compose import compose
     from wormopt.model.objective import Objective
     from wormopt.simulator.store import OracleStore
 
     cfg = compose([*OBJECTIVE[args.objectives[0]], "budget=null", "sim.threads=1", *args.overrides])
-    store = OracleStore(oracle_conf.store_root(cfg))
+    store = OracleStore(enumeration.store_root(cfg))
     start = time.perf_counter()
     rows = grid.truth(cfg, build(cfg), Objective.from_conf(cfg.reward), args.truth, store, tuple(args.shard))
     print(

@@ -46,8 +46,7 @@ from typing import Any
 import numpy as np
 
 from wormopt.atomic import atomic_path
-from wormopt.config import family
-from wormopt.config import oracle as oracle_conf
+from wormopt.config import enumeration, family
 from wormopt.config.compose import compose
 from wormopt.config.method import from_cfg
 from wormopt.config.problem import Problem
@@ -217,7 +216,7 @@ def run_problem(index: int, p: family.DesignProblem, args: Any, done: set, out: 
     shared = new_cache()
     count = constraint.count
     if count <= args.oracle_limit:
-        store = OracleStore(oracle_conf.store_root(cfg0))
+        store = OracleStore(enumeration.store_root(cfg0))
         start = time.perf_counter()
         table = answer_key(model, constraint, store, args.oracle_limit)
         assert table is not None

@@ -114,13 +114,13 @@ def column(bits: np.ndarray, n: int):
 
 def fabricate(n: int, shards: int, overrides: list[str], seed: int) -> int:
     """Store the ``shards`` shards of the N-segment enumeration as the command keys them; returns the rows."""
-    from wormopt.config import oracle as oracle_conf
+    from wormopt.config import enumeration
     from wormopt.config.compose import compose
     from wormopt.config.problem import Problem
 
     cfg = compose(overrides)
     problem = Problem.from_cfg(cfg)
-    store = OracleStore(oracle_conf.store_root(cfg))
+    store = OracleStore(enumeration.store_root(cfg))
     codes = ordered_codes(n)
     for i in range(shards):
         lo, hi = oracle.shard_range(len(codes), (i, shards))

@@ -14,7 +14,7 @@ from settings import SHORT, TINY
 from typer.testing import CliRunner
 
 from wormopt.cli.main import app
-from wormopt.config import oracle as oracle_conf
+from wormopt.config import enumeration
 from wormopt.config.compose import compose
 from wormopt.config.problem import Problem
 from wormopt.errors import ConfigError
@@ -56,12 +56,12 @@ def enumerations(monkeypatch):
 
 def test_oracle_section_defaults_and_store_beside_the_runs(tmp_path):
     cfg = compose([f"runs_root={tmp_path}"])
-    conf = oracle_conf.from_cfg(cfg)
+    conf = enumeration.from_cfg(cfg)
     assert (conf.limit, conf.store, conf.shard, conf.shards) == (2**21, None, None, 1)
-    assert oracle_conf.store_root(cfg) == tmp_path / "oracle-store"
-    assert oracle_conf.store_root(compose([f"oracle.store={tmp_path / 's'}"])) == tmp_path / "s"
-    assert not oracle_conf.is_sharded(conf)
-    assert oracle_conf.is_sharded(oracle_conf.from_cfg(compose(["oracle.shards=3", "oracle.shard=2"])))
+    assert enumeration.store_root(cfg) == tmp_path / "oracle-store"
+    assert enumeration.store_root(compose([f"oracle.store={tmp_path / 's'}"])) == tmp_path / "s"
+    assert not enumeration.is_sharded(conf)
+    assert enumeration.is_sharded(enumeration.from_cfg(compose(["oracle.shards=3", "oracle.shard=2"])))
 
 
 @pytest.mark.parametrize(
@@ -75,7 +75,7 @@ def test_oracle_section_defaults_and_store_beside_the_runs(tmp_path):
 )
 def test_bad_oracle_settings_are_one_line_naming_key_value_and_allowed(args, words, tmp_path, monkeypatch):
     with pytest.raises(ConfigError) as err:
-        oracle_conf.from_cfg(compose(args))
+        enumeration.from_cfg(compose(args))
     assert words in str(err.value) and "\n" not in str(err.value)
     monkeypatch.chdir(tmp_path)
     for command in ("oracle", "search", "train"):

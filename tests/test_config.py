@@ -180,15 +180,16 @@ def test_every_choice_reads_and_writes_as_its_value():
 
 
 def test_method_and_oracle_sections_are_their_dataclasses_from_a_config_a_dict_or_nothing():
-    from wormopt.config import method, oracle
+    from wormopt.config import enumeration, method
+    from wormopt.config.enumeration import OracleConf
     from wormopt.config.method import EAConf, MethodConf, MethodName
-    from wormopt.config.oracle import OracleConf
 
     ea = method.from_cfg(compose(["method=ea", "method.ea.variant=fast"]))
     assert isinstance(ea, MethodConf) and isinstance(ea.ea, EAConf)
     assert (ea.name, ea.ea.variant, ea.max_evaluations) == (MethodName.ea, "fast", 100)
     assert method.from_cfg({"name": "ga", "ga": {"pop_size": 7}}) == MethodConf(name="ga", ga=GAConf(pop_size=7))
-    assert oracle.from_cfg({}) == OracleConf() and oracle.from_cfg({"oracle": {"limit": 5}}) == OracleConf(limit=5)
+    assert enumeration.from_cfg({}) == OracleConf()
+    assert enumeration.from_cfg({"oracle": {"limit": 5}}) == OracleConf(limit=5)
     for bad, words in (
         ({"name": "ga", "ga": {"pop_sise": 7}}, "Key 'pop_sise' not in 'GAConf' (full_key: method.ga.pop_sise)"),
         ({"name": "hill"}, "method.name='hill' is unknown: choose one of ppo, random"),
@@ -196,4 +197,4 @@ def test_method_and_oracle_sections_are_their_dataclasses_from_a_config_a_dict_o
         with pytest.raises(ConfigError, match=re.escape(words)):
             method.from_cfg(bad)
     with pytest.raises(ConfigError, match=re.escape("could not be converted to Integer (full_key: oracle.limit)")):
-        oracle.from_cfg({"oracle": {"limit": "many"}})
+        enumeration.from_cfg({"oracle": {"limit": "many"}})

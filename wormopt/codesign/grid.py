@@ -19,7 +19,7 @@ import numpy as np
 from omegaconf import OmegaConf
 
 from wormopt.calibrate.space import model_at
-from wormopt.config.oracle import DEFAULT_LIMIT
+from wormopt.config.enumeration import DEFAULT_LIMIT
 from wormopt.errors import PhysicsError
 from wormopt.model.constraint import Constraint
 from wormopt.model.objective import Objective
@@ -129,15 +129,15 @@ def grid_run(cfg: Any, design: Design, objective: Objective, run_dir: Path) -> t
 
     Returns the bill and the best point (``Point``-like: the run's budget, else the best of any) for the result."""
     from wormopt.codesign.evaluate import Point
-    from wormopt.config import oracle as oracle_conf
+    from wormopt.config import enumeration
     from wormopt.simulator.engine import sim_cycles
 
     from .run import codesign
 
     sizes = [int(s) for s in cfg.codesign.grid]
-    conf = oracle_conf.from_cfg(cfg)
-    shard = (int(conf.shard or 0), int(conf.shards)) if oracle_conf.is_sharded(conf) else None
-    store = OracleStore(oracle_conf.store_root(cfg))
+    conf = enumeration.from_cfg(cfg)
+    shard = (int(conf.shard or 0), int(conf.shards)) if enumeration.is_sharded(conf) else None
+    store = OracleStore(enumeration.store_root(cfg))
     rows = truth(cfg, design, objective, sizes, store, shard, conf.limit)
     write_atomic(Path(run_dir) / "grid.csv", _rows_csv(rows, list(design.space.params)))
     constraint = Constraint(design.problem.constraint.n_segments, None, design.problem.constraint.masked)

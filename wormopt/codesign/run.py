@@ -12,7 +12,7 @@ from typing import Any, Optional
 
 from wormopt.calibrate.outputs import config_yaml
 from wormopt.calibrate.space import start_point
-from wormopt.config import oracle as oracle_conf
+from wormopt.config import enumeration
 from wormopt.model.objective import Objective
 from wormopt.record.files import write_atomic
 from wormopt.simulator.store import OracleStore
@@ -30,7 +30,7 @@ def check(cfg: Any) -> None:
     """Everything a run needs, validated without simulating (one line, before a run directory exists)."""
     build(cfg)
     Objective.from_conf(cfg.reward)
-    oracle_conf.from_cfg(cfg)
+    enumeration.from_cfg(cfg)
 
 
 def codesign(cfg: Any, run_dir: Path) -> dict[str, Any]:
@@ -39,7 +39,7 @@ def codesign(cfg: Any, run_dir: Path) -> dict[str, Any]:
     wall = time.perf_counter()
     design = build(cfg)
     objective = Objective.from_conf(cfg.reward)
-    limit = oracle_conf.from_cfg(cfg).limit
+    limit = enumeration.from_cfg(cfg).limit
     conf, seed, space = cfg.codesign, int(cfg.seed), design.space
     x0 = start_point(cfg, space)
     if str(conf.method) == "grid":  # the truth: every cell's table through the store, then refined
@@ -52,7 +52,7 @@ def codesign(cfg: Any, run_dir: Path) -> dict[str, Any]:
         bill, points = {"evaluations": designer.evaluations, "cycles": designer.cycles}, designer.points
         bill["points"] = len(points)
     # the answer key at the config's own gait (docs/model.md §3's by default), not charged, through the store
-    key = Designer(cfg, design, objective, limit, seed, OracleStore(oracle_conf.store_root(cfg)))
+    key = Designer(cfg, design, objective, limit, seed, OracleStore(enumeration.store_root(cfg)))
     fixed = key.best_at({})
     out: dict[str, Any] = {
         "method": str(conf.method),

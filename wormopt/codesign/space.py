@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from typing import Any, Optional
 
 from wormopt.calibrate.space import OPTIONS, PHYSICAL, Space, box_of
-from wormopt.config import oracle as oracle_conf
+from wormopt.config import enumeration
 from wormopt.config.method import SEARCH_METHODS
 from wormopt.config.problem import Problem
 from wormopt.errors import ConfigError
@@ -58,7 +58,7 @@ def build(cfg: Any) -> Design:
             raise ConfigError(f"codesign.bounds.gait.dphi=[{lo:g}, {hi:g}] is not inside (0, 2 pi)")
     placement, failed = _placement(conf, problem)
     if method == "grid":
-        _check_grid(conf, free, problem, placement, oracle_conf.from_cfg(cfg).limit)
+        _check_grid(conf, free, problem, placement, enumeration.from_cfg(cfg).limit)
     if method in ("joint", "ga") and placement is None:
         count = problem.constraint.count
         if count > JOINT_LIMIT:

@@ -9,7 +9,7 @@ from typing import Iterable
 import pandas as pd
 from omegaconf import OmegaConf
 
-from wormopt.config import oracle as oracle_conf
+from wormopt.config import enumeration
 from wormopt.errors import WormoptError
 from wormopt.model import configuration
 from wormopt.model.params import WormModel
@@ -49,7 +49,7 @@ def _oracle_settings(runs: pd.DataFrame) -> tuple[OracleStore, int]:
     options = options if isinstance(options, dict) else {}
     section = {k[len("oracle.") :]: v for k, v in options.items() if k.startswith("oracle.")}
     cfg = {"oracle": section, "runs_root": options.get("runs_root", "runs")}
-    return OracleStore(oracle_conf.store_root(cfg)), oracle_conf.from_cfg(cfg).limit
+    return OracleStore(enumeration.store_root(cfg)), enumeration.from_cfg(cfg).limit
 
 
 def _fill_oracle(table: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from wormopt.config.oracle import DEFAULT_LIMIT
+from wormopt.config.enumeration import DEFAULT_LIMIT
 from wormopt.model import configuration
 from wormopt.model.objective import FailedVelocities, single_failures
 from wormopt.model.params import WormModel

@@ -20,7 +20,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from wormopt.config.oracle import DEFAULT_LIMIT  # noqa: E402
+from wormopt.config.enumeration import DEFAULT_LIMIT  # noqa: E402
 from wormopt.model.constraint import Constraint  # noqa: E402
 from wormopt.model.params import WormModel  # noqa: E402
 from wormopt.record.files import write_atomic  # noqa: E402

@@ -55,11 +55,11 @@ def check_dir(path: Path, key: str) -> Path:
 def check_places(cfg: WormoptConf) -> None:
     """Every directory a run writes beside its own (``runs_root``'s index, the oracle's store) is named and
     can be made: checked before the run directory exists. An empty name would be the working directory."""
-    from wormopt.config import oracle as oracle_conf
+    from wormopt.config import enumeration
 
     check_dir(_named(cfg.runs_root, "runs_root"), "runs_root")
-    if oracle_conf.from_cfg(cfg).store is not None:  # else it is under runs_root
-        check_dir(oracle_conf.store_root(cfg), "oracle.store")
+    if enumeration.from_cfg(cfg).store is not None:  # else it is under runs_root
+        check_dir(enumeration.store_root(cfg), "oracle.store")
 
 
 def _named(value: Any, key: str) -> Path:

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from wormopt.atomic import write_with
-from wormopt.config import oracle as oracle_conf
+from wormopt.config import enumeration
 from wormopt.config.problem import Problem
 from wormopt.config.schema import WormoptConf
 from wormopt.errors import ConfigError
@@ -40,7 +40,7 @@ CSV = "oracle.csv"
 
 
 def _store(cfg: WormoptConf) -> OracleStore:
-    return OracleStore(oracle_conf.store_root(cfg))
+    return OracleStore(enumeration.store_root(cfg))
 
 
 def missing_shards(store: OracleStore, model: WormModel, constraint: Constraint, shards: int) -> list[int]:
@@ -53,11 +53,11 @@ def check(cfg: WormoptConf) -> None:
     over ``oracle.limit`` (per shard) with nothing stored, shards missing from the store for a merge."""
     problem = Problem.from_cfg(cfg)
     Objective.from_conf(cfg.reward)  # what best_per_budget ranks by
-    conf = oracle_conf.from_cfg(cfg)
+    conf = enumeration.from_cfg(cfg)
     model, constraint, store = problem.model, problem.constraint, _store(cfg)
     if store.path(model, constraint).is_file():
         return  # stored whole: read back whatever its size
-    if oracle_conf.is_sharded(conf):
+    if enumeration.is_sharded(conf):
         assert conf.shard is not None
         if not store.path(model, constraint, (conf.shard, conf.shards)).is_file():
             oracle.check_shard(constraint, conf.limit, (conf.shard, conf.shards))
@@ -96,7 +96,7 @@ def _shards(store: OracleStore, model: WormModel, constraint: Constraint, shards
 
 def _whole(cfg: WormoptConf, problem: Problem, store: OracleStore, progress: bool) -> tuple[OracleTable, bool]:
     """The whole table and whether it came from the store (merged from shards when ``oracle.shards > 1``)."""
-    conf = oracle_conf.from_cfg(cfg)
+    conf = enumeration.from_cfg(cfg)
     model, constraint = problem.model, problem.constraint
     stored = store.load(model, constraint)
     if stored is not None:
@@ -130,11 +130,11 @@ def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None, progress
     records ``shard``, ``shards`` and its own best (``shard_best_config``, ``shard_best_velocity_mps``)."""
     problem = Problem.from_cfg(cfg)
     objective = Objective.from_conf(cfg.reward)  # study and speed rank a budget by velocity, as ever
-    conf = oracle_conf.from_cfg(cfg)
+    conf = enumeration.from_cfg(cfg)
     store = _store(cfg)
     with RunLife(records.for_run("oracle", cfg, run_dir, problem.constraint), index) as life:
         start = time.perf_counter()
-        if not oracle_conf.is_sharded(conf):
+        if not enumeration.is_sharded(conf):
             table, from_store = _whole(cfg, problem, store, progress)
             write_csv(table, Path(run_dir) / CSV)
             config, velocity = table.optimum()

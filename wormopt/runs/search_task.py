@@ -26,7 +26,7 @@ import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from wormopt.config import oracle as oracle_conf
+from wormopt.config import enumeration
 from wormopt.config.method import DESIGN_METHODS, TRAINING_METHODS, from_cfg
 from wormopt.config.method import check as check_method
 from wormopt.config.problem import Problem
@@ -58,7 +58,7 @@ def is_training(cfg: WormoptConf) -> bool:
 def is_oracle_shards(cfg: WormoptConf) -> bool:
     """``method=exhaustive`` with ``oracle.shards > 1``: the oracle's sharded enumeration, not a search
     (a shard with ``oracle.shard=i``, else the merge of the stored shards); its record is an oracle run's."""
-    return from_cfg(cfg).name == "exhaustive" and oracle_conf.from_cfg(cfg).shards > 1
+    return from_cfg(cfg).name == "exhaustive" and enumeration.from_cfg(cfg).shards > 1
 
 
 def command_of(cfg: WormoptConf) -> str:
@@ -72,7 +72,7 @@ def check(cfg: WormoptConf) -> None:
 
     problem = Problem.from_cfg(cfg)
     check_method(from_cfg(cfg), problem.constraint)
-    oracle_conf.from_cfg(cfg)  # the oracle's settings (every command reads the answer key)
+    enumeration.from_cfg(cfg)  # the oracle's settings (every command reads the answer key)
     Objective.from_conf(cfg.reward)  # what the method maximises
     if is_training(cfg):
         train_task.check(cfg)

@@ -23,11 +23,11 @@ RESUME_MAY_CHANGE = ("ppo.total_timesteps",)
 
 def check(cfg: WormoptConf, command: str = "train") -> None:
     """Validate physics, constraint, env and PPO settings, and a resume target (a run of ``command``)."""
-    from wormopt.config import oracle
+    from wormopt.config import enumeration
     from wormopt.env.factory import check_env_cfg
 
     Problem.from_cfg(cfg)
-    oracle.from_cfg(cfg)
+    enumeration.from_cfg(cfg)
     check_env(cfg.env)
     check_env_cfg(cfg)
     if cfg.reward.objective == ObjectiveName.fault_tolerant:  # the envs score one configuration per episode

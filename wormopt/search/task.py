@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Any, Callable
 
-from wormopt.config import oracle as oracle_conf
+from wormopt.config import enumeration
 from wormopt.config.method import MethodConf, check, from_cfg
 from wormopt.config.problem import Problem
 from wormopt.config.schema import WormoptConf
@@ -36,12 +36,12 @@ def search_from_cfg(cfg: WormoptConf, searcher: Searcher | None = None) -> tuple
     problem = Problem.from_cfg(cfg)
     method = from_cfg(cfg)
     check(method, problem.constraint)
-    conf = oracle_conf.from_cfg(cfg)
+    conf = enumeration.from_cfg(cfg)
     objective = Objective.from_conf(cfg.reward)  # the one PPO's rewards use
     cache = VelocityCache(Simulator(problem.model, problem.constraint.mask_vector()))
     searched = velocity_problem(problem.model, problem.constraint, method.max_evaluations, objective, cache)
     result = (search if searcher is None else searcher)(searched, method, cfg.seed)
-    store = OracleStore(oracle_conf.store_root(cfg))
+    store = OracleStore(enumeration.store_root(cfg))
     table = answer_key(problem.model, problem.constraint, store, conf.limit)
     optimum, oracle_score = None, None
     if table is not None and objective.ranks_velocity:

@@ -10,7 +10,7 @@ import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
-from wormopt.config.oracle import DEFAULT_LIMIT
+from wormopt.config.enumeration import DEFAULT_LIMIT
 from wormopt.model.constraint import Constraint
 from wormopt.model.params import WormModel
 from wormopt.simulator import oracle

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from wormopt.config.oracle import DEFAULT_LIMIT
+from wormopt.config.enumeration import DEFAULT_LIMIT
 from wormopt.model.constraint import Constraint
 from wormopt.model.objective import FailedVelocities
 from wormopt.model.params import Dynamics, WormModel

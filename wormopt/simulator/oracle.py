@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from wormopt.config.oracle import DEFAULT_LIMIT
+from wormopt.config.enumeration import DEFAULT_LIMIT
 from wormopt.errors import ConfigError
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint

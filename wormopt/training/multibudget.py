@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from wormopt.config.oracle import DEFAULT_LIMIT
+from wormopt.config.enumeration import DEFAULT_LIMIT
 from wormopt.config.problem import Problem
 from wormopt.config.schema import WormoptConf
 from wormopt.env.placement import PlacementCore

@@ -14,7 +14,7 @@ from typing import Any, Sequence
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
-from wormopt.config import oracle as oracle_conf
+from wormopt.config import enumeration
 from wormopt.config.problem import Problem
 from wormopt.config.schema import Regularizer, WormoptConf
 from wormopt.env.factory import env_kind, make_single_env, make_vec_env, multi_budgets
@@ -187,13 +187,13 @@ def train(
     ``evaluations``: distinct configurations training simulated for rewards (placement), across lives."""
     run_dir = Path(run_dir)
     problem = Problem.from_cfg(cfg)
-    limit = oracle_conf.from_cfg(cfg).limit  # bad oracle settings fail before the run starts
+    limit = enumeration.from_cfg(cfg).limit  # bad oracle settings fail before the run starts
     th.set_num_threads(cfg.ppo.torch_threads)
     start = time.perf_counter()
     with RunLife(records.for_run("train", cfg, run_dir, problem.constraint), index) as life:
         budgets = multi_budgets(cfg)  # [] unless one policy is trained across budgets (env.budgets)
         # the answer key (per budget for a multi-budget run), from the store; None where over oracle.limit
-        store = OracleStore(oracle_conf.store_root(cfg))
+        store = OracleStore(enumeration.store_root(cfg))
         tables = budget_tables(problem, budgets, store, limit, progress) if budgets else {}
         table = None if budgets else answer_key_of(problem, store, limit, progress)
         env = make_vec_env(cfg, problem)
