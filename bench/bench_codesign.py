@@ -150,7 +150,7 @@ def bench_codesign(args: argparse.Namespace) -> None:
 def bench_faults(args: argparse.Namespace) -> None:
     from wormopt.config import enumeration
     from wormopt.config.compose import compose
-    from wormopt.config.problem import Problem
+    from wormopt.config.resolve import Problem
     from wormopt.model.constraint import Constraint
     from wormopt.report.faults import fault_cells
     from wormopt.simulator.answer import answer_key

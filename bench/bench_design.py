@@ -49,7 +49,7 @@ from wormopt.atomic import atomic_path
 from wormopt.config import enumeration, family
 from wormopt.config.compose import compose
 from wormopt.config.method import from_cfg
-from wormopt.config.problem import Problem
+from wormopt.config.resolve import Problem
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
 from wormopt.model.gap import reached

@@ -116,7 +116,7 @@ def fabricate(n: int, shards: int, overrides: list[str], seed: int) -> int:
     """Store the ``shards`` shards of the N-segment enumeration as the command keys them; returns the rows."""
     from wormopt.config import enumeration
     from wormopt.config.compose import compose
-    from wormopt.config.problem import Problem
+    from wormopt.config.resolve import Problem
 
     cfg = compose(overrides)
     problem = Problem.from_cfg(cfg)

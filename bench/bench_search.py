@@ -24,7 +24,7 @@ import pandas as pd
 
 from wormopt.config.compose import compose
 from wormopt.config.method import SEARCH_METHODS, from_cfg
-from wormopt.config.problem import Problem
+from wormopt.config.resolve import Problem
 from wormopt.search.problem import SearchProblem
 from wormopt.search.run import search, summary
 from wormopt.simulator import oracle

@@ -35,7 +35,7 @@ t.append(time.perf_counter())
 from wormopt.config.compose import compose
 cfg = compose([], with_hydra=True)
 t.append(time.perf_counter())
-from wormopt.config.problem import Problem
+from wormopt.config.resolve import Problem
 from wormopt.model.constraint import Constraint
 from wormopt.simulator import oracle
 from wormopt.simulator.engine import Simulator

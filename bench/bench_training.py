@@ -67,7 +67,7 @@ def rate(fn, n: int) -> float:
 def step_rates() -> None:
     import wormopt.env  # noqa: F401
     from wormopt.config.compose import compose
-    from wormopt.config.problem import Problem
+    from wormopt.config.resolve import Problem
     from wormopt.env.factory import make_single_env, make_vec_env
 
     for label, overrides in (("paper env alone", []), ("placement env alone", ["budget=5"])):

@@ -17,7 +17,7 @@ import time
 import numpy as np
 
 from wormopt.config.compose import compose
-from wormopt.config.problem import Problem
+from wormopt.config.resolve import Problem
 from wormopt.report.local_optima import local_optima
 from wormopt.simulator import oracle
 

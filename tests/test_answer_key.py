@@ -16,7 +16,7 @@ from typer.testing import CliRunner
 from wormopt.cli.main import app
 from wormopt.config import enumeration
 from wormopt.config.compose import compose
-from wormopt.config.problem import Problem
+from wormopt.config.resolve import Problem
 from wormopt.errors import ConfigError
 from wormopt.mcap import read_messages
 from wormopt.model.constraint import Constraint

@@ -13,7 +13,7 @@ from typer.testing import CliRunner
 from wormopt.cli.main import app
 from wormopt.config.compose import compose
 from wormopt.config.method import EAConf, MethodConf, NevergradConf, POSSConf, from_cfg
-from wormopt.config.problem import Problem
+from wormopt.config.resolve import Problem
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
 from wormopt.record.curves import FRONT_COLUMNS

@@ -8,7 +8,7 @@ import pandas as pd
 from settings import SHORT
 
 from wormopt.config.compose import compose
-from wormopt.config.problem import Problem
+from wormopt.config.resolve import Problem
 from wormopt.report.local_optima import count_local_optima
 from wormopt.simulator import oracle
 

@@ -15,7 +15,7 @@ from wormopt.calibrate.space import OPTIONS
 from wormopt.calibrate.targets import load_targets
 from wormopt.config.calibrate import CalibrateConf
 from wormopt.config.compose import compose
-from wormopt.config.problem import Problem
+from wormopt.config.resolve import Problem
 from wormopt.errors import ConfigError, WormoptError
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint

@@ -16,7 +16,7 @@ from wormopt.codesign.evaluate import Point
 from wormopt.codesign.run import at_bound, codesign, recovered
 from wormopt.codesign.space import build
 from wormopt.config.compose import compose
-from wormopt.config.problem import Problem
+from wormopt.config.resolve import Problem
 from wormopt.model import configuration
 from wormopt.model.objective import Objective
 from wormopt.simulator import oracle

@@ -9,7 +9,7 @@ from omegaconf import OmegaConf
 
 from wormopt.config.compose import CONF_DIR, compose
 from wormopt.config.method import GAConf
-from wormopt.config.problem import Problem
+from wormopt.config.resolve import Problem
 from wormopt.config.schema import EnvConf, PPOConf, RewardConf
 from wormopt.errors import ConfigError, PhysicsError
 from wormopt.model.params import Dynamics, Gait, SimSettings, WormModel

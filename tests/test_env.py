@@ -10,7 +10,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import wormopt.env  # noqa: F401 - registers the envs
 from wormopt.config.compose import compose
-from wormopt.config.problem import Problem
+from wormopt.config.resolve import Problem
 from wormopt.env.factory import make_vec_env
 from wormopt.env.paper import EarthwormEnv
 from wormopt.env.placement import PlacementEnv

@@ -12,7 +12,7 @@ from wormopt.cli.main import app
 from wormopt.config import family
 from wormopt.config.compose import compose
 from wormopt.config.family import DesignProblem, ProblemFamilyConf
-from wormopt.config.problem import Problem
+from wormopt.config.resolve import Problem
 from wormopt.errors import ConfigError
 from wormopt.model.params import WormModel
 

@@ -11,7 +11,7 @@ from typer.testing import CliRunner
 from wormopt.cli.main import app
 from wormopt.config.compose import compose
 from wormopt.config.method import MethodConf
-from wormopt.config.problem import Problem
+from wormopt.config.resolve import Problem
 from wormopt.errors import ConfigError
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint

@@ -8,7 +8,7 @@ from omegaconf import OmegaConf
 from settings import SHORT
 
 from wormopt.config.compose import compose
-from wormopt.config.problem import Problem
+from wormopt.config.resolve import Problem
 from wormopt.report import build
 from wormopt.report.faults import FAULT_COLUMNS
 from wormopt.simulator import oracle

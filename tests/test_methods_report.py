@@ -10,7 +10,7 @@ from omegaconf import OmegaConf
 from settings import SHORT
 
 from wormopt.config.compose import compose
-from wormopt.config.problem import Problem
+from wormopt.config.resolve import Problem
 from wormopt.model.constraint import Constraint
 from wormopt.record import record as records
 from wormopt.record.curves import SIMULATED_FILE

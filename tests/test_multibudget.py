@@ -10,7 +10,7 @@ import torch as th
 from settings import SHORT, TINY, interrupt_at
 
 from wormopt.config.compose import compose
-from wormopt.config.problem import Problem
+from wormopt.config.resolve import Problem
 from wormopt.env.factory import check_env_cfg, make_single_env, make_vec_env
 from wormopt.env.placement import PlacementCore
 from wormopt.errors import ConfigError

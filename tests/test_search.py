@@ -10,7 +10,7 @@ import pytest
 
 from wormopt.config.compose import compose
 from wormopt.config.method import SEARCH_METHODS, GAConf, MethodConf, TPEConf, check, from_cfg
-from wormopt.config.problem import Problem
+from wormopt.config.resolve import Problem
 from wormopt.errors import ConfigError
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint

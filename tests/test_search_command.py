@@ -18,7 +18,7 @@ from typer.testing import CliRunner
 from wormopt.cli.main import app
 from wormopt.config.compose import compose
 from wormopt.config.method import SEARCH_METHODS
-from wormopt.config.problem import Problem
+from wormopt.config.resolve import Problem
 from wormopt.mcap import read_messages, read_metadata
 from wormopt.record.curves import SEARCH_ANYTIME_COLUMNS
 from wormopt.record.index import RunIndex

@@ -10,7 +10,7 @@ from typer.testing import CliRunner
 
 from wormopt.cli.main import app
 from wormopt.config.compose import compose
-from wormopt.config.problem import Problem
+from wormopt.config.resolve import Problem
 from wormopt.env.factory import make_vec_env
 from wormopt.training import checkpoint
 from wormopt.training.segments import SegmentPolicy, segment_inputs

@@ -9,7 +9,7 @@ from typer.testing import CliRunner
 
 from wormopt.cli.main import app
 from wormopt.config.compose import compose
-from wormopt.config.problem import Problem
+from wormopt.config.resolve import Problem
 from wormopt.model.constraint import Constraint
 from wormopt.simulator.store import OracleStore
 

@@ -57,7 +57,7 @@ def test_an_animation_that_cannot_be_written_is_a_warning_and_the_run_stands(tmp
 
 def test_simulate_reports_the_energy_the_oracle_table_has_and_no_cost_without_motion(tmp_path):
     from wormopt.config.compose import compose
-    from wormopt.config.problem import Problem
+    from wormopt.config.resolve import Problem
     from wormopt.simulator import oracle
 
     out = invoke("simulate", "--no-animation", "config=....XXXXX..", *SHORT, f"hydra.run.dir={tmp_path / 's'}")

@@ -345,7 +345,7 @@ def mcap_recover(
 
 
 def _check_problem(cfg) -> None:
-    from wormopt.config.problem import Problem
+    from wormopt.config.resolve import Problem
 
     Problem.from_cfg(cfg)
 

@@ -11,7 +11,7 @@ from typing import Any, Optional
 from wormopt.calibrate.space import OPTIONS, PHYSICAL, Space, box_of
 from wormopt.config import enumeration
 from wormopt.config.method import SEARCH_METHODS
-from wormopt.config.problem import Problem
+from wormopt.config.resolve import Problem
 from wormopt.errors import ConfigError
 from wormopt.model.constraint import Constraint
 

@@ -35,7 +35,7 @@ import torch as th
 
 from wormopt.config.family import DesignProblem
 from wormopt.config.method import MethodConf, from_cfg
-from wormopt.config.problem import Problem
+from wormopt.config.resolve import Problem
 from wormopt.config.schema import WormoptConf
 from wormopt.design.policy import FamilyFeatures, FamilyPolicy, logits
 from wormopt.env.family import N_FEATURES, FamilyCore, Task

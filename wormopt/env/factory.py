@@ -6,7 +6,7 @@ import gymnasium as gym
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
-from wormopt.config.problem import Problem
+from wormopt.config.resolve import Problem
 from wormopt.config.schema import EnvKind, WormoptConf
 from wormopt.env.core import BatchedCore
 from wormopt.env.paper import EarthwormEnv, PaperCore

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from wormopt.codesign.run import check as check_codesign
 from wormopt.codesign.run import codesign
-from wormopt.config.problem import Problem
+from wormopt.config.resolve import Problem
 from wormopt.config.schema import WormoptConf
 from wormopt.record import record as records
 from wormopt.record.index import RunIndex

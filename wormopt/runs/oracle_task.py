@@ -21,7 +21,7 @@ from typing import IO, Any
 
 from wormopt.atomic import write_with
 from wormopt.config import enumeration
-from wormopt.config.problem import Problem
+from wormopt.config.resolve import Problem
 from wormopt.config.schema import WormoptConf
 from wormopt.errors import ConfigError
 from wormopt.model.constraint import Constraint

@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING
 from wormopt.config import enumeration
 from wormopt.config.method import DESIGN_METHODS, TRAINING_METHODS, from_cfg
 from wormopt.config.method import check as check_method
-from wormopt.config.problem import Problem
+from wormopt.config.resolve import Problem
 from wormopt.config.schema import WormoptConf
 from wormopt.mcap import McapLog, write_trajectory
 from wormopt.mcap.schemas import TOPICS

@@ -6,7 +6,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from wormopt.config.problem import Problem
+from wormopt.config.resolve import Problem
 from wormopt.config.schema import WormoptConf
 from wormopt.errors import ConfigError
 from wormopt.mcap import McapLog, write_trajectory

@@ -8,7 +8,7 @@ from pathlib import Path
 import yaml
 from omegaconf import OmegaConf
 
-from wormopt.config.problem import Problem
+from wormopt.config.resolve import Problem
 from wormopt.config.schema import PolicyKind, WormoptConf, check_env, check_ppo
 from wormopt.errors import ConfigError
 from wormopt.model.objective import ObjectiveName

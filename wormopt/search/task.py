@@ -10,7 +10,7 @@ from typing import Any, Callable
 
 from wormopt.config import enumeration
 from wormopt.config.method import MethodConf, check, from_cfg
-from wormopt.config.problem import Problem
+from wormopt.config.resolve import Problem
 from wormopt.config.schema import WormoptConf
 from wormopt.model.objective import Objective
 from wormopt.search.problem import SearchProblem, velocity_problem

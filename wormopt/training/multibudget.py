@@ -22,7 +22,7 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from wormopt.config.enumeration import DEFAULT_LIMIT
-from wormopt.config.problem import Problem
+from wormopt.config.resolve import Problem
 from wormopt.config.schema import WormoptConf
 from wormopt.env.placement import PlacementCore
 from wormopt.mcap.schemas import TOPICS

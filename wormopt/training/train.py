@@ -15,7 +15,7 @@ import torch as th
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
 from wormopt.config import enumeration
-from wormopt.config.problem import Problem
+from wormopt.config.resolve import Problem
 from wormopt.config.schema import Regularizer, WormoptConf
 from wormopt.env.factory import env_kind, make_single_env, make_vec_env, multi_budgets
 from wormopt.mcap import McapLog, write_trajectory
