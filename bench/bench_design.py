@@ -1,9 +1,9 @@
 """Benchmark (issue 16 §5): the pretrained policy against the classical searches on held-out design problems.
 
 Problems: ``--problems`` (default 40, even) from the ``test`` family (conf/problems/test.yaml), drawn from the stream
-``family.sample_many(test, .., BENCH_SEED)``: each draw's (N, budget, mask) is posed twice, at one and at two waves
-per body (the family's two gaits), and no problem may be one of the policy's pretraining pool (its family, pool size
-and seed read from the policy's record, the pool re-sampled and compared by content; asserted).
+``problem_family.sample_many(test, .., BENCH_SEED)``: each draw's (N, budget, mask) is posed twice, at one and at
+two waves per body (the family's two gaits), and no problem may be one of the policy's pretraining pool (its family,
+pool size and seed read from the policy's record, the pool re-sampled and compared by content; asserted).
 
 Methods (:data:`METHODS`): the policy, block, greedy, anneal, ga, tpe, ea (standard, fast), nevergrad
 (DiscreteOnePlusOne, NGOpt, PortfolioDiscreteOnePlusOne), poss, random; ``--seeds`` seeds each (block and greedy
@@ -46,7 +46,7 @@ from typing import Any
 import numpy as np
 
 from wormopt.atomic import atomic_path
-from wormopt.config import enumeration, family
+from wormopt.config import enumeration, problem_family
 from wormopt.config.compose import compose
 from wormopt.config.method import from_cfg
 from wormopt.config.resolve import Problem
@@ -84,21 +84,23 @@ COLUMNS = [
     "problem", "label", "overrides", "role", "method", "seed", "cap", "evaluations",
     "wall_s", "fresh_cache", "stop", "best_config", "best_velocity_mps", "curve",
 ]  # fmt: skip
-SHIPPED_RECORD = Path(family.__file__).resolve().parents[1] / "design" / "policies" / "default.json"
+SHIPPED_RECORD = Path(problem_family.__file__).resolve().parents[1] / "design" / "policies" / "default.json"
 
 
 # --- problems -------------------------------------------------------------------------------------------------
 
 
-def content(p: family.DesignProblem) -> tuple:
+def content(p: problem_family.DesignProblem) -> tuple:
     """What poses the problem (its own seed= is not physics)."""
     return (p.n_segments, p.budget, p.masked, p.waves, p.f, p.a, p.mu, p.beta)
 
 
-def test_problems(count: int, pretraining: Iterable[family.DesignProblem]) -> list[family.DesignProblem]:
+def test_problems(
+    count: int, pretraining: Iterable[problem_family.DesignProblem]
+) -> list[problem_family.DesignProblem]:
     """The first ``count`` (even) problems of the benchmark's fixed set, none in ``pretraining`` (asserted)."""
-    test = family.from_cfg(compose(["problems=test"]))
-    draws = family.sample_many(test, (count + 1) // 2, BENCH_SEED)
+    test = problem_family.from_cfg(compose(["problems=test"]))
+    draws = problem_family.sample_many(test, (count + 1) // 2, BENCH_SEED)
     problems = [dataclasses.replace(p, waves=w) for p in draws for w in WAVES][:count]
     met = {content(p) for p in pretraining}
     overlap = [p.label for p in problems if content(p) in met]
@@ -115,9 +117,9 @@ def pretraining_record(policy: str | None) -> dict:
     return json.loads(path.read_text())
 
 
-def pretraining_pool(record: dict) -> list[family.DesignProblem]:
-    conf = family.from_cfg(compose([f"problems={record['family']}"]))
-    return family.sample_many(conf, int(record["pool"]), int(record["seed"]))
+def pretraining_pool(record: dict) -> list[problem_family.DesignProblem]:
+    conf = problem_family.from_cfg(compose([f"problems={record['family']}"]))
+    return problem_family.sample_many(conf, int(record["pool"]), int(record["seed"]))
 
 
 # --- the csv: resumable, one line per run ----------------------------------------------------------------------
@@ -197,7 +199,7 @@ def warm_up() -> None:
         Simulator(model).steady_state(np.ones((rows, model.n), dtype=bool))
 
 
-def run_problem(index: int, p: family.DesignProblem, args: Any, done: set, out: Path) -> None:
+def run_problem(index: int, p: problem_family.DesignProblem, args: Any, done: set, out: Path) -> None:
     """Every missing row of problem ``index``: the oracle (or, without it, the truth runs) and every method's runs."""
     from wormopt.simulator.answer import answer_key
     from wormopt.simulator.cache import VelocityCache

@@ -18,7 +18,7 @@ import math
 import time
 from pathlib import Path
 
-from wormopt.config import family
+from wormopt.config import problem_family
 from wormopt.config.compose import compose
 from wormopt.design.method import searcher
 from wormopt.model.gap import velocity_gap
@@ -29,10 +29,11 @@ CAP = 32
 AFTER = (1, 10, 32)
 
 
-def problems(count: int, max_n: int) -> list[family.DesignProblem]:
-    test = family.from_cfg(compose(["problems=test"]))
-    pool = set(family.sample_many(family.from_cfg(compose([])), 64, seed=0))  # pretraining's (default seed, pool)
-    drawn = [p for p in family.sample_many(test, 50 * count, PROBE_SEED) if p.n_segments <= max_n]
+def problems(count: int, max_n: int) -> list[problem_family.DesignProblem]:
+    test = problem_family.from_cfg(compose(["problems=test"]))
+    # pretraining's pool (default seed, pool size)
+    pool = set(problem_family.sample_many(problem_family.from_cfg(compose([])), 64, seed=0))
+    drawn = [p for p in problem_family.sample_many(test, 50 * count, PROBE_SEED) if p.n_segments <= max_n]
     assert not set(drawn) & pool
     return drawn[:count]
 

@@ -14,7 +14,7 @@ import statistics
 import time
 from pathlib import Path
 
-from wormopt.config import family
+from wormopt.config import problem_family
 from wormopt.config.compose import compose
 from wormopt.design.method import searcher
 from wormopt.model.gap import velocity_gap
@@ -24,9 +24,9 @@ STREAM = 11  # not bench_design_probe's 7
 CAP = 100
 
 
-def problems(count: int, low: int, high: int) -> list[family.DesignProblem]:
-    test = family.from_cfg(compose(["problems=test"]))
-    drawn = family.sample_many(test, 200 * count, STREAM)
+def problems(count: int, low: int, high: int) -> list[problem_family.DesignProblem]:
+    test = problem_family.from_cfg(compose(["problems=test"]))
+    drawn = problem_family.sample_many(test, 200 * count, STREAM)
     fit = [
         p for p in drawn if low <= p.n_segments <= high and 3 <= p.budget <= 5 and 200 < p.constraint().count <= 5000
     ]

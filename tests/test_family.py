@@ -9,18 +9,18 @@ import pytest
 from typer.testing import CliRunner
 
 from wormopt.cli.main import app
-from wormopt.config import family
+from wormopt.config import problem_family
 from wormopt.config.compose import compose
-from wormopt.config.family import DesignProblem, ProblemFamilyConf
+from wormopt.config.problem_family import DesignProblem, ProblemFamilyConf
 from wormopt.config.resolve import Problem
 from wormopt.errors import ConfigError
 from wormopt.model.params import WormModel
 
 
 def test_the_sampler_is_seeded_and_pinned_to_the_same_draws_on_any_machine():
-    conf = family.from_cfg(compose([]))
-    first = family.sample_many(conf, 3, seed=0)
-    assert first == family.sample_many(conf, 3, seed=0) != family.sample_many(conf, 3, seed=1)
+    conf = problem_family.from_cfg(compose([]))
+    first = problem_family.sample_many(conf, 3, seed=0)
+    assert first == problem_family.sample_many(conf, 3, seed=0) != problem_family.sample_many(conf, 3, seed=1)
     # PCG64 draws, numbers pinned: a change of the draw order or of the generator shows here
     assert first[0] == DesignProblem(15, 3, (13,), 1.27, 1.335, 0.3, None, None, 430744)
     assert first[1] == DesignProblem(8, 4, (4,), 2.03, 1.335, 0.3, None, None, 21655)
@@ -36,7 +36,7 @@ def test_the_sampler_is_seeded_and_pinned_to_the_same_draws_on_any_machine():
 
 
 def test_every_draw_of_the_default_family_lies_in_its_ranges():
-    problems = family.sample_many(family.from_cfg(compose([])), 300, seed=5)
+    problems = problem_family.sample_many(problem_family.from_cfg(compose([])), 300, seed=5)
     assert {p.n_segments for p in problems} == set(range(8, 21))  # 300 draws meet all 13 sizes
     assert {len(p.masked) for p in problems} == {0, 1, 2}
     for p in problems:
@@ -52,17 +52,17 @@ def test_mask_layouts_waves_values_and_friction_ranges():
     central = ProblemFamilyConf(n_segments=[10, 10], masked=[3, 3], mask_layout="central", waves_values=[1.0, 2.0])
     block = ProblemFamilyConf(n_segments=[12, 12], masked=[3, 3], mask_layout="block", mu=[0.2, 0.6], beta=[4, 6])
     for _ in range(20):
-        c, b = family.sample(central, rng), family.sample(block, rng)
+        c, b = problem_family.sample(central, rng), problem_family.sample(block, rng)
         assert c.masked == (4, 5, 6) and c.waves in (1.0, 2.0)  # (10 - 3) // 2 segments before the block
         assert np.all(np.diff(b.masked) == 1) and 1 <= b.masked[0] <= 10
         assert b.mu is not None and 0.2 <= b.mu <= 0.6 and b.beta is not None and 4 <= b.beta <= 6
     fixed = ProblemFamilyConf(n_segments=[9, 9], budget=[4, 4], masked=[0, 0])
-    assert family.sample(fixed, rng).budget == 4
+    assert problem_family.sample(fixed, rng).budget == 4
 
 
 def test_a_sampled_problems_overrides_compose_to_the_same_model_and_constraint():
     conf = ProblemFamilyConf(n_segments=[8, 30], masked=[0, 3], mu=[0.3, 0.5], beta=[4.0, 6.0], f=[1.0, 2.0])
-    for p in family.sample_many(conf, 3, seed=2):
+    for p in problem_family.sample_many(conf, 3, seed=2):
         cfg = compose(p.overrides())
         problem = Problem.from_cfg(cfg)
         assert problem.model == p.model(WormModel()) and problem.constraint == p.constraint()
@@ -70,8 +70,8 @@ def test_a_sampled_problems_overrides_compose_to_the_same_model_and_constraint()
 
 
 def test_the_test_family_is_wider_with_two_gaits():
-    test = family.from_cfg(compose(["problems=test"]))
-    problems = family.sample_many(test, 200, seed=0)
+    test = problem_family.from_cfg(compose(["problems=test"]))
+    problems = problem_family.sample_many(test, 200, seed=0)
     assert max(p.n_segments for p in problems) == 40 and max(len(p.masked) for p in problems) == 3
     assert {p.waves for p in problems} == {1.0, 2.0}
 
@@ -93,7 +93,7 @@ def test_the_test_family_is_wider_with_two_gaits():
 def test_a_bad_family_is_refused_in_one_line_before_anything_is_drawn(key, value, words):
     conf = ProblemFamilyConf(**{key: value})
     with pytest.raises(ConfigError, match=re.escape(words)):
-        family.sample(conf, np.random.default_rng(0))
+        problem_family.sample(conf, np.random.default_rng(0))
 
 
 @pytest.mark.parametrize(

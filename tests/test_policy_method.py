@@ -11,8 +11,8 @@ from settings import SHORT
 from typer.testing import CliRunner
 
 from wormopt.cli.main import app
-from wormopt.config.family import DesignProblem
 from wormopt.config.method import MethodConf, PolicyConf
+from wormopt.config.problem_family import DesignProblem
 from wormopt.design import method as design
 from wormopt.env.family import N_FEATURES, FamilyCore, Task
 from wormopt.env.vec import BatchedVecEnv, EpisodeMonitor

@@ -17,7 +17,7 @@ from typer.testing import CliRunner
 
 from wormopt.cli.main import app
 from wormopt.config.compose import compose
-from wormopt.config.family import DesignProblem
+from wormopt.config.problem_family import DesignProblem
 from wormopt.design.policy import FamilyPolicy, logits
 from wormopt.design.pretrain import pretrain
 from wormopt.env.family import FEATURES, N_FEATURES, FamilyCore, Task

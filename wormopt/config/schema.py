@@ -11,8 +11,8 @@ from typing import List, Optional
 from wormopt.config.calibrate import CalibrateConf, TargetConf
 from wormopt.config.codesign import CodesignConf
 from wormopt.config.enumeration import OracleConf
-from wormopt.config.family import PretrainConf, ProblemFamilyConf
 from wormopt.config.method import MethodConf
+from wormopt.config.problem_family import PretrainConf, ProblemFamilyConf
 from wormopt.errors import ConfigError
 from wormopt.model.choice import Choice
 from wormopt.model.objective import ObjectiveName

@@ -33,8 +33,8 @@ from typing import Callable
 import numpy as np
 import torch as th
 
-from wormopt.config.family import DesignProblem
 from wormopt.config.method import MethodConf, from_cfg
+from wormopt.config.problem_family import DesignProblem
 from wormopt.config.resolve import Problem
 from wormopt.config.schema import WormoptConf
 from wormopt.design.policy import FamilyFeatures, FamilyPolicy, logits

@@ -17,7 +17,7 @@ import numpy as np
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 
-from wormopt.config import family
+from wormopt.config import problem_family
 from wormopt.config.schema import WormoptConf
 from wormopt.design.policy import FamilyPolicy
 from wormopt.env.family import FEATURES, FamilyCore, Task
@@ -39,13 +39,13 @@ POLICY = "model.zip"
 
 def pool(cfg: WormoptConf) -> list[Task]:
     """The training problems: ``pretrain.pool`` draws from the family, posed on the config's model (its sim)."""
-    problems = family.sample_many(family.from_cfg(cfg), cfg.pretrain.pool, cfg.seed)
+    problems = problem_family.sample_many(problem_family.from_cfg(cfg), cfg.pretrain.pool, cfg.seed)
     base = WormModel.from_cfg(cfg)
     return [Task.of(p, base) for p in problems]
 
 
 def make_env(cfg: WormoptConf) -> EpisodeMonitor:
-    n_max = int(family.from_cfg(cfg).n_segments[1])
+    n_max = int(problem_family.from_cfg(cfg).n_segments[1])
     core = FamilyCore(pool(cfg), cfg.env.n_envs, n_max, cfg.env.exploring_starts, cfg.seed)
     return EpisodeMonitor(BatchedVecEnv(core))
 
@@ -64,7 +64,7 @@ def pretrain(
     """Pretrain under ``cfg`` in ``run_dir``; returns (and writes) the record. ``cfg.resume`` continues from the
     directory's checkpoint; Ctrl-C or SIGTERM leave ``status: interrupted``, a killed run ``running`` with no owner."""
     run_dir = Path(run_dir)
-    conf = family.from_cfg(cfg)
+    conf = problem_family.from_cfg(cfg)
     th.set_num_threads(cfg.ppo.torch_threads)
     start = time.perf_counter()
     with RunLife(records.for_run("pretrain", cfg, run_dir), index) as life:

@@ -18,7 +18,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from wormopt.config.family import DesignProblem
+from wormopt.config.problem_family import DesignProblem
 from wormopt.env.core import StepResult
 from wormopt.env.placement import start_episodes
 from wormopt.errors import ConfigError

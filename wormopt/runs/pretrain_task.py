@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from wormopt.config import family
+from wormopt.config import problem_family
 from wormopt.config.schema import WormoptConf
 from wormopt.errors import ConfigError
 from wormopt.record.index import RunIndex
@@ -15,7 +15,7 @@ COMMAND = "pretrain"
 
 def check(cfg: WormoptConf) -> None:
     """The family, the pool, the physics of the base model, PPO's settings (as train's) and a resume target."""
-    family.from_cfg(cfg)
+    problem_family.from_cfg(cfg)
     if cfg.pretrain.pool < 1:
         raise ConfigError(f"pretrain.pool={cfg.pretrain.pool} must be >= 1")
     if cfg.budget is not None or len(cfg.mask.segments) or len(cfg.env.budgets):

@@ -1,4 +1,4 @@
-# The training family of `wormopt pretrain` (wormopt/config/family.py; docs/design.md says why each range).
+# The training family of `wormopt pretrain` (wormopt/config/problem_family.py; docs/design.md says why each range).
 # Every range is inclusive [min, max]; min = max fixes a value.
 name: default
 n_segments: [8, 20]         # N
