@@ -9,9 +9,8 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-from wormopt.calibrate import calibrate, check, evaluate_target
-from wormopt.calibrate import evaluate as ev
-from wormopt.calibrate.space import OPTIONS
+from wormopt.calibrate import calibrate, check, evaluate_target, residuals
+from wormopt.calibrate.parameters import OPTIONS
 from wormopt.calibrate.targets import load_targets
 from wormopt.config.calibrate import CalibrateConf
 from wormopt.config.compose import compose
@@ -96,7 +95,7 @@ def test_fitted_preset_reproduces_the_residual_table_exactly(tiny):
 def test_masked_as_inactive_shares_one_batch_exactly_and_passive_does_not(tiny):
     cfg = compose(SHORT)
     _, targets = load_targets(cfg, 5)
-    shared, apart = ev.make_layout(targets, False), ev.make_layout(targets, True)
+    shared, apart = residuals.make_layout(targets, False), residuals.make_layout(targets, True)
     assert shared.n_configs == 32 and len(shared.batches) == 1  # the mask=[] row needs all 2^5
     assert apart.n_configs == 32 + 16 and len(apart.batches) == 2  # mask=[3] simulated on its own
     masked_configs = Constraint(5, masked=frozenset({3})).configurations()
@@ -119,7 +118,7 @@ def test_interrupted_calibration_resumes_to_the_uninterrupted_answer(tiny, monke
         "seed=3",
     ]
     whole = calibrate(compose(overrides), tiny / "whole", progress=False)
-    real, calls = ev.evaluate, []
+    real, calls = residuals.evaluate, []
 
     def cut(*args, **kwargs):
         calls.append(1)
@@ -127,10 +126,10 @@ def test_interrupted_calibration_resumes_to_the_uninterrupted_answer(tiny, monke
             raise KeyboardInterrupt
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(ev, "evaluate", cut)
+    monkeypatch.setattr(residuals, "evaluate", cut)
     with pytest.raises(KeyboardInterrupt):
         calibrate(compose(overrides), tiny / "cut", progress=False)
-    monkeypatch.setattr(ev, "evaluate", real)
+    monkeypatch.setattr(residuals, "evaluate", real)
     resumed = calibrate(compose(overrides), tiny / "cut", progress=False)
     assert resumed["n_simulated"] == whole["n_simulated"] - 3  # three points came from the log
     for key in ("point", "loss", "rows", "start_loss", "n_evaluations", "configs_per_evaluation"):
@@ -214,7 +213,7 @@ def test_options_alone_are_enumerated_and_the_best_combination_is_kept(tiny):
 
 
 def test_search_box_comes_from_calibrate_bounds_or_a_factor_four_around_a_dynamics_default():
-    from wormopt.calibrate.space import build_space, start_point
+    from wormopt.calibrate.parameters import build_space, start_point
 
     cfg = compose(["calibrate.params=[gait.f,dynamics.k,gait.dphi]", "calibrate.bounds.gait.f=[0.5,3]"])
     space = build_space(cfg)

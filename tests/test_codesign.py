@@ -10,7 +10,7 @@ import yaml
 from settings import SHORT
 from typer.testing import CliRunner
 
-from wormopt.calibrate.space import model_at
+from wormopt.calibrate.parameters import model_at
 from wormopt.cli.main import app
 from wormopt.codesign.evaluate import Point
 from wormopt.codesign.run import at_bound, codesign, recovered

@@ -4,7 +4,7 @@ a second pass reads the store, and the refinement box sits one step around the b
 import pytest
 from settings import SHORT
 
-from wormopt.calibrate.space import model_at
+from wormopt.calibrate.parameters import model_at
 from wormopt.codesign import grid
 from wormopt.codesign.run import codesign
 from wormopt.codesign.space import build

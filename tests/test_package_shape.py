@@ -55,7 +55,7 @@ class _Terminal(io.StringIO):
 
 
 def test_calibration_bar_counts_loss_evaluations_and_shows_the_last_loss(monkeypatch):
-    from wormopt.calibrate.run import progress_bar
+    from wormopt.calibrate.fit import progress_bar
 
     terminal = _Terminal()
     monkeypatch.setattr("sys.stderr", terminal)

@@ -9,7 +9,7 @@ from typing import Any
 
 import yaml
 
-from wormopt.calibrate.space import nested
+from wormopt.calibrate.parameters import nested
 from wormopt.record.files import write_atomic
 
 CSV_COLUMNS = [

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Any, Callable
 
-from wormopt.calibrate.space import Space
+from wormopt.calibrate.parameters import Space
 
 Objective = Callable[[dict[str, Any]], float]
 

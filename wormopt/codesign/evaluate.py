@@ -16,8 +16,8 @@ from typing import Any, Optional
 
 import numpy as np
 
-from wormopt.calibrate.run import PENALTY
-from wormopt.calibrate.space import model_at
+from wormopt.calibrate.fit import PENALTY
+from wormopt.calibrate.parameters import model_at
 from wormopt.config.method import MethodName
 from wormopt.config.method import from_cfg as method_from_cfg
 from wormopt.errors import PhysicsError

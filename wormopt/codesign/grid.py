@@ -18,7 +18,7 @@ from typing import Any, Optional
 import numpy as np
 from omegaconf import OmegaConf
 
-from wormopt.calibrate.space import model_at
+from wormopt.calibrate.parameters import model_at
 from wormopt.config.enumeration import DEFAULT_LIMIT
 from wormopt.errors import PhysicsError
 from wormopt.model.constraint import Constraint

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from typing import Any, Callable
 
-from wormopt.calibrate.space import Space
+from wormopt.calibrate.parameters import Space
 from wormopt.model import configuration
 
 from .evaluate import Designer

@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any, Optional
 
 from wormopt.calibrate.outputs import config_yaml
-from wormopt.calibrate.space import start_point
+from wormopt.calibrate.parameters import start_point
 from wormopt.config import enumeration
 from wormopt.model.objective import Objective
 from wormopt.record.files import write_atomic

@@ -1,6 +1,6 @@
 """The design space of ``wormopt codesign``: the free keys, their box, and the fixed placement (recovery), validated
 before a run directory exists (one-line ConfigError). The box and its physical limits are calibration's rules
-(:func:`wormopt.calibrate.space.box_of`); a point is a dict of dotted keys, as calibration's."""
+(:func:`wormopt.calibrate.parameters.box_of`); a point is a dict of dotted keys, as calibration's."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, Optional
 
-from wormopt.calibrate.space import OPTIONS, PHYSICAL, Space, box_of
+from wormopt.calibrate.parameters import OPTIONS, PHYSICAL, Space, box_of
 from wormopt.config import enumeration
 from wormopt.config.method import SEARCH_METHODS
 from wormopt.config.resolve import Problem

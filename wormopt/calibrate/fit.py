@@ -10,10 +10,9 @@ from typing import Any
 
 from omegaconf import OmegaConf
 
-from wormopt.calibrate import evaluate as ev
-from wormopt.calibrate import outputs, search
+from wormopt.calibrate import outputs, residuals, search
 from wormopt.calibrate.log import LOG_NAME, EvalLog
-from wormopt.calibrate.space import build_space, model_at, nested, start_point
+from wormopt.calibrate.parameters import build_space, model_at, nested, start_point
 from wormopt.calibrate.targets import load_targets
 from wormopt.errors import PhysicsError
 from wormopt.model.params import WormModel
@@ -40,7 +39,7 @@ class _Objective:
 
     def __init__(self, cfg: Any, targets: list, log: EvalLog, tick: Callable[[str], None]) -> None:
         self.cfg, self.targets, self.log, self.tick = cfg, targets, log, tick
-        self.layouts: dict[bool, ev.Layout] = {}
+        self.layouts: dict[bool, residuals.Layout] = {}
         self.order: list[dict[str, Any]] = []  # entries in the order the optimiser asked for them
         self.simulated = 0
 
@@ -51,12 +50,12 @@ class _Objective:
             start, n_configs = time.perf_counter(), 0
             try:
                 model = model_at(self.cfg, point)
-                matter = ev.masks_matter(model)
+                matter = residuals.masks_matter(model)
                 if matter not in self.layouts:
-                    self.layouts[matter] = ev.make_layout(self.targets, matter)
+                    self.layouts[matter] = residuals.make_layout(self.targets, matter)
                 layout = self.layouts[matter]
-                rows = ev.evaluate(model, self.targets, layout)
-                loss, error, n_configs = ev.loss(rows), None, layout.n_configs
+                rows = residuals.evaluate(model, self.targets, layout)
+                loss, error, n_configs = residuals.loss(rows), None, layout.n_configs
             except PhysicsError as exc:
                 rows, loss, error = None, PENALTY, str(exc)
             entry = {
@@ -105,7 +104,7 @@ def evaluate_target(cfg: Any) -> list[dict]:
     the "default model" columns of a report."""
     model = WormModel.from_cfg(cfg)
     _, targets = load_targets(cfg, model.n)
-    return ev.evaluate(model, targets, ev.make_layout(targets, ev.masks_matter(model)))
+    return residuals.evaluate(model, targets, residuals.make_layout(targets, residuals.masks_matter(model)))
 
 
 def calibrate(cfg: Any, run_dir: Path, progress: bool = True) -> dict:
