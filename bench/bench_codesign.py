@@ -66,7 +66,7 @@ def evaluations_to(points_csv: Path, reference: float) -> int | None:
 
 
 def run_method(overrides: list[str], method: str) -> tuple[dict, Path, tempfile.TemporaryDirectory]:
-    from wormopt.codesign.run import codesign
+    from wormopt.codesign.outcome import codesign
     from wormopt.config.compose import compose
 
     tmp = tempfile.TemporaryDirectory()
@@ -80,7 +80,7 @@ def refined_truths(overrides: list[str], sizes: list[int], budgets: list[int]) -
     """Per budget, the grid's best score and its refinement's (a nested run one grid step around the best cell).
     The grid is read once: its cells' tables through the store (computed first where missing)."""
     from wormopt.codesign import grid
-    from wormopt.codesign.run import codesign
+    from wormopt.codesign.outcome import codesign
     from wormopt.codesign.space import build
     from wormopt.config import enumeration
     from wormopt.config.compose import compose
@@ -195,7 +195,7 @@ def bench_map(args: argparse.Namespace) -> None:
 
 
 def bench_recovery(args: argparse.Namespace) -> None:
-    from wormopt.codesign.run import codesign
+    from wormopt.codesign.outcome import codesign
     from wormopt.config.compose import compose
 
     faults = pd.read_csv(HERE / "faults.csv", dtype={"fastest": str})

@@ -12,8 +12,8 @@ from typer.testing import CliRunner
 
 from wormopt.calibrate.parameters import model_at
 from wormopt.cli.main import app
-from wormopt.codesign.evaluate import Point
-from wormopt.codesign.run import at_bound, codesign, recovered
+from wormopt.codesign.designer import Point
+from wormopt.codesign.outcome import at_bound, codesign, recovered
 from wormopt.codesign.space import build
 from wormopt.config.compose import compose
 from wormopt.config.resolve import Problem

@@ -6,7 +6,7 @@ from settings import SHORT
 
 from wormopt.calibrate.parameters import model_at
 from wormopt.codesign import grid
-from wormopt.codesign.run import codesign
+from wormopt.codesign.outcome import codesign
 from wormopt.codesign.space import build
 from wormopt.config.compose import compose
 from wormopt.model.constraint import Constraint

@@ -256,7 +256,7 @@ def calibrate(overrides: Optional[List[str]] = OVERRIDES) -> None:
 def codesign(overrides: Optional[List[str]] = OVERRIDES) -> None:
     """Design the placement and the gait together within the actuators' limits; writes design.yaml."""
     with user_errors():
-        from wormopt.codesign.run import summary
+        from wormopt.codesign.outcome import summary
         from wormopt.runs import codesign_task, launcher
 
         typer.echo(summary(launcher.launch("codesign", codesign_task.run, hydra_args(overrides), codesign_task.check)))

@@ -2,5 +2,5 @@
 limits, under any objective; and recovery, the gait re-tuned for a placement with a failed actuator.
 
 Above the simulator and the searches, below the runs layer: ``wormopt codesign`` is
-:func:`wormopt.codesign.run.codesign` as a run.
+:func:`wormopt.codesign.outcome.codesign` as a run.
 """

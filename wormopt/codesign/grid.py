@@ -79,7 +79,7 @@ def truth(
 def _tables(model: Any, constraint: Constraint, store: OracleStore, limit: int) -> list[tuple[Constraint, Any]]:
     """The cell's table of ``constraint``; where a configuration collapses at this gait (a = 0.6 and f = 4 Hz do it
     to some), one table per number of actuators instead, and none for the numbers whose configurations collapse:
-    a cell is not physical for a budget exactly when nested's point of that budget is not (codesign.evaluate)."""
+    a cell is not physical for a budget exactly when nested's point of that budget is not (codesign.designer)."""
     try:
         table = answer_key(model, constraint, store, limit)
     except PhysicsError:
@@ -128,11 +128,11 @@ def grid_run(cfg: Any, design: Design, objective: Objective, run_dir: Path) -> t
     is refined: nested, one grid step around it (``codesign.gaits`` points), in ``run_dir/refined``.
 
     Returns the bill and the best point (``Point``-like: the run's budget, else the best of any) for the result."""
-    from wormopt.codesign.evaluate import Point
+    from wormopt.codesign.designer import Point
     from wormopt.config import enumeration
     from wormopt.simulator.engine import sim_cycles
 
-    from .run import codesign
+    from .outcome import codesign
 
     sizes = [int(s) for s in cfg.codesign.grid]
     conf = enumeration.from_cfg(cfg)

@@ -1,4 +1,4 @@
-"""The co-design methods. Each asks a :class:`~wormopt.codesign.evaluate.Designer` for points and is deterministic
+"""The co-design methods. Each asks a :class:`~wormopt.codesign.designer.Designer` for points and is deterministic
 per seed; the designer keeps the bill.
 
 - ``nested``: at every point the best placement (:meth:`Designer.best_at`), over the free keys scaled to [0, 1]:
@@ -21,7 +21,7 @@ from typing import Any, Callable
 from wormopt.calibrate.parameters import Space
 from wormopt.model import configuration
 
-from .evaluate import Designer
+from .designer import Designer
 
 
 def nested(designer: Designer, space: Space, x0: list[float], conf: Any, seed: int) -> None:

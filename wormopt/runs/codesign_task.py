@@ -8,8 +8,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from wormopt.codesign.run import check as check_codesign
-from wormopt.codesign.run import codesign
+from wormopt.codesign.outcome import check as check_codesign
+from wormopt.codesign.outcome import codesign
 from wormopt.config.resolve import Problem
 from wormopt.config.schema import WormoptConf
 from wormopt.record import record as records

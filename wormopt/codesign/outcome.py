@@ -17,7 +17,7 @@ from wormopt.model.objective import Objective
 from wormopt.record.files import write_atomic
 from wormopt.simulator.store import OracleStore
 
-from .evaluate import Designer, Point
+from .designer import Designer, Point
 from .grid import grid_run
 from .methods import METHODS
 from .space import build
@@ -35,7 +35,7 @@ def check(cfg: Any) -> None:
 
 def codesign(cfg: Any, run_dir: Path) -> dict[str, Any]:
     """Run ``cfg.codesign.method``; writes ``design.yaml`` and ``points.csv`` into ``run_dir`` and returns the
-    result (module docstring of :mod:`wormopt.codesign.evaluate` for the costs)."""
+    result (module docstring of :mod:`wormopt.codesign.designer` for the costs)."""
     wall = time.perf_counter()
     design = build(cfg)
     objective = Objective.from_conf(cfg.reward)
