@@ -18,9 +18,9 @@ from wormopt.mcap import read_messages
 from wormopt.model.constraint import Constraint
 from wormopt.model.objective import Objective
 from wormopt.simulator import oracle
-from wormopt.training.evaluate import learned_configuration
-from wormopt.training.policy import TwoRateMaskablePPO
+from wormopt.training.learned import learned_configuration
 from wormopt.training.train import train
+from wormopt.training.two_rate import TwoRateMaskablePPO
 
 MULTI = [*TINY, "env.budgets=[1,2,3]", "mask=center2"]
 

@@ -19,7 +19,7 @@ from wormopt.env.vec import BatchedVecEnv, EpisodeMonitor
 from wormopt.model import configuration
 from wormopt.model.params import WormModel
 from wormopt.search.problem import SearchProblem, StopSearch
-from wormopt.training.policy import TwoRateMaskablePPO
+from wormopt.training.two_rate import TwoRateMaskablePPO
 
 BASE = WormModel().with_(sim={"warmup_cycles": 1, "measure_cycles": 1})
 PROBLEM = DesignProblem(8, 3, (4,), 1.0, 1.335, 0.3, 0.4, 5.0)  # C(7, 3) = 35 configurations

@@ -18,7 +18,7 @@ from wormopt.record.curves import ANYTIME_COLUMNS, SIMULATED_FILE
 from wormopt.simulator.cache import VelocityCache
 from wormopt.training import budget as budgets
 from wormopt.training import train as training
-from wormopt.training.policy import TwoRateMaskablePPO
+from wormopt.training.two_rate import TwoRateMaskablePPO
 
 
 class KeepEnv(BaseCallback):

@@ -19,7 +19,7 @@ from wormopt.cli.main import app
 from wormopt.record.life import is_alive
 from wormopt.runs.sweep import ONE_CORE
 from wormopt.training.logs import segments
-from wormopt.training.policy import TwoRateMaskablePPO
+from wormopt.training.two_rate import TwoRateMaskablePPO
 
 LONG = [*TINY, "ppo.total_timesteps=960"]  # 30 rollouts: long enough to be killed in the middle
 WHOLE = 1280  # timesteps of a run to be killed: 40 rollouts

@@ -25,7 +25,7 @@ from wormopt.mcap import read_messages
 from wormopt.model.params import WormModel
 from wormopt.record.life import is_alive
 from wormopt.simulator.engine import Simulator
-from wormopt.training.policy import TwoRateMaskablePPO
+from wormopt.training.two_rate import TwoRateMaskablePPO
 
 BASE = WormModel().with_(sim={"warmup_cycles": 1, "measure_cycles": 1})
 SMALL = DesignProblem(6, 2, (3,), 1.0, 1.335, 0.3)  # segments 1, 2, 4, 5, 6 free

@@ -11,8 +11,8 @@ from sb3_contrib.common.maskable.distributions import (
 )
 from settings import train_tiny as run
 
-from wormopt.training.policy import TwoRateMaskablePPO
 from wormopt.training.regularizer import LogBarrierCategorical, LogBarrierMultiCategorical, log_barrier, regularized
+from wormopt.training.two_rate import TwoRateMaskablePPO
 
 
 def test_log_barrier_is_the_mean_log_probability_of_the_allowed_actions():

@@ -21,8 +21,8 @@ from wormopt.mcap import read_messages, recover
 from wormopt.model import configuration
 from wormopt.simulator.engine import Simulator
 from wormopt.training.callbacks import NS_PER_TIMESTEP
-from wormopt.training.policy import TwoRateMaskablePPO
 from wormopt.training.train import train
+from wormopt.training.two_rate import TwoRateMaskablePPO
 
 run = train_tiny
 

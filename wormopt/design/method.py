@@ -73,7 +73,7 @@ def load_policy(path: Path) -> FamilyPolicy:
 
 @functools.lru_cache(maxsize=4)
 def _load(name: str, version: int) -> FamilyPolicy:  # version: the file's mtime, part of the cache key
-    from wormopt.training.policy import TwoRateMaskablePPO
+    from wormopt.training.two_rate import TwoRateMaskablePPO
 
     path = Path(name)
     try:

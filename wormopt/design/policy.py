@@ -14,8 +14,8 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
 from wormopt.env.family import N_FEATURES
-from wormopt.training.policy import TwoRatePolicy
 from wormopt.training.segments import SegmentLogits
+from wormopt.training.two_rate import TwoRatePolicy
 
 
 def masked_mean(h: th.Tensor, present: th.Tensor) -> th.Tensor:

@@ -1,6 +1,6 @@
 """A placement policy over segment features: the same weights for any number of segments N.
 
-The flat policy (:mod:`wormopt.training.policy`) maps the (2N+1,) observation through dense layers, so
+The flat policy (:mod:`wormopt.training.two_rate`) maps the (2N+1,) observation through dense layers, so
 its weights only fit one N. Here each segment j gets features (picked, masked, may follow the last pick,
 position j / (N - 1), picks left / 10, picks left / free segments left); 1-D convolutions along the body
 mix neighbours (a wave's phase only depends on the distance between segments), a mean over segments
@@ -19,7 +19,7 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
 from wormopt.env.family import PICKS_SCALE  # one scale of picks left for both segment policies
-from wormopt.training.policy import TwoRatePolicy
+from wormopt.training.two_rate import TwoRatePolicy
 
 N_FEATURES = 6  # per segment, see the module docstring
 

@@ -35,10 +35,10 @@ from wormopt.simulator.store import OracleStore
 from wormopt.training import checkpoint, logs
 from wormopt.training.budget import CapReached, EvaluationBudget
 from wormopt.training.callbacks import NS_PER_TIMESTEP, McapMetrics, Progress, RegularizerSchedule, ResumePoint
-from wormopt.training.evaluate import OptimumWatch, objective_fields
+from wormopt.training.learned import OptimumWatch, objective_fields
 from wormopt.training.multibudget import BudgetsWatch, budget_tables
-from wormopt.training.policy import SharedLayers, TwoRateMaskablePPO, TwoRatePolicy
 from wormopt.training.segments import SegmentPolicy
+from wormopt.training.two_rate import SharedLayers, TwoRateMaskablePPO, TwoRatePolicy
 
 
 def policy_setup(cfg: WormoptConf) -> tuple[type[TwoRatePolicy], dict[str, Any]]:
