@@ -179,7 +179,7 @@ def runner(label: str, cfg: Any) -> Callable[[Constraint, Any, int], SearchResul
     cycles = cfg.sim.warmup_cycles + cfg.sim.measure_cycles
     method: Any = search
     if label == "policy":
-        from wormopt.design.method import searcher
+        from wormopt.design.policy_search import searcher
 
         method = searcher(cfg)
 

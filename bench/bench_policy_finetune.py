@@ -16,7 +16,7 @@ from pathlib import Path
 
 from wormopt.config import problem_family
 from wormopt.config.compose import compose
-from wormopt.design.method import searcher
+from wormopt.design.policy_search import searcher
 from wormopt.model.gap import velocity_gap
 from wormopt.search.task import search_from_cfg
 

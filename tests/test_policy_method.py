@@ -13,7 +13,7 @@ from typer.testing import CliRunner
 from wormopt.cli.main import app
 from wormopt.config.method import MethodConf, PolicyConf
 from wormopt.config.problem_family import DesignProblem
-from wormopt.design import method as design
+from wormopt.design import policy_search
 from wormopt.env.family import N_FEATURES, FamilyCore, Task
 from wormopt.env.vec import BatchedVecEnv, EpisodeMonitor
 from wormopt.model import configuration
@@ -39,7 +39,7 @@ def policy_zip(tmp_path_factory):
 
 
 def designer(path):
-    return design.Designer(design.load_policy(path), PROBLEM, BASE)
+    return policy_search.Designer(policy_search.load_policy(path), PROBLEM, BASE)
 
 
 def log_prob(d, config):
@@ -81,7 +81,7 @@ def test_greedy_first_never_a_repeat_never_past_the_cap(policy_zip, cap, beam, s
     d = designer(policy_zip)
     with pytest.raises(StopSearch) as done:
         conf = MethodConf(name="policy", max_evaluations=cap, design=PolicyConf(beam=beam, patience=5000))
-        design.run(d, searched, conf, 0)
+        policy_search.run(d, searched, conf, 0)
     assert done.value.reason == stop and searched.evaluations == len(calls) == len(set(calls)) == cap
     greedy = configuration.format(d.beam(1)[0])
     assert calls[0] == greedy == searched.notes["greedy_config"]
@@ -141,7 +141,7 @@ def test_bad_policy_input_is_one_line_exit_2_and_no_run_dir(tmp_path, monkeypatc
 
 
 def test_the_shipped_policy_loads_and_designs_n_11_budget_5(tmp_path):
-    policy = design.load_policy(design.SHIPPED)
+    policy = policy_search.load_policy(policy_search.SHIPPED)
     assert policy.features_extractor.convs[0].in_channels == N_FEATURES
     run_dir = tmp_path / "shipped"
     args = ["search", "method=policy", "budget=5", "method.max_evaluations=10", *SHORT, f"hydra.run.dir={run_dir}"]
@@ -149,7 +149,7 @@ def test_the_shipped_policy_loads_and_designs_n_11_budget_5(tmp_path):
     assert out.exit_code == 0, out.output
     record = json.loads((run_dir / "result.json").read_text())
     assert record["evaluations"] == 10 and record["config"].count("X") == 5 and len(record["config"]) == 11
-    assert record["policy"] == str(design.SHIPPED) and record["stop"] == "max_evaluations"
+    assert record["policy"] == str(policy_search.SHIPPED) and record["stop"] == "max_evaluations"
 
 
 # the fine-tune: the shipped policy on a problem of 220 configurations, a stand-in's velocities
@@ -157,7 +157,7 @@ WIDE = DesignProblem(12, 3, (), 1.0, 1.335, 0.3, 0.4, 5.0)
 
 
 def shipped_designer():
-    return design.Designer(design.load_policy(design.SHIPPED), WIDE, BASE)
+    return policy_search.Designer(policy_search.load_policy(policy_search.SHIPPED), WIDE, BASE)
 
 
 def wide_problem(cap, calls):
@@ -177,7 +177,7 @@ def state(policy):
 def test_a_step_moves_the_copy_toward_the_better_sample_and_leaves_the_cached_policy_alone():
     d = shipped_designer()
     before = state(d.policy)
-    tune = design.FineTune(d, lr=1e-3)
+    tune = policy_search.FineTune(d, lr=1e-3)
     rows = d.sample(6, np.random.default_rng(0))
     lp = tune.log_prob(rows)
     # with gradients, the same numbers as sampling's log-probabilities (picks in increasing order)
@@ -192,7 +192,7 @@ def test_a_step_moves_the_copy_toward_the_better_sample_and_leaves_the_cached_po
     changed = [k for k, v in tune.designer.policy.state_dict().items() if not th.equal(v, before[k])]
     assert "action_net.score.weight" in changed and "features_extractor.convs.0.weight" in changed
     assert all(th.equal(v, before[k]) for k, v in d.policy.state_dict().items())  # the cached one: untouched
-    assert design.load_policy(design.SHIPPED) is d.policy
+    assert policy_search.load_policy(policy_search.SHIPPED) is d.policy
     tune.step(pair, np.array([1.5, 1.5]))  # equal scores teach nothing: no step
     assert tune.steps == 1
 
@@ -206,14 +206,14 @@ def run_wide(cap, after, seed=0, lr=1e-2):
         design=PolicyConf(beam=4, patience=5000, finetune_after=after, lr=lr),
     )
     with pytest.raises(StopSearch) as done:
-        design.run(shipped_designer(), searched, conf, seed)
+        policy_search.run(shipped_designer(), searched, conf, seed)
     assert done.value.reason == "max_evaluations"
     return searched, calls
 
 
 @pytest.mark.parametrize("after", [0, 13])
 def test_the_fine_tune_starts_after_finetune_after_evaluations_and_the_cap_holds(after):
-    cached = state(design.load_policy(design.SHIPPED))
+    cached = state(policy_search.load_policy(policy_search.SHIPPED))
     plain, plain_calls = run_wide(40, -1)
     tuned, calls = run_wide(40, after)
     assert plain.notes["finetune_steps"] == plain.notes["sampled_finetuned"] == 0
@@ -226,8 +226,8 @@ def test_the_fine_tune_starts_after_finetune_after_evaluations_and_the_cap_holds
     assert untuned >= max(after, 4) and calls[:untuned] == plain_calls[:untuned]  # until then the same run
     assert calls != plain_calls  # and then another
     if after == 13:  # the first batch sampled once 13 were spent is the last sampled by the pretrained policy
-        assert untuned - 13 <= design.BATCH and calls[:13] == plain_calls[:13]
-    assert all(th.equal(v, cached[k]) for k, v in design.load_policy(design.SHIPPED).state_dict().items())
+        assert untuned - 13 <= policy_search.BATCH and calls[:13] == plain_calls[:13]
+    assert all(th.equal(v, cached[k]) for k, v in policy_search.load_policy(policy_search.SHIPPED).state_dict().items())
 
 
 def test_the_same_seed_gives_the_same_fine_tuned_run_and_another_seed_another():

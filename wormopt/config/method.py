@@ -110,7 +110,7 @@ class PolicyConf:
     """method=policy: after the policy's greedy choice, a beam of ``beam`` over its probabilities, then samples
     from it; ``patience`` consecutive samples already evaluated end the run (converged). Once ``finetune_after``
     evaluations are spent (0: from the first samples; -1: never) each batch of samples fine-tunes a copy of the
-    policy by one REINFORCE step with Adam at ``lr`` (wormopt/design/method.py)."""
+    policy by one REINFORCE step with Adam at ``lr`` (wormopt/design/policy_search.py)."""
 
     beam: int = 32
     patience: int = 200

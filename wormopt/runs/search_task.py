@@ -77,9 +77,9 @@ def check(cfg: WormoptConf) -> None:
     if is_training(cfg):
         train_task.check(cfg)
     elif from_cfg(cfg).name in DESIGN_METHODS:
-        from wormopt.design import method as design
+        from wormopt.design import policy_search
 
-        design.check(cfg)
+        policy_search.check(cfg)
     elif is_oracle_shards(cfg):
         from wormopt.runs import oracle_task
 
@@ -90,9 +90,9 @@ def _searcher(cfg: WormoptConf) -> Searcher | None:
     """method=policy's search (wormopt.design, above this layer's search package); None for the classical ones."""
     if from_cfg(cfg).name not in DESIGN_METHODS:
         return None
-    from wormopt.design import method as design
+    from wormopt.design import policy_search
 
-    return design.searcher(cfg)
+    return policy_search.searcher(cfg)
 
 
 def write_mcap(cfg: WormoptConf, problem: Problem, result: SearchResult, path: Path) -> int:
