@@ -7,7 +7,7 @@ The reference is the refined truth grid (``--truth SIZES``, e.g. ``16 8 8``: the
 nested refinement one grid step around the budget's best cell), else the best score any method found.
 
 ``faults``: per budget, the fastest configuration, its worst single failure and the share of speed it loses, and the
-most fault-tolerant configuration (report.faults, the oracle's tables of the default model through the store).
+most fault-tolerant configuration (report.fault_table, the oracle's tables of the default model through the store).
 
 ``map``: the grid over (dphi, f) (``--truth`` sizes, default 8 8; ``a`` at the config's value) for the first of
 ``--budgets`` under the first of ``--objectives``, and which placement is best in each cell: bench/placement_map.png
@@ -152,7 +152,7 @@ def bench_faults(args: argparse.Namespace) -> None:
     from wormopt.config.compose import compose
     from wormopt.config.resolve import Problem
     from wormopt.model.constraint import Constraint
-    from wormopt.report.faults import fault_cells
+    from wormopt.report.fault_table import fault_cells
     from wormopt.simulator.answer import answer_key
     from wormopt.simulator.faults import table_failures
     from wormopt.simulator.store import OracleStore

@@ -10,7 +10,7 @@ from settings import SHORT
 from wormopt.config.compose import compose
 from wormopt.config.resolve import Problem
 from wormopt.report import build
-from wormopt.report.faults import FAULT_COLUMNS
+from wormopt.report.fault_table import FAULT_COLUMNS
 from wormopt.simulator import oracle
 from wormopt.simulator.store import OracleStore
 

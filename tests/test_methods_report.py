@@ -15,7 +15,7 @@ from wormopt.model.constraint import Constraint
 from wormopt.record import record as records
 from wormopt.record.curves import SIMULATED_FILE
 from wormopt.record.record import Status
-from wormopt.report import methods
+from wormopt.report import methods_table
 from wormopt.report.build import build_report
 from wormopt.report.collect import read_runs
 from wormopt.report.local_optima import count_local_optima, local_optima
@@ -86,10 +86,10 @@ def searches(tmp_path):
 
 def test_methods_csv_has_the_medians_fractions_and_not_reached_text(searches, tmp_path):
     out = tmp_path / "report"
-    written = methods.build(read_runs([searches]), out, methods.oracle_local_optima)
+    written = methods_table.build(read_runs([searches]), out, methods_table.oracle_local_optima)
     assert [p.name for p in written] == ["methods.csv", "methods.md", "methods.png"]
     table = pd.read_csv(out / "methods.csv", dtype={"evaluations_to_1pct_median": str, "local_optima": "Int64"})
-    assert list(table.columns) == methods.COLUMNS
+    assert list(table.columns) == methods_table.COLUMNS
     assert list(table["problem"]) == ["N=4 budget=2"] * 3 + ["N=4 budget=3"]
     ga, ppo, rnd, b3 = (table.iloc[i] for i in range(4))
     assert list(table["method"]) == ["ga", "ppo", "random", "ga"]
@@ -127,7 +127,7 @@ def test_ppo_with_a_simulated_curve_is_read_a_second_time_as_a_search(searches, 
     # (its curve's 9 digits round the optimum up: still a gap of 0, not -0.00 %)
     (searches / "ppo-0" / SIMULATED_FILE).write_text(HEADER + "2,4,0.5,0.0995,X..X\n4,8,0.9,0.1000000001,XX..\n")
     out = tmp_path / "report"
-    methods.build(read_runs([searches]), out)
+    methods_table.build(read_runs([searches]), out)
     table = pd.read_csv(out / "methods.csv", dtype={"evaluations_to_1pct_median": str})
     two = table[table["problem"] == "N=4 budget=2"].set_index("method")
     assert list(two.index) == ["ga", "ppo", "ppo (best simulated)", "random"]

@@ -16,7 +16,7 @@ from typer.testing import CliRunner
 from wormopt.cli.main import app
 from wormopt.config.compose import compose
 from wormopt.model.constraint import Constraint
-from wormopt.report import aggregate, settings
+from wormopt.report import aggregate, grouping
 from wormopt.report.build import build_report
 from wormopt.report.markdown import percent
 from wormopt.training.train import train
@@ -331,7 +331,7 @@ def test_runs_with_different_physics_leave_rows_not_run_without_an_oracle(tmp_pa
 
 def test_a_setting_leaves_out_where_and_how_to_run_the_constraint_and_the_seed():
     cfg = OmegaConf.to_container(compose(["budget=3", "mask=center2", "seed=4", "sim.threads=1"]))
-    setting = settings.setting_of({**cfg, "hydra": {"run": {"dir": "x"}}})
+    setting = grouping.setting_of({**cfg, "hydra": {"run": {"dir": "x"}}})
     for key in ("resume", "force", "sim.threads", "ppo.torch_threads", "sim.trajectory_hz", "budget", "seed"):
         assert key not in setting, key
     assert not any(k.startswith(("hydra", "mask")) for k in setting)
@@ -340,11 +340,11 @@ def test_a_setting_leaves_out_where_and_how_to_run_the_constraint_and_the_seed()
         setting["dynamics.k"] == 205.0 and setting["sim.measure_cycles"] == 4 and setting["ppo.shared_layers"] == (64,)
     )
     # a key one setting lacks (an older config) differs; 30000 and 30000.0 do not
-    assert settings.differing_keys([{"a": 1, "b": 30000}, {"b": 30000.0}, {"a": 1, "b": 30000}]) == ["a"]
+    assert grouping.differing_keys([{"a": 1, "b": 30000}, {"b": 30000.0}, {"a": 1, "b": 30000}]) == ["a"]
     assert [
-        settings.matches(v, t) for v, t in ((30000, "30000"), (0.5, "0.50"), ((6, 7), "[6,7]"), (None, "null"))
+        grouping.matches(v, t) for v, t in ((30000, "30000"), (0.5, "0.50"), ((6, 7), "[6,7]"), (None, "null"))
     ] == [True] * 4
-    assert [settings.matches(v, t) for v, t in ((1, "true"), ("5", "6"), ((6, 7), "[6]"))] == [False] * 3
+    assert [grouping.matches(v, t) for v, t in ((1, "true"), ("5", "6"), ((6, 7), "[6]"))] == [False] * 3
 
 
 def test_runs_that_differ_only_in_threads_are_one_group(tmp_path):
@@ -439,7 +439,7 @@ def test_one_policy_for_every_budget_fills_table3_in_a_group_of_its_own(tmp_path
 
 
 def test_a_key_newer_than_some_runs_differs_only_where_the_others_left_its_default():
-    from wormopt.report.settings import defaults, differing_keys
+    from wormopt.report.grouping import defaults, differing_keys
 
     assert defaults()["reward.objective"] == "study" and defaults()["ppo.policy"] == "mlp"
     assert differing_keys([{"reward.objective": "study", "ppo.policy": "mlp"}, {}]) == []

@@ -169,7 +169,7 @@ def runs(rows, keys: list[str], form: str = "table") -> None:
         sys.stdout.write(json.dumps(records, indent=2, default=str) + "\n")
         return
     if form == "csv":
-        from wormopt.report.settings import text
+        from wormopt.report.grouping import text
 
         flat = rows.drop(columns=["directory", "setting"])
         flat["masked"] = [None if m is None else text(tuple(m)) for m in flat["masked"]]  # [6,7], as filtered

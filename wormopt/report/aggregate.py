@@ -1,7 +1,7 @@
 """Runs aggregated per constraint and setting, and Tables 3 (budgets) and 4 (masks) beside the study.
 
 A group is a constraint plus the values of the setting keys in which the collected runs differ
-(:mod:`wormopt.report.settings`); those keys are columns of both tables, sorted by name. Every run
+(:mod:`wormopt.report.grouping`); those keys are columns of both tables, sorted by name. Every run
 counts: a seed run twice (a forced re-run) is two runs of one seed, so a row has ``n_runs`` and
 ``n_seeds``, and its mean velocity, 95 % interval, ``runs_at_optimum`` (the oracle's configuration) and
 ``runs_within_1pct`` (within 1 % of its velocity) are over runs.
@@ -18,8 +18,8 @@ from scipy import stats
 
 from wormopt.model import configuration
 from wormopt.model.gap import relative_gap
-from wormopt.report import settings, study
-from wormopt.report.settings import differing_keys
+from wormopt.report import grouping, study
+from wormopt.report.grouping import differing_keys
 
 COLUMNS = [
     "constraint",
@@ -71,7 +71,7 @@ def setting_keys(runs: pd.DataFrame) -> list[str]:
 
 def _cell(value: object) -> object:
     """A setting value for a table cell: lists as written in an override, numbers as they are."""
-    return settings.text(value) if isinstance(value, tuple) else value
+    return grouping.text(value) if isinstance(value, tuple) else value
 
 
 def per_constraint(runs: pd.DataFrame, keys: Sequence[str] | None = None) -> pd.DataFrame:
@@ -82,7 +82,7 @@ def per_constraint(runs: pd.DataFrame, keys: Sequence[str] | None = None) -> pd.
     keys = setting_keys(runs) if keys is None else list(keys)
     if "setting" not in runs:
         runs = runs.assign(setting=[{}] * len(runs))
-    runs = runs.assign(setting_label=[settings.label(s, keys) for s in runs["setting"]])
+    runs = runs.assign(setting_label=[grouping.label(s, keys) for s in runs["setting"]])
     rows = []
     for (label, _), group in runs.groupby(["constraint", "setting_label"], sort=False):
         group = group.sort_values(["seed", *(["run_dir"] if "run_dir" in group else [])], kind="stable")
@@ -95,11 +95,11 @@ def per_constraint(runs: pd.DataFrame, keys: Sequence[str] | None = None) -> pd.
         rows.append(
             {
                 "constraint": label,
-                **{k: _cell(first["setting"].get(k, settings.MISSING)) for k in keys},
+                **{k: _cell(first["setting"].get(k, grouping.MISSING)) for k in keys},
                 "budget": first["budget"],
                 "masked": tuple(first["masked"]),
                 "setting_label": first["setting_label"],
-                "order": settings.sort_key(first["setting"], keys),
+                "order": grouping.sort_key(first["setting"], keys),
                 "n_runs": len(group),
                 "n_seeds": group["seed"].nunique(),
                 # two rules, both shown: the oracle's very configuration, and within 1 % of its velocity

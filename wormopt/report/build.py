@@ -14,7 +14,17 @@ from wormopt.errors import WormoptError
 from wormopt.model import configuration
 from wormopt.model.params import WormModel
 from wormopt.record.files import write_atomic
-from wormopt.report import aggregate, codesign_table, faults, figures, markdown, methods, pareto, study, study_check
+from wormopt.report import (
+    aggregate,
+    codesign_table,
+    fault_table,
+    figures,
+    markdown,
+    methods_table,
+    pareto,
+    study,
+    study_check,
+)
 from wormopt.report.collect import Excluded, NoTrainingRuns, collect, read_runs
 from wormopt.simulator.answer import answer_key
 from wormopt.simulator.engine import Simulator
@@ -115,7 +125,7 @@ def _one_worm(runs: pd.DataFrame, excluded: list[Excluded]) -> tuple[pd.DataFram
 
 def build_report(roots: Iterable[Path], out: Path | None = None) -> dict:
     """Write ``table3.{csv,md}``, ``table4.{csv,md}``, ``pareto.csv`` and the PNG figures into ``out`` (default
-    :func:`default_out`), and ``methods.{csv,md,png}`` where runs have a ``method`` (:mod:`methods`; with only
+    :func:`default_out`), and ``methods.{csv,md,png}`` where runs have a ``method`` (:mod:`methods_table`; with only
     search runs, those alone). ``out`` itself is never collected as runs. Returns counts, what was left
     out and why, the files written, both tables and the setting keys that tell groups apart."""
     roots = [Path(r) for r in roots]
@@ -124,8 +134,8 @@ def build_report(roots: Iterable[Path], out: Path | None = None) -> dict:
         raise WormoptError(f"--out {out}: is a file; the report needs a directory")
     everything = read_runs(roots, exclude=[out])  # every command's runs, read once
     # searches and PPO per problem; local optima from the runs' answer keys (their store, or small enough)
-    compared = methods.build(
-        everything, out, lambda group: methods.oracle_local_optima(group, *_oracle_settings(group))
+    compared = methods_table.build(
+        everything, out, lambda group: methods_table.oracle_local_optima(group, *_oracle_settings(group))
     )
     compared = [*compared, *codesign_table.build(everything, out)]  # codesign.{csv,md}: docs/codesign.md
     try:
@@ -153,7 +163,7 @@ def build_report(roots: Iterable[Path], out: Path | None = None) -> dict:
     t4 = study_check.with_study_check(_fill_oracle(t4, runs), "masked_segments", calibration)
     energy = pareto.tables_for(_shared_model(runs), [t3, t4], *_oracle_settings(runs))  # each row's every config
     t3 = pareto.with_energy(t3, energy, n)
-    t3 = faults.with_faults(t3, energy, _shared_model(runs), *_oracle_settings(runs))  # docs/model.md §10
+    t3 = fault_table.with_faults(t3, energy, _shared_model(runs), *_oracle_settings(runs))  # docs/model.md §10
     csv3, csv4 = t3.drop(columns=aggregate.EXTRA), t4.drop(columns=aggregate.EXTRA)
     written = [
         write_atomic(out / "table3.csv", csv3.to_csv(index=False)),

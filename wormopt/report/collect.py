@@ -15,7 +15,7 @@ from wormopt.errors import WormoptError
 from wormopt.model.constraint import Constraint
 from wormopt.record import record as records
 from wormopt.record.life import is_alive
-from wormopt.report.settings import flatten, from_record, setting_of
+from wormopt.report.grouping import flatten, from_record, setting_of
 
 REQUIRED = (
     "constraint",
@@ -60,7 +60,7 @@ def _config(run_dir: Path) -> dict | None:
 def _row(run_dir: Path) -> dict[str, Any]:
     """One run as a record: result.json's fields, the constraint and seed (from the config where the
     result lacks them), ``options`` (the whole config as dotted keys), ``setting`` (see
-    :mod:`settings`), ``physics`` (the model's config sections) and ``status`` ``incomplete`` (no
+    :mod:`grouping`), ``physics`` (the model's config sections) and ``status`` ``incomplete`` (no
     result.json), ``corrupt`` (unreadable) or ``dead`` (``running`` with no live owner: killed)."""
     rec = None
     try:

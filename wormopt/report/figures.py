@@ -14,7 +14,7 @@ import pandas as pd  # noqa: E402
 
 from wormopt.mcap import read_messages  # noqa: E402
 from wormopt.record.files import write_atomic  # noqa: E402
-from wormopt.report import settings  # noqa: E402
+from wormopt.report import grouping  # noqa: E402
 
 
 def _save(fig: plt.Figure, path: Path) -> Path:
@@ -74,7 +74,7 @@ def velocity_vs_budget(table3: pd.DataFrame, path: Path) -> Path:
 
 
 def _run_labels(runs: pd.DataFrame, keys: list[str]) -> pd.Series:
-    return pd.Series([settings.label(s, keys) for s in runs["setting"]], index=runs.index)
+    return pd.Series([grouping.label(s, keys) for s in runs["setting"]], index=runs.index)
 
 
 def budget_map(summary: pd.DataFrame, runs: pd.DataFrame, n_segments: int, keys: list[str], path: Path) -> Path:

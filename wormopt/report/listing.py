@@ -15,7 +15,7 @@ from typing import Any, Iterable, Sequence
 import pandas as pd
 
 from wormopt.errors import ConfigError
-from wormopt.report import settings
+from wormopt.report import grouping
 from wormopt.report.collect import MARKER, read_runs
 
 COLUMNS = ("status", "command", "constraint", "seed", "setting", "result", "directory")
@@ -74,7 +74,7 @@ def select(runs: pd.DataFrame, filters: Sequence[tuple[str, str]]) -> pd.DataFra
         keep = []
         for _, row in runs.iterrows():
             has, actual = _value(row, key)
-            keep.append(has and settings.matches(actual, value))
+            keep.append(has and grouping.matches(actual, value))
         runs = runs[pd.Series(keep, index=runs.index, dtype=bool)]
     return runs
 
@@ -122,7 +122,7 @@ def list_runs(items: Iterable[str], exclude: Iterable[Path] = ()) -> tuple[pd.Da
     roots, filters = split_arguments(list(items))
     runs = select(read_runs(roots or [Path("runs")], exclude), filters)
     # a run without a saved config has no setting; it would make every key look different
-    keys = settings.differing_keys(s for s in runs["setting"] if s) if not runs.empty else []
+    keys = grouping.differing_keys(s for s in runs["setting"] if s) if not runs.empty else []
     rows = []
     for _, row in runs.iterrows():
         setting = row["setting"] or {}
@@ -134,10 +134,10 @@ def list_runs(items: Iterable[str], exclude: Iterable[Path] = ()) -> tuple[pd.Da
                 "command": row["command"] or "",
                 "constraint": row["constraint"] or "",
                 "seed": row["seed"],
-                "setting": settings.label(setting, keys) if setting else "",
+                "setting": grouping.label(setting, keys) if setting else "",
                 "result": result_text(row),
                 "directory": directory,
-                **{k: settings.text(setting[k]) if k in setting else None for k in keys},
+                **{k: grouping.text(setting[k]) if k in setting else None for k in keys},
                 **{k: row.get(k) for k in FIELDS},
                 "run_dir": row["run_dir"],
                 "sweep_jobs": jobs,

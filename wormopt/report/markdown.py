@@ -101,7 +101,7 @@ def render(table: pd.DataFrame, first: str, title: str, keys: Sequence[str] = ()
     with_constraint = table.groupby(first, sort=False)["constraint"].nunique().gt(1).any()
     lead = [first, *(["constraint"] if with_constraint else []), *keys]
     energy = "cheapest_config" in table  # Table 3 with report.pareto's energy columns
-    faults = "tolerant_config" in table  # and report.faults' columns
+    faults = "tolerant_config" in table  # and report.fault_table's columns
     head = [
         *lead,
         "learned (RL)",

@@ -9,7 +9,7 @@ import numpy as np
 
 from wormopt.model.gap import REACHED_WITHIN
 from wormopt.report.figures import _save, plt
-from wormopt.report.methods import SIMULATED_LABEL
+from wormopt.report.methods_table import SIMULATED_LABEL
 
 FLOOR = 1e-4  # a gap of 0 (the truth itself) is drawn here, on a log axis
 Curve = tuple[np.ndarray, np.ndarray]  # (evaluations (R,), gap (R,)) of one run's anytime rows
@@ -37,7 +37,7 @@ def bands(curves: list[Curve], grid: np.ndarray) -> tuple[np.ndarray, np.ndarray
 
 
 def gap_curves(curves: dict[str, dict[str, list[Curve]]], path: Path) -> Path:
-    """``curves``: ``{problem: {method: [run curves]}}`` as :func:`wormopt.report.methods.summarize` gives them.
+    """``curves``: ``{problem: {method: [run curves]}}`` as :func:`wormopt.report.methods_table.summarize` gives them.
     x: evaluations (log); y: gap ``1 - v / v_truth`` (log, floored at :data:`FLOOR`); line = median over seeds,
     band = min..max over seeds."""
     problems = list(curves)

@@ -24,7 +24,7 @@ from typing import Callable
 import pandas as pd
 
 from wormopt.record.files import write_atomic
-from wormopt.report.methods import SIMULATED_LABEL
+from wormopt.report.methods_table import SIMULATED_LABEL
 
 BLOCK = re.compile(r"<!-- include: (?P<path>\S+)(?: \| (?P<view>[^>]*?))? -->\n(?P<body>.*?)<!-- end include -->", re.S)
 PPO = "ppo"

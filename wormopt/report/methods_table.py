@@ -29,7 +29,7 @@ import pandas as pd
 from wormopt.model.gap import reached, relative_gap, velocity_gap
 from wormopt.record.curves import ANYTIME_COLUMNS, ANYTIME_FILE, SIMULATED_FILE
 from wormopt.record.files import write_atomic
-from wormopt.report.settings import differing_keys, label
+from wormopt.report.grouping import differing_keys, label
 from wormopt.simulator.store import OracleStore
 
 METHOD_SECTIONS = ("method", "ppo", "env", "reward")  # a method's own settings: no velocity depends on them
