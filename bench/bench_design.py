@@ -54,7 +54,7 @@ from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
 from wormopt.model.gap import reached
 from wormopt.search.problem import SearchProblem
-from wormopt.search.run import SearchResult, search
+from wormopt.search.result import SearchResult, search
 
 HERE = Path(__file__).resolve().parent
 BENCH_SEED = 2026  # the benchmark's stream of the test family

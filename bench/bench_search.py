@@ -26,7 +26,7 @@ from wormopt.config.compose import compose
 from wormopt.config.method import SEARCH_METHODS, from_cfg
 from wormopt.config.resolve import Problem
 from wormopt.search.problem import SearchProblem
-from wormopt.search.run import search, summary
+from wormopt.search.result import search, summary
 from wormopt.simulator import oracle
 from wormopt.simulator.cache import VelocityCache
 from wormopt.simulator.engine import Simulator

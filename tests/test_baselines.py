@@ -21,7 +21,7 @@ from wormopt.search.block import blocks
 from wormopt.search.ea import power_law, strength
 from wormopt.search.moves import mutate
 from wormopt.search.problem import SearchProblem
-from wormopt.search.run import search, summary
+from wormopt.search.result import search, summary
 from wormopt.simulator import oracle
 
 N = 10

@@ -165,7 +165,7 @@ def test_beyond_the_oracles_limit_each_point_is_charged_the_inner_searchs_evalua
 
     from wormopt.config.method import from_cfg
     from wormopt.search.problem import velocity_problem
-    from wormopt.search.run import search
+    from wormopt.search.result import search
 
     over = ["oracle.limit=5", "codesign.method=fixed", "codesign.inner=random", "codesign.inner_evaluations=6"]
     cfg, out, _ = run(tmp_path, *over)  # C(5, 2) = 10 placements > 5: the oracle would refuse

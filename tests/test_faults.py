@@ -17,7 +17,7 @@ from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
 from wormopt.model.objective import Objective, failures, single_failures
 from wormopt.search.problem import velocity_problem
-from wormopt.search.run import search
+from wormopt.search.result import search
 from wormopt.simulator import oracle
 from wormopt.simulator.engine import Simulator
 from wormopt.simulator.faults import FailureSimulator, failure_is_idle, failure_source, table_failures

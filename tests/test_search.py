@@ -18,7 +18,7 @@ from wormopt.model.objective import Objective
 from wormopt.record.curves import SEARCH_ANYTIME_COLUMNS
 from wormopt.search.moves import swaps
 from wormopt.search.problem import SearchProblem, StopSearch, velocity_problem
-from wormopt.search.run import anytime_csv, search, summary
+from wormopt.search.result import anytime_csv, search, summary
 from wormopt.search.task import search_from_cfg
 from wormopt.simulator import oracle
 

@@ -23,7 +23,7 @@ from wormopt.mcap import read_messages, read_metadata
 from wormopt.record.curves import SEARCH_ANYTIME_COLUMNS
 from wormopt.record.index import RunIndex
 from wormopt.runs import search_task, sweep
-from wormopt.search import run as search_run
+from wormopt.search.result import METHODS
 from wormopt.simulator import oracle
 
 CAP = {"tpe": 15, "ga": 30}  # keep Optuna and pymoo short; the others end by the preset cap or by themselves
@@ -173,7 +173,7 @@ def test_an_interrupted_search_is_recorded_and_a_sweep_job_restarts_it_from_zero
 
     cfg = compose([*sweep.ONE_CORE, *SHORT, "method=random", "budget=2", "method.max_evaluations=10"])
     run_dir = tmp_path / "job"
-    monkeypatch.setitem(search_run.METHODS, "random", ctrl_c)
+    monkeypatch.setitem(METHODS, "random", ctrl_c)
     interrupted = search_task.run(cfg, run_dir, progress=False)
     assert interrupted["status"] == "interrupted" and interrupted["method"] == "random"
     assert not (run_dir / "anytime.csv").exists()

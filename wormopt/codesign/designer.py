@@ -128,7 +128,7 @@ class Designer:
     def _searched(self, model: WormModel, values: dict[str, float]) -> Point:
         """Beyond the oracle: the best of ``codesign.inner`` at this point, charged its evaluations."""
         from wormopt.search.problem import velocity_problem
-        from wormopt.search.run import search
+        from wormopt.search.result import search
 
         conf = self.cfg.codesign
         inner = MethodName(str(conf.inner))

@@ -44,7 +44,7 @@ from wormopt.model import configuration
 from wormopt.model.params import WormModel
 from wormopt.record.record import Status, try_read
 from wormopt.search.problem import SearchProblem
-from wormopt.search.run import SearchResult, run_search
+from wormopt.search.result import SearchResult, run_search
 
 SHIPPED = Path(__file__).resolve().parent / "policies" / "default.zip"
 BATCH = 8  # configurations simulated per batched call after the greedy one
@@ -253,7 +253,7 @@ def run(designer: Designer, searched: SearchProblem, conf: MethodConf, seed: int
 
 
 def searcher(cfg: WormoptConf) -> Callable[[SearchProblem, MethodConf, int], SearchResult]:
-    """The search a runner calls for ``cfg`` (as wormopt.search.run.search for the classical methods)."""
+    """The search a runner calls for ``cfg`` (as wormopt.search.result.search for the classical methods)."""
     conf = from_cfg(cfg)
     # as in training (ppo.torch_threads, 1 by default): the policy's convolutions are tiny, and on a loaded 2-core
     # machine a second torch thread made each conv1d many times slower (bench/bench_design.py measured it)

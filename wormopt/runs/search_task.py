@@ -43,7 +43,7 @@ from wormopt.record.life import RunLife
 from wormopt.record.record import Status
 
 if TYPE_CHECKING:
-    from wormopt.search.run import SearchResult
+    from wormopt.search.result import SearchResult
     from wormopt.search.task import Searcher
 
 NS_PER_EVALUATION = 1_000_000  # /search/anytime log time per evaluation [ns]
@@ -133,7 +133,7 @@ def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None, progress
         from wormopt.runs import oracle_task
 
         return oracle_task.run(cfg, Path(run_dir), index, progress=progress)
-    from wormopt.search.run import anytime_csv, front_csv
+    from wormopt.search.result import anytime_csv, front_csv
     from wormopt.search.task import search_from_cfg
 
     run_dir = Path(run_dir)

@@ -14,7 +14,7 @@ from wormopt.config.resolve import Problem
 from wormopt.config.schema import WormoptConf
 from wormopt.model.objective import Objective
 from wormopt.search.problem import SearchProblem, velocity_problem
-from wormopt.search.run import SearchResult, search, summary
+from wormopt.search.result import SearchResult, search, summary
 from wormopt.simulator.answer import answer_key
 from wormopt.simulator.cache import VelocityCache
 from wormopt.simulator.engine import Simulator
