@@ -11,8 +11,7 @@ Sits below runs and report (imports model and simulator only); every file is wri
     kymographs([("5 actuators", traj5), ("7 actuators", traj7)], model.dynamics.L0, out / "kymographs.png")
 """
 
-from wormopt.viz.animation import animate
-from wormopt.viz.files import AnimationError
+from wormopt.viz.animation import AnimationError, animate
 from wormopt.viz.kymo import kymograph, kymographs, last_seconds, strain
 
 __all__ = ["AnimationError", "animate", "kymograph", "kymographs", "last_seconds", "strain"]

@@ -13,12 +13,22 @@ from pathlib import Path
 import numpy as np
 
 from wormopt.atomic import atomic_path, write_atomic
-from wormopt.errors import ConfigError
+from wormopt.errors import ConfigError, WormoptError
 from wormopt.simulator.engine import Trajectory
 from wormopt.viz import scene
-from wormopt.viz.files import AnimationError
 
 GIF_MAX_BYTES = 2_000_000  # the GIF drops every other frame until it fits
+
+
+class AnimationError(WormoptError):
+    """An animation that cannot be written (codec missing, disk full, folder not writable); the run goes on.
+
+    ``written`` holds the paths that were written all the same (e.g. the GIF when the MP4 had no codec).
+    """
+
+    def __init__(self, message: str, written: list[Path] | None = None) -> None:
+        super().__init__(message)
+        self.written = list(written or [])
 
 
 def frame_rows(time: np.ndarray, fps: float, speed: float, max_seconds: float | None = None) -> np.ndarray:
