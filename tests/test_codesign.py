@@ -22,7 +22,13 @@ from wormopt.model.objective import Objective
 from wormopt.simulator import oracle
 from wormopt.simulator.engine import Simulator
 
-SMALL = [*SHORT, "dynamics.n_segments=5", "budget=2", "reward=speed"]  # C(5, 2) = 10 placements a gait
+SMALL = [
+    *SHORT,
+    "dynamics.n_segments=5",
+    "budget=2",
+    "reward=speed",
+    "codesign.polish=0",
+]  # C(5, 2) = 10 placements a gait
 
 
 @pytest.fixture(autouse=True)
@@ -53,6 +59,33 @@ def test_nested_charges_every_placement_of_every_gait_and_picks_the_oracles_best
     assert (out["fixed_config"], out["fixed_velocity_mps"]) == fixed.optimum()
     assert out["gain_mps"] == pytest.approx(out["velocity_mps"] - out["fixed_velocity_mps"], abs=1e-15)
     assert out["gain"] == pytest.approx(out["gain_score"] / abs(out["fixed_score"]))
+
+
+@pytest.mark.parametrize("free", ["[gait.dphi]", "[gait.dphi,gait.a]"])  # Brent's search, CMA-ES
+def test_the_polish_tunes_each_candidate_placements_gait_a_pair_a_point_and_ends_on_the_oracles_best_there(
+    tmp_path, free
+):
+    base = [f"codesign.free={free}", "codesign.gaits=4", "codesign.scan=2"]
+    _, plain, tables = run(tmp_path / "plain", *base)  # the search alone (codesign.polish=0)
+    cfg, out, points = run(tmp_path / "polished", *base, "codesign.polish=8", "codesign.candidates=3")
+    assert points[: len(tables)] == tables  # the same search first, then the polish
+    bill = [int(p["evaluations"]) for p in points]
+    steps = [b - a for a, b in zip(bill[len(tables) - 1 :], bill[len(tables) :])]
+    assert set(steps) <= {0, 1, 10}  # a pair, the whole table that checks a polished gait, or a point asked again
+    pairs = [p["config"] for p, step in zip(points[len(tables) :], steps) if step == 1]  # simulated pairs
+    # the candidates: the best table's placement, then the other tables' best by score, then its runners-up
+    keys = [k for k in tables[0] if k.startswith("gait.")]
+    best = max(tables, key=lambda p: float(p["score"]))
+    others = [p["config"] for p in sorted(tables, key=lambda p: -float(p["score"])) if p is not best]
+    table = oracle.enumerate_velocities(
+        model_at(cfg, {k: float(best[k]) for k in keys}), Problem.from_cfg(cfg).constraint
+    )
+    expected = list(dict.fromkeys([best["config"], *others, *table.ranked(Objective(name="speed"), top=3)[1:]]))[:3]
+    assert list(dict.fromkeys(pairs))[:3] == expected
+    assert all(1 <= pairs.count(c) <= 12 for c in expected)  # codesign.polish, and CMA-ES's last generation of 6
+    assert out["score"] >= plain["score"] and out["evaluations"] == bill[-1] == plain["evaluations"] + sum(steps)
+    there = oracle.enumerate_velocities(model_at(cfg, out["design"]), Problem.from_cfg(cfg).constraint)
+    assert there.optimum() == (out["config"], out["velocity_mps"])  # the checking table agrees with the answer
 
 
 def test_design_yaml_holds_the_placement_and_gait_as_config_and_as_overrides(tmp_path):

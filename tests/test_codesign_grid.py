@@ -19,7 +19,7 @@ SIZES = [2, 2]  # dphi x f: 4 cells of 2^5 configurations
 
 @pytest.fixture
 def tiny(tmp_path):
-    cfg = compose([*SHORT, "dynamics.n_segments=5", "reward=speed", "codesign.free=[gait.dphi,gait.f]"])
+    cfg = compose([*SHORT, "dynamics.n_segments=5", "reward=speed", "codesign.free=[gait.dphi,gait.f]", "codesign.polish=0"])
     return cfg, build(cfg), OracleStore(tmp_path / "store")
 
 
@@ -72,7 +72,7 @@ def test_the_grid_as_a_run_shards_then_merges_writes_its_cells_and_refines_the_b
     import pandas as pd
 
     monkeypatch.chdir(tmp_path)  # the store under ./runs/oracle-store
-    base = [*SHORT, "dynamics.n_segments=5", "reward=speed", "codesign.free=[gait.dphi,gait.f]"]
+    base = [*SHORT, "dynamics.n_segments=5", "reward=speed", "codesign.free=[gait.dphi,gait.f]", "codesign.polish=0"]
     base += ["codesign.method=grid", "codesign.grid=[2,2]", "codesign.gaits=6"]
     shards = [codesign(compose([*base, "oracle.shards=2", f"oracle.shard={i}"]), tmp_path / f"s{i}") for i in (0, 1)]
     assert [s["cells"] for s in shards] == [2, 2] and [s["simulated"] for s in shards] == [64, 64]

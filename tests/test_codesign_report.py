@@ -10,7 +10,7 @@ from wormopt.cli.main import app
 from wormopt.report.build import build_report
 from wormopt.report.codesign_table import COLUMNS
 
-SMALL = [*SHORT, "dynamics.n_segments=5", "reward=speed"]
+SMALL = [*SHORT, "dynamics.n_segments=5", "reward=speed", "codesign.polish=0"]
 
 
 def test_codesign_runs_are_a_table_of_their_own_beside_the_fixed_gaits_optimum(tmp_path, monkeypatch):

@@ -36,7 +36,8 @@ from .space import Design
 class Point:
     """One evaluated design: the free keys' ``values``, the placement ``config`` ("" where the point is not physical,
     then ``error`` says why and the score is -PENALTY), its velocity [m/s], P+ [W], COT [-] (NaN where v <= 0), the
-    objective's score, and what it cost (pairs simulated for it, and their cycles)."""
+    objective's score, and what it cost (pairs simulated for it, and their cycles); where it is the best of a whole
+    table, the placements ranked next there (``codesign.candidates`` - 1 of them)."""
 
     values: dict[str, float]
     config: str
@@ -47,6 +48,7 @@ class Point:
     evaluations: int
     cycles: int
     error: Optional[str] = None
+    runners_up: tuple[str, ...] = ()  # a whole table's next best placements there (nested polishes them)
 
 
 class Designer:
@@ -109,6 +111,7 @@ class Designer:
             elif self.objective.needs_failures:  # the answer key: from the store where it holds them
                 fails = failure_source(model, self.constraint, table, self.store, self.limit)
             config, velocity, score = table.best(self.objective, fails)
+            runners_up = tuple(table.ranked(self.objective, fails, int(self.cfg.codesign.candidates))[1:])
         except PhysicsError as exc:  # a placement collapses at this point: every row was simulated
             return self._penalty(values, str(exc), count, count * sim_cycles(model))
         extra = fails.simulated if isinstance(fails, FailureSimulator) else 0
@@ -123,6 +126,7 @@ class Designer:
             score,
             count + extra,
             (count + extra) * sim_cycles(model),
+            runners_up=runners_up,
         )
 
     def _searched(self, model: WormModel, values: dict[str, float]) -> Point:

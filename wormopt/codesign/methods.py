@@ -5,7 +5,9 @@ per seed; the designer keeps the bill.
   the config's own values first, then ``codesign.gaits`` points: ``codesign.scan`` of them a scrambled Sobol scan
   (seeded), the rest CMA-ES (pycma) from the best of the start and the scan, restarted from the next best if it
   stops early (the last generation may overrun the count). With one free key (pycma needs two or more) a scan of
-  a third of them, then scipy's bounded Brent search around the scan's best with the rest.
+  a third of them, then scipy's bounded Brent search around the scan's best with the rest. Then the polish
+  (:func:`polish`): the gait of each of ``codesign.candidates`` placements tuned with that placement fixed, one
+  pair a point, and the best placement at the polished gait checked by a whole table.
 - ``grid`` (:mod:`wormopt.codesign.grid`): the truth, every cell of a grid times every configuration.
 - ``joint``: Optuna's TPE over the free keys and the placement (one categorical choice among the constraint's
   configurations), ask/tell, its first trial the config's own values; ``codesign.trials`` pairs.
@@ -21,7 +23,7 @@ from typing import Any, Callable
 from wormopt.calibrate.space import Space
 from wormopt.model import configuration
 
-from .evaluate import Designer
+from .evaluate import Designer, Point
 
 
 def nested(designer: Designer, space: Space, x0: list[float], conf: Any, seed: int) -> None:
@@ -36,6 +38,7 @@ def nested(designer: Designer, space: Space, x0: list[float], conf: Any, seed: i
     d = len(space.params)
     if d == 1:
         _scan_then_brent(loss, int(conf.gaits))
+        polish(designer, space, conf, seed)
         return
     scan = _sobol_scan(loss, d, min(int(conf.scan), int(conf.gaits)), seed)
     left = int(conf.gaits) - len(scan)
@@ -50,6 +53,70 @@ def nested(designer: Designer, space: Space, x0: list[float], conf: Any, seed: i
             es.tell(population, [loss(u) for u in population])
             left -= len(population)
         start = (start + 1) % len(starts)
+    polish(designer, space, conf, seed)
+
+
+def polish(designer: Designer, space: Space, conf: Any, seed: int) -> None:
+    """Block-coordinate ascent on (placement, gait). The best placement at a gait is a maximum over placements, so
+    the search above stops at a kink where the ranking changes, or short of a bound (docs/codesign.md). Each
+    placement has a smooth landscape of its own, a pair a point where a whole table costs C(N, k): CMA-ES with the
+    placement fixed (sigma0 / 4: at N = 11 a placement's peak in dphi is about 0.1 rad wide), ``codesign.polish``
+    pairs, from where it was ranked. Candidates (``codesign.candidates``): half the best point's placement and its
+    runners-up, then the best placements of the other points by score. Then a whole table at the best pair's gait:
+    a placement better there is polished too, until the table agrees (the answer: the best point asked)."""
+    if designer.design.placement is not None or int(conf.polish) == 0:
+        return  # one placement: the search above already tuned its gait
+    tables = sorted((p for p in designer.points if p.config), key=lambda p: -p.score)
+    if not tables:
+        return
+    best, others = tables[0], [p.config for p in tables[1:]]
+    half = max(1, int(conf.candidates) // 2)
+    order = [best.config, *best.runners_up[: half - 1], *others, *best.runners_up[half - 1 :]]
+    starts: dict[str, dict[str, float]] = {}
+    for config in order:
+        starts.setdefault(config, best.values if config in best.runners_up else _where(tables, config))
+    queue = list(starts.items())[: int(conf.candidates)]
+    done: set[str] = set()
+    while queue:
+        for config, values in queue:
+            _tune(
+                lambda u, c=config: -designer.pair(dict(zip(space.params, space.from_unit(u))), c).score,
+                list(space.to_unit([values[k] for k in space.params])),
+                conf,
+                seed,
+            )
+            done.add(config)
+        best = max((p for p in designer.points if p.config), key=lambda p: p.score)
+        check = designer.best_at(best.values)
+        queue = [(check.config, check.values)] if check.config and check.config not in done else []
+
+
+def _where(points: list[Point], config: str) -> dict[str, float]:
+    """The values of the best point whose placement is ``config``."""
+    return next(p.values for p in points if p.config == config)
+
+
+def _tune(loss: Callable[[Any], float], u0: list[float], conf: Any, seed: int) -> None:
+    """``codesign.polish`` points of a local search from ``u0`` in [0, 1]^d: CMA-ES, or with one key Brent's
+    bounded search within sigma0 of it."""
+    import cma
+    import numpy as np
+
+    n, sigma = int(conf.polish), float(conf.sigma0) / 4
+    if len(u0) == 1:
+        from scipy.optimize import minimize_scalar
+
+        lo, hi = max(u0[0] - 2 * sigma, 0.0), min(u0[0] + 2 * sigma, 1.0)
+        minimize_scalar(lambda u: loss([u]), bounds=(lo, hi), method="bounded", options={"maxiter": n})
+        return
+    d = len(u0)
+    options = {"bounds": [[0.0] * d, [1.0] * d], "seed": seed + 1, "verbose": -9, "maxfevals": n}
+    es = cma.CMAEvolutionStrategy(np.asarray(u0), sigma, options)
+    left = n
+    while not es.stop() and left > 0:
+        population = es.ask()
+        es.tell(population, [loss(u) for u in population])
+        left -= len(population)
 
 
 def _sobol_scan(loss: Callable[[Any], float], d: int, n: int, seed: int) -> list[tuple[float, list[float]]]:

@@ -34,7 +34,15 @@ def build(cfg: Any) -> Design:
     conf = cfg.codesign
     problem = Problem.from_cfg(cfg)
     method = str(conf.method)  # one of CodesignMethod: the schema checked it at composition
-    for key, low in (("gaits", 1), ("scan", 0), ("trials", 1), ("inner_evaluations", 1), ("pop_size", 2)):
+    for key, low in (
+        ("gaits", 1),
+        ("scan", 0),
+        ("candidates", 1),
+        ("polish", 0),
+        ("trials", 1),
+        ("inner_evaluations", 1),
+        ("pop_size", 2),
+    ):
         if int(conf[key]) < low:
             raise ConfigError(f"codesign.{key}={conf[key]} is out of range: allowed >= {low}")
     if not 0 < float(conf.sigma0) <= 1:

@@ -47,6 +47,8 @@ class CodesignConf:
     gaits: int = 160  # nested: points of the free keys after the start (the last generation may overrun)
     scan: int = 32  # nested: the first of them a Sobol scan of the box, CMA-ES from its best (docs/codesign.md)
     sigma0: float = 0.2  # nested: CMA-ES's initial step from the scan's best, the box scaled to [0, 1]
+    candidates: int = 8  # nested, then: placements whose own gait is polished (docs/codesign.md)
+    polish: int = 96  # nested: (placement, point) pairs per polished placement (0: no polish)
     grid: List[int] = field(default_factory=lambda: [16, 8, 8])  # grid: values per free key (the truth)
     trials: int = 400  # joint, ga: (placement, point) pairs the optimiser asks for
     pop_size: int = 20  # ga: population of pymoo's mixed-variable GA

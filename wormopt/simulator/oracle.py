@@ -124,6 +124,12 @@ class OracleTable:
         i = int(np.argmax(score))
         return self.config[i], float(self.velocity_mps[i]), float(score[i])
 
+    def ranked(self, objective: Objective, failed: FailedVelocities | None = None, top: int = 1) -> list[str]:
+        """The ``top`` best configurations under ``objective``, best first (ties: first in enumeration order, so
+        the first is :meth:`best`'s)."""
+        order = np.argsort(-self.scores(objective, failed), kind="stable")[:top]
+        return [self.config[int(i)] for i in order]
+
     def best_per_budget(self, objective: Objective | None = None, failed: FailedVelocities | None = None) -> list[dict]:
         """The best configuration per number of active segments, with pattern words, by n_active: the fastest,
         or with ``objective`` the best by its score (the row then has ``score``, P+ [W] and COT too; under

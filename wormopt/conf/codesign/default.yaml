@@ -10,6 +10,8 @@ grid: [16, 8, 8]    # grid (the truth): values per free key, both ends of its bo
 gaits: 160          # nested: points after the start (the last generation may overrun)
 scan: 32            # nested: the first of them a Sobol scan of the box, CMA-ES from its best
 sigma0: 0.2         # nested: CMA-ES's initial step from the scan's best, the box scaled to [0, 1]
+candidates: 8       # nested, then: placements whose own gait is polished (docs/codesign.md)
+polish: 96          # nested: (placement, point) pairs per polished placement (0: no polish)
 trials: 400         # joint, ga: (placement, point) pairs the optimiser asks for
 pop_size: 20        # ga: population of pymoo's mixed-variable GA
 inner: greedy       # nested, constraint over oracle.limit: the classical search per point
