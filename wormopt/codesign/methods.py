@@ -80,15 +80,19 @@ def polish(designer: Designer, space: Space, conf: Any, seed: int) -> None:
     while queue:
         for config, values in queue:
             _tune(
-                lambda u, c=config: -designer.pair(dict(zip(space.params, space.from_unit(u))), c).score,
-                list(space.to_unit([values[k] for k in space.params])),
-                conf,
-                seed,
+                _pair_loss(designer, space, config), list(space.to_unit([values[k] for k in space.params])), conf, seed
             )
             done.add(config)
         best = max((p for p in designer.points if p.config), key=lambda p: p.score)
         check = designer.best_at(best.values)
         queue = [(check.config, check.values)] if check.config and check.config not in done else []
+
+
+def _pair_loss(designer: Designer, space: Space, config: str) -> Callable[[Any], float]:
+    def loss(u: Any) -> float:
+        return -designer.pair(dict(zip(space.params, space.from_unit(u))), config).score
+
+    return loss
 
 
 def _where(points: list[Point], config: str) -> dict[str, float]:
