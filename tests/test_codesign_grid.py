@@ -19,7 +19,9 @@ SIZES = [2, 2]  # dphi x f: 4 cells of 2^5 configurations
 
 @pytest.fixture
 def tiny(tmp_path):
-    cfg = compose([*SHORT, "dynamics.n_segments=5", "reward=speed", "codesign.free=[gait.dphi,gait.f]", "codesign.polish=0"])
+    cfg = compose(
+        [*SHORT, "dynamics.n_segments=5", "reward=speed", "codesign.free=[gait.dphi,gait.f]", "codesign.polish=0"]
+    )
     return cfg, build(cfg), OracleStore(tmp_path / "store")
 
 
@@ -89,6 +91,34 @@ def test_the_grid_as_a_run_shards_then_merges_writes_its_cells_and_refines_the_b
     assert out["refined_score"] == refined["score"].max()
     assert out["score"] == max(cell["score"], out["refined_score"])
     assert out["evaluations"] == 4 * 32 + int(refined["evaluations"].iloc[-1])
+
+
+def test_a_codesign_sweep_computes_the_grids_shards_as_jobs_a_merge_reads_them_and_a_rerun_keeps_them(
+    tmp_path, monkeypatch
+):
+    import json
+
+    from typer.testing import CliRunner
+
+    from wormopt.cli.main import app
+
+    monkeypatch.chdir(tmp_path)  # the store under ./runs/oracle-store, shared by the jobs and the merge
+    base = [*SHORT, "dynamics.n_segments=5", "reward=speed", "codesign.free=[gait.dphi,gait.f]", "budget=null"]
+    base += ["codesign.method=grid", "codesign.grid=[2,2]"]
+    args = ["sweep", "--codesign", *base, "oracle.shards=2", "oracle.shard=0..1", "hydra.sweep.dir=sw"]
+    args += ["hydra/launcher=basic"]  # in this process: what is tested is the jobs, not the workers
+    out = CliRunner().invoke(app, args, prog_name="wormopt")
+    assert out.exit_code == 0, out.output
+    jobs = [json.loads((tmp_path / "sw" / str(i) / "result.json").read_text()) for i in (0, 1)]
+    assert [(j["command"], j["status"], j["cells"], j["simulated"]) for j in jobs] == [("codesign", "done", 2, 64)] * 2
+    merged = codesign(compose(base), tmp_path / "whole")
+    assert merged["simulated"] == 0 and merged["cells"] == 4  # every cell from the jobs' shards
+    cfg = compose(base)
+    rows = grid.truth(cfg, build(cfg), Objective(name="speed"), SIZES, OracleStore(tmp_path / "runs/oracle-store"))
+    assert merged["score"] == max(r["score"] for r in rows)
+    again = CliRunner().invoke(app, args, prog_name="wormopt")  # the same sweep again: both jobs kept as they were
+    assert again.exit_code == 0, again.output
+    assert [json.loads((tmp_path / "sw" / str(i) / "result.json").read_text()) for i in (0, 1)] == jobs
 
 
 def test_a_cell_where_some_configurations_collapse_keeps_the_budgets_that_do_not(tiny, monkeypatch):

@@ -189,6 +189,7 @@ def search(overrides: Optional[List[str]] = OVERRIDES) -> None:
             "wormopt sweep mask=none,center2,center3,center5 seed=0..2",
             "wormopt sweep method=ppo,ga,anneal,greedy,random,tpe dynamics.n_segments=20 budget=10 seed=0..4",
             "wormopt sweep budget=3,5 hydra/launcher=submitit_slurm hydra.launcher.partition=cpu   # a cluster",
+            "wormopt sweep --codesign codesign.method=grid budget=null oracle.shards=4 oracle.shard=0..3",
         ],
         sections=TRAINING,
         extra=(
@@ -201,13 +202,16 @@ def search(overrides: Optional[List[str]] = OVERRIDES) -> None:
 def sweep(
     overrides: Optional[List[str]] = OVERRIDES,
     force: bool = typer.Option(False, "--force", help="Re-run jobs that already have a done run."),
+    codesign: bool = typer.Option(
+        False, "--codesign", help="Jobs are wormopt codesign runs (the truth grid's shards: oracle.shard=0..n-1)."
+    ),
 ) -> None:
-    """A Hydra multirun of training or search runs; jobs already done are skipped; a summary table at the end."""
+    """A Hydra multirun of training, search or co-design runs; jobs already done are skipped; a summary table."""
     with user_errors():
         from wormopt.cli import render
         from wormopt.runs import sweep as sweeps
 
-        the_plan, rows = sweeps.run(hydra_args(overrides), force=force)
+        the_plan, rows = sweeps.run(hydra_args(overrides), force=force, codesign=codesign)
         render.sweep(the_plan.sweep_dir, rows)
         if any(r["status"] not in ("done", "skipped", "resumed") for r in rows):
             raise typer.Exit(1)

@@ -31,16 +31,17 @@ HOW_KEYS = (
     "oracle.store",
 )
 CONSTRAINT_KEYS = ("budget", "mask.segments", "seed")
-# keys only one command reads: they are no part of what any other command computes. The shard is what an
-# oracle run (a sweep's shard job included) computes: shard i of n is another table than the whole one
+# keys only some commands read: they are no part of what any other command computes. The shard is what an
+# oracle run or a grid co-design (a sweep's shard job included) computes: shard i of n is another table, or other
+# cells, than the whole
 ONLY_FOR = {
-    "target": "calibrate",
-    "calibrate": "calibrate",
-    "oracle.shard": "oracle",
-    "oracle.shards": "oracle",
-    "problems": "pretrain",
-    "pretrain": "pretrain",
-    "codesign": "codesign",
+    "target": ("calibrate",),
+    "calibrate": ("calibrate",),
+    "oracle.shard": ("oracle", "codesign"),
+    "oracle.shards": ("oracle", "codesign"),
+    "problems": ("pretrain",),
+    "pretrain": ("pretrain",),
+    "codesign": ("codesign",),
 }
 # the sections a command reads, where that is fewer than every section: an oracle run's setting holds no PPO or
 # search key (the oracle is deterministic: no seed either), a simulation's holds the one configuration it runs
@@ -77,7 +78,7 @@ def configuration(cfg: Config, command: str = "train") -> dict[str, Any]:
         tree = {str(k): _plain(cfg[k]) for k in cfg if k != "hydra"}
     else:
         tree = dict(cfg)
-    other = tuple(section for section, only in ONLY_FOR.items() if only != command)
+    other = tuple(section for section, only in ONLY_FOR.items() if command not in only)
     reads = READS.get(command)
     return {
         k: v

@@ -1,4 +1,5 @@
-"""``wormopt sweep``: many training or search runs as one Hydra multirun that survives preemption.
+"""``wormopt sweep``: many training, search or (``--codesign``) co-design runs as one Hydra multirun that survives
+preemption.
 
 ``a..b`` is an inclusive integer range; Hydra's own ``range()``, ``choice()`` and comma lists work
 too. Every job is composed and validated before anything starts. Each job first claims its own
@@ -11,6 +12,7 @@ looked for only in the sweep's own job directories and the runs index, never in 
 
 from __future__ import annotations
 
+import functools
 import re
 import secrets
 import threading
@@ -75,13 +77,22 @@ class Plan:
     sweep_dir: Path
 
 
-def plan(overrides: Sequence[str], force: bool = False) -> Plan:
+def command_of(cfg: WormoptConf, codesign: bool = False) -> str:
+    """A job's command: codesign in a ``--codesign`` sweep, else train, search or oracle (by the method)."""
+    from wormopt.runs import search_task
+
+    return "codesign" if codesign else search_task.command_of(cfg)
+
+
+def plan(overrides: Sequence[str], force: bool = False, codesign: bool = False) -> Plan:
     """Expand, validate every job, and fix the sweep directory; raises ConfigError (one line).
 
     A sweep directory may be used again by the same sweep (to finish or resume it), never by another:
     a job directory whose run has another configuration stops the sweep before anything runs."""
+    from wormopt.runs import codesign_task, search_task
     from wormopt.runs.launcher import check_places, make_dir
-    from wormopt.runs.search_task import check, command_of  # the method's checks: training's for ppo
+
+    check = codesign_task.check if codesign else search_task.check  # the method's checks: training's for ppo
 
     args = [*ONE_CORE, *expand_ranges(overrides), *(["force=true"] if force else [])]
     user_dir = next((a.split("=", 1)[1] for a in args if a.startswith("hydra.sweep.dir=")), None)
@@ -104,7 +115,8 @@ def plan(overrides: Sequence[str], force: bool = False) -> Plan:
         cfgs.append(cfg)
     for number, cfg in enumerate(cfgs):
         earlier = try_read(sweep_dir / str(number))
-        if earlier is not None and not same_configuration(earlier, sweep_dir / str(number), cfg, command_of(cfg)):
+        command = command_of(cfg, codesign)
+        if earlier is not None and not same_configuration(earlier, sweep_dir / str(number), cfg, command):
             raise ConfigError(
                 f"hydra.sweep.dir={sweep_dir} holds another sweep (job {number} there has another configuration): "
                 "choose a new directory"
@@ -171,20 +183,21 @@ def _note_resume(run_dir: Path, timestep: int) -> dict:
     return rec.to_json()
 
 
-def job(cfg: WormoptConf, run_dir: Path, index: RunIndex) -> dict:
+def job(cfg: WormoptConf, run_dir: Path, index: RunIndex, codesign: bool = False) -> dict:
     """One sweep job (in a launcher's worker); a failure is recorded, never raised.
 
     ``method=ppo`` trains (resumable); any other method searches in the job directory: a done search of
     the same configuration is skipped like a done training run, an interrupted one starts from zero.
     ``method=exhaustive`` with ``oracle.shards=n`` computes shard ``oracle.shard`` through the oracle's store
-    (an oracle run: skipped when done, as a search)."""
+    (an oracle run: skipped when done, as a search). ``codesign``: a ``wormopt codesign`` run, skipped when done
+    (``codesign.method=grid oracle.shards=n oracle.shard=i``: a shard of the truth grid into the store)."""
     from omegaconf import DictConfig, open_dict
 
-    from wormopt.runs import search_task
+    from wormopt.runs import codesign_task, search_task
     from wormopt.training.train import train
 
     run_dir = Path(run_dir).absolute()
-    command = search_task.command_of(cfg)  # train, search, or oracle (method=exhaustive oracle.shards=n)
+    command = command_of(cfg, codesign)
     key = settings.config_key(cfg, command)
     busy = {"command": "sweep-job", "status": Marker.busy.value, "run_dir": str(run_dir)}
     with claim(run_dir) as held:
@@ -208,6 +221,8 @@ def job(cfg: WormoptConf, run_dir: Path, index: RunIndex) -> dict:
         try:
             if command == "train":
                 result = train(cfg, target or run_dir, progress=False, index=index)
+            elif command == "codesign":
+                result = codesign_task.run(cfg, run_dir, index)
             else:
                 result = search_task.run(cfg, run_dir, index, progress=False)
         except RunBusy:
@@ -301,18 +316,21 @@ class Watcher(threading.Thread):
         self.join(timeout=5)
 
 
-def run(overrides: Sequence[str], force: bool = False, progress: bool = True) -> tuple[Plan, list[dict]]:
+def run(
+    overrides: Sequence[str], force: bool = False, progress: bool = True, codesign: bool = False
+) -> tuple[Plan, list[dict]]:
     """Plan, launch through Hydra (joblib by default), and summarise. SIGTERM stops the sweep like
     Ctrl-C (each job's run is left interrupted and resumable); run the same sweep again to go on."""
     from wormopt.runs.launcher import launch
 
-    the_plan = plan(overrides, force)
+    the_plan = plan(overrides, force, codesign)
     watcher = Watcher(the_plan.sweep_dir, len(the_plan.jobs)) if progress else None
     if watcher is not None:
         watcher.start()
     try:
         with sigterm_as_interrupt():
-            launch("sweep", job, the_plan.overrides, multirun=True)  # a job log is sweep.log
+            task = functools.partial(job, codesign=codesign)
+            launch("sweep", task, the_plan.overrides, multirun=True)  # a job log is sweep.log
     finally:
         if watcher is not None:
             watcher.stop()
