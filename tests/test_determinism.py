@@ -10,7 +10,7 @@ import sys
 import zipfile
 
 import torch as th
-from settings import TINY
+from settings import TINY, train_tiny
 
 from wormopt.determinism import PINNED
 
@@ -40,10 +40,14 @@ def finished(proc: subprocess.Popen, cwd) -> tuple[dict, dict, str]:
     """The run's policy weights as bytes by name, its record and its stderr."""
     _, err = proc.communicate(timeout=900)  # seconds on an idle machine; generous for a loaded one
     assert proc.returncode == 0, err
-    with zipfile.ZipFile(cwd / "run" / "model.zip") as z:
+    return weights_of(cwd / "run"), json.loads((cwd / "run" / "result.json").read_text()), err
+
+
+def weights_of(run_dir) -> dict:
+    """A run's policy weights as bytes by name."""
+    with zipfile.ZipFile(run_dir / "model.zip") as z:
         state = th.load(io.BytesIO(z.read("policy.pth")), map_location="cpu", weights_only=True)
-    weights = {name: t.numpy().tobytes() for name, t in state.items()}
-    return weights, json.loads((cwd / "run" / "result.json").read_text()), err
+    return {name: t.numpy().tobytes() for name, t in state.items()}
 
 
 def outcome(record: dict) -> dict:
@@ -78,3 +82,27 @@ def test_runs_under_other_preset_capabilities_save_bitwise_the_same_policy_and_c
     # the pins are what makes them equal: torch's own choice on this host trains other weights, and says so
     assert native_weights.keys() == weights.keys() and native_weights != weights
     assert "RuntimeWarning: torch ran with its" in native_err
+
+
+def test_training_without_torchs_distribution_checks_saves_bitwise_the_weights_it_saves_with_them(
+    tmp_path, monkeypatch
+):
+    from wormopt.training import train as training
+
+    was = th.distributions.Distribution._validate_args
+    fast = train_tiny(tmp_path, "fast", "budget=3")
+    assert th.distributions.Distribution._validate_args is False  # prepare_torch turned the checks off
+
+    def with_checks(threads: int) -> None:
+        th.set_num_threads(threads)
+        th.distributions.Distribution.set_default_validate_args(True)
+
+    monkeypatch.setattr(training, "prepare_torch", with_checks)
+    try:
+        checked = train_tiny(tmp_path, "checked", "budget=3")
+        assert th.distributions.Distribution._validate_args is True
+    finally:
+        th.distributions.Distribution.set_default_validate_args(was)
+    assert fast["status"] == checked["status"] == "done" and outcome(fast) == outcome(checked)
+    weights = weights_of(tmp_path / "fast")
+    assert len(weights) > 0 and weights == weights_of(tmp_path / "checked")

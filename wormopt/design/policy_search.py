@@ -45,6 +45,7 @@ from wormopt.model.params import WormModel
 from wormopt.record.record import Status, try_read
 from wormopt.search.problem import SearchProblem
 from wormopt.search.result import SearchResult, run_search
+from wormopt.training.torch_setup import prepare_torch
 
 SHIPPED = Path(__file__).resolve().parent / "policies" / "default.zip"
 BATCH = 8  # configurations simulated per batched call after the greedy one
@@ -257,7 +258,7 @@ def searcher(cfg: WormoptConf) -> Callable[[SearchProblem, MethodConf, int], Sea
     conf = from_cfg(cfg)
     # as in training (ppo.torch_threads, 1 by default): the policy's convolutions are tiny, and on a loaded 2-core
     # machine a second torch thread made each conv1d many times slower (bench/bench_design.py measured it)
-    th.set_num_threads(cfg.ppo.torch_threads)
+    prepare_torch(cfg.ppo.torch_threads)
     path = policy_file(conf)
     policy = load_policy(path)
     problem = design_problem(cfg)

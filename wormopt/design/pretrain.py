@@ -14,7 +14,6 @@ from pathlib import Path
 from typing import Sequence
 
 import numpy as np
-import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 
 from wormopt.config import problem_family
@@ -31,6 +30,7 @@ from wormopt.record.life import RunLife
 from wormopt.record.record import Status
 from wormopt.training import checkpoint, logs
 from wormopt.training.callbacks import McapMetrics, Progress, ResumePoint
+from wormopt.training.torch_setup import prepare_torch
 from wormopt.training.train import build_algorithm, learn, regularizer_schedule
 
 COUNTS = "pretrain.json"  # cost and wall time at the last resume point
@@ -65,7 +65,7 @@ def pretrain(
     directory's checkpoint; Ctrl-C or SIGTERM leave ``status: interrupted``, a killed run ``running`` with no owner."""
     run_dir = Path(run_dir)
     conf = problem_family.from_cfg(cfg)
-    th.set_num_threads(cfg.ppo.torch_threads)
+    prepare_torch(cfg.ppo.torch_threads)
     start = time.perf_counter()
     with RunLife(records.for_run("pretrain", cfg, run_dir), index) as life:
         env = make_env(cfg)

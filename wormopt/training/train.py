@@ -38,6 +38,7 @@ from wormopt.training.callbacks import NS_PER_TIMESTEP, McapMetrics, Progress, R
 from wormopt.training.learned import OptimumWatch, objective_fields
 from wormopt.training.multibudget import BudgetsWatch, budget_tables
 from wormopt.training.segments import SegmentPolicy
+from wormopt.training.torch_setup import prepare_torch
 from wormopt.training.two_rate import SharedLayers, TwoRateMaskablePPO, TwoRatePolicy
 
 
@@ -188,7 +189,7 @@ def train(
     run_dir = Path(run_dir)
     problem = Problem.from_cfg(cfg)
     limit = enumeration.from_cfg(cfg).limit  # bad oracle settings fail before the run starts
-    th.set_num_threads(cfg.ppo.torch_threads)
+    prepare_torch(cfg.ppo.torch_threads)
     start = time.perf_counter()
     with RunLife(records.for_run("train", cfg, run_dir, problem.constraint), index) as life:
         budgets = multi_budgets(cfg)  # [] unless one policy is trained across budgets (env.budgets)
