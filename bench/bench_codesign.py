@@ -20,7 +20,11 @@ the intact gait's 1.335 Hz): how much of the lost velocity it wins back. bench/r
 ``grid``: shard ``--shard I N`` of the truth grid (``--truth`` sizes) into the store, so N processes (or cluster
 jobs sharing ``oracle.store``) compute it in parallel; ``codesign --truth`` then reads it back.
 
-Outputs bench/codesign.{csv,md}, bench/faults.{csv,md}, bench/recovery.{csv,md} or bench/placement_map.{png,csv}.
+``merge``: bench/codesign.{csv,md} from the codesign parts run side by side (``--parts``, by default
+codesign_speed and codesign_speed_minus_power): per objective and method, the budgets within 1 % and the
+evaluations to 1 %, then every row.
+
+Outputs bench/NAME.{csv,md}, bench/faults.{csv,md}, bench/recovery.{csv,md} or bench/placement_map.{png,csv}.
 
 Usage: python bench/bench_codesign.py [codesign|faults|map] [--budgets 5] [--objectives speed speed_minus_power]
        [--truth 16 8 8] [-- OVERRIDES...]
@@ -147,6 +151,31 @@ def bench_codesign(args: argparse.Namespace) -> None:
     write(pd.DataFrame(rows), args.name, "Co-design at N = 11: each method against the reference")
 
 
+def bench_merge(args: argparse.Namespace) -> None:
+    """bench/NAME.{csv,md} from the codesign parts' files ``--parts`` (one per objective, run side by side): per
+    objective and method, the settings within 1 % of the reference and the evaluations to 1 %, then every row."""
+    frame = pd.concat([pd.read_csv(HERE / f"{part}.csv") for part in args.parts], ignore_index=True)
+    frame.to_csv(HERE / f"{args.name}.csv", index=False)
+    summary = [
+        {
+            "objective": objective,
+            "method": method,
+            "within 1 %": f"{int(rows['within_1pct'].sum())} of {len(rows)}",
+            "evaluations to 1 %, median": rows["evaluations_to_1pct"].median(),
+            "evaluations to 1 %, max": rows["evaluations_to_1pct"].max(),
+            "evaluations, median": rows["evaluations"].median(),
+            "wall s, median": rows["wall_s"].median(),
+            "wall s, max": rows["wall_s"].max(),
+        }
+        for (objective, method), rows in frame.groupby(["objective", "method"], sort=False)
+    ]
+    title = "Co-design at N = 11, budgets 1-10: each method against the refined truth grid"
+    note = f"From {', '.join(f'bench/{p}.csv' for p in args.parts)}; evaluations to 1 %: over the budgets it reached."
+    text = f"### {title}\n\n{note}\n\n{_table(pd.DataFrame(summary))}\n\n### Every row\n\n{_table(frame)}\n"
+    (HERE / f"{args.name}.md").write_text(text)
+    print(pd.DataFrame(summary).to_string(index=False))
+
+
 def bench_faults(args: argparse.Namespace) -> None:
     from wormopt.config import enumeration
     from wormopt.config.compose import compose
@@ -243,7 +272,11 @@ def bench_grid(args: argparse.Namespace) -> None:
 
 def write(frame: pd.DataFrame, name: str, title: str) -> None:
     frame.to_csv(HERE / f"{name}.csv", index=False)
+    (HERE / f"{name}.md").write_text(f"### {title}\n\n{_table(frame)}\n")
+    print(frame.to_string(index=False))
 
+
+def _table(frame: pd.DataFrame) -> str:
     def cell(x: object) -> str:
         return (
             ""
@@ -255,8 +288,7 @@ def write(frame: pd.DataFrame, name: str, title: str) -> None:
 
     lines = ["| " + " | ".join(frame.columns) + " |", "|" + "---|" * len(frame.columns)]
     lines += ["| " + " | ".join(cell(x) for x in row) + " |" for row in frame.itertuples(index=False)]
-    (HERE / f"{name}.md").write_text(f"### {title}\n\n" + "\n".join(lines) + "\n")
-    print(frame.to_string(index=False))
+    return "\n".join(lines)
 
 
 def main() -> None:
@@ -267,13 +299,15 @@ def main() -> None:
         "map": bench_map,
         "grid": bench_grid,
         "recovery": bench_recovery,
+        "merge": bench_merge,
     }
     parser.add_argument("part", nargs="?", default="codesign", choices=list(parts))
     parser.add_argument("--shard", type=int, nargs=2, default=[0, 1], metavar=("I", "N"), help="grid: shard I of N")
     parser.add_argument("--budgets", type=int, nargs="+", default=list(range(1, 11)))
     parser.add_argument("--objectives", nargs="+", default=list(OBJECTIVE), choices=list(OBJECTIVE))
     parser.add_argument("--truth", type=int, nargs="*", default=None, help="grid sizes per free key, e.g. 16 8 8")
-    parser.add_argument("--name", default="codesign", help="codesign: write bench/NAME.{csv,md}")
+    parser.add_argument("--name", default="codesign", help="codesign, merge: write bench/NAME.{csv,md}")
+    parser.add_argument("--parts", nargs="+", default=["codesign_speed", "codesign_speed_minus_power"], help="merge")
     parser.add_argument("overrides", nargs="*")
     args, extra = parser.parse_known_args()  # overrides may follow the options (after --)
     args.overrides = [*args.overrides, *(e for e in extra if e != "--")]
