@@ -19,13 +19,11 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from stable_baselines3.common.callbacks import BaseCallback
 
 from wormopt.config.enumeration import DEFAULT_LIMIT
 from wormopt.config.resolve import Problem
 from wormopt.config.schema import WormoptConf
 from wormopt.env.placement import PlacementCore
-from wormopt.mcap.schemas import TOPICS
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
 from wormopt.model.gap import unknown_gap, velocity_gap
@@ -36,6 +34,7 @@ from wormopt.simulator.engine import Simulator
 from wormopt.simulator.oracle import OracleTable
 from wormopt.simulator.store import OracleStore
 from wormopt.training.callbacks import NS_PER_TIMESTEP
+from wormopt.training.learned import Watch
 
 
 def budget_tables(
@@ -71,17 +70,16 @@ def greedy_configurations(model: Any, core: PlacementCore) -> list[tuple[str, fl
     return [done[b] for b in range(core.n)]
 
 
-class BudgetsWatch(BaseCallback):
+class BudgetsWatch(Watch):
     """After every update, the deterministic policy's configuration for each budget, logged as one
     ``/train/eval`` message per budget (with its ``budget``); remembers when each budget, and when all
     of them at once, first reached the optimum. The budgets are rolled out together, one policy call
     per pick, and read their velocities from a cache filled with the oracle's tables (no simulation)."""
 
     def __init__(self, cfg: WormoptConf, problem: Problem, tables: dict[int, OracleTable | None], log: Any) -> None:
-        super().__init__()
+        super().__init__(log)
         self.problem = problem
         self.tables = tables
-        self.log = log
         self.budgets = list(tables)
         # a budget whose answer key is unknown (None) simulates its picks here, once each, not charged
         known = VelocityCache(Simulator(problem.model, problem.constraint.mask_vector()))
@@ -94,11 +92,9 @@ class BudgetsWatch(BaseCallback):
         self.core = PlacementCore(
             problem.model, problem.constraint, reward, len(self.budgets), known, 0.0, 0, self.budgets
         )
-        self.last_checked = -1  # a resumed run has checked its resume point already
         self.latest: dict[int, tuple[int, str, bool]] = {}  # budget -> (timesteps, configuration, reached)
         self.first_reached: dict[int, int | None] = {k: None for k in self.budgets}
         self.first_all: int | None = None
-        log.register("/train/eval", *TOPICS["/train/eval"])
 
     def learned(self) -> list[tuple[str, float]]:
         """Per budget (in ``budgets`` order): the deterministic policy's configuration and return."""
@@ -118,7 +114,6 @@ class BudgetsWatch(BaseCallback):
             self.first_all = timesteps
 
     def replay(self, message: dict) -> None:
-        """Feed one earlier life's ``/train/eval`` message (on resume)."""
         self._note(message["timesteps"], message["budget"], message["configuration"], bool(message["reached_optimum"]))
 
     def check(self, timesteps: int) -> None:
@@ -146,13 +141,6 @@ class BudgetsWatch(BaseCallback):
     def velocity(self, config: str) -> float:
         """The steady-state velocity [m/s] of ``config``: its budget's table, else simulated once."""
         return float(self.known.velocities(configuration.parse(config, self.problem.model.n)[None])[0])
-
-    def _on_rollout_start(self) -> None:
-        if self.model._n_updates > 0:
-            self.check(self.num_timesteps)
-
-    def _on_step(self) -> bool:
-        return True
 
     def per_budget(self) -> list[dict[str, Any]]:
         """One row per budget from the last check (the module docstring lists the fields)."""

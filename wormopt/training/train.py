@@ -20,7 +20,6 @@ from wormopt.config.schema import Regularizer, WormoptConf
 from wormopt.env.factory import env_kind, make_single_env, make_vec_env, multi_budgets
 from wormopt.mcap import McapLog, write_trajectory
 from wormopt.model import configuration
-from wormopt.model.gap import unknown_gap, velocity_gap
 from wormopt.model.objective import Objective
 from wormopt.record import record as records
 from wormopt.record.files import mcap_header
@@ -28,14 +27,13 @@ from wormopt.record.index import RunIndex
 from wormopt.record.life import RunLife
 from wormopt.record.record import Status
 from wormopt.simulator.answer import answer_key, progress_bar
-from wormopt.simulator.cache import VelocityCache
 from wormopt.simulator.engine import Simulator
 from wormopt.simulator.oracle import OracleTable
 from wormopt.simulator.store import OracleStore
 from wormopt.training import checkpoint, logs
 from wormopt.training.budget import CapReached, EvaluationBudget
 from wormopt.training.callbacks import NS_PER_TIMESTEP, McapMetrics, Progress, RegularizerSchedule, ResumePoint
-from wormopt.training.learned import OptimumWatch, objective_fields
+from wormopt.training.learned import OptimumWatch, Watch
 from wormopt.training.multibudget import BudgetsWatch, budget_tables
 from wormopt.training.segments import SegmentPolicy
 from wormopt.training.torch_setup import prepare_torch
@@ -88,53 +86,19 @@ def build_algorithm(
     )
 
 
-def _replay(earlier: list, metrics: McapMetrics, watch: OptimumWatch | BudgetsWatch) -> None:
+def _replay(earlier: list, metrics: McapMetrics, watch: Watch) -> None:
     """On resume, feed the earlier lives' messages up to the resume point to the best-episode tracker and
     the optimum watch (the messages stay in their own segments; ``logs.merge`` joins them at the end)."""
     for topic, _, message in earlier:
         if topic == "/train/episode":
             metrics.track(message)
-        elif topic == "/train/eval" and isinstance(watch, BudgetsWatch):
+        elif topic == "/train/eval":
             watch.replay(message)
-        elif topic == "/train/eval" and isinstance(watch, OptimumWatch):
-            watch.last_checked, watch.last_config = message["timesteps"], message["configuration"]
-            watch.velocities.setdefault(message["configuration"], message["velocity_mps"])  # no table: no re-run
-            if message["reached_optimum"] and watch.first_reached is None:
-                watch.first_reached = message["timesteps"]
 
 
 def _saved(budget: EvaluationBudget, run_dir: Path, life: RunLife, timesteps: int) -> None:
     budget.save(run_dir)
     life.update(timesteps=timesteps)
-
-
-def evaluate(problem: Problem, learned: str, table: OracleTable | None, objective: Objective | None = None) -> dict:
-    """The learned configuration, its velocity by docs/model.md §4, the oracle optimum and the gap. The
-    velocity is the oracle table's: the same steady-state simulation, already run for every allowed
-    configuration (a test holds it equal to a fresh one). With no table (the answer key unknown) the
-    configuration is simulated alone and the oracle's fields and the gap are None. With ``objective`` also
-    its score; under an energy objective the gap is the score's (:func:`objective_fields`)."""
-    active = configuration.parse(learned, problem.model.n)
-    fields = {"config": learned, "pattern": configuration.pattern(active).words()}
-    if table is None:
-        steady = Simulator(problem.model, problem.constraint.mask_vector()).steady_state(active[None])
-        alone = OracleTable.of(active[None], steady)
-        velocity = float(alone.velocity_mps[0])
-        unknown = {"oracle_config": None, "oracle_velocity_mps": None, **unknown_gap()}
-        scored = {} if objective is None else objective_fields(alone, learned, objective, known=False)
-        return {**fields, "velocity_mps": velocity, **unknown, **alone.energy(learned), **scored}
-    i = table.row(learned)
-    velocity = float(table.velocity_mps[i])
-    best_config, best_velocity = table.optimum()
-    return {
-        **fields,
-        "velocity_mps": velocity,
-        "oracle_config": best_config,
-        "oracle_velocity_mps": best_velocity,
-        **table.energy(learned),
-        **velocity_gap(velocity, best_velocity),
-        **({} if objective is None else objective_fields(table, learned, objective)),
-    }
 
 
 def answer_key_of(problem: Problem, store: OracleStore, limit: int, progress: bool) -> OracleTable | None:
@@ -173,6 +137,42 @@ def learn(algorithm: Any, total: int, chain: Sequence[BaseCallback], fresh: bool
     return Status.done
 
 
+def _start(cfg: WormoptConf, algorithm: Any, run_dir: Path) -> int | None:
+    """Resume from the run directory's checkpoint (its timestep returned), or warm-start from ``ppo.init_from``."""
+    if cfg.resume is not None:
+        checkpoint.restore(algorithm, checkpoint.load(run_dir))
+        return int(algorithm.num_timesteps)
+    if cfg.ppo.init_from is not None:
+        checkpoint.warm_start(algorithm, Path(cfg.ppo.init_from))
+    return None
+
+
+def _label(problem: Problem, budgets: list[int]) -> str:
+    """The progress bar's name of the run: the constraint, or a multi-budget run's budgets and then its mask."""
+    label = problem.constraint.label
+    if not budgets:
+        return label
+    return f"budgets={','.join(map(str, budgets))}" + ("" if label == "full" else f",{label}")
+
+
+def _finish(
+    algorithm: Any, watch: Watch, budget: EvaluationBudget, problem: Problem, run_dir: Path, log: McapLog
+) -> dict:
+    """A finished run: the model saved, the deterministic policy's final choice and the watch's fields; with one
+    configuration also the anytime curve (anytime.csv) and its trajectory in the training log."""
+    algorithm.save(run_dir / "model.zip")
+    watch.check(algorithm.num_timesteps)
+    fields = watch.result()
+    if watch.anytime:
+        budget.observe(algorithm.num_timesteps)
+        budget.write_csv(run_dir)
+        active = configuration.parse(fields["config"], problem.model.n)
+        traj, _ = Simulator(problem.model, problem.constraint.mask_vector()).trajectory(active)
+        L0 = problem.model.dynamics.L0
+        write_trajectory(log, traj, L0, offset_ns=algorithm.num_timesteps * NS_PER_TIMESTEP)
+    return fields
+
+
 def train(
     cfg: WormoptConf,
     run_dir: Path,
@@ -193,18 +193,13 @@ def train(
     start = time.perf_counter()
     with RunLife(records.for_run("train", cfg, run_dir, problem.constraint), index) as life:
         budgets = multi_budgets(cfg)  # [] unless one policy is trained across budgets (env.budgets)
-        # the answer key (per budget for a multi-budget run), from the store; None where over oracle.limit
         store = OracleStore(enumeration.store_root(cfg))
+        # the answer key (per budget for a multi-budget run), from the store; None where over oracle.limit
         tables = budget_tables(problem, budgets, store, limit, progress) if budgets else {}
         table = None if budgets else answer_key_of(problem, store, limit, progress)
         env = make_vec_env(cfg, problem)
         algorithm = build_algorithm(cfg, env, run_dir)
-        resume_at = None
-        if cfg.resume is not None:
-            checkpoint.restore(algorithm, checkpoint.load(run_dir))
-            resume_at = algorithm.num_timesteps
-        elif cfg.ppo.init_from is not None:
-            checkpoint.warm_start(algorithm, Path(cfg.ppo.init_from))
+        resume_at = _start(cfg, algorithm, run_dir)
         total = cfg.ppo.total_timesteps
         life.update(env=env_kind(cfg), timesteps=algorithm.num_timesteps, total_timesteps=total)
         if resume_at is None:
@@ -212,51 +207,29 @@ def train(
         earlier = [] if resume_at is None else logs.earlier_messages(run_dir, resume_at)
         with McapLog(logs.segment_path(run_dir, resume_at), **mcap_header(cfg)) as log:
             metrics = McapMetrics(log)
-            if budgets:
-                watch: OptimumWatch | BudgetsWatch = BudgetsWatch(cfg, problem, tables, log)
-            elif table is None:  # the optimum unknown: the watch simulates the policy's picks itself
-                cache = VelocityCache(Simulator(problem.model, problem.constraint.mask_vector()))
-                watch = OptimumWatch(make_single_env(cfg, problem), {}, None, log, cache)
-            else:
-                velocities = table.velocity_map()  # looks rows up: no dict of every row
-                watch = OptimumWatch(make_single_env(cfg, problem), velocities, table.optimum()[1], log)
+            watch: Watch = (
+                BudgetsWatch(cfg, problem, tables, log)
+                if budgets
+                else OptimumWatch(make_single_env(cfg, problem), problem, table, Objective.from_conf(cfg.reward), log)
+            )
             _replay(earlier, metrics, watch)
             # a multi-budget run has no single answer to draw an anytime curve from: its budget only counts
-            anytime = watch if isinstance(watch, OptimumWatch) else None
+            anytime = watch if watch.anytime else None
             budget = EvaluationBudget.for_training(cfg, problem, env, anytime, None if resume_at is None else run_dir)
-            label = problem.constraint.label
-            if budgets:  # a multi-budget run: its budgets, then the mask if any
-                label = f"budgets={','.join(map(str, budgets))}" + ("" if label == "full" else f",{label}")
-            bar = Progress(metrics, total, label)
-            schedule = regularizer_schedule(cfg, total)
+            bar = Progress(metrics, total, _label(problem, budgets))
             resume_point = ResumePoint(
                 run_dir, before_save=log.flush, on_saved=lambda ts: _saved(budget, run_dir, life, ts)
             )
             # the resume point after the messages it must cover (the update and evaluation logged at its timestep)
-            chain = [metrics, watch, budget, resume_point, *schedule, *([bar] if progress else []), *callbacks]
-            status = learn(algorithm, total, chain, resume_at is None, bar)
+            chain = [metrics, watch, budget, resume_point, *regularizer_schedule(cfg, total)]
+            status = learn(algorithm, total, [*chain, *([bar] if progress else []), *callbacks], resume_at is None, bar)
             # an interrupted run continues from its last resume point, so that is its timestep count
             timesteps = algorithm.num_timesteps if status is Status.done else resume_point.saved_at
             best = metrics.best and {"return": metrics.best[0], "configuration": metrics.best[1]}
             result: dict = {"timesteps": int(timesteps), "total_timesteps": total, "best_episode": best}
             result.update(budget.fields(at_resume_point=status is not Status.done))
-            if status is Status.done and isinstance(watch, BudgetsWatch):
-                algorithm.save(run_dir / "model.zip")
-                watch.check(algorithm.num_timesteps)  # the deterministic policy's final choice per budget
-                result.update(watch.result())
-            elif status is Status.done:
-                algorithm.save(run_dir / "model.zip")
-                watch.check(algorithm.num_timesteps)  # the deterministic policy's final choice
-                budget.observe(algorithm.num_timesteps)
-                budget.write_csv(run_dir)
-                assert isinstance(watch, OptimumWatch) and watch.last_config is not None
-                objective = Objective.from_conf(cfg.reward)
-                result.update(evaluate(problem, watch.last_config, table, objective))
-                result.update(timesteps_to_optimum=watch.first_reached)
-                active = configuration.parse(result["config"], problem.model.n)
-                traj, _ = Simulator(problem.model, problem.constraint.mask_vector()).trajectory(active)
-                L0 = problem.model.dynamics.L0
-                write_trajectory(log, traj, L0, offset_ns=algorithm.num_timesteps * NS_PER_TIMESTEP)
+            if status is Status.done:
+                result.update(_finish(algorithm, watch, budget, problem, run_dir, log))
         if status is Status.done:
             logs.merge(run_dir)
         result["wall_s"] = time.perf_counter() - start
