@@ -29,7 +29,7 @@ def test_search_help_keeps_the_max_evaluations_sentence_in_one_paragraph():
     ("command", "first", "last"),
     [
         (("search",), "wormopt search method=ga budget=5", "# training, as wormopt train budget=5"),
-        (("sweep",), "wormopt sweep budget=1..10", "hydra.launcher.partition=cpu   # a cluster"),
+        (("sweep",), "wormopt sweep budget=1..10", "oracle.shards=4 oracle.shard=0..3"),
         (("runs",), "wormopt runs ", "wormopt runs command=train ppo.total_timesteps=30000 --csv"),
     ],
 )
