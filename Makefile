@@ -44,7 +44,8 @@ reproduce: $(STAMP)
 # Co-design at N = 11, budget 5 (docs/codesign.md): placement and gait together by nested and joint under speed, by
 # nested under speed - 0.05 P+ (every run beside the fixed gait's optimum), and the grid over (dphi, f) behind the
 # placement map -> reports/codesign/
-CODESIGN := runs/reproduce/codesign
+# not under runs/reproduce: make reproduce's report would take these runs in
+CODESIGN := runs/codesign
 codesign: $(STAMP)
 	$(BIN)/wormopt codesign budget=5 reward=speed hydra.run.dir=$(CODESIGN)/speed-nested
 	$(BIN)/wormopt codesign budget=5 reward=speed codesign.method=joint hydra.run.dir=$(CODESIGN)/speed-joint
