@@ -65,6 +65,7 @@ MARKS = (1, 10, 32, 100, 1000)  # evaluations at which the fraction within 1 % i
 PHYSICS = ("sim.steady=detect",)
 METHODS: dict[str, tuple[str, ...]] = {  # label -> method overrides
     "policy": ("method=policy",),
+    "policy-no-finetune": ("method=policy", "method.design.finetune_after=-1"),  # the beam and samples alone
     "block": ("method=block",),
     "greedy": ("method=greedy",),
     "anneal": ("method=anneal",),
@@ -178,7 +179,7 @@ def runner(label: str, cfg: Any) -> Callable[[Constraint, Any, int], SearchResul
     conf = from_cfg(cfg)
     cycles = cfg.sim.warmup_cycles + cfg.sim.measure_cycles
     method: Any = search
-    if label == "policy":
+    if label.startswith("policy"):
         from wormopt.design.policy_search import searcher
 
         method = searcher(cfg)
@@ -238,7 +239,7 @@ def run_problem(index: int, p: problem_family.DesignProblem, args: Any, done: se
         if key(row) in done:
             continue
         if (label, cap) not in composed:
-            extra = [f"method.policy={args.policy}"] if label == "policy" and args.policy else []
+            extra = [f"method.policy={args.policy}"] if label.startswith("policy") and args.policy else []
             composed[label, cap] = runner(
                 label, compose([*base, *METHODS[label], f"method.max_evaluations={cap}", *extra])
             )
@@ -357,6 +358,9 @@ def figure(runs_by_split: dict[str, dict[str, list[float]]], cap: int, path: Pat
         for label, needed in sorted(runs.items()):
             style = {"color": plt.get_cmap("tab20")(list(METHODS).index(label) % 20), "linewidth": 1.2}
             style.update({"color": "black", "linewidth": 2.5} if label == "policy" else {})
+            style.update(
+                {"color": "black", "linestyle": ":", "linewidth": 2.0} if label == "policy-no-finetune" else {}
+            )
             style.update({"linestyle": "--", "linewidth": 2.0} if label == "block" else {})
             ax.step(grid, [k / n for _, k, n in ecdf(needed, grid)], where="post", label=label, **style)
         ax.set_xscale("log")
@@ -463,7 +467,7 @@ def policy_section(runs: dict[str, list[float]], record: dict) -> list[str]:
     ]
     if "policy" not in runs:
         return [*lines, "The policy was not run."]
-    classical = {m: nearest_rank(v, 0.5) for m, v in runs.items() if m != "policy"}
+    classical = {m: nearest_rank(v, 0.5) for m, v in runs.items() if not m.startswith("policy")}
     best = min(classical, key=lambda m: (classical[m], m))
     mine = nearest_rank(runs["policy"], 0.5)
     p = break_even(float(record["evaluations"]), mine, classical[best])
