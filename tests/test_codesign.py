@@ -215,6 +215,38 @@ def test_beyond_the_oracles_limit_each_point_is_charged_the_inner_searchs_evalua
     assert out["velocity_mps"] == alone.best_velocity_mps
 
 
+def test_beyond_the_oracles_limit_the_inner_search_may_be_the_pretrained_policy_reading_each_points_gait(tmp_path):
+    from dataclasses import replace
+
+    from wormopt.codesign.designer import cfg_at
+    from wormopt.config.method import from_cfg
+    from wormopt.design.policy_search import searcher
+    from wormopt.search.problem import velocity_problem
+
+    over = ["oracle.limit=5", "codesign.method=fixed", "codesign.inner=policy", "codesign.inner_evaluations=4"]
+    over += ["codesign.free=[gait.dphi]", "gait.dphi=0.9"]
+    cfg, out, _ = run(tmp_path, *over)  # C(5, 2) = 10 placements > 5: the oracle would refuse
+    point = {"gait.dphi": out["design"]["gait.dphi"]}
+    assert point == {"gait.dphi": 0.9} and cfg_at(cfg, point).gait.dphi == 0.9 and cfg.gait.dphi == 0.9
+    model = model_at(cfg, point)
+    problem = velocity_problem(model, Problem.from_cfg(cfg).constraint, 4, Objective(name="speed"))
+    alone = searcher(cfg_at(cfg, point))(problem, replace(from_cfg(cfg), name="policy", max_evaluations=4), 0)
+    assert alone.method == "policy" and out["evaluations"] == alone.evaluations == 4
+    assert (out["config"], out["velocity_mps"]) == (alone.best_config, alone.best_velocity_mps)
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["codesign.inner=exhaustive"], "codesign.inner='exhaustive' is not a classical search or the policy"),
+        (["codesign.inner=policy", "budget=null"], "method=policy picks exactly k segments: set budget=k"),
+    ],
+)
+def test_an_inner_search_that_cannot_serve_is_one_line_and_exit_2(args, message, tmp_path):
+    out = CliRunner().invoke(app, ["codesign", *SMALL, *args, "hydra.run.dir=run"], prog_name="wormopt")
+    assert out.exit_code == 2 and message in out.output and not (tmp_path / "run").exists()
+
+
 def test_the_codesign_group_yaml_holds_the_schemas_defaults():
     from dataclasses import asdict
     from pathlib import Path

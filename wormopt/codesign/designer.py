@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import Any, Optional
+from typing import Any, Callable, Optional
 
 import numpy as np
 
@@ -130,13 +130,20 @@ class Designer:
         )
 
     def _searched(self, model: WormModel, values: dict[str, float]) -> Point:
-        """Beyond the oracle: the best of ``codesign.inner`` at this point, charged its evaluations."""
-        from wormopt.search.problem import velocity_problem
-        from wormopt.search.result import search
+        """Beyond the oracle: the best of ``codesign.inner`` at this point, charged its evaluations. The pretrained
+        policy (``policy``, method.policy) reads the problem at this point: its gait and physics as the values set."""
+        from wormopt.search.problem import SearchProblem, velocity_problem
+        from wormopt.search.result import SearchResult
+        from wormopt.search.result import search as classical
 
         conf = self.cfg.codesign
         inner = MethodName(str(conf.inner))
         method = replace(method_from_cfg(self.cfg), name=inner, max_evaluations=int(conf.inner_evaluations))
+        search: Callable[[SearchProblem, Any, int], SearchResult] = classical
+        if inner is MethodName.policy:
+            from wormopt.design.policy_search import searcher
+
+            search = searcher(cfg_at(self.cfg, values))
         try:
             problem = velocity_problem(model, self.constraint, method.max_evaluations, self.objective)
             result = search(problem, method, self.seed)
@@ -185,3 +192,15 @@ class Designer:
             1 + extra,
             (1 + extra) * sim_cycles(model),
         )
+
+
+def cfg_at(cfg: Any, values: dict[str, float]) -> Any:
+    """A copy of ``cfg`` with the dotted keys of ``values`` set (the config of one design point)."""
+    import copy
+
+    from omegaconf import OmegaConf
+
+    at = copy.deepcopy(cfg)
+    for key, value in values.items():
+        OmegaConf.update(at, key, value)
+    return at

@@ -47,9 +47,14 @@ def build(cfg: Any) -> Design:
             raise ConfigError(f"codesign.{key}={conf[key]} is out of range: allowed >= {low}")
     if not 0 < float(conf.sigma0) <= 1:
         raise ConfigError(f"codesign.sigma0={conf.sigma0} is out of range: allowed (0, 1] (the box scaled to [0, 1])")
-    if str(conf.inner) not in SEARCH_METHODS or conf.inner == "exhaustive":
-        allowed = ", ".join(m for m in SEARCH_METHODS if m != "exhaustive")
-        raise ConfigError(f"codesign.inner={conf.inner!r} is not a classical search: allowed {allowed}")
+    inner = str(conf.inner)
+    if inner != "policy" and (inner not in SEARCH_METHODS or inner == "exhaustive"):
+        allowed = ", ".join([*(m for m in SEARCH_METHODS if m != "exhaustive"), "policy"])
+        raise ConfigError(f"codesign.inner={conf.inner!r} is not a classical search or the policy: allowed {allowed}")
+    if inner == "policy":
+        from wormopt.design.policy_search import check as check_policy
+
+        check_policy(cfg)  # the policy reads the problem (a budget, gait.phase=index) and method.policy loads
     free = tuple(str(k) for k in conf.free)
     if not free and method != "fixed":
         raise ConfigError("codesign.free=[]: nothing to design; name a gait or physical key, or codesign.method=fixed")

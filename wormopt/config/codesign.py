@@ -52,7 +52,7 @@ class CodesignConf:
     grid: List[int] = field(default_factory=lambda: [16, 8, 8])  # grid: values per free key (the truth)
     trials: int = 400  # joint, ga: (placement, point) pairs the optimiser asks for
     pop_size: int = 20  # ga: population of pymoo's mixed-variable GA
-    inner: str = "greedy"  # nested beyond the oracle's limit: the classical search per point (method.* names)
+    inner: str = "greedy"  # nested beyond the oracle's limit: the search per point (method.* names, or policy)
     inner_evaluations: int = 200  # its cap of evaluations per point
     placement: Optional[str] = None  # a fixed placement (head first): only the free keys are designed
     failed: Optional[int] = None  # recovery: this 1-based segment of the fixed placement has failed

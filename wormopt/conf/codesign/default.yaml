@@ -14,7 +14,7 @@ candidates: 8       # nested, then: placements whose own gait is polished (docs/
 polish: 96          # nested: (placement, point) pairs per polished placement (0: no polish)
 trials: 400         # joint, ga: (placement, point) pairs the optimiser asks for
 pop_size: 20        # ga: population of pymoo's mixed-variable GA
-inner: greedy       # nested, constraint over oracle.limit: the classical search per point
+inner: greedy       # nested, constraint over oracle.limit: the search per point (classical, or policy)
 inner_evaluations: 200  # its cap of evaluations per point
 placement: null     # a fixed placement (e.g. ....XXXXX..): only the free keys are designed
 failed: null        # recovery: this 1-based segment of the fixed placement has failed
