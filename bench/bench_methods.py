@@ -84,7 +84,10 @@ PROBLEMS = [  # in the order they run: if time is short, the first ones are done
 ]
 SHORT = ("sim.warmup_cycles=1", "sim.measure_cycles=1")
 TINY_PPO = ("env.n_envs=4", "ppo.n_steps=8", "ppo.batch_size=16", "ppo.n_epochs=2")
-QUICK = BenchProblem("n8_b3", ("dynamics.n_segments=8", "budget=3", *SHORT, *TINY_PPO), 56, 96, True)
+# the jobs one after another in the sweep's own process: the test's, with no workers to start (the real runs: joblib)
+QUICK = BenchProblem(
+    "n8_b3", ("dynamics.n_segments=8", "budget=3", *SHORT, *TINY_PPO, "hydra/launcher=basic"), 56, 96, True
+)
 
 
 def wormopt(*args: str) -> int:

@@ -13,6 +13,9 @@ TINY = [
     "ppo.total_timesteps=96",
 ]  # 3 updates of 4 envs x 8 steps
 ONE_UPDATE = [*TINY, "ppo.total_timesteps=32"]  # where only that a run finishes matters
+# a sweep's jobs in the test's process, one after another: for tests of what the jobs do and record, not of the
+# launcher (test_sweep and test_preemption keep joblib's and submitit's workers); no worker processes to start
+BASIC = "hydra/launcher=basic"
 
 
 def train_tiny(tmp_path: Path, name: str, *overrides: str, callbacks=()) -> dict:

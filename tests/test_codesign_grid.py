@@ -2,7 +2,7 @@
 a second pass reads the store, and the refinement box sits one step around the best cell."""
 
 import pytest
-from settings import SHORT
+from settings import BASIC, SHORT
 
 from wormopt.calibrate.parameters import model_at
 from wormopt.codesign import grid
@@ -106,7 +106,7 @@ def test_a_codesign_sweep_computes_the_grids_shards_as_jobs_a_merge_reads_them_a
     base = [*SHORT, "dynamics.n_segments=5", "reward=speed", "codesign.free=[gait.dphi,gait.f]", "budget=null"]
     base += ["codesign.method=grid", "codesign.grid=[2,2]"]
     args = ["sweep", "--codesign", *base, "oracle.shards=2", "oracle.shard=0..1", "hydra.sweep.dir=sw"]
-    args += ["hydra/launcher=basic"]  # in this process: what is tested is the jobs, not the workers
+    args += [BASIC]
     out = CliRunner().invoke(app, args, prog_name="wormopt")
     assert out.exit_code == 0, out.output
     jobs = [json.loads((tmp_path / "sw" / str(i) / "result.json").read_text()) for i in (0, 1)]

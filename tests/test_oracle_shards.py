@@ -5,7 +5,7 @@ import json
 
 import numpy as np
 import pytest
-from settings import SHORT
+from settings import BASIC, SHORT
 from typer.testing import CliRunner
 
 from wormopt.cli.main import app
@@ -32,7 +32,7 @@ def _whole():
 
 def test_a_sweep_of_shards_then_a_merge_equals_the_unsharded_oracle_row_by_row(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    out = invoke("sweep", "method=exhaustive", *N8, "oracle.shards=3", "oracle.shard=0..2", "hydra.sweep.dir=sw")
+    out = invoke("sweep", "method=exhaustive", *N8, "oracle.shards=3", "oracle.shard=0..2", BASIC, "hydra.sweep.dir=sw")
     assert out.exit_code == 0, out.output
     jobs = [json.loads((tmp_path / "sw" / str(i) / "result.json").read_text()) for i in range(3)]
     assert [(j["command"], j["status"], j["shard"], j["shards"]) for j in jobs] == [
@@ -64,7 +64,7 @@ def test_a_sweep_of_shards_then_a_merge_equals_the_unsharded_oracle_row_by_row(t
 
 def test_the_same_shard_sweep_again_skips_its_done_jobs(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    args = ["sweep", "method=exhaustive", *N8, "budget=2", "oracle.shards=2", "oracle.shard=0..1"]
+    args = ["sweep", "method=exhaustive", *N8, "budget=2", "oracle.shards=2", "oracle.shard=0..1", BASIC]
     assert invoke(*args, "hydra.sweep.dir=a").exit_code == 0
     out = invoke(*args, "hydra.sweep.dir=b")
     assert out.exit_code == 0, out.output

@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
-from settings import SHORT, TINY
+from settings import BASIC, SHORT, TINY
 from typer.testing import CliRunner
 
 from wormopt.cli.main import app
@@ -138,7 +138,7 @@ def test_bad_search_input_is_one_line_exit_2_and_no_run_directory(args, message,
 
 def test_a_sweep_of_two_methods_writes_two_search_records_and_skips_them_next_time(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    args = ["method=ga,greedy", "budget=2", *SHORT, "method.ga.pop_size=6"]
+    args = ["method=ga,greedy", "budget=2", *SHORT, "method.ga.pop_size=6", BASIC]
     out = invoke("sweep", *args, "hydra.sweep.dir=runs/s1")
     assert out.exit_code == 0, out.output
     records = [json.loads((tmp_path / "runs/s1" / str(i) / "result.json").read_text()) for i in (0, 1)]
@@ -153,7 +153,7 @@ def test_a_sweep_of_two_methods_writes_two_search_records_and_skips_them_next_ti
 
 def test_a_sweep_of_ppo_and_greedy_trains_one_job_and_searches_the_other(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    out = invoke("sweep", "method=ppo,greedy", "budget=2", *TINY, "hydra.sweep.dir=runs/mix")
+    out = invoke("sweep", "method=ppo,greedy", "budget=2", *TINY, BASIC, "hydra.sweep.dir=runs/mix")
     assert out.exit_code == 0, out.output
     ppo, greedy = [json.loads((tmp_path / "runs/mix" / str(i) / "result.json").read_text()) for i in (0, 1)]
     assert (ppo["command"], ppo["method"], ppo["timesteps"], ppo["stop"]) == ("train", "ppo", 96, "total_timesteps")

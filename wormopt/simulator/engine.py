@@ -247,7 +247,7 @@ class Simulator:
         K, C, G = self.gains(active)
         ranked = self.ranked_drive(active)
         x0, v0 = x.copy(), v.copy()
-        cores = numba.config.NUMBA_NUM_THREADS  # type: ignore[attr-defined]  # set at import, untyped
+        cores = numba.config.NUMBA_NUM_THREADS  # set at import
         threads = cores if sim.threads is None else min(sim.threads, cores)
         numba.set_num_threads(threads)
         if B < SMALL_BATCH:
