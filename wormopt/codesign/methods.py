@@ -27,9 +27,6 @@ from .designer import Designer, Point
 
 
 def nested(designer: Designer, space: Space, x0: list[float], conf: Any, seed: int) -> None:
-    import cma
-    import numpy as np
-
     def loss(u: Any) -> float:
         return -designer.best_at(dict(zip(space.params, space.from_unit(u)))).score
 
@@ -45,13 +42,7 @@ def nested(designer: Designer, space: Space, x0: list[float], conf: Any, seed: i
     starts = sorted([(first, u0), *scan], key=lambda pair: pair[0])  # best first (ties: the start)
     start = 0
     while left > 0:  # CMA-ES from the best seen; a run that stops early restarts from the next best
-        u0 = starts[start][1]
-        options = {"bounds": [[0.0] * d, [1.0] * d], "seed": seed + 1 + start, "verbose": -9, "maxfevals": left}
-        es = cma.CMAEvolutionStrategy(np.asarray(u0), float(conf.sigma0), options)  # seed + 1: pycma's 0 is random
-        while not es.stop() and left > 0:
-            population = es.ask()
-            es.tell(population, [loss(u) for u in population])
-            left -= len(population)
+        left -= _cma(loss, starts[start][1], float(conf.sigma0), left, seed + start)
         start = (start + 1) % len(starts)
     polish(designer, space, conf, seed)
 
@@ -103,9 +94,6 @@ def _where(points: list[Point], config: str) -> dict[str, float]:
 def _tune(loss: Callable[[Any], float], u0: list[float], conf: Any, seed: int) -> None:
     """``codesign.polish`` points of a local search from ``u0`` in [0, 1]^d: CMA-ES, or with one key Brent's
     bounded search within sigma0 of it."""
-    import cma
-    import numpy as np
-
     n, sigma = int(conf.polish), float(conf.sigma0) / 4
     if len(u0) == 1:
         from scipy.optimize import minimize_scalar
@@ -113,14 +101,24 @@ def _tune(loss: Callable[[Any], float], u0: list[float], conf: Any, seed: int) -
         lo, hi = max(u0[0] - 2 * sigma, 0.0), min(u0[0] + 2 * sigma, 1.0)
         minimize_scalar(lambda u: loss([u]), bounds=(lo, hi), method="bounded", options={"maxiter": n})
         return
+    _cma(loss, u0, sigma, n, seed)
+
+
+def _cma(loss: Callable[[Any], float], u0: list[float], sigma: float, n: int, seed: int) -> int:
+    """pycma's CMA-ES over [0, 1]^d from ``u0`` with step ``sigma``, seeded ``seed + 1`` (pycma's 0 is random),
+    until it stops or has asked ``n`` points (its last generation may overrun); returns the points asked."""
+    import cma
+    import numpy as np
+
     d = len(u0)
     options = {"bounds": [[0.0] * d, [1.0] * d], "seed": seed + 1, "verbose": -9, "maxfevals": n}
     es = cma.CMAEvolutionStrategy(np.asarray(u0), sigma, options)
-    left = n
-    while not es.stop() and left > 0:
+    asked = 0
+    while not es.stop() and asked < n:
         population = es.ask()
         es.tell(population, [loss(u) for u in population])
-        left -= len(population)
+        asked += len(population)
+    return asked
 
 
 def _sobol_scan(loss: Callable[[Any], float], d: int, n: int, seed: int) -> list[tuple[float, list[float]]]:

@@ -10,7 +10,7 @@ from typing import Any, Optional
 
 from wormopt.calibrate.parameters import OPTIONS, PHYSICAL, Space, box_of
 from wormopt.config import enumeration
-from wormopt.config.method import SEARCH_METHODS
+from wormopt.config.method import DESIGN_METHODS, SEARCH_METHODS
 from wormopt.config.resolve import Problem
 from wormopt.errors import ConfigError
 from wormopt.model.constraint import Constraint
@@ -48,10 +48,11 @@ def build(cfg: Any) -> Design:
     if not 0 < float(conf.sigma0) <= 1:
         raise ConfigError(f"codesign.sigma0={conf.sigma0} is out of range: allowed (0, 1] (the box scaled to [0, 1])")
     inner = str(conf.inner)
-    if inner != "policy" and (inner not in SEARCH_METHODS or inner == "exhaustive"):
-        allowed = ", ".join([*(m for m in SEARCH_METHODS if m != "exhaustive"), "policy"])
-        raise ConfigError(f"codesign.inner={conf.inner!r} is not a classical search or the policy: allowed {allowed}")
-    if inner == "policy":
+    allowed = [*(m for m in SEARCH_METHODS if m != "exhaustive"), *DESIGN_METHODS]
+    if inner not in allowed:
+        choices = ", ".join(allowed)
+        raise ConfigError(f"codesign.inner={conf.inner!r} is not a classical search or the policy: allowed {choices}")
+    if inner in DESIGN_METHODS:
         from wormopt.design.policy_search import check as check_policy
 
         check_policy(cfg)  # the policy reads the problem (a budget, gait.phase=index) and method.policy loads
