@@ -10,13 +10,19 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	# the CPU build of torch first: an unpinned torch would pull several GB of CUDA wheels
-	$(BIN)/pip install --quiet torch==2.13.0
-	$(BIN)/pip install --quiet -e '.[dev]'
+	$(BIN)/pip install --quiet --no-compile torch==2.13.0
+	$(BIN)/pip install --quiet --no-compile -e '.[dev]'
+	# the bytecode pip would write one file at a time, on every core (a third of the install's time)
+	$(BIN)/python -m compileall -q -j 0 $$($(BIN)/python -c 'import sysconfig; print(sysconfig.get_path("purelib"))') > /dev/null
 	touch $(STAMP)
 
 install: $(STAMP)
 
-test: $(STAMP) lint
+test: $(STAMP)
+	# numba compiles the simulator's kernels into its cache while lint runs, so the test workers load them rather
+	# than each compiling its own (wormopt/simulator/precompile.py)
+	$(BIN)/python -m wormopt.simulator.precompile & compiling=$$!; \
+		$(MAKE) --no-print-directory lint; linted=$$?; wait $$compiling && exit $$linted
 	# one worker per core (pytest-xdist): most tests are one process waiting on one core
 	$(BIN)/python -m pytest -q -n auto
 

@@ -164,8 +164,14 @@ class WormoptConf:
     codesign: CodesignConf = field(default_factory=CodesignConf)  # codesign: design variables, box, method
 
 
+SCHEMA = "wormopt_schema"
+
+
 def register() -> None:
-    """Put the schema in Hydra's ConfigStore as ``wormopt_schema`` (conf/wormopt.yaml extends it)."""
+    """Put the schema in Hydra's ConfigStore as ``wormopt_schema`` (conf/wormopt.yaml extends it), once: storing
+    turns the dataclasses into a config node, about a fifth of a whole composition's time."""
     from hydra.core.config_store import ConfigStore
 
-    ConfigStore.instance().store(name="wormopt_schema", node=WormoptConf)
+    store = ConfigStore.instance()
+    if f"{SCHEMA}.yaml" not in store.repo:
+        store.store(name=SCHEMA, node=WormoptConf)
