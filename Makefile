@@ -12,8 +12,10 @@ $(STAMP): pyproject.toml
 	# the CPU build of torch first: an unpinned torch would pull several GB of CUDA wheels
 	$(BIN)/pip install --quiet --no-compile torch==2.13.0
 	$(BIN)/pip install --quiet --no-compile -e '.[dev]'
-	# the bytecode pip would write one file at a time, on every core (a third of the install's time)
-	$(BIN)/python -m compileall -q -j 0 $$($(BIN)/python -c 'import sysconfig; print(sysconfig.get_path("purelib"))') > /dev/null
+	# the bytecode pip would write one file at a time, on every core (a third of the install's time); as pip does,
+	# files that do not compile are left (torch ships a few in a newer Python's syntax)
+	$(BIN)/python -m compileall -q -j 0 $$($(BIN)/python -c 'import sysconfig; print(sysconfig.get_path("purelib"))') \
+		> /dev/null 2>&1 || true
 	touch $(STAMP)
 
 install: $(STAMP)
