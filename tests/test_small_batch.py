@@ -100,3 +100,20 @@ def test_small_batch_split_over_threads_gives_the_single_thread_numbers(short_mo
     single = Simulator(model.with_(sim={"threads": 1})).steady_state(configs)
     for name in FIELDS:
         np.testing.assert_array_equal(getattr(split, name), getattr(single, name), err_msg=name)
+
+
+def test_precompile_runs_every_variant_of_every_kernel_once():
+    """``python -m wormopt.simulator.precompile`` (make test runs it beside lint) leaves nothing for a later process
+    to compile: in a fresh interpreter its groups reach the batched kernel's four variants (shared or ranked drive,
+    energy or not), the body kernel's one and the reference kernel's one."""
+    import subprocess
+    import sys
+
+    script = (
+        "from wormopt.simulator import precompile, kernels, body_kernel\n"
+        "for i in range(len(precompile.GROUPS)): precompile.compile_group(i)\n"
+        "print(len(kernels.advance_batch.signatures), len(body_kernel.advance_body.signatures),"
+        " len(kernels.reference_run.signatures))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["4", "1", "1"]

@@ -1,11 +1,11 @@
 """Compile every variant of the simulator's kernels into numba's on-disk cache ahead of use:
 ``python -m wormopt.simulator.precompile``.
 
-A process that finds a kernel variant uncompiled spends seconds to half a minute compiling it (the batched kernel's
-four variants, about 70 s of CPU in all; docs/simulator-speed.md), and processes started together (a sweep's
+A process that finds a kernel variant uncompiled spends seconds to half a minute compiling it (every variant, 79 s
+of CPU in one process; docs/simulator-speed.md), and processes started together (a sweep's
 workers, the test suite's) each compile their own. Run once beforehand, every later process loads the variants
 from the cache. ``make test`` runs it beside lint. The variants are split over two processes of about equal
-compile time; numba's cache is safe to write from several processes (it is how parallel workers fill it anyway).
+compile time; numba's cache takes entries from several processes, as parallel workers fill it anyway.
 """
 
 from __future__ import annotations
