@@ -34,7 +34,7 @@ def one_run(job: tuple[str, list[str]]) -> list[dict]:
     from wormopt.training.train import train
 
     with tempfile.TemporaryDirectory() as tmp:
-        r = train(compose([*overrides, *ONE_CORE]), Path(tmp), progress=False)
+        r = train(compose([*overrides, *ONE_CORE]), Path(tmp), progress=False).to_json()
     rows = r.get("per_budget") or [r]
     run = {
         "run": " ".join(overrides),

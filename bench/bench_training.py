@@ -40,7 +40,7 @@ def one_run(overrides: list[str]) -> dict:
     from wormopt.training.train import train
 
     with tempfile.TemporaryDirectory() as tmp:
-        r = train(compose([*overrides, *ONE_CORE]), Path(tmp), progress=False)
+        r = train(compose([*overrides, *ONE_CORE]), Path(tmp), progress=False).to_json()
     return {
         "overrides": " ".join(overrides),
         "constraint": r["constraint"],

@@ -91,7 +91,7 @@ def test_bad_budget_lists_are_one_line_config_errors(args, words):
 
 
 def run(tmp_path, name, *overrides, callbacks=()):
-    return train(compose([*MULTI, *overrides]), tmp_path / name, callbacks=callbacks, progress=False)
+    return train(compose([*MULTI, *overrides]), tmp_path / name, callbacks=callbacks, progress=False).to_json()
 
 
 def test_a_multi_budget_run_evaluates_each_budget_against_its_oracle(tmp_path):
@@ -125,7 +125,7 @@ def test_a_multi_budget_run_evaluates_each_budget_against_its_oracle(tmp_path):
 def test_an_interrupted_multi_budget_run_resumes_exactly(tmp_path):
     whole = run(tmp_path, "whole")
     assert run(tmp_path, "cut", callbacks=[interrupt_at(3)])["status"] == "interrupted"
-    resumed = train(compose([*MULTI, f"resume={tmp_path / 'cut'}"]), tmp_path / "cut", progress=False)
+    resumed = train(compose([*MULTI, f"resume={tmp_path / 'cut'}"]), tmp_path / "cut", progress=False).to_json()
     assert resumed["status"] == "done" and resumed["timesteps"] == 96
     for key in ("per_budget", "budgets_at_optimum", "timesteps_to_optimum", "best_episode"):
         assert resumed[key] == whole[key]

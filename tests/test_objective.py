@@ -235,6 +235,6 @@ def test_training_under_energy_stays_under_its_cap_of_evaluations(tmp_path):
 
     keep = KeepEnv()
     cfg = compose([*TINY, "budget=2", "reward=energy", "method.max_evaluations=7"])
-    result = train(cfg, tmp_path / "cap", callbacks=[keep], progress=False)
+    result = train(cfg, tmp_path / "cap", callbacks=[keep], progress=False).to_json()
     # the energy rewards read the cache's steady states through its capped velocities: exactly the cap
     assert keep.env.core.cache.simulated == 7 and (result["evaluations"], result["stop"]) == (7, "max_evaluations")

@@ -34,7 +34,7 @@ class KeepEnv(BaseCallback):
 def run(tmp_path, name, *overrides, callbacks=()):
     keep = KeepEnv()
     cfg = compose([*TINY, *overrides])
-    result = training.train(cfg, tmp_path / name, callbacks=[keep, *callbacks], progress=False)
+    result = training.train(cfg, tmp_path / name, callbacks=[keep, *callbacks], progress=False).to_json()
     return result, keep.env
 
 
@@ -142,7 +142,7 @@ def test_a_resumed_run_is_charged_as_the_uninterrupted_one(tmp_path, overrides):
     assert stopped["evaluations"] == len(saved["seen"])  # the cost at the resume point, like its timesteps
     resumed = training.train(
         compose([*TINY, *overrides, f"resume={tmp_path / 'cut'}"]), tmp_path / "cut", progress=False
-    )
+    ).to_json()
     keys = ("evaluations", "cycles", "stop", "timesteps")
     assert {k: resumed[k] for k in keys} == {k: whole[k] for k in keys}
     without_wall = [

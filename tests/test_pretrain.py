@@ -102,10 +102,10 @@ def params(run_dir):
 
 
 def test_an_interrupted_pretraining_resumes_to_the_uninterrupted_numbers(tmp_path):
-    whole = pretrain(compose(PRETRAIN), tmp_path / "whole", progress=False)
-    cut = pretrain(compose(PRETRAIN), tmp_path / "cut", callbacks=[interrupt_at(3)], progress=False)
+    whole = pretrain(compose(PRETRAIN), tmp_path / "whole", progress=False).to_json()
+    cut = pretrain(compose(PRETRAIN), tmp_path / "cut", callbacks=[interrupt_at(3)], progress=False).to_json()
     assert cut["status"] == "interrupted" and cut["timesteps"] == 64 and cut["policy"] is None
-    resumed = pretrain(compose([*PRETRAIN, f"resume={tmp_path / 'cut'}"]), tmp_path / "cut", progress=False)
+    resumed = pretrain(compose([*PRETRAIN, f"resume={tmp_path / 'cut'}"]), tmp_path / "cut", progress=False).to_json()
     assert whole["status"] == resumed["status"] == "done" and whole["timesteps"] == resumed["timesteps"] == 96
     for key in ("evaluations", "cycles", "problems_met", "best_episode", "mean_return_last"):
         assert whole[key] == resumed[key]

@@ -174,11 +174,11 @@ def test_an_interrupted_search_is_recorded_and_a_sweep_job_restarts_it_from_zero
     cfg = compose([*sweep.ONE_CORE, *SHORT, "method=random", "budget=2", "method.max_evaluations=10"])
     run_dir = tmp_path / "job"
     monkeypatch.setitem(METHODS, "random", ctrl_c)
-    interrupted = search_task.run(cfg, run_dir, progress=False)
+    interrupted = search_task.run(cfg, run_dir, progress=False).to_json()
     assert interrupted["status"] == "interrupted" and interrupted["method"] == "random"
     assert not (run_dir / "anytime.csv").exists()
     monkeypatch.undo()
-    redone = sweep.job(cfg, run_dir, RunIndex(tmp_path / "runs"))
+    redone = sweep.job(cfg, run_dir, RunIndex(tmp_path / "runs")).to_json()
     assert (redone["status"], redone["evaluations"], redone["stop"]) == ("done", 10, "max_evaluations")
     rows = (run_dir / "anytime.csv").read_text().splitlines()
     assert len(rows) == 1 + 10  # header and ten evaluations: nothing kept from the interrupted life

@@ -138,7 +138,9 @@ def test_an_interrupted_run_is_resumed_by_the_next_sweep(tmp_path, monkeypatch):
     overrides = [*sweep.ONE_CORE, *ONE_UPDATE, "ppo.total_timesteps=64", "budget=2"]
     old = tmp_path / "runs" / "old"
     index = RunIndex(tmp_path / "runs")  # as `wormopt train` registers its runs
-    assert train(compose(overrides), old, callbacks=[CtrlC()], progress=False, index=index)["status"] == "interrupted"
+    assert (
+        train(compose(overrides), old, callbacks=[CtrlC()], progress=False, index=index).status.value == "interrupted"
+    )
     out = invoke("sweep", "budget=2", *ONE_UPDATE, "ppo.total_timesteps=64", "hydra.sweep.dir=runs/s")
     assert out.exit_code == 0, out.output
     assert "1 resumed" in out.output

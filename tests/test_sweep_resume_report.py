@@ -27,7 +27,7 @@ def test_the_sweep_table_and_the_job_records_say_which_jobs_resumed_and_from_whi
     # a run of its own, which job 1 finds in the index (a job that starts from zero: tests/test_sweep.py)
     for budget, run_dir in ((2, sweep_dir / "0"), (3, old)):
         cfg = compose([*sweep.ONE_CORE, *RUN, f"budget={budget}"])
-        cut = train(cfg, run_dir, callbacks=[interrupt_at(2)], progress=False, index=index)
+        cut = train(cfg, run_dir, callbacks=[interrupt_at(2)], progress=False, index=index).to_json()
         assert cut["status"] == "interrupted" and cut["timesteps"] == RESUME_POINT
     out = CliRunner().invoke(app, ["sweep", "budget=2,3", *RUN, f"hydra.sweep.dir={sweep_dir}"])
     assert out.exit_code == 0, out.output

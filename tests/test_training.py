@@ -85,7 +85,9 @@ def test_interrupted_run_resumes_exactly(tmp_path, overrides):
     stopped = run(tmp_path, "cut", *overrides, callbacks=[interrupt_at(3)])
     assert stopped["status"] == "interrupted" and stopped["timesteps"] == 64
     assert json.loads((tmp_path / "cut" / "result.json").read_text())["status"] == "interrupted"
-    resumed = train(compose([*TINY, *overrides, f"resume={tmp_path / 'cut'}"]), tmp_path / "cut", progress=False)
+    resumed = train(
+        compose([*TINY, *overrides, f"resume={tmp_path / 'cut'}"]), tmp_path / "cut", progress=False
+    ).to_json()
     assert resumed["status"] == "done" and resumed["timesteps"] == whole["timesteps"] == 96
     pw, pr = params(tmp_path / "whole"), params(tmp_path / "cut")
     assert all(th.equal(pw[k], pr[k]) for k in pw)

@@ -114,12 +114,13 @@ def train(overrides: Optional[List[str]] = OVERRIDES) -> None:
     """One MaskablePPO run under a constraint; reports the learned configuration and its optimality gap."""
     with user_errors():
         from wormopt.cli import render
+        from wormopt.record.record import Status
         from wormopt.runs import launcher, train_task
 
         args = train_task.resume_overrides(hydra_args(overrides))
-        result = launcher.launch("train", train_task.run, args, check=train_task.check)
-        render.train(result)
-        if result["status"] == "interrupted":
+        record = launcher.launch("train", train_task.run, args, check=train_task.check)
+        render.train(record)
+        if record.status is Status.interrupted:
             raise typer.Exit(130)  # the shell's code for Ctrl-C; the run can be resumed
 
 
@@ -139,17 +140,19 @@ def train(overrides: Optional[List[str]] = OVERRIDES) -> None:
 def pretrain(overrides: Optional[List[str]] = OVERRIDES) -> None:
     """One placement policy across a family of design problems (problems=NAME); writes model.zip for method=policy."""
     with user_errors():
+        from wormopt.record.record import Status
         from wormopt.runs import launcher, pretrain_task, train_task
 
         args = train_task.resume_overrides(hydra_args(overrides))
-        result = launcher.launch("pretrain", pretrain_task.run, args, check=pretrain_task.check)
+        record = launcher.launch("pretrain", pretrain_task.run, args, check=pretrain_task.check)
+        result = record.to_json()
         typer.echo(
             f"{result['status']}: {result['timesteps']} timesteps on {result.get('problems_met')} of "
             f"{result['pool']} problems of family {result['family']}; {result.get('evaluations')} evaluations, "
             f"{result.get('cycles')} cycles, {result['wall_s']:.1f} s"
         )
-        typer.echo(f"run directory: {result['run_dir']}")
-        if result["status"] == "interrupted":
+        typer.echo(f"run directory: {record.run_dir}")
+        if record.status is Status.interrupted:
             raise typer.Exit(130)  # the shell's code for Ctrl-C; the run can be resumed
 
 
@@ -173,11 +176,12 @@ def search(overrides: Optional[List[str]] = OVERRIDES) -> None:
     """One search method (or ppo) under a cap of evaluations; reports its best configuration, cost and gap."""
     with user_errors():
         from wormopt.cli import render
+        from wormopt.record.record import Status
         from wormopt.runs import launcher, search_task
 
-        result = launcher.launch("search", search_task.run, hydra_args(overrides), check=search_task.check)
-        render.search(result)
-        if result["status"] == "interrupted":
+        record = launcher.launch("search", search_task.run, hydra_args(overrides), check=search_task.check)
+        render.search(record)
+        if record.status is Status.interrupted:
             raise typer.Exit(130)
 
 
@@ -263,7 +267,8 @@ def codesign(overrides: Optional[List[str]] = OVERRIDES) -> None:
         from wormopt.codesign.outcome import summary
         from wormopt.runs import codesign_task, launcher
 
-        typer.echo(summary(launcher.launch("codesign", codesign_task.run, hydra_args(overrides), codesign_task.check)))
+        record = launcher.launch("codesign", codesign_task.run, hydra_args(overrides), codesign_task.check)
+        typer.echo(summary(record.to_json()))
 
 
 @app.command()

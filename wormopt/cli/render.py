@@ -6,11 +6,13 @@ from rich.console import Console
 from rich.table import Table
 
 from wormopt.model.objective import Objective
+from wormopt.record.record import RunRecord
 
 console = Console()
 
 
-def oracle(result: dict) -> None:
+def oracle(record: RunRecord) -> None:
+    result = record.to_json()  # the flat view, as result.json has it
     part = f"shard {result['shard']} of {result['shards']}, " if "shard" in result else ""
     source = "read from the store" if result.get("from_store") else f"{result['wall_s']:.2f} s"
     # the rows are ranked by an energy objective, not by velocity (study and speed rank the fastest first)
@@ -41,7 +43,8 @@ def oracle(result: dict) -> None:
         )
 
 
-def simulate(result: dict) -> None:
+def simulate(record: RunRecord) -> None:
+    result = record.to_json()  # the flat view, as result.json has it
     console.print(
         f"{result['config']}  velocity {result['velocity_mps']:.4f} m/s  drift {result['drift']:.1e} m/s  "
         f"({result['pattern']})"
@@ -57,7 +60,8 @@ def simulate(result: dict) -> None:
         Console(stderr=True).print(f"wormopt: warning: {warning}")
 
 
-def train(result: dict) -> None:
+def train(record: RunRecord) -> None:
+    result = record.to_json()  # the flat view, as result.json has it
     if result["status"] != "done":
         console.print(
             f"{result['status']} at {result['timesteps']} timesteps; continue with: "
@@ -78,12 +82,13 @@ def train(result: dict) -> None:
     console.print(f"after {result['timesteps']} timesteps, {result['wall_s']:.1f} s; run: {result['run_dir']}")
 
 
-def search(result: dict) -> None:
+def search(record: RunRecord) -> None:
+    result = record.to_json()  # the flat view, as result.json has it
     if result.get("method") == "ppo" and "timesteps" in result:  # method=ppo trains
-        train(result)
+        train(record)
         return
     if result.get("command") == "oracle":  # method=exhaustive oracle.shards=n: the oracle's shard or merge
-        oracle(result)
+        oracle(record)
         return
     if result["status"] != "done":
         console.print(f"{result['status']}: a search is not resumed; run it again to start from zero")
@@ -124,7 +129,8 @@ def sweep(sweep_dir, rows: list[dict]) -> None:
     console.print(", ".join(f"{n} {s}" for s, n in counts.items()) + (f", {other} incomplete" if other else ""))
 
 
-def calibrate(result: dict) -> None:
+def calibrate(record: RunRecord) -> None:
+    result = record.to_json()  # the flat view, as result.json has it
     table = Table(
         title=f"Calibration to {result['target']}: loss {result['start_loss']:.4g} -> {result['loss']:.4g} "
         f"({result['n_evaluations']} evaluations, {result['wall_s']:.0f} s)"

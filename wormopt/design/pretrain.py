@@ -27,7 +27,7 @@ from wormopt.record import record as records
 from wormopt.record.files import mcap_header, write_json
 from wormopt.record.index import RunIndex
 from wormopt.record.life import RunLife
-from wormopt.record.record import Status
+from wormopt.record.record import RunRecord, Status
 from wormopt.training import checkpoint, logs
 from wormopt.training.callbacks import McapMetrics, Progress, ResumePoint
 from wormopt.training.torch_setup import prepare_torch
@@ -60,7 +60,7 @@ def pretrain(
     callbacks: Sequence[BaseCallback] = (),
     progress: bool = True,
     index: RunIndex | None = None,
-) -> dict:
+) -> RunRecord:
     """Pretrain under ``cfg`` in ``run_dir``; returns (and writes) the record. ``cfg.resume`` continues from the
     directory's checkpoint; Ctrl-C or SIGTERM leave ``status: interrupted``, a killed run ``running`` with no owner."""
     run_dir = Path(run_dir)
@@ -128,7 +128,7 @@ def pretrain(
             "policy": POLICY if status is Status.done else None,
         }
         result["wall_s"] = saved["wall_s"] if status is not Status.done else wall_before + time.perf_counter() - start
-        return life.finish(status, **result).to_json()
+        return life.finish(status, **result)
 
 
 def _mean_return(algorithm: object) -> float | None:

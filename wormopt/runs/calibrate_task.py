@@ -11,6 +11,7 @@ from wormopt.errors import ConfigError
 from wormopt.record import record as records
 from wormopt.record.index import RunIndex
 from wormopt.record.life import RunLife
+from wormopt.record.record import RunRecord
 
 SHADOWED = ("status", "command", "run_dir")  # the record's own fields
 
@@ -22,9 +23,9 @@ def check(cfg: WormoptConf) -> None:
         raise ConfigError(f"resume={cfg.resume}: no {LOG_NAME} there, nothing to resume")
 
 
-def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None) -> dict:
+def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None) -> RunRecord:
     """Writes fitted.yaml, residuals.{csv,md,png}, the evaluation log and result.json. Interrupted, it is
     continued by ``wormopt calibrate resume=RUN_DIR`` (the log is replayed: the same answer)."""
     with RunLife(records.for_run("calibrate", cfg, run_dir), index) as life:
         result = calibrate(cfg, run_dir)
-        return life.finish(**{k: v for k, v in result.items() if k not in SHADOWED}).to_json()
+        return life.finish(**{k: v for k, v in result.items() if k not in SHADOWED})

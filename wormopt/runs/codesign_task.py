@@ -15,6 +15,7 @@ from wormopt.config.schema import WormoptConf
 from wormopt.record import record as records
 from wormopt.record.index import RunIndex
 from wormopt.record.life import RunLife
+from wormopt.record.record import RunRecord
 
 
 def check(cfg: WormoptConf) -> None:
@@ -22,7 +23,7 @@ def check(cfg: WormoptConf) -> None:
     check_codesign(cfg)
 
 
-def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None) -> dict:
+def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None) -> RunRecord:
     constraint = Problem.from_cfg(cfg).constraint
     with RunLife(records.for_run("codesign", cfg, run_dir, constraint), index) as life:
-        return life.finish(**codesign(cfg, run_dir)).to_json()
+        return life.finish(**codesign(cfg, run_dir))

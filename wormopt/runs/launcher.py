@@ -1,11 +1,11 @@
 """Run a task under Hydra, so every command gets Hydra's run directories, sweeps and launchers.
 
-A task is ``task(cfg, run_dir, index) -> dict``. :func:`launch` composes and validates first, then makes
-the run directory (bad input, including a directory that cannot be made, never leaves one behind),
-then runs the task through Hydra's ``run_job`` (a single run: ``.hydra/``, the job log) or ``hydra.main``
-(a sweep: Hydra's sweeper and launchers). A task that raises a :class:`WormoptError` has its fresh run
-directory removed, with the directories and the runs index the run made around it, and the error is
-re-raised to the CLI.
+A task is ``task(cfg, run_dir, index) -> RunRecord``, the record it wrote. :func:`launch` composes and
+validates first, then makes the run directory (bad input, including a directory that cannot be made, never
+leaves one behind), then runs the task through Hydra's ``run_job`` (a single run: ``.hydra/``, the job log);
+:func:`launch_sweep` runs it through ``hydra.main`` (Hydra's sweeper and launchers). A task that raises a
+:class:`WormoptError` has its fresh run directory removed, with the directories and the runs index the run made
+around it, and the error is re-raised to the CLI.
 """
 
 from __future__ import annotations
@@ -24,8 +24,9 @@ from wormopt.config.schema import WormoptConf
 from wormopt.errors import ConfigError, WormoptError
 from wormopt.record.files import start_provenance
 from wormopt.record.index import RunIndex
+from wormopt.record.record import RunRecord
 
-Task = Callable[[Any, Path, RunIndex], dict]
+Task = Callable[[Any, Path, RunIndex], RunRecord]
 Check = Callable[[WormoptConf], None]
 
 
@@ -90,21 +91,9 @@ def run_dir_of(cfg: DictConfig) -> Path:
     return _named(cfg.hydra.run.dir, "hydra.run.dir")
 
 
-def launch(
-    command: str, task: Task, overrides: Sequence[str], check: Check | None = None, multirun: bool = False
-) -> dict:
-    """Compose, validate with ``check``, run ``task`` in a new run directory; returns its result
-    with ``run_dir`` added. Raises :class:`WormoptError` (one line) for bad input or bad physics.
-
-    A single run is composed once and handed to Hydra's ``run_job`` (what ``hydra.main`` does after composing
-    twice more: once for the mode, once for the run), which writes ``.hydra/`` and the job log and calls the
-    task. ``multirun``: a Hydra sweep through ``hydra.main`` and the configured launcher; the caller has
-    validated every job and made the sweep directory, each job writes its own record, and the return value
-    is empty.
-    """
-    start_provenance()
-    overrides = [*overrides, f"hydra.job.name={command}"]
-    outcome: dict[str, Any] = {}
+def _hydra_job(task: Task, outcome: dict[str, Any]) -> Callable[[WormoptConf], None]:
+    """The function Hydra runs for a job: ``task`` in Hydra's output directory; its record, or the
+    :class:`WormoptError` it raised (with the directory to remove if the job made it), goes into ``outcome``."""
 
     def job(cfg: WormoptConf) -> None:
         from hydra.core.hydra_config import HydraConfig
@@ -113,38 +102,59 @@ def launch(
         fresh = _fresh(job_dir)
         index = RunIndex(Path(cfg.runs_root))
         try:
-            outcome["result"] = {**task(cfg, job_dir, index), "run_dir": str(job_dir)}
+            outcome["record"] = task(cfg, job_dir, index)
         except WormoptError as exc:
             outcome["error"] = exc
             if fresh:
                 outcome["remove"] = job_dir
 
-    if multirun:
-        _multirun(command, job, overrides)
-        if "remove" in outcome:
-            shutil.rmtree(outcome["remove"], ignore_errors=True)
-    else:
-        with session():
-            cfg = compose(overrides, with_hydra=True)
-            if check is not None:
-                check(cfg)
-            check_places(cfg)
-            index = RunIndex(Path(str(cfg.runs_root))).path
-            # what this run makes around its directory, so a refused run takes it away again
-            made = _missing(run_dir_of(cfg)) + _missing(index.parent)
-            fresh_index = not index.exists()
-            run_dir = make_dir(run_dir_of(cfg), "hydra.run.dir")
-            try:
-                _run_once(cfg, run_dir, job)
-            finally:
-                if run_dir in made and not any(run_dir.iterdir()):
-                    outcome["remove"] = run_dir  # Hydra failed before writing anything
-                if "remove" in outcome:
-                    shutil.rmtree(outcome["remove"], ignore_errors=True)
-                    _tidy(made, index if fresh_index else None, run_dir)
+    return job
+
+
+def launch(command: str, task: Task, overrides: Sequence[str], check: Check | None = None) -> RunRecord:
+    """Compose, validate with ``check``, run ``task`` in a new run directory; returns the task's record.
+    Raises :class:`WormoptError` (one line) for bad input or bad physics.
+
+    The run is composed once and handed to Hydra's ``run_job`` (what ``hydra.main`` does after composing
+    twice more: once for the mode, once for the run), which writes ``.hydra/`` and the job log and calls the
+    task.
+    """
+    start_provenance()
+    outcome: dict[str, Any] = {}
+    job = _hydra_job(task, outcome)
+    with session():
+        cfg = compose([*overrides, f"hydra.job.name={command}"], with_hydra=True)
+        if check is not None:
+            check(cfg)
+        check_places(cfg)
+        index = RunIndex(Path(str(cfg.runs_root))).path
+        # what this run makes around its directory, so a refused run takes it away again
+        made = _missing(run_dir_of(cfg)) + _missing(index.parent)
+        fresh_index = not index.exists()
+        run_dir = make_dir(run_dir_of(cfg), "hydra.run.dir")
+        try:
+            _run_once(cfg, run_dir, job)
+        finally:
+            if run_dir in made and not any(run_dir.iterdir()):
+                outcome["remove"] = run_dir  # Hydra failed before writing anything
+            if "remove" in outcome:
+                shutil.rmtree(outcome["remove"], ignore_errors=True)
+                _tidy(made, index if fresh_index else None, run_dir)
     if "error" in outcome:
         raise outcome["error"]
-    return outcome.get("result", {})
+    return outcome["record"]
+
+
+def launch_sweep(command: str, task: Task, overrides: Sequence[str]) -> None:
+    """A Hydra sweep of ``task`` through ``hydra.main`` and the configured launcher. The caller has validated
+    every job and made the sweep directory; each job writes its own record."""
+    start_provenance()
+    outcome: dict[str, Any] = {}
+    _multirun(command, _hydra_job(task, outcome), [*overrides, f"hydra.job.name={command}"])
+    if "remove" in outcome:  # a job in this process (the basic launcher) refused in a directory it made
+        shutil.rmtree(outcome["remove"], ignore_errors=True)
+    if "error" in outcome:
+        raise outcome["error"]
 
 
 def _missing(path: Path) -> list[Path]:

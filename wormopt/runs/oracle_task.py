@@ -30,6 +30,7 @@ from wormopt.model.params import WormModel
 from wormopt.record import record as records
 from wormopt.record.index import RunIndex
 from wormopt.record.life import RunLife
+from wormopt.record.record import RunRecord
 from wormopt.simulator import oracle
 from wormopt.simulator.answer import progress_bar
 from wormopt.simulator.faults import failure_source
@@ -122,7 +123,7 @@ def _failed(
     return failure_source(problem.model, problem.constraint, table, store, limit)
 
 
-def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None, progress: bool = True) -> dict:
+def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None, progress: bool = True) -> RunRecord:
     """Writes ``oracle.csv`` (config, n_active, velocity_mps, drift, power_w, abs_power_w, cost_of_transport)
     and ``result.json``; returns the record, with the best configuration per number of active segments (by
     ``reward.objective``'s score; ``objective_*`` the best of all by it, ``oracle_*`` the fastest),
@@ -166,4 +167,4 @@ def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None, progress
             stored=str(stored),
             wall_s=time.perf_counter() - start,
             **fields,
-        ).to_json()
+        )

@@ -8,6 +8,7 @@ from wormopt.config import problem_family
 from wormopt.config.schema import WormoptConf
 from wormopt.errors import ConfigError
 from wormopt.record.index import RunIndex
+from wormopt.record.record import RunRecord
 from wormopt.runs import train_task
 
 COMMAND = "pretrain"
@@ -25,7 +26,7 @@ def check(cfg: WormoptConf) -> None:
     train_task.check(cfg, COMMAND)
 
 
-def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None) -> dict:
+def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None) -> RunRecord:
     from wormopt.design.pretrain import pretrain
 
     return pretrain(cfg, run_dir, index=index)

@@ -40,7 +40,7 @@ from wormopt.record.curves import ANYTIME_FILE, FRONT_FILE
 from wormopt.record.files import mcap_header, write_atomic
 from wormopt.record.index import RunIndex
 from wormopt.record.life import RunLife
-from wormopt.record.record import Status
+from wormopt.record.record import RunRecord, Status
 
 if TYPE_CHECKING:
     from wormopt.search.result import SearchResult
@@ -122,7 +122,7 @@ def write_mcap(cfg: WormoptConf, problem: Problem, result: SearchResult, path: P
     return count
 
 
-def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None, progress: bool = True) -> dict:
+def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None, progress: bool = True) -> RunRecord:
     """Search (or train, for ``method=ppo``; or the oracle's shard or merge, for ``method=exhaustive`` with
     ``oracle.shards > 1``) in ``run_dir``; returns the record as written."""
     if is_training(cfg):
@@ -152,9 +152,7 @@ def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None, progress
                 fields["front_file"] = FRONT_FILE
             messages = write_mcap(cfg, problem, result, run_dir / MCAP_FILE)
         except KeyboardInterrupt:  # Ctrl-C, or SIGTERM (record.life.Preempted): nothing to resume from
-            return life.finish(Status.interrupted).to_json()
+            return life.finish(Status.interrupted)
         for key in RECORD_FIELDS:
             fields.pop(key, None)
-        return life.finish(
-            Status.done, **fields, anytime=ANYTIME_FILE, mcap=MCAP_FILE, mcap_messages=messages
-        ).to_json()
+        return life.finish(Status.done, **fields, anytime=ANYTIME_FILE, mcap=MCAP_FILE, mcap_messages=messages)

@@ -15,6 +15,7 @@ from wormopt.record import record as records
 from wormopt.record.files import mcap_header
 from wormopt.record.index import RunIndex
 from wormopt.record.life import RunLife
+from wormopt.record.record import RunRecord
 from wormopt.simulator.engine import Simulator, SteadyState
 from wormopt.viz import AnimationError, animate, kymograph
 
@@ -38,7 +39,7 @@ def check(cfg: WormoptConf) -> None:
     Problem.from_cfg(cfg).parse_config(cfg.config)
 
 
-def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None) -> dict:
+def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None) -> RunRecord:
     """Writes ``trajectory.mcap``, ``kymograph.png``, ``trajectory.mp4`` and ``trajectory.gif`` (unless
     ``animation=false``) and ``result.json``. An animation that cannot be written is a warning in the record;
     the rest of the run stands."""
@@ -69,4 +70,4 @@ def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None) -> dict:
             trajectory_messages=n_messages,
             pictures=[p.name for p in pictures],
             warnings=warnings,
-        ).to_json()
+        )

@@ -160,7 +160,7 @@ def _resumable(run_dir: Path, cfg: WormoptConf, key: str, index: RunIndex) -> Pa
     return None
 
 
-def _mark(run_dir: Path, marker: Marker, key: str, existing: Path, **result: Any) -> dict:
+def _mark(run_dir: Path, marker: Marker, key: str, existing: Path, **result: Any) -> RunRecord:
     rec = RunRecord(
         command="sweep-job",
         status=marker,
@@ -170,20 +170,20 @@ def _mark(run_dir: Path, marker: Marker, key: str, existing: Path, **result: Any
         result=result,
     )
     records.write(rec)
-    return rec.to_json()
+    return rec
 
 
-def _note_resume(run_dir: Path, timestep: int) -> dict:
+def _note_resume(run_dir: Path, timestep: int) -> RunRecord:
     """Add ``resumed_from_timestep`` to the record a resumed run just wrote in ``run_dir`` (its own job
     directory): the table and the record then tell a resume from a restart."""
     rec = records.read(run_dir)
     assert rec is not None  # train wrote it
     rec.result[RESUMED_FROM] = timestep
     records.write(rec)
-    return rec.to_json()
+    return rec
 
 
-def job(cfg: WormoptConf, run_dir: Path, index: RunIndex, codesign: bool = False) -> dict:
+def job(cfg: WormoptConf, run_dir: Path, index: RunIndex, codesign: bool = False) -> RunRecord:
     """One sweep job (in a launcher's worker); a failure is recorded, never raised.
 
     ``method=ppo`` trains (resumable); any other method searches in the job directory: a done search of
@@ -199,14 +199,14 @@ def job(cfg: WormoptConf, run_dir: Path, index: RunIndex, codesign: bool = False
     run_dir = Path(run_dir).absolute()
     command = command_of(cfg, codesign)
     key = settings.config_key(cfg, command)
-    busy = {"command": "sweep-job", "status": Marker.busy.value, "run_dir": str(run_dir)}
+    busy = RunRecord(command="sweep-job", status=Marker.busy, run_dir=str(run_dir))  # not written: not ours
     with claim(run_dir) as held:
         if not held:  # another sweep runs this very job now: leave its record alone
             return busy
         own = try_read(run_dir)
         if not cfg.force:
             if own is not None and own.command == command and own.status is Status.done:
-                return own.to_json()  # this very job ran before (the same sweep again)
+                return own  # this very job ran before (the same sweep again)
             done = find(index.run_dirs(), key, [Status.done], command=command)
             if done is not None and done.path.absolute() != run_dir:
                 return _mark(run_dir, Marker.skipped, key, done.path)
@@ -232,11 +232,11 @@ def job(cfg: WormoptConf, run_dir: Path, index: RunIndex, codesign: bool = False
         except Exception as exc:  # noqa: BLE001 - one failing job must not stop the sweep
             written = try_read(target or run_dir)
             if written is not None and written.status is Status.failed:
-                return written.to_json()  # the run's life recorded it
+                return written  # the run's life recorded it
             failed = records.for_run(command, cfg, run_dir)
             failed.status, failed.error = Status.failed, f"{type(exc).__name__}: {exc}".splitlines()[0]
             records.write(failed)
-            return failed.to_json()
+            return failed
         if target is not None and target != run_dir:
             _mark(run_dir, Marker.resumed, key, target, **{RESUMED_FROM: resumed_from})
         elif target is not None:
@@ -321,7 +321,7 @@ def run(
 ) -> tuple[Plan, list[dict]]:
     """Plan, launch through Hydra (joblib by default), and summarise. SIGTERM stops the sweep like
     Ctrl-C (each job's run is left interrupted and resumable); run the same sweep again to go on."""
-    from wormopt.runs.launcher import launch
+    from wormopt.runs.launcher import launch_sweep
 
     the_plan = plan(overrides, force, codesign)
     watcher = Watcher(the_plan.sweep_dir, len(the_plan.jobs)) if progress else None
@@ -330,7 +330,7 @@ def run(
     try:
         with sigterm_as_interrupt():
             task = functools.partial(job, codesign=codesign)
-            launch("sweep", task, the_plan.overrides, multirun=True)  # a job log is sweep.log
+            launch_sweep("sweep", task, the_plan.overrides)  # a job log is sweep.log
     finally:
         if watcher is not None:
             watcher.stop()

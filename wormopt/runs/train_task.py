@@ -15,7 +15,7 @@ from wormopt.model.objective import ObjectiveName
 from wormopt.record import settings
 from wormopt.record.index import RunIndex
 from wormopt.record.life import is_alive
-from wormopt.record.record import Status, read
+from wormopt.record.record import RunRecord, Status, read
 
 # what a resumed run may change: the rest fixes the problem, the model or the algorithm
 RESUME_MAY_CHANGE = ("ppo.total_timesteps",)
@@ -111,7 +111,7 @@ def resume_overrides(overrides: Sequence[str]) -> list[str]:
     return [*saved, *extra, f"resume={target}", f"hydra.run.dir={target}"]
 
 
-def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None) -> dict:
+def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None) -> RunRecord:
     from wormopt.training.train import train
 
     return train(cfg, run_dir, index=index)

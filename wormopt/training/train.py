@@ -25,7 +25,7 @@ from wormopt.record import record as records
 from wormopt.record.files import mcap_header
 from wormopt.record.index import RunIndex
 from wormopt.record.life import RunLife
-from wormopt.record.record import Status
+from wormopt.record.record import RunRecord, Status
 from wormopt.simulator.answer import answer_key, progress_bar
 from wormopt.simulator.engine import Simulator
 from wormopt.simulator.oracle import OracleTable
@@ -179,7 +179,7 @@ def train(
     callbacks: Sequence[BaseCallback] = (),
     progress: bool = True,
     index: RunIndex | None = None,
-) -> dict:
+) -> RunRecord:
     """Train under ``cfg`` in ``run_dir``; returns (and writes) the record. ``cfg.resume`` continues from the
     run directory's checkpoint. Ctrl-C or SIGTERM leave a checkpoint and ``status: interrupted``; a killed
     run leaves ``status: running`` with no live owner, resumed the same way. With ``env.budgets`` (one policy
@@ -233,4 +233,4 @@ def train(
         if status is Status.done:
             logs.merge(run_dir)
         result["wall_s"] = time.perf_counter() - start
-        return life.finish(status, **result).to_json()
+        return life.finish(status, **result)
