@@ -198,3 +198,22 @@ def test_method_and_oracle_sections_are_their_dataclasses_from_a_config_a_dict_o
             method.from_cfg(bad)
     with pytest.raises(ConfigError, match=re.escape("could not be converted to Integer (full_key: oracle.limit)")):
         enumeration.from_cfg({"oracle": {"limit": "many"}})
+
+
+def test_compose_hands_out_copies_that_resolve_their_own_run_directory_and_reads_an_edited_preset(
+    tmp_path, monkeypatch
+):
+    """compose keeps what it composed (a second composition is a copy): each copy is the caller's own, draws its own
+    run directory suffix, and a preset in ./conf edited or added since composes afresh."""
+    first, second = compose(["budget=3"], with_hydra=True), compose(["budget=3"], with_hydra=True)
+    assert first is not second and first.budget == second.budget == 3
+    first.seed = 7
+    assert second.seed == 0 and compose(["budget=3"]).seed == 0
+    assert first.hydra.run.dir != second.hydra.run.dir  # the random suffix, resolved per copy
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "conf" / "target").mkdir(parents=True)
+    preset = tmp_path / "conf" / "target" / "mine.yaml"
+    preset.write_text("name: mine\nrows:\n  - {budget: 2, velocity_mps: 0.02}\n")
+    assert compose(["target=mine"]).target.rows[0].velocity_mps == 0.02
+    preset.write_text("name: mine\nrows:\n  - {budget: 2, velocity_mps: 0.025}\n")
+    assert compose(["target=mine"]).target.rows[0].velocity_mps == 0.025

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import copy
+import os
 import re
 import secrets
+from collections import OrderedDict
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -79,17 +82,42 @@ def session() -> Iterator[None]:
         yield
 
 
+# composed configs by everything a composition reads, never handed out themselves (copies are): Hydra composes in
+# about 0.2 s, a deep copy takes a twentieth of that, and a process composes one setting again and again (a sweep's
+# plan and its report, a test's run and its checks)
+_COMPOSED: OrderedDict[tuple, Any] = OrderedDict()
+_COMPOSED_MAX = 64
+
+
+def _user_presets() -> tuple:
+    """The state of ``./conf`` (Hydra's searchpath ``file://conf``, the user's own presets): each YAML file's path,
+    size and modification time, so an edited or new preset composes afresh."""
+    root = Path("conf")
+    if not root.is_dir():
+        return ()
+    return tuple(sorted((str(p), p.stat().st_size, p.stat().st_mtime_ns) for p in root.rglob("*.yaml")))
+
+
 def compose(overrides: Sequence[str] = (), *, with_hydra: bool = False) -> Any:
-    """The composed config for ``overrides``; raises :class:`ConfigError` with one line on failure."""
+    """The composed config for ``overrides``, a config of the caller's own; raises :class:`ConfigError` with one line
+    on failure. Compositions are kept (:data:`_COMPOSED`) by the overrides, the working directory and ``./conf``'s
+    files; interpolations (a run directory's time and random suffix) stay unresolved in what is kept."""
     from hydra import compose as hydra_compose
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
-    try:
-        with session():
-            return hydra_compose(config_name=PRIMARY, overrides=list(overrides), return_hydra_config=with_hydra)
-    except (HydraException, OmegaConfBaseException, ValueError) as exc:
-        raise ConfigError(one_line(exc)) from exc
+    key = (tuple(overrides), with_hydra, os.getcwd(), _user_presets())
+    if key not in _COMPOSED:
+        try:
+            with session():
+                cfg = hydra_compose(config_name=PRIMARY, overrides=list(overrides), return_hydra_config=with_hydra)
+        except (HydraException, OmegaConfBaseException, ValueError) as exc:
+            raise ConfigError(one_line(exc)) from exc
+        _COMPOSED[key] = cfg
+        if len(_COMPOSED) > _COMPOSED_MAX:
+            _COMPOSED.popitem(last=False)
+    _COMPOSED.move_to_end(key)
+    return copy.deepcopy(_COMPOSED[key])
 
 
 def typed(node: Any, cls: type[T], key: str) -> T:
