@@ -66,6 +66,7 @@ PHYSICS = ("sim.steady=detect",)
 METHODS: dict[str, tuple[str, ...]] = {  # label -> method overrides
     "policy": ("method=policy",),
     "policy-no-finetune": ("method=policy", "method.design.finetune_after=-1"),  # the beam and samples alone
+    "policy-swap": ("method=policy", "method.design.local_search=true"),  # swap descent after the beam
     "block": ("method=block",),
     "greedy": ("method=greedy",),
     "anneal": ("method=anneal",),

@@ -230,6 +230,26 @@ def test_the_fine_tune_starts_after_finetune_after_evaluations_and_the_cap_holds
     assert all(th.equal(v, cached[k]) for k, v in policy_search.load_policy(policy_search.SHIPPED).state_dict().items())
 
 
+def test_the_local_search_after_the_beam_swaps_its_way_to_the_optimum_of_a_linear_stand_in():
+    """On velocities linear in the segments every swap-local optimum is the optimum (the 3 largest weights): the
+    descent from the beam's best reaches it, by swaps only, before any sample is drawn."""
+    calls: list[str] = []
+    searched = wide_problem(220, calls)
+    design = PolicyConf(beam=4, patience=20, finetune_after=-1, local_search=True)
+    try:
+        policy_search.run(
+            shipped_designer(), searched, MethodConf(name="policy", max_evaluations=220, design=design), 0
+        )
+    except StopSearch:
+        pass
+    weights = np.sin(np.arange(1.0, 13.0) * 1.7)
+    optimum = configuration.format(np.isin(np.arange(12), np.argsort(weights)[-3:]))
+    notes = searched.notes
+    descent = calls[1 + notes["from_beam"] : 1 + notes["from_beam"] + notes["from_local_search"]]
+    assert notes["from_local_search"] > 0 and optimum in descent and searched.best_config == optimum
+    assert all(c.count("X") == 3 for c in descent) and len(set(calls)) == len(calls) == searched.evaluations
+
+
 def test_the_same_seed_gives_the_same_fine_tuned_run_and_another_seed_another():
     (a, calls_a), (b, calls_b), (c, calls_c) = run_wide(40, 0, 3), run_wide(40, 0, 3), run_wide(40, 0, 4)
     assert calls_a == calls_b and a.notes == b.notes and a.best_score == b.best_score
@@ -286,4 +306,5 @@ def test_the_preset_holds_the_fine_tune_defaults():
     from wormopt.config.compose import compose
 
     preset = OmegaConf.to_container(compose(["method=policy"]).method.design)
-    assert preset == asdict(PolicyConf()) == {"beam": 32, "patience": 200, "finetune_after": 0, "lr": 0.01}
+    want = {"beam": 32, "patience": 200, "finetune_after": 0, "lr": 0.01, "local_search": False}
+    assert preset == asdict(PolicyConf()) == want

@@ -110,12 +110,14 @@ class PolicyConf:
     """method=policy: after the policy's greedy choice, a beam of ``beam`` over its probabilities, then samples
     from it; ``patience`` consecutive samples already evaluated end the run (converged). Once ``finetune_after``
     evaluations are spent (0: from the first samples; -1: never) each batch of samples fine-tunes a copy of the
-    policy by one REINFORCE step with Adam at ``lr`` (wormopt/design/policy_search.py)."""
+    policy by one REINFORCE step with Adam at ``lr`` (wormopt/design/policy_search.py). ``local_search``: between the
+    beam and the samples, greedy's swap descent from the best configuration so far."""
 
     beam: int = 32
     patience: int = 200
     finetune_after: int = 0
     lr: float = 0.01
+    local_search: bool = False
 
 
 @dataclass

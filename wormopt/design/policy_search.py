@@ -2,8 +2,10 @@
 
 Order of evaluation: the policy's greedy choice first (argmax at every pick); then the most probable
 configurations of a beam of ``method.design.beam`` over its probabilities, most probable first (distinct by
-construction, deterministic); then configurations sampled from it (seeded), skipping those already evaluated,
-until the cap, every allowed configuration, or ``method.design.patience`` repeats in a row (converged). A beam
+construction, deterministic); with ``method.design.local_search``, greedy's swap descent from the best of those
+until no swap improves (as ``method=block`` after its blocks); then configurations sampled from it (seeded),
+skipping those already evaluated, until the cap, every allowed configuration, or ``method.design.patience``
+repeats in a row (converged). A beam
 before sampling: a sharp policy's samples mostly repeat its favourite, while the beam lists the runners-up in
 order of the policy's belief, which is what a handful of evaluations should be spent on.
 
@@ -43,6 +45,7 @@ from wormopt.errors import ConfigError
 from wormopt.model import configuration
 from wormopt.model.params import WormModel
 from wormopt.record.record import Status, try_read
+from wormopt.search.greedy import local_search
 from wormopt.search.problem import SearchProblem
 from wormopt.search.result import SearchResult, run_search
 from wormopt.training.torch_setup import prepare_torch
@@ -232,6 +235,14 @@ def run(designer: Designer, searched: SearchProblem, conf: MethodConf, seed: int
     beam = [c for c in designer.beam(conf.design.beam) if not searched.seen(c)]
     for start in range(0, len(beam), BATCH):
         _evaluate(searched, np.array(beam[start : start + BATCH]), "from_beam")
+    if conf.design.local_search and searched.best_config:  # the swaps around its best guess, before samples
+        searched.notes["from_local_search"] = 0
+        best = configuration.parse(searched.best_config, searched.constraint.n_segments)
+        before = searched.evaluations
+        try:
+            local_search(searched, best)
+        finally:
+            searched.notes["from_local_search"] = searched.evaluations - before
     rng = np.random.default_rng(seed)
     after, tune = conf.design.finetune_after, None
     repeats = 0

@@ -9,3 +9,4 @@ design:
   finetune_after: 0    # evaluations spent before each batch of samples fine-tunes a copy of the policy (0: from
                        # the first batch of samples; -1: never; docs/design.md has the measurement)
   lr: 0.01             # Adam's learning rate of the fine-tune (one REINFORCE step per batch of 8 samples)
+  local_search: false  # after the beam, swap descent from its best (wormopt.search.greedy.local_search) before sampling
