@@ -81,6 +81,13 @@ METHODS: dict[str, tuple[str, ...]] = {  # label -> method overrides
     "random": ("method=random",),
 }
 DETERMINISTIC = ("block", "greedy")
+
+
+def is_policy(label: str) -> bool:
+    """Whether a METHODS label is a variant of method=policy (the shipped policy, not a classical search)."""
+    return METHODS.get(label, ("",))[0] == "method=policy"
+
+
 TRUTH_METHODS = ("anneal", "ea-fast")  # the strongest searches at large caps (bench/methods.md), seed 0
 COLUMNS = [
     "problem", "label", "overrides", "role", "method", "seed", "cap", "evaluations",
@@ -180,7 +187,7 @@ def runner(label: str, cfg: Any) -> Callable[[Constraint, Any, int], SearchResul
     conf = from_cfg(cfg)
     cycles = cfg.sim.warmup_cycles + cfg.sim.measure_cycles
     method: Any = search
-    if label.startswith("policy"):
+    if is_policy(label):
         from wormopt.design.policy_search import searcher
 
         method = searcher(cfg)
@@ -240,7 +247,7 @@ def run_problem(index: int, p: problem_family.DesignProblem, args: Any, done: se
         if key(row) in done:
             continue
         if (label, cap) not in composed:
-            extra = [f"method.policy={args.policy}"] if label.startswith("policy") and args.policy else []
+            extra = [f"method.policy={args.policy}"] if is_policy(label) and args.policy else []
             composed[label, cap] = runner(
                 label, compose([*base, *METHODS[label], f"method.max_evaluations={cap}", *extra])
             )
@@ -468,7 +475,7 @@ def policy_section(runs: dict[str, list[float]], record: dict) -> list[str]:
     ]
     if "policy" not in runs:
         return [*lines, "The policy was not run."]
-    classical = {m: nearest_rank(v, 0.5) for m, v in runs.items() if not m.startswith("policy")}
+    classical = {m: nearest_rank(v, 0.5) for m, v in runs.items() if not is_policy(m)}
     best = min(classical, key=lambda m: (classical[m], m))
     mine = nearest_rank(runs["policy"], 0.5)
     p = break_even(float(record["evaluations"]), mine, classical[best])

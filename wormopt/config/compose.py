@@ -95,7 +95,8 @@ def _user_presets() -> tuple:
     root = Path("conf")
     if not root.is_dir():
         return ()
-    return tuple(sorted((str(p), p.stat().st_size, p.stat().st_mtime_ns) for p in root.rglob("*.yaml")))
+    files = ((p, p.stat()) for p in root.rglob("*.yaml"))
+    return tuple(sorted((str(p), st.st_size, st.st_mtime_ns) for p, st in files))
 
 
 def compose(overrides: Sequence[str] = (), *, with_hydra: bool = False) -> Any:

@@ -5,9 +5,9 @@ configurations of a beam of ``method.design.beam`` over its probabilities, most 
 construction, deterministic); with ``method.design.local_search``, greedy's swap descent from the best of those
 until no swap improves (as ``method=block`` after its blocks); then configurations sampled from it (seeded),
 skipping those already evaluated, until the cap, every allowed configuration, or ``method.design.patience``
-repeats in a row (converged). A beam
-before sampling: a sharp policy's samples mostly repeat its favourite, while the beam lists the runners-up in
-order of the policy's belief, which is what a handful of evaluations should be spent on.
+repeats in a row (converged). A beam before sampling: a sharp policy's samples mostly repeat its favourite, while
+the beam lists the runners-up in order of the policy's belief, which is what a handful of evaluations should be
+spent on.
 
 The fine-tune: once ``method.design.finetune_after`` evaluations are spent (0: from the first batch of samples;
 -1: never), the samples come from a private copy of the policy (the loaded one, cached, is never touched), and
@@ -236,7 +236,6 @@ def run(designer: Designer, searched: SearchProblem, conf: MethodConf, seed: int
     for start in range(0, len(beam), BATCH):
         _evaluate(searched, np.array(beam[start : start + BATCH]), "from_beam")
     if conf.design.local_search and searched.best_config:  # the swaps around its best guess, before samples
-        searched.notes["from_local_search"] = 0
         best = configuration.parse(searched.best_config, searched.constraint.n_segments)
         before = searched.evaluations
         try:

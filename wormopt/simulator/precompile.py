@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
+from functools import partial
 from multiprocessing import get_context
 
 import numpy as np
@@ -20,35 +22,44 @@ import numpy as np
 from wormopt.model.params import Gait, Phase, WormModel
 from wormopt.simulator import engine, kernels
 
-# (gait.phase, batch size, energy sums): batches below engine.SMALL_BATCH take the body kernel, the rest the batched
-# kernel; the body kernel has one variant, the batched one a variant per (shared or ranked drive, energy or not).
-# Two groups of about equal compile time (measured, CPU seconds: 40 and 39).
 BODY = engine.SMALL_BATCH - 1
 BATCH = engine.SMALL_BATCH
-GROUPS: tuple[tuple[tuple[Phase, int, bool], ...], ...] = (
-    ((Phase.index, BATCH, False), (Phase.rank, BATCH, True)),
-    ((Phase.index, BODY, True), (Phase.index, BATCH, True), (Phase.rank, BATCH, False)),
-)
 
 
 def compile_variant(phase: Phase, batch: int, energy: bool) -> None:
     """Run the kernel variant that ``Simulator.advance`` takes for this batch for a few steps (numba compiles and
-    caches it on its first call)."""
+    caches it on its first call): batches below engine.SMALL_BATCH take the body kernel (one variant), the rest
+    the batched kernel (a variant per shared or ranked drive, energy sums or not)."""
     sim = engine.Simulator(WormModel(gait=Gait(phase=phase)))
     x, v = sim.initial_state(batch)
     sums = np.zeros((batch, kernels.N_ENERGY)) if energy else None
     sim.advance(x, v, np.ones((batch, sim.model.n), dtype=bool), 0, 2, np.array([2]), sums, 0 if energy else None)
 
 
+def compile_reference() -> None:
+    """Run the reference kernel for a few steps."""
+    sim = engine.Simulator(WormModel())
+    x, v = sim.initial_state(1)
+    sim.reference(x[0], v[0], np.ones(sim.model.n, dtype=bool), 0, 2, np.array([2]))
+
+
+# Two groups of about equal compile time (measured, CPU seconds: 40 and 39), one per process
+GROUPS: tuple[tuple[Callable[[], None], ...], ...] = (
+    (partial(compile_variant, Phase.index, BATCH, False), partial(compile_variant, Phase.rank, BATCH, True)),
+    (
+        partial(compile_variant, Phase.index, BODY, True),
+        partial(compile_variant, Phase.index, BATCH, True),
+        partial(compile_variant, Phase.rank, BATCH, False),
+        compile_reference,
+    ),
+)
+
+
 def compile_group(index: int) -> float:
-    """Compile group ``index`` of :data:`GROUPS` (the second also the reference kernel); its wall seconds."""
+    """Compile group ``index`` of :data:`GROUPS`; its wall seconds."""
     start = time.perf_counter()
-    for variant in GROUPS[index]:
-        compile_variant(*variant)
-    if index == 1:
-        sim = engine.Simulator(WormModel())
-        x, v = sim.initial_state(1)
-        sim.reference(x[0], v[0], np.ones(sim.model.n, dtype=bool), 0, 2, np.array([2]))
+    for compile_one in GROUPS[index]:
+        compile_one()
     return time.perf_counter() - start
 
 
