@@ -188,7 +188,7 @@ def runner(label: str, cfg: Any) -> Callable[[Constraint, Any, int], SearchResul
     cycles = cfg.sim.warmup_cycles + cfg.sim.measure_cycles
     method: Any = search
     if is_policy(label):
-        from wormopt.design.policy_search import searcher
+        from wormopt.runs.parts import searcher
 
         method = searcher(cfg)
 

@@ -20,9 +20,9 @@ from pathlib import Path
 
 from wormopt.config import problem_family
 from wormopt.config.compose import compose
-from wormopt.design.policy_search import searcher
 from wormopt.model.gap import velocity_gap
-from wormopt.search.task import search_from_cfg
+from wormopt.runs.parts import searcher
+from wormopt.runs.search_task import search_from_cfg
 
 PROBE_SEED = 7  # the probe's stream of the test family
 CAP = 32

@@ -31,10 +31,10 @@ def one_run(job: tuple[str, list[str]]) -> list[dict]:
     """One training run (kind label, overrides); one row per budget it answers (ten for a multi-budget run)."""
     kind, overrides = job
     from wormopt.config.compose import compose
-    from wormopt.training.train import train
+    from wormopt.runs import train_task
 
     with tempfile.TemporaryDirectory() as tmp:
-        r = train(compose([*overrides, *ONE_CORE]), Path(tmp), progress=False).to_json()
+        r = train_task.run(compose([*overrides, *ONE_CORE]), Path(tmp), progress=False).to_json()
     rows = r.get("per_budget") or [r]
     run = {
         "run": " ".join(overrides),

@@ -37,10 +37,10 @@ ONE_CORE = ["sim.threads=1", "ppo.torch_threads=1"]
 
 def one_run(overrides: list[str]) -> dict:
     from wormopt.config.compose import compose
-    from wormopt.training.train import train
+    from wormopt.runs import train_task
 
     with tempfile.TemporaryDirectory() as tmp:
-        r = train(compose([*overrides, *ONE_CORE]), Path(tmp), progress=False).to_json()
+        r = train_task.run(compose([*overrides, *ONE_CORE]), Path(tmp), progress=False).to_json()
     return {
         "overrides": " ".join(overrides),
         "constraint": r["constraint"],
@@ -67,12 +67,12 @@ def rate(fn, n: int) -> float:
 def step_rates() -> None:
     import wormopt.env  # noqa: F401
     from wormopt.config.compose import compose
-    from wormopt.config.resolve import Problem
+    from wormopt.config.resolve import EnvSpec, Problem
     from wormopt.env.factory import make_single_env, make_vec_env
 
     for label, overrides in (("paper env alone", []), ("placement env alone", ["budget=5"])):
         cfg = compose([*overrides, *ONE_CORE])
-        env = make_single_env(cfg, Problem.from_cfg(cfg))
+        env = make_single_env(EnvSpec.from_cfg(cfg), Problem.from_cfg(cfg))
         env.reset(seed=0)
         rng = np.random.default_rng(0)
 
@@ -86,7 +86,7 @@ def step_rates() -> None:
         steps(5)
         print(f"  {label:28s} {rate(steps, 400):10,.0f} steps/s")
     cfg = compose(ONE_CORE)
-    vec = make_vec_env(cfg, Problem.from_cfg(cfg))
+    vec = make_vec_env(EnvSpec.from_cfg(cfg), Problem.from_cfg(cfg))
     vec.reset()
     ones = np.ones((vec.num_envs, 11), int)
     vec.step(ones)

@@ -21,9 +21,9 @@ BASIC = "hydra/launcher=basic"
 def train_tiny(tmp_path: Path, name: str, *overrides: str, callbacks=()) -> dict:
     """A TINY training run in ``tmp_path / name``; returns its record as result.json has it (flat)."""
     from wormopt.config.compose import compose
-    from wormopt.training.train import train
+    from wormopt.runs import train_task
 
-    return train(compose([*TINY, *overrides]), tmp_path / name, callbacks=callbacks, progress=False).to_json()
+    return train_task.run(compose([*TINY, *overrides]), tmp_path / name, callbacks=callbacks, progress=False).to_json()
 
 
 def interrupt_at(n: int):

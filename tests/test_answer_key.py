@@ -22,13 +22,12 @@ from wormopt.mcap import read_messages
 from wormopt.model.constraint import Constraint
 from wormopt.record import settings
 from wormopt.report.build import _fill_oracle
-from wormopt.runs import oracle_task
-from wormopt.search.task import search_from_cfg
+from wormopt.runs import oracle_task, train_task
+from wormopt.runs.search_task import search_from_cfg
 from wormopt.simulator import oracle
 from wormopt.simulator.answer import answer_key, progress_bar
 from wormopt.simulator.engine import Simulator
 from wormopt.simulator.store import OracleStore
-from wormopt.training.train import train
 
 
 def invoke(*args):
@@ -139,9 +138,9 @@ def test_a_job_waits_for_the_one_enumerating_its_entry_and_reads_its_table(short
 
 def test_a_second_training_and_a_search_on_the_same_physics_simulate_nothing_for_the_oracle(tmp_path, enumerations):
     args = [*TINY, "budget=2", f"runs_root={tmp_path}"]
-    first = train(compose(args), tmp_path / "a", progress=False).to_json()
+    first = train_task.run(compose(args), tmp_path / "a", progress=False).to_json()
     assert enumerations == [comb(11, 2)]  # the first run enumerates the C(11, 2) configurations once
-    second = train(compose([*args, "seed=1"]), tmp_path / "b", progress=False).to_json()
+    second = train_task.run(compose([*args, "seed=1"]), tmp_path / "b", progress=False).to_json()
     _, searched = search_from_cfg(compose([*SHORT, "budget=2", f"runs_root={tmp_path}", "method=greedy"]))
     assert enumerations == [comb(11, 2)]  # both read the store
     table = OracleStore(tmp_path / "oracle-store").load(*_problem(args))
@@ -183,7 +182,7 @@ def test_training_over_the_limit_runs_with_the_gap_unknown(tmp_path, monkeypatch
 def test_a_multi_budget_run_with_one_budget_over_the_limit_knows_the_others(tmp_path):
     # budgets 1 and 2 of 11: 11 and 55 configurations; with a limit of 20 only budget 1 has an oracle
     args = [*TINY, "env.budgets=[1,2]", "oracle.limit=20", f"runs_root={tmp_path}"]
-    result = train(compose(args), tmp_path / "m", progress=False).to_json()
+    result = train_task.run(compose(args), tmp_path / "m", progress=False).to_json()
     one, two = result["per_budget"]
     assert one["oracle_config"].count("X") == 1 and one["reached_optimum"] in (True, False)
     assert two["oracle_config"] is None and two["gap"] is None and two["reached_optimum"] is None

@@ -218,7 +218,6 @@ def test_beyond_the_oracles_limit_each_point_is_charged_the_inner_searchs_evalua
 def test_beyond_the_oracles_limit_the_inner_search_may_be_the_pretrained_policy_reading_each_points_gait(tmp_path):
     from dataclasses import replace
 
-    from wormopt.codesign.designer import cfg_at
     from wormopt.config.method import from_cfg
     from wormopt.design.policy_search import searcher
     from wormopt.search.problem import velocity_problem
@@ -227,10 +226,11 @@ def test_beyond_the_oracles_limit_the_inner_search_may_be_the_pretrained_policy_
     over += ["codesign.free=[gait.dphi]", "gait.dphi=0.9"]
     cfg, out, _ = run(tmp_path, *over)  # C(5, 2) = 10 placements > 5: the oracle would refuse
     point = {"gait.dphi": out["design"]["gait.dphi"]}
-    assert point == {"gait.dphi": 0.9} and cfg_at(cfg, point).gait.dphi == 0.9 and cfg.gait.dphi == 0.9
     model = model_at(cfg, point)
+    assert point == {"gait.dphi": 0.9} and model.gait.dphi == 0.9
     problem = velocity_problem(model, Problem.from_cfg(cfg).constraint, 4, Objective(name="speed"))
-    alone = searcher(cfg_at(cfg, point))(problem, replace(from_cfg(cfg), name="policy", max_evaluations=4), 0)
+    method = replace(from_cfg(cfg), name="policy", max_evaluations=4)
+    alone = searcher(Problem(model, problem.constraint), method, 1)(problem, method, 0)
     assert alone.method == "policy" and out["evaluations"] == alone.evaluations == 4
     assert (out["config"], out["velocity_mps"]) == (alone.best_config, alone.best_velocity_mps)
 

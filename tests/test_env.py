@@ -10,7 +10,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import wormopt.env  # noqa: F401 - registers the envs
 from wormopt.config.compose import compose
-from wormopt.config.resolve import Problem
+from wormopt.config.resolve import EnvSpec, Problem
 from wormopt.env.factory import make_vec_env
 from wormopt.env.paper import EarthwormEnv
 from wormopt.env.placement import PlacementEnv
@@ -73,8 +73,8 @@ def test_batched_vecenv_gives_the_same_transitions_as_dummy_vecenv(overrides):
     same = [*overrides, *SHORT, "env.n_envs=5", "env.horizon=4", "env.exploring_starts=0"]
     cfg = compose(same)
     problem = Problem.from_cfg(cfg)
-    batched = make_vec_env(cfg, problem)
-    dummy = make_vec_env(compose([*same, "env.vectorized=false"]), problem)
+    batched = make_vec_env(EnvSpec.from_cfg(cfg), problem)
+    dummy = make_vec_env(EnvSpec.from_cfg(compose([*same, "env.vectorized=false"])), problem)
     rng = np.random.default_rng(1)
     np.testing.assert_array_equal(batched.reset(), dummy.reset())
     for _ in range(13):  # crosses several episode ends
@@ -183,7 +183,7 @@ def test_envs_have_spaces_masks_and_time_limits_for_n_segments(n):
 def test_vec_env_state_holds_the_running_episode_statistics_for_exact_resume():
     cfg = compose([*SHORT, "budget=3", "env.n_envs=3", "env.exploring_starts=0.5"])
     problem = Problem.from_cfg(cfg)
-    first, second = make_vec_env(cfg, problem), make_vec_env(cfg, problem)
+    first, second = make_vec_env(EnvSpec.from_cfg(cfg), problem), make_vec_env(EnvSpec.from_cfg(cfg), problem)
     first.seed(7)
     first.reset()
     second.reset()

@@ -10,16 +10,16 @@ import torch as th
 from settings import SHORT, TINY, interrupt_at
 
 from wormopt.config.compose import compose
-from wormopt.config.resolve import Problem
-from wormopt.env.factory import check_env_cfg, make_single_env, make_vec_env
+from wormopt.config.resolve import EnvSpec, Problem
+from wormopt.env.factory import check_env, make_single_env, make_vec_env
 from wormopt.env.placement import PlacementCore
 from wormopt.errors import ConfigError
 from wormopt.mcap import read_messages
 from wormopt.model.constraint import Constraint
 from wormopt.model.objective import Objective
+from wormopt.runs import train_task
 from wormopt.simulator import oracle
 from wormopt.training.learned import learned_configuration
-from wormopt.training.train import train
 from wormopt.training.two_rate import TwoRateMaskablePPO
 
 MULTI = [*TINY, "env.budgets=[1,2,3]", "mask=center2"]
@@ -45,7 +45,10 @@ def test_budget_draw_is_seeded_covers_the_list_and_resumes_exactly(short_model):
     np.testing.assert_array_equal(a.remaining, a.budget - picked)
     assert not picked[a.budget == 1].any() and picked[a.budget > 1].any()
     cfg = compose([*SHORT, "env.budgets=[1,3,5]", "env.n_envs=6"])
-    first, second = make_vec_env(cfg, Problem.from_cfg(cfg)), make_vec_env(cfg, Problem.from_cfg(cfg))
+    first, second = (
+        make_vec_env(EnvSpec.from_cfg(cfg), Problem.from_cfg(cfg)),
+        make_vec_env(EnvSpec.from_cfg(cfg), Problem.from_cfg(cfg)),
+    )
     first.reset()
     second.reset()
     first.step(first.action_masks().argmax(axis=1))
@@ -58,7 +61,7 @@ def test_budget_draw_is_seeded_covers_the_list_and_resumes_exactly(short_model):
 
 def test_every_episode_keeps_its_own_budget_and_mask():
     cfg = compose([*SHORT, "env.budgets=[1,2,4,9]", "mask=center2", "env.n_envs=8"])
-    env = make_vec_env(cfg, Problem.from_cfg(cfg))
+    env = make_vec_env(EnvSpec.from_cfg(cfg), Problem.from_cfg(cfg))
     env.reset()
     rng = np.random.default_rng(0)
     finished = {1: 0, 2: 0, 4: 0, 9: 0}
@@ -86,12 +89,13 @@ def test_every_episode_keeps_its_own_budget_and_mask():
 )
 def test_bad_budget_lists_are_one_line_config_errors(args, words):
     with pytest.raises(ConfigError) as error:
-        check_env_cfg(compose(args))
+        cfg = compose(args)
+        check_env(EnvSpec.from_cfg(cfg), Problem.from_cfg(cfg))
     assert words in str(error.value) and "\n" not in str(error.value)
 
 
 def run(tmp_path, name, *overrides, callbacks=()):
-    return train(compose([*MULTI, *overrides]), tmp_path / name, callbacks=callbacks, progress=False).to_json()
+    return train_task.run(compose([*MULTI, *overrides]), tmp_path / name, callbacks=callbacks, progress=False).to_json()
 
 
 def test_a_multi_budget_run_evaluates_each_budget_against_its_oracle(tmp_path):
@@ -118,14 +122,16 @@ def test_a_multi_budget_run_evaluates_each_budget_against_its_oracle(tmp_path):
     # the batched rollout of all budgets picks what sb3-contrib's masked evaluation picks, budget by budget
     cfg, policy = compose(MULTI), TwoRateMaskablePPO.load(tmp_path / "multi" / "model.zip", device="cpu")
     for row in rows:
-        env = make_single_env(cfg, Problem.from_cfg(cfg), budget=row["budget"])
+        env = make_single_env(EnvSpec.from_cfg(cfg), Problem.from_cfg(cfg), budget=row["budget"])
         assert learned_configuration(policy, env)[0] == row["config"]
 
 
 def test_an_interrupted_multi_budget_run_resumes_exactly(tmp_path):
     whole = run(tmp_path, "whole")
     assert run(tmp_path, "cut", callbacks=[interrupt_at(3)])["status"] == "interrupted"
-    resumed = train(compose([*MULTI, f"resume={tmp_path / 'cut'}"]), tmp_path / "cut", progress=False).to_json()
+    resumed = train_task.run(
+        compose([*MULTI, f"resume={tmp_path / 'cut'}"]), tmp_path / "cut", progress=False
+    ).to_json()
     assert resumed["status"] == "done" and resumed["timesteps"] == 96
     for key in ("per_budget", "budgets_at_optimum", "timesteps_to_optimum", "best_episode"):
         assert resumed[key] == whole[key]

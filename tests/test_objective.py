@@ -17,7 +17,7 @@ from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
 from wormopt.model.objective import COT_CAP, OBJECTIVES, Failures, Objective, cost_of_transport
 from wormopt.model.params import WormModel
-from wormopt.search.task import search_from_cfg
+from wormopt.runs.search_task import search_from_cfg
 from wormopt.simulator import oracle
 from wormopt.simulator.engine import Simulator
 
@@ -224,7 +224,7 @@ def test_training_under_energy_stays_under_its_cap_of_evaluations(tmp_path):
     from settings import TINY
     from stable_baselines3.common.callbacks import BaseCallback
 
-    from wormopt.training.train import train
+    from wormopt.runs import train_task
 
     class KeepEnv(BaseCallback):
         def _on_training_start(self):
@@ -235,6 +235,6 @@ def test_training_under_energy_stays_under_its_cap_of_evaluations(tmp_path):
 
     keep = KeepEnv()
     cfg = compose([*TINY, "budget=2", "reward=energy", "method.max_evaluations=7"])
-    result = train(cfg, tmp_path / "cap", callbacks=[keep], progress=False).to_json()
+    result = train_task.run(cfg, tmp_path / "cap", callbacks=[keep], progress=False).to_json()
     # the energy rewards read the cache's steady states through its capped velocities: exactly the cap
     assert keep.env.core.cache.simulated == 7 and (result["evaluations"], result["stop"]) == (7, "max_evaluations")

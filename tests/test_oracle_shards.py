@@ -14,7 +14,7 @@ from wormopt.config.resolve import Problem
 from wormopt.errors import ConfigError
 from wormopt.model.constraint import Constraint
 from wormopt.runs import oracle_task
-from wormopt.search.task import search_from_cfg
+from wormopt.runs.search_task import search_from_cfg
 from wormopt.simulator import oracle
 from wormopt.simulator.store import OracleStore
 

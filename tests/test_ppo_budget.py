@@ -15,9 +15,9 @@ from typer.testing import CliRunner
 from wormopt.cli.main import app
 from wormopt.config.compose import compose
 from wormopt.record.curves import ANYTIME_COLUMNS, SIMULATED_FILE
+from wormopt.runs import train_task
 from wormopt.simulator.cache import VelocityCache
 from wormopt.training import budget as budgets
-from wormopt.training import train as training
 from wormopt.training.two_rate import TwoRateMaskablePPO
 
 
@@ -34,7 +34,7 @@ class KeepEnv(BaseCallback):
 def run(tmp_path, name, *overrides, callbacks=()):
     keep = KeepEnv()
     cfg = compose([*TINY, *overrides])
-    result = training.train(cfg, tmp_path / name, callbacks=[keep, *callbacks], progress=False).to_json()
+    result = train_task.run(cfg, tmp_path / name, callbacks=[keep, *callbacks], progress=False).to_json()
     return result, keep.env
 
 
@@ -140,7 +140,7 @@ def test_a_resumed_run_is_charged_as_the_uninterrupted_one(tmp_path, overrides):
     assert stopped["status"] == "interrupted" and 0 < stopped["evaluations"] < whole["evaluations"]
     saved = json.loads((tmp_path / "cut" / budgets.FILE).read_text())
     assert stopped["evaluations"] == len(saved["seen"])  # the cost at the resume point, like its timesteps
-    resumed = training.train(
+    resumed = train_task.run(
         compose([*TINY, *overrides, f"resume={tmp_path / 'cut'}"]), tmp_path / "cut", progress=False
     ).to_json()
     keys = ("evaluations", "cycles", "stop", "timesteps")

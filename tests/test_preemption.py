@@ -130,7 +130,7 @@ def test_resume_refuses_overrides_that_change_the_run_allows_longer_training_and
     from stable_baselines3.common.callbacks import BaseCallback
 
     from wormopt.config.compose import compose
-    from wormopt.training.train import train
+    from wormopt.runs import train_task
 
     class CtrlC(BaseCallback):
         def _on_rollout_start(self):
@@ -149,7 +149,9 @@ def test_resume_refuses_overrides_that_change_the_run_allows_longer_training_and
     older = OmegaConf.to_container(compose(overrides))
     del older["reward"]["objective"], older["ppo"]["policy"]  # a run saved before these keys: they take defaults
     (run_dir / ".hydra" / "config.yaml").write_text(OmegaConf.to_yaml(older))
-    assert train(compose(overrides), run_dir, callbacks=[CtrlC()], progress=False).status.value == "interrupted"
+    assert (
+        train_task.run(compose(overrides), run_dir, callbacks=[CtrlC()], progress=False).status.value == "interrupted"
+    )
     runner = CliRunner()
     for bad, words in (
         (["budget=5"], "budget=5 would change the run (it has budget=3)"),

@@ -19,11 +19,11 @@ from wormopt.cli.main import app
 from wormopt.config.compose import compose
 from wormopt.config.problem_family import DesignProblem
 from wormopt.design.policy import FamilyPolicy, logits
-from wormopt.design.pretrain import pretrain
 from wormopt.env.family import FEATURES, N_FEATURES, FamilyCore, Task
 from wormopt.mcap import read_messages
 from wormopt.model.params import WormModel
 from wormopt.record.life import is_alive
+from wormopt.runs import pretrain_task
 from wormopt.simulator.engine import Simulator
 from wormopt.training.two_rate import TwoRateMaskablePPO
 
@@ -102,10 +102,12 @@ def params(run_dir):
 
 
 def test_an_interrupted_pretraining_resumes_to_the_uninterrupted_numbers(tmp_path):
-    whole = pretrain(compose(PRETRAIN), tmp_path / "whole", progress=False).to_json()
-    cut = pretrain(compose(PRETRAIN), tmp_path / "cut", callbacks=[interrupt_at(3)], progress=False).to_json()
+    whole = pretrain_task.run(compose(PRETRAIN), tmp_path / "whole", progress=False).to_json()
+    cut = pretrain_task.run(compose(PRETRAIN), tmp_path / "cut", callbacks=[interrupt_at(3)], progress=False).to_json()
     assert cut["status"] == "interrupted" and cut["timesteps"] == 64 and cut["policy"] is None
-    resumed = pretrain(compose([*PRETRAIN, f"resume={tmp_path / 'cut'}"]), tmp_path / "cut", progress=False).to_json()
+    resumed = pretrain_task.run(
+        compose([*PRETRAIN, f"resume={tmp_path / 'cut'}"]), tmp_path / "cut", progress=False
+    ).to_json()
     assert whole["status"] == resumed["status"] == "done" and whole["timesteps"] == resumed["timesteps"] == 96
     for key in ("evaluations", "cycles", "problems_met", "best_episode", "mean_return_last"):
         assert whole[key] == resumed[key]

@@ -19,7 +19,7 @@ from wormopt.model.constraint import Constraint
 from wormopt.report import aggregate, grouping
 from wormopt.report.build import build_report
 from wormopt.report.markdown import percent
-from wormopt.training.train import train
+from wormopt.runs import train_task
 
 CONSTRAINTS = [["budget=1"], ["budget=3"], ["mask=none"], ["mask=center2"]]
 
@@ -31,7 +31,7 @@ def runs_root(tmp_path_factory):
         for seed in (0, 1):
             cfg = compose([*ONE_UPDATE, *constraint, f"seed={seed}"])
             composed = OmegaConf.to_yaml(cfg)  # as composed, before the run
-            train(cfg, root / f"{i}-{seed}", progress=False)
+            train_task.run(cfg, root / f"{i}-{seed}", progress=False)
             # the report reads the composed config of a run, as Hydra leaves it
             (root / f"{i}-{seed}" / ".hydra").mkdir()
             (root / f"{i}-{seed}" / ".hydra" / "config.yaml").write_text(composed)

@@ -16,10 +16,10 @@ from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
 from wormopt.model.objective import Objective
 from wormopt.record.curves import SEARCH_ANYTIME_COLUMNS
+from wormopt.runs.search_task import search_from_cfg
 from wormopt.search.moves import swaps
 from wormopt.search.problem import SearchProblem, StopSearch, velocity_problem
 from wormopt.search.result import anytime_csv, search, summary
-from wormopt.search.task import search_from_cfg
 from wormopt.simulator import oracle
 
 N = 10

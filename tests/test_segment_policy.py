@@ -10,8 +10,9 @@ from typer.testing import CliRunner
 
 from wormopt.cli.main import app
 from wormopt.config.compose import compose
-from wormopt.config.resolve import Problem
+from wormopt.config.resolve import EnvSpec, Problem
 from wormopt.env.factory import make_vec_env
+from wormopt.runs.parts import ppo_settings
 from wormopt.training import checkpoint
 from wormopt.training.segments import SegmentPolicy, segment_inputs
 from wormopt.training.train import build_algorithm
@@ -59,7 +60,8 @@ def test_a_run_warm_started_from_another_n_starts_from_its_weights(tmp_path):
     cfg = compose(
         [*TINY, "dynamics.n_segments=8", "budget=3", "ppo.policy=segments", f"ppo.init_from={tmp_path / 'n6'}"]
     )
-    algorithm = build_algorithm(cfg, make_vec_env(cfg, Problem.from_cfg(cfg)), tmp_path / "n8")
+    env = make_vec_env(EnvSpec.from_cfg(cfg), Problem.from_cfg(cfg))
+    algorithm = build_algorithm(ppo_settings(cfg), cfg.seed, env, tmp_path / "n8")
     checkpoint.warm_start(algorithm, tmp_path / "n6")
     _, params, _ = load_from_zip_file(tmp_path / "n6" / "model.zip", device="cpu", load_data=False)
     for key, value in algorithm.policy.state_dict().items():

@@ -122,7 +122,7 @@ def test_an_interrupted_run_is_resumed_by_the_next_sweep(tmp_path, monkeypatch):
     from stable_baselines3.common.callbacks import BaseCallback
 
     from wormopt.config.compose import compose
-    from wormopt.training.train import train
+    from wormopt.runs import train_task
 
     class CtrlC(BaseCallback):
         def _on_rollout_start(self):
@@ -139,7 +139,8 @@ def test_an_interrupted_run_is_resumed_by_the_next_sweep(tmp_path, monkeypatch):
     old = tmp_path / "runs" / "old"
     index = RunIndex(tmp_path / "runs")  # as `wormopt train` registers its runs
     assert (
-        train(compose(overrides), old, callbacks=[CtrlC()], progress=False, index=index).status.value == "interrupted"
+        train_task.run(compose(overrides), old, callbacks=[CtrlC()], progress=False, index=index).status.value
+        == "interrupted"
     )
     out = invoke("sweep", "budget=2", *ONE_UPDATE, "ppo.total_timesteps=64", "hydra.sweep.dir=runs/s")
     assert out.exit_code == 0, out.output

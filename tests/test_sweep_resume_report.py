@@ -8,8 +8,7 @@ from typer.testing import CliRunner
 from wormopt.cli.main import app
 from wormopt.config.compose import compose
 from wormopt.record.index import RunIndex
-from wormopt.runs import sweep
-from wormopt.training.train import train
+from wormopt.runs import sweep, train_task
 
 # two rollouts of 32 timesteps (4 envs x 8 steps); Ctrl-C as the second starts leaves a resume point at 32
 RUN = [*ONE_UPDATE, "ppo.total_timesteps=64"]
@@ -27,7 +26,7 @@ def test_the_sweep_table_and_the_job_records_say_which_jobs_resumed_and_from_whi
     # a run of its own, which job 1 finds in the index (a job that starts from zero: tests/test_sweep.py)
     for budget, run_dir in ((2, sweep_dir / "0"), (3, old)):
         cfg = compose([*sweep.ONE_CORE, *RUN, f"budget={budget}"])
-        cut = train(cfg, run_dir, callbacks=[interrupt_at(2)], progress=False, index=index).to_json()
+        cut = train_task.run(cfg, run_dir, callbacks=[interrupt_at(2)], progress=False, index=index).to_json()
         assert cut["status"] == "interrupted" and cut["timesteps"] == RESUME_POINT
     out = CliRunner().invoke(app, ["sweep", "budget=2,3", *RUN, f"hydra.sweep.dir={sweep_dir}"])
     assert out.exit_code == 0, out.output

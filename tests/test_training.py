@@ -19,9 +19,9 @@ from wormopt.config.compose import compose
 from wormopt.config.resolve import Problem
 from wormopt.mcap import read_messages, recover
 from wormopt.model import configuration
+from wormopt.runs import train_task
 from wormopt.simulator.engine import Simulator
 from wormopt.training.callbacks import NS_PER_TIMESTEP
-from wormopt.training.train import train
 from wormopt.training.two_rate import TwoRateMaskablePPO
 
 run = train_tiny
@@ -85,7 +85,7 @@ def test_interrupted_run_resumes_exactly(tmp_path, overrides):
     stopped = run(tmp_path, "cut", *overrides, callbacks=[interrupt_at(3)])
     assert stopped["status"] == "interrupted" and stopped["timesteps"] == 64
     assert json.loads((tmp_path / "cut" / "result.json").read_text())["status"] == "interrupted"
-    resumed = train(
+    resumed = train_task.run(
         compose([*TINY, *overrides, f"resume={tmp_path / 'cut'}"]), tmp_path / "cut", progress=False
     ).to_json()
     assert resumed["status"] == "done" and resumed["timesteps"] == whole["timesteps"] == 96

@@ -20,6 +20,7 @@ from wormopt.calibrate.fit import PENALTY
 from wormopt.calibrate.parameters import model_at
 from wormopt.config.method import MethodName
 from wormopt.config.method import from_cfg as method_from_cfg
+from wormopt.config.resolve import Problem
 from wormopt.errors import PhysicsError
 from wormopt.model import configuration
 from wormopt.model.objective import Objective, failures
@@ -143,7 +144,7 @@ class Designer:
         if inner is MethodName.policy:
             from wormopt.design.policy_search import searcher
 
-            search = searcher(cfg_at(self.cfg, values))
+            search = searcher(Problem(model, self.constraint), method, int(self.cfg.ppo.torch_threads))
         try:
             problem = velocity_problem(model, self.constraint, method.max_evaluations, self.objective)
             result = search(problem, method, self.seed)
@@ -192,15 +193,3 @@ class Designer:
             1 + extra,
             (1 + extra) * sim_cycles(model),
         )
-
-
-def cfg_at(cfg: Any, values: dict[str, float]) -> Any:
-    """A copy of ``cfg`` with the dotted keys of ``values`` set (the config of one design point)."""
-    import copy
-
-    from omegaconf import OmegaConf
-
-    at = copy.deepcopy(cfg)
-    for key, value in values.items():
-        OmegaConf.update(at, key, value)
-    return at

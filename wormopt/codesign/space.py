@@ -11,6 +11,7 @@ from typing import Any, Optional
 from wormopt.calibrate.parameters import OPTIONS, PHYSICAL, Space, box_of
 from wormopt.config import enumeration
 from wormopt.config.method import DESIGN_METHODS, SEARCH_METHODS
+from wormopt.config.method import from_cfg as method_from_cfg
 from wormopt.config.resolve import Problem
 from wormopt.errors import ConfigError
 from wormopt.model.constraint import Constraint
@@ -55,7 +56,8 @@ def build(cfg: Any) -> Design:
     if inner in DESIGN_METHODS:
         from wormopt.design.policy_search import check as check_policy
 
-        check_policy(cfg)  # the policy reads the problem (a budget, gait.phase=index) and method.policy loads
+        # the policy reads the problem (a budget, gait.phase=index) and method.policy loads
+        check_policy(method_from_cfg(cfg), problem)
     free = tuple(str(k) for k in conf.free)
     if not free and method != "fixed":
         raise ConfigError("codesign.free=[]: nothing to design; name a gait or physical key, or codesign.method=fixed")

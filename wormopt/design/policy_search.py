@@ -35,10 +35,9 @@ from typing import Callable
 import numpy as np
 import torch as th
 
-from wormopt.config.method import MethodConf, from_cfg
+from wormopt.config.method import MethodConf
 from wormopt.config.problem_family import DesignProblem
 from wormopt.config.resolve import Problem
-from wormopt.config.schema import WormoptConf
 from wormopt.design.policy import FamilyFeatures, FamilyPolicy, logits
 from wormopt.env.family import N_FEATURES, FamilyCore, Task
 from wormopt.errors import ConfigError
@@ -98,9 +97,8 @@ def _load(name: str, version: int) -> FamilyPolicy:  # version: the file's mtime
     return policy
 
 
-def design_problem(cfg: WormoptConf) -> DesignProblem:
-    """The config's problem in the policy's terms; one line where the policy cannot read it."""
-    problem = Problem.from_cfg(cfg)
+def design_problem(problem: Problem) -> DesignProblem:
+    """The problem in the policy's terms; one line where the policy cannot read it."""
     c, model = problem.constraint, problem.model
     if c.budget is None:
         raise ConfigError("method=policy picks exactly k segments: set budget=k")
@@ -113,8 +111,8 @@ def design_problem(cfg: WormoptConf) -> DesignProblem:
     return DesignProblem(model.n, c.budget, tuple(sorted(c.masked)), waves, model.gait.f, model.gait.a, d.mu, d.beta)
 
 
-def check(cfg: WormoptConf) -> None:
-    conf = from_cfg(cfg)
+def check(conf: MethodConf, problem: Problem) -> None:
+    """``method.design``'s settings, the problem against what the policy reads, and ``method.policy``'s file."""
     for key, value in (("beam", conf.design.beam), ("patience", conf.design.patience)):
         if value < 1:
             raise ConfigError(f"method.design.{key}={value} is invalid: must be >= 1")
@@ -123,7 +121,7 @@ def check(cfg: WormoptConf) -> None:
         raise ConfigError(f"method.design.finetune_after={after} is invalid: must be >= 0, or -1 (no fine-tune)")
     if not (math.isfinite(conf.design.lr) and conf.design.lr > 0):
         raise ConfigError(f"method.design.lr={conf.design.lr} is invalid: must be finite and > 0")
-    design_problem(cfg)
+    design_problem(problem)
     load_policy(policy_file(conf))
 
 
@@ -263,19 +261,20 @@ def run(designer: Designer, searched: SearchProblem, conf: MethodConf, seed: int
             searched.notes["finetune_steps"] = tune.steps
 
 
-def searcher(cfg: WormoptConf) -> Callable[[SearchProblem, MethodConf, int], SearchResult]:
-    """The search a runner calls for ``cfg`` (as wormopt.search.result.search for the classical methods)."""
-    conf = from_cfg(cfg)
+def searcher(
+    problem: Problem, conf: MethodConf, torch_threads: int
+) -> Callable[[SearchProblem, MethodConf, int], SearchResult]:
+    """The search a runner calls for ``problem`` under ``method.policy`` (as wormopt.search.result.search for the
+    classical methods); ``torch_threads`` is ``ppo.torch_threads``."""
     # as in training (ppo.torch_threads, 1 by default): the policy's convolutions are tiny, and on a loaded 2-core
     # machine a second torch thread made each conv1d many times slower (bench/bench_design.py measured it)
-    prepare_torch(cfg.ppo.torch_threads)
+    prepare_torch(torch_threads)
     path = policy_file(conf)
     policy = load_policy(path)
-    problem = design_problem(cfg)
-    model = Problem.from_cfg(cfg).model
+    posed, model = design_problem(problem), problem.model
 
     def search(searched: SearchProblem, method: MethodConf, seed: int) -> SearchResult:
-        designer = Designer(policy, problem, model)
+        designer = Designer(policy, posed, model)
         return run_search(
             searched, "policy", seed, lambda: run(designer, searched, method, int(seed)), {"policy": str(path)}
         )

@@ -1,4 +1,4 @@
-"""``pretrain(cfg, run_dir)``: one family policy trained on a pool of problems drawn from ``problems`` (docs/design.md).
+"""``pretrain(job)``: one family policy trained on a pool of problems drawn from ``problems`` (docs/design.md).
 
 A run like ``wormopt train``'s, on its machinery: the same MaskablePPO, resume points (the pool's caches are
 part of the env's state, so a resumed run's rewards and costs continue exactly), the MCAP training log across
@@ -10,26 +10,27 @@ from __future__ import annotations
 
 import json
 import time
-from pathlib import Path
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from wormopt.config import problem_family
-from wormopt.config.schema import WormoptConf
+from wormopt.config.problem_family import ProblemFamilyConf
+from wormopt.config.schema import PPOConf
 from wormopt.design.policy import FamilyPolicy
 from wormopt.env.family import FEATURES, FamilyCore, Task
 from wormopt.env.vec import BatchedVecEnv, EpisodeMonitor
 from wormopt.mcap import McapLog
 from wormopt.model.params import WormModel
-from wormopt.record import record as records
-from wormopt.record.files import mcap_header, write_json
+from wormopt.record.files import write_json
 from wormopt.record.index import RunIndex
 from wormopt.record.life import RunLife
 from wormopt.record.record import RunRecord, Status
 from wormopt.training import checkpoint, logs
 from wormopt.training.callbacks import McapMetrics, Progress, ResumePoint
+from wormopt.training.job import PPORun
 from wormopt.training.torch_setup import prepare_torch
 from wormopt.training.train import build_algorithm, learn, regularizer_schedule
 
@@ -37,48 +38,55 @@ COUNTS = "pretrain.json"  # cost and wall time at the last resume point
 POLICY = "model.zip"
 
 
-def pool(cfg: WormoptConf) -> list[Task]:
-    """The training problems: ``pretrain.pool`` draws from the family, posed on the config's model (its sim)."""
-    problems = problem_family.sample_many(problem_family.from_cfg(cfg), cfg.pretrain.pool, cfg.seed)
-    base = WormModel.from_cfg(cfg)
-    return [Task.of(p, base) for p in problems]
+@dataclass(frozen=True)
+class PretrainingJob(PPORun):
+    """A family policy's pretraining: ``pool`` problems drawn from ``family``, posed on ``base`` (its sim)."""
+
+    family: ProblemFamilyConf
+    pool: int  # pretrain.pool
+    base: WormModel
 
 
-def make_env(cfg: WormoptConf) -> EpisodeMonitor:
-    n_max = int(problem_family.from_cfg(cfg).n_segments[1])
-    core = FamilyCore(pool(cfg), cfg.env.n_envs, n_max, cfg.env.exploring_starts, cfg.seed)
+def pool(job: PretrainingJob) -> list[Task]:
+    """The training problems: ``pretrain.pool`` draws from the family (seeded by the run's seed), posed on the base
+    model."""
+    problems = problem_family.sample_many(job.family, job.pool, job.seed)
+    return [Task.of(p, job.base) for p in problems]
+
+
+def make_env(job: PretrainingJob) -> EpisodeMonitor:
+    n_max = int(job.family.n_segments[1])
+    core = FamilyCore(pool(job), job.env.n_envs, n_max, job.env.exploring_starts, job.seed)
     return EpisodeMonitor(BatchedVecEnv(core))
 
 
-def policy_setup(cfg: WormoptConf) -> tuple[type[FamilyPolicy], dict]:
-    return FamilyPolicy, {"features_extractor_kwargs": {"channels": cfg.ppo.segment_channels}}
+def policy_setup(p: PPOConf) -> tuple[type[FamilyPolicy], dict]:
+    return FamilyPolicy, {"features_extractor_kwargs": {"channels": p.segment_channels}}
 
 
 def pretrain(
-    cfg: WormoptConf,
-    run_dir: Path,
+    job: PretrainingJob,
     callbacks: Sequence[BaseCallback] = (),
     progress: bool = True,
     index: RunIndex | None = None,
 ) -> RunRecord:
-    """Pretrain under ``cfg`` in ``run_dir``; returns (and writes) the record. ``cfg.resume`` continues from the
+    """Pretrain ``job`` in its run directory; returns (and writes) the record. ``job.resume`` continues from the
     directory's checkpoint; Ctrl-C or SIGTERM leave ``status: interrupted``, a killed run ``running`` with no owner."""
-    run_dir = Path(run_dir)
-    conf = problem_family.from_cfg(cfg)
-    prepare_torch(cfg.ppo.torch_threads)
+    run_dir, conf = job.run_dir, job.family
+    prepare_torch(job.ppo.torch_threads)
     start = time.perf_counter()
-    with RunLife(records.for_run("pretrain", cfg, run_dir), index) as life:
-        env = make_env(cfg)
+    with RunLife(job.record, index) as life:
+        env = make_env(job)
         core: FamilyCore = env.venv.core  # type: ignore[assignment]
-        algorithm = build_algorithm(cfg, env, run_dir, policy_setup(cfg))
+        algorithm = build_algorithm(job.ppo, job.seed, env, run_dir, policy_setup(job.ppo))
         resume_at, wall_before = None, 0.0
-        if cfg.resume is not None:
+        if job.resume:
             checkpoint.restore(algorithm, checkpoint.load(run_dir))
             resume_at = algorithm.num_timesteps
             counts = run_dir / COUNTS
             wall_before = json.loads(counts.read_text())["wall_s"] if counts.is_file() else 0.0
-        total = cfg.ppo.total_timesteps
-        life.update(family=conf.name, pool=cfg.pretrain.pool, timesteps=algorithm.num_timesteps, total_timesteps=total)
+        total = job.ppo.total_timesteps
+        life.update(family=conf.name, pool=job.pool, timesteps=algorithm.num_timesteps, total_timesteps=total)
         if resume_at is None:
             logs.clear(run_dir)
         earlier = [] if resume_at is None else logs.earlier_messages(run_dir, resume_at)
@@ -98,13 +106,13 @@ def pretrain(
             write_json(run_dir / COUNTS, {"timesteps": timesteps, **saved})
             life.update(timesteps=timesteps, **saved)
 
-        with McapLog(logs.segment_path(run_dir, resume_at), **mcap_header(cfg)) as log:
+        with McapLog(logs.segment_path(run_dir, resume_at), **job.log_header) as log:
             metrics = McapMetrics(log)
             for topic, _, message in earlier:
                 if topic == "/train/episode":
                     metrics.track(message)
             bar = Progress(metrics, total, f"pretrain problems={conf.name}")
-            schedule = regularizer_schedule(cfg, total)
+            schedule = regularizer_schedule(job.ppo, total)
             resume_point = ResumePoint(run_dir, before_save=log.flush, on_saved=on_saved)
             chain = [metrics, resume_point, *schedule, *([bar] if progress else []), *callbacks]
             status = learn(algorithm, total, chain, resume_at is None, bar)
@@ -117,7 +125,7 @@ def pretrain(
         best = metrics.best and {"return": metrics.best[0], "configuration": metrics.best[1]}
         result = {
             "family": conf.name,
-            "pool": cfg.pretrain.pool,
+            "pool": job.pool,
             "n_max": core.n_max,
             "features": list(FEATURES),
             "timesteps": int(timesteps),

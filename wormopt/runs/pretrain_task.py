@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from wormopt.config import problem_family
 from wormopt.config.schema import WormoptConf
@@ -10,6 +12,9 @@ from wormopt.errors import ConfigError
 from wormopt.record.index import RunIndex
 from wormopt.record.record import RunRecord
 from wormopt.runs import train_task
+
+if TYPE_CHECKING:
+    from stable_baselines3.common.callbacks import BaseCallback
 
 COMMAND = "pretrain"
 
@@ -26,7 +31,15 @@ def check(cfg: WormoptConf) -> None:
     train_task.check(cfg, COMMAND)
 
 
-def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None) -> RunRecord:
+def run(
+    cfg: WormoptConf,
+    run_dir: Path,
+    index: RunIndex | None = None,
+    callbacks: Sequence[BaseCallback] = (),
+    progress: bool = True,
+) -> RunRecord:
+    """Pretrain under ``cfg`` in ``run_dir`` (wormopt.design.pretrain); ``callbacks`` join pretraining's own."""
     from wormopt.design.pretrain import pretrain
+    from wormopt.runs.parts import pretraining_job
 
-    return pretrain(cfg, run_dir, index=index)
+    return pretrain(pretraining_job(cfg, run_dir), callbacks, progress, index)

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from wormopt.config import enumeration
 from wormopt.config.method import DESIGN_METHODS, TRAINING_METHODS, from_cfg
@@ -41,6 +41,7 @@ from wormopt.record.files import mcap_header, write_atomic
 from wormopt.record.index import RunIndex
 from wormopt.record.life import RunLife
 from wormopt.record.record import RunRecord, Status
+from wormopt.runs import parts
 
 if TYPE_CHECKING:
     from wormopt.search.result import SearchResult
@@ -48,7 +49,7 @@ if TYPE_CHECKING:
 
 NS_PER_EVALUATION = 1_000_000  # /search/anytime log time per evaluation [ns]
 MCAP_FILE = "search.mcap"
-RECORD_FIELDS = ("status", "constraint", "seed")  # in search_from_cfg's fields, but the record's own
+RECORD_FIELDS = ("status", "constraint", "seed")  # in search_and_compare's fields, but the record's own
 
 
 def is_training(cfg: WormoptConf) -> bool:
@@ -79,20 +80,21 @@ def check(cfg: WormoptConf) -> None:
     elif from_cfg(cfg).name in DESIGN_METHODS:
         from wormopt.design import policy_search
 
-        policy_search.check(cfg)
+        policy_search.check(from_cfg(cfg), problem)
     elif is_oracle_shards(cfg):
         from wormopt.runs import oracle_task
 
         oracle_task.check(cfg)
 
 
-def _searcher(cfg: WormoptConf) -> Searcher | None:
-    """method=policy's search (wormopt.design, above this layer's search package); None for the classical ones."""
-    if from_cfg(cfg).name not in DESIGN_METHODS:
-        return None
-    from wormopt.design import policy_search
+def search_from_cfg(cfg: WormoptConf, searcher: Searcher | None = None) -> tuple[SearchResult, dict[str, Any]]:
+    """``cfg.method`` on ``cfg``'s problem with ``cfg.seed``, maximising ``cfg.reward``'s objective, compared with
+    the answer key (:func:`wormopt.search.task.search_and_compare`); ``searcher`` replaces the classical search."""
+    from wormopt.search.task import search_and_compare
 
-    return policy_search.searcher(cfg)
+    objective = Objective.from_conf(cfg.reward)
+    keys = parts.answer_keys(cfg)
+    return search_and_compare(Problem.from_cfg(cfg), from_cfg(cfg), objective, int(cfg.seed), keys, searcher)
 
 
 def write_mcap(cfg: WormoptConf, problem: Problem, result: SearchResult, path: Path) -> int:
@@ -126,15 +128,14 @@ def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None, progress
     """Search (or train, for ``method=ppo``; or the oracle's shard or merge, for ``method=exhaustive`` with
     ``oracle.shards > 1``) in ``run_dir``; returns the record as written."""
     if is_training(cfg):
-        from wormopt.training.train import train
+        from wormopt.runs import train_task
 
-        return train(cfg, run_dir, progress=progress, index=index)
+        return train_task.run(cfg, run_dir, index, progress=progress)
     if is_oracle_shards(cfg):
         from wormopt.runs import oracle_task
 
         return oracle_task.run(cfg, Path(run_dir), index, progress=progress)
     from wormopt.search.result import anytime_csv, front_csv
-    from wormopt.search.task import search_from_cfg
 
     run_dir = Path(run_dir)
     problem = Problem.from_cfg(cfg)
@@ -145,7 +146,7 @@ def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None, progress
         for stale in (ANYTIME_FILE, MCAP_FILE, MCAP_FILE + ".part", FRONT_FILE):
             (run_dir / stale).unlink(missing_ok=True)
         try:
-            result, fields = search_from_cfg(cfg, _searcher(cfg))
+            result, fields = search_from_cfg(cfg, parts.searcher(cfg))
             write_atomic(run_dir / ANYTIME_FILE, anytime_csv(result))
             if front := front_csv(result):
                 write_atomic(run_dir / FRONT_FILE, front)

@@ -193,8 +193,7 @@ def job(cfg: WormoptConf, run_dir: Path, index: RunIndex, codesign: bool = False
     (``codesign.method=grid oracle.shards=n oracle.shard=i``: a shard of the truth grid into the store)."""
     from omegaconf import DictConfig, open_dict
 
-    from wormopt.runs import codesign_task, search_task
-    from wormopt.training.train import train
+    from wormopt.runs import codesign_task, search_task, train_task
 
     run_dir = Path(run_dir).absolute()
     command = command_of(cfg, codesign)
@@ -220,7 +219,7 @@ def job(cfg: WormoptConf, run_dir: Path, index: RunIndex, codesign: bool = False
                 cfg.resume = str(target)
         try:
             if command == "train":
-                result = train(cfg, target or run_dir, progress=False, index=index)
+                result = train_task.run(cfg, target or run_dir, index, progress=False)
             elif command == "codesign":
                 result = codesign_task.run(cfg, run_dir, index)
             else:

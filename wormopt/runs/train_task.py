@@ -4,18 +4,22 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import yaml
 from omegaconf import OmegaConf
 
-from wormopt.config.resolve import Problem
-from wormopt.config.schema import PolicyKind, WormoptConf, check_env, check_ppo
+from wormopt.config.resolve import EnvSpec, Problem
+from wormopt.config.schema import EnvKind, PolicyKind, WormoptConf, check_ppo
 from wormopt.errors import ConfigError
 from wormopt.model.objective import ObjectiveName
 from wormopt.record import settings
 from wormopt.record.index import RunIndex
 from wormopt.record.life import is_alive
 from wormopt.record.record import RunRecord, Status, read
+
+if TYPE_CHECKING:
+    from stable_baselines3.common.callbacks import BaseCallback
 
 # what a resumed run may change: the rest fixes the problem, the model or the algorithm
 RESUME_MAY_CHANGE = ("ppo.total_timesteps",)
@@ -24,12 +28,12 @@ RESUME_MAY_CHANGE = ("ppo.total_timesteps",)
 def check(cfg: WormoptConf, command: str = "train") -> None:
     """Validate physics, constraint, env and PPO settings, and a resume target (a run of ``command``)."""
     from wormopt.config import enumeration
-    from wormopt.env.factory import check_env_cfg
+    from wormopt.env.factory import check_env
 
-    Problem.from_cfg(cfg)
+    problem = Problem.from_cfg(cfg)
     enumeration.from_cfg(cfg)
-    check_env(cfg.env)
-    check_env_cfg(cfg)
+    spec = EnvSpec.from_cfg(cfg)  # the kind against the budget, the env's ranges, the objective
+    check_env(spec, problem)
     if cfg.reward.objective == ObjectiveName.fault_tolerant:  # the envs score one configuration per episode
         raise ConfigError(
             "reward.objective=fault_tolerant is not a training reward: use wormopt oracle, search or codesign with it"
@@ -46,16 +50,14 @@ def check(cfg: WormoptConf, command: str = "train") -> None:
             f"ppo.batch_size={p.batch_size} does not divide the rollout of ppo.n_steps x env.n_envs = "
             f"{p.n_steps} x {cfg.env.n_envs} = {rollout}: choose a divisor, e.g. {_divisor_near(rollout, p.batch_size)}"
         )
-    _check_policy(cfg)
+    _check_policy(cfg, spec)
     if cfg.resume is not None:
         _check_resumable(Path(cfg.resume), cfg, command)
 
 
-def _check_policy(cfg: WormoptConf) -> None:
-    from wormopt.env.factory import env_kind
-
+def _check_policy(cfg: WormoptConf, spec: EnvSpec) -> None:
     p = cfg.ppo
-    if p.policy == PolicyKind.segments and env_kind(cfg) != "placement":
+    if p.policy == PolicyKind.segments and spec.kind != EnvKind.placement:
         raise ConfigError("ppo.policy=segments scores segments to pick: it needs the placement env (a budget)")
     if p.init_from is not None:
         if cfg.resume is not None:
@@ -111,7 +113,15 @@ def resume_overrides(overrides: Sequence[str]) -> list[str]:
     return [*saved, *extra, f"resume={target}", f"hydra.run.dir={target}"]
 
 
-def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None) -> RunRecord:
+def run(
+    cfg: WormoptConf,
+    run_dir: Path,
+    index: RunIndex | None = None,
+    callbacks: Sequence[BaseCallback] = (),
+    progress: bool = True,
+) -> RunRecord:
+    """Train under ``cfg`` in ``run_dir`` (wormopt.training.train); ``callbacks`` join training's own."""
+    from wormopt.runs.parts import training_job
     from wormopt.training.train import train
 
-    return train(cfg, run_dir, index=index)
+    return train(training_job(cfg, run_dir), callbacks, progress, index)

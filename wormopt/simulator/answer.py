@@ -9,6 +9,7 @@ from __future__ import annotations
 import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass
 
 from wormopt.config.enumeration import DEFAULT_LIMIT
 from wormopt.model.constraint import Constraint
@@ -69,3 +70,14 @@ def progress_bar(label: str, enabled: bool = True) -> Iterator[Progress | None]:
     finally:
         if bar is not None:
             bar.stop()
+
+
+@dataclass(frozen=True)
+class AnswerKeys:
+    """Where a run's answer keys come from: ``store``, and the oracle's ``limit`` for enumerating one it lacks."""
+
+    store: OracleStore
+    limit: int = DEFAULT_LIMIT
+
+    def of(self, model: WormModel, constraint: Constraint, progress: Progress | None = None) -> OracleTable | None:
+        return answer_key(model, constraint, self.store, self.limit, progress)

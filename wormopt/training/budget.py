@@ -36,10 +36,7 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper
 
-from wormopt.config.method import from_cfg
-from wormopt.config.resolve import Problem
-from wormopt.config.schema import WormoptConf
-from wormopt.env.factory import env_kind
+from wormopt.config.resolve import EnvSpec, Problem
 from wormopt.env.vec import BatchedVecEnv
 from wormopt.model import configuration
 from wormopt.record.curves import ANYTIME_COLUMNS, ANYTIME_FILE, SIMULATED_FILE
@@ -97,18 +94,19 @@ class EvaluationBudget(BaseCallback):
 
     @classmethod
     def for_training(
-        cls, cfg: WormoptConf, problem: Problem, env: VecEnv, watch: Any, resume_dir: Path | None
+        cls,
+        spec: EnvSpec,
+        max_evaluations: int,
+        problem: Problem,
+        env: VecEnv,
+        watch: Any,
+        resume_dir: Path | None,
     ) -> EvaluationBudget:
-        """The budget of a training run under ``cfg``, its guard in front of ``env``; with ``resume_dir``
-        the counts of that run's last resume point."""
+        """The budget (``method.max_evaluations``) of a training run in the env ``spec``, its guard in front of
+        ``env``; with ``resume_dir`` the counts of that run's last resume point."""
         sim = problem.model.sim
-        budget = cls(
-            env_kind(cfg),
-            from_cfg(cfg).max_evaluations,
-            sim.warmup_cycles + sim.measure_cycles,
-            cfg.env.control_period_cycles,
-            watch,
-        )
+        cycles = sim.warmup_cycles + sim.measure_cycles
+        budget = cls(spec.kind.value, max_evaluations, cycles, spec.control_period_cycles, watch)
         budget.guard(env)
         if resume_dir is not None:
             budget.load(resume_dir)

@@ -16,38 +16,36 @@ which every budget was at its optimum.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
-from wormopt.config.enumeration import DEFAULT_LIMIT
 from wormopt.config.resolve import Problem
-from wormopt.config.schema import WormoptConf
 from wormopt.env.placement import PlacementCore
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
 from wormopt.model.gap import unknown_gap, velocity_gap
 from wormopt.model.objective import Objective
-from wormopt.simulator.answer import answer_key, progress_bar
+from wormopt.simulator.answer import AnswerKeys, progress_bar
 from wormopt.simulator.cache import VelocityCache
 from wormopt.simulator.engine import Simulator
 from wormopt.simulator.oracle import OracleTable
-from wormopt.simulator.store import OracleStore
 from wormopt.training.callbacks import NS_PER_TIMESTEP
 from wormopt.training.learned import Watch
 
 
 def budget_tables(
-    problem: Problem, budgets: list[int], store: OracleStore | None, limit: int = DEFAULT_LIMIT, progress: bool = False
+    problem: Problem, budgets: Sequence[int], keys: AnswerKeys, progress: bool = False
 ) -> dict[int, OracleTable | None]:
-    """The answer key of each budget under the problem's mask (:func:`answer_key`: stored, else enumerated
-    within ``limit``, else None); ``progress`` shows a bar per enumeration on a terminal."""
+    """The answer key of each budget under the problem's mask (stored, else enumerated within the oracle's limit,
+    else None); ``progress`` shows a bar per enumeration on a terminal."""
     c = problem.constraint
     tables: dict[int, OracleTable | None] = {}
     for k in budgets:
         constraint = Constraint(c.n_segments, k, c.masked)
         with progress_bar(f"oracle {constraint.label}", progress) as bar:
-            tables[k] = answer_key(problem.model, constraint, store, limit, bar)
+            tables[k] = keys.of(problem.model, constraint, bar)
     return tables
 
 
@@ -76,7 +74,7 @@ class BudgetsWatch(Watch):
     of them at once, first reached the optimum. The budgets are rolled out together, one policy call
     per pick, and read their velocities from a cache filled with the oracle's tables (no simulation)."""
 
-    def __init__(self, cfg: WormoptConf, problem: Problem, tables: dict[int, OracleTable | None], log: Any) -> None:
+    def __init__(self, reward: Objective, problem: Problem, tables: dict[int, OracleTable | None], log: Any) -> None:
         super().__init__(log)
         self.problem = problem
         self.tables = tables
@@ -88,7 +86,6 @@ class BudgetsWatch(Watch):
                 known.values.update(table.velocities())  # a dict of C(N, k) strings: small for placement's N
         self.known = known
         self.optima = {k: None if t is None else t.optimum() for k, t in tables.items()}
-        reward = Objective.from_conf(cfg.reward)
         self.core = PlacementCore(
             problem.model, problem.constraint, reward, len(self.budgets), known, 0.0, 0, self.budgets
         )

@@ -1,4 +1,4 @@
-"""``train(cfg, run_dir)``: one MaskablePPO run under a constraint, checked against the oracle.
+"""``train(job)``: one MaskablePPO run under a constraint, checked against the oracle.
 
 Reads top to bottom: build the env and the algorithm (or restore a resume point), learn with
 callbacks that checkpoint and log, then evaluate the deterministic policy by docs/model.md §4, compare
@@ -14,25 +14,21 @@ from typing import Any, Sequence
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
-from wormopt.config import enumeration
 from wormopt.config.resolve import Problem
-from wormopt.config.schema import Regularizer, WormoptConf
-from wormopt.env.factory import env_kind, make_single_env, make_vec_env, multi_budgets
+from wormopt.config.schema import PolicyKind, PPOConf, Regularizer
+from wormopt.env.factory import make_single_env, make_vec_env
 from wormopt.mcap import McapLog, write_trajectory
 from wormopt.model import configuration
-from wormopt.model.objective import Objective
-from wormopt.record import record as records
-from wormopt.record.files import mcap_header
 from wormopt.record.index import RunIndex
 from wormopt.record.life import RunLife
 from wormopt.record.record import RunRecord, Status
-from wormopt.simulator.answer import answer_key, progress_bar
+from wormopt.simulator.answer import AnswerKeys, progress_bar
 from wormopt.simulator.engine import Simulator
 from wormopt.simulator.oracle import OracleTable
-from wormopt.simulator.store import OracleStore
 from wormopt.training import checkpoint, logs
 from wormopt.training.budget import CapReached, EvaluationBudget
 from wormopt.training.callbacks import NS_PER_TIMESTEP, McapMetrics, Progress, RegularizerSchedule, ResumePoint
+from wormopt.training.job import PPORun, TrainingJob
 from wormopt.training.learned import OptimumWatch, Watch
 from wormopt.training.multibudget import BudgetsWatch, budget_tables
 from wormopt.training.segments import SegmentPolicy
@@ -40,11 +36,10 @@ from wormopt.training.torch_setup import prepare_torch
 from wormopt.training.two_rate import SharedLayers, TwoRateMaskablePPO, TwoRatePolicy
 
 
-def policy_setup(cfg: WormoptConf) -> tuple[type[TwoRatePolicy], dict[str, Any]]:
+def policy_setup(p: PPOConf) -> tuple[type[TwoRatePolicy], dict[str, Any]]:
     """The policy class and its architecture keywords: dense layers (``ppo.policy=mlp``) or per-segment
     features (``segments``, :mod:`wormopt.training.segments`)."""
-    p = cfg.ppo
-    if p.policy == "segments":
+    if p.policy == PolicyKind.segments:
         return SegmentPolicy, {"features_extractor_kwargs": {"channels": p.segment_channels}}
     return TwoRatePolicy, {
         "features_extractor_class": SharedLayers,
@@ -54,12 +49,11 @@ def policy_setup(cfg: WormoptConf) -> tuple[type[TwoRatePolicy], dict[str, Any]]
 
 
 def build_algorithm(
-    cfg: WormoptConf, env: Any, run_dir: Path, setup: tuple[type[TwoRatePolicy], dict[str, Any]] | None = None
+    p: PPOConf, seed: int, env: Any, run_dir: Path, setup: tuple[type[TwoRatePolicy], dict[str, Any]] | None = None
 ) -> TwoRateMaskablePPO:
-    """MaskablePPO under ``cfg.ppo``; ``setup`` (a policy class and its keywords) replaces :func:`policy_setup`'s
-    (pretraining's family policy)."""
-    p = cfg.ppo
-    policy, architecture = policy_setup(cfg) if setup is None else setup
+    """MaskablePPO under the ``ppo`` settings ``p``; ``setup`` (a policy class and its keywords) replaces
+    :func:`policy_setup`'s (pretraining's family policy)."""
+    policy, architecture = policy_setup(p) if setup is None else setup
     return TwoRateMaskablePPO(
         policy,
         env,
@@ -73,7 +67,7 @@ def build_algorithm(
         ent_coef=p.ent_coef,
         vf_coef=p.vf_coef,
         max_grad_norm=p.max_grad_norm,
-        seed=cfg.seed,
+        seed=seed,
         device="cpu",
         tensorboard_log=str(run_dir / "tb"),
         verbose=0,
@@ -101,19 +95,19 @@ def _saved(budget: EvaluationBudget, run_dir: Path, life: RunLife, timesteps: in
     life.update(timesteps=timesteps)
 
 
-def answer_key_of(problem: Problem, store: OracleStore, limit: int, progress: bool) -> OracleTable | None:
-    """The oracle table training compares with: ``store``'s, else enumerated (and stored) within ``limit``,
-    else None (unknown); a bar on a terminal while it enumerates. Not charged to training's evaluations."""
+def answer_key_of(problem: Problem, keys: AnswerKeys, progress: bool) -> OracleTable | None:
+    """The oracle table training compares with: the store's, else enumerated (and stored) within the oracle's
+    limit, else None (unknown); a bar on a terminal while it enumerates. Not charged to training's evaluations."""
     with progress_bar(f"oracle {problem.constraint.label}", progress) as bar:
-        return answer_key(problem.model, problem.constraint, store, limit, bar)
+        return keys.of(problem.model, problem.constraint, bar)
 
 
-def regularizer_schedule(cfg: WormoptConf, total: int) -> list[BaseCallback]:
+def regularizer_schedule(p: PPOConf, total: int) -> list[BaseCallback]:
     """The regulariser's weight annealed from ``ppo.ent_coef`` to ``ppo.ent_coef_final`` over ``total`` timesteps
     (none when the final weight is unset)."""
-    if cfg.ppo.ent_coef_final is None:
+    if p.ent_coef_final is None:
         return []
-    return [RegularizerSchedule(cfg.ppo.ent_coef, cfg.ppo.ent_coef_final, total)]
+    return [RegularizerSchedule(p.ent_coef, p.ent_coef_final, total)]
 
 
 def learn(algorithm: Any, total: int, chain: Sequence[BaseCallback], fresh: bool, bar: Progress) -> Status:
@@ -137,17 +131,17 @@ def learn(algorithm: Any, total: int, chain: Sequence[BaseCallback], fresh: bool
     return Status.done
 
 
-def _start(cfg: WormoptConf, algorithm: Any, run_dir: Path) -> int | None:
+def start(run: PPORun, algorithm: Any) -> int | None:
     """Resume from the run directory's checkpoint (its timestep returned), or warm-start from ``ppo.init_from``."""
-    if cfg.resume is not None:
-        checkpoint.restore(algorithm, checkpoint.load(run_dir))
+    if run.resume:
+        checkpoint.restore(algorithm, checkpoint.load(run.run_dir))
         return int(algorithm.num_timesteps)
-    if cfg.ppo.init_from is not None:
-        checkpoint.warm_start(algorithm, Path(cfg.ppo.init_from))
+    if run.ppo.init_from is not None:
+        checkpoint.warm_start(algorithm, Path(run.ppo.init_from))
     return None
 
 
-def _label(problem: Problem, budgets: list[int]) -> str:
+def _label(problem: Problem, budgets: tuple[int, ...]) -> str:
     """The progress bar's name of the run: the constraint, or a multi-budget run's budgets and then its mask."""
     label = problem.constraint.label
     if not budgets:
@@ -174,54 +168,50 @@ def _finish(
 
 
 def train(
-    cfg: WormoptConf,
-    run_dir: Path,
+    job: TrainingJob,
     callbacks: Sequence[BaseCallback] = (),
     progress: bool = True,
     index: RunIndex | None = None,
 ) -> RunRecord:
-    """Train under ``cfg`` in ``run_dir``; returns (and writes) the record. ``cfg.resume`` continues from the
+    """Train ``job`` in its run directory; returns (and writes) the record. ``job.resume`` continues from the
     run directory's checkpoint. Ctrl-C or SIGTERM leave a checkpoint and ``status: interrupted``; a killed
     run leaves ``status: running`` with no live owner, resumed the same way. With ``env.budgets`` (one policy
     across budgets) the record holds ``budgets``, ``per_budget`` and ``budgets_at_optimum``
     (:mod:`wormopt.training.multibudget`) instead of one learned configuration, and no trajectory is logged.
     ``evaluations``: distinct configurations training simulated for rewards (placement), across lives."""
-    run_dir = Path(run_dir)
-    problem = Problem.from_cfg(cfg)
-    limit = enumeration.from_cfg(cfg).limit  # bad oracle settings fail before the run starts
-    prepare_torch(cfg.ppo.torch_threads)
-    start = time.perf_counter()
-    with RunLife(records.for_run("train", cfg, run_dir, problem.constraint), index) as life:
-        budgets = multi_budgets(cfg)  # [] unless one policy is trained across budgets (env.budgets)
-        store = OracleStore(enumeration.store_root(cfg))
+    run_dir, problem, budgets = job.run_dir, job.problem, job.env.budgets  # budgets: () unless env.budgets
+    prepare_torch(job.ppo.torch_threads)
+    began = time.perf_counter()
+    with RunLife(job.record, index) as life:
         # the answer key (per budget for a multi-budget run), from the store; None where over oracle.limit
-        tables = budget_tables(problem, budgets, store, limit, progress) if budgets else {}
-        table = None if budgets else answer_key_of(problem, store, limit, progress)
-        env = make_vec_env(cfg, problem)
-        algorithm = build_algorithm(cfg, env, run_dir)
-        resume_at = _start(cfg, algorithm, run_dir)
-        total = cfg.ppo.total_timesteps
-        life.update(env=env_kind(cfg), timesteps=algorithm.num_timesteps, total_timesteps=total)
+        tables = budget_tables(problem, budgets, job.answer_keys, progress) if budgets else {}
+        table = None if budgets else answer_key_of(problem, job.answer_keys, progress)
+        env = make_vec_env(job.env, problem)
+        algorithm = build_algorithm(job.ppo, job.seed, env, run_dir)
+        resume_at = start(job, algorithm)
+        total = job.ppo.total_timesteps
+        life.update(env=job.env.kind.value, timesteps=algorithm.num_timesteps, total_timesteps=total)
         if resume_at is None:
             logs.clear(run_dir)
         earlier = [] if resume_at is None else logs.earlier_messages(run_dir, resume_at)
-        with McapLog(logs.segment_path(run_dir, resume_at), **mcap_header(cfg)) as log:
+        with McapLog(logs.segment_path(run_dir, resume_at), **job.log_header) as log:
             metrics = McapMetrics(log)
             watch: Watch = (
-                BudgetsWatch(cfg, problem, tables, log)
+                BudgetsWatch(job.env.objective, problem, tables, log)
                 if budgets
-                else OptimumWatch(make_single_env(cfg, problem), problem, table, Objective.from_conf(cfg.reward), log)
+                else OptimumWatch(make_single_env(job.env, problem), problem, table, job.env.objective, log)
             )
             _replay(earlier, metrics, watch)
             # a multi-budget run has no single answer to draw an anytime curve from: its budget only counts
             anytime = watch if watch.anytime else None
-            budget = EvaluationBudget.for_training(cfg, problem, env, anytime, None if resume_at is None else run_dir)
+            resumed_from = None if resume_at is None else run_dir
+            budget = EvaluationBudget.for_training(job.env, job.max_evaluations, problem, env, anytime, resumed_from)
             bar = Progress(metrics, total, _label(problem, budgets))
             resume_point = ResumePoint(
                 run_dir, before_save=log.flush, on_saved=lambda ts: _saved(budget, run_dir, life, ts)
             )
             # the resume point after the messages it must cover (the update and evaluation logged at its timestep)
-            chain = [metrics, watch, budget, resume_point, *regularizer_schedule(cfg, total)]
+            chain = [metrics, watch, budget, resume_point, *regularizer_schedule(job.ppo, total)]
             status = learn(algorithm, total, [*chain, *([bar] if progress else []), *callbacks], resume_at is None, bar)
             # an interrupted run continues from its last resume point, so that is its timestep count
             timesteps = algorithm.num_timesteps if status is Status.done else resume_point.saved_at
@@ -232,5 +222,5 @@ def train(
                 result.update(_finish(algorithm, watch, budget, problem, run_dir, log))
         if status is Status.done:
             logs.merge(run_dir)
-        result["wall_s"] = time.perf_counter() - start
+        result["wall_s"] = time.perf_counter() - began
         return life.finish(status, **result)
