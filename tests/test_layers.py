@@ -44,3 +44,34 @@ def test_every_import_points_down_the_layer_list():
             if order[target] > order[layer]:
                 upward.append(f"{path.relative_to(ROOT)} imports wormopt.{target}")
     assert upward == []
+
+
+# below runs/ the work takes typed parts (wormopt/runs/parts.py); these are the places that turn the composed
+# config into them: config/ types it, the model reads its physics sections, the record digests it into the run's
+# identity (its setting and keys) and the logs' header
+READS_THE_COMPOSED_CONFIG = {"config", "model/params.py", "record/settings.py", "record/record.py", "record/files.py"}
+TYPED_LAYERS = ("simulator", "mcap", "viz", "record", "env", "search", "training", "design")
+
+
+def _composed_config_readers(path: Path) -> list[str]:
+    """Functions of ``path`` that take the composed config: a parameter named ``cfg`` or typed WormoptConf."""
+    found = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            for arg in [*node.args.posonlyargs, *node.args.args, *node.args.kwonlyargs]:
+                annotation = ast.unparse(arg.annotation) if arg.annotation is not None else ""
+                if arg.arg == "cfg" or "WormoptConf" in annotation or "DictConfig" in annotation:
+                    found.append(f"{path.relative_to(ROOT)}:{node.lineno} {node.name}({arg.arg})")
+    return found
+
+
+def test_below_the_task_layer_only_the_config_model_and_record_read_the_composed_config():
+    readers = []
+    for layer in TYPED_LAYERS:
+        for path in sorted((ROOT / "wormopt" / layer).rglob("*.py")):
+            rel = path.relative_to(ROOT / "wormopt").as_posix()
+            if rel.split("/")[0] not in READS_THE_COMPOSED_CONFIG and rel not in READS_THE_COMPOSED_CONFIG:
+                readers += _composed_config_readers(path)
+    assert readers == []
+    # the check finds what it looks for: the task layer's functions take cfg
+    assert any("run(cfg)" in r for r in _composed_config_readers(ROOT / "wormopt" / "runs" / "train_task.py"))
