@@ -1,4 +1,5 @@
-"""Typed schema of the ``target`` and ``calibrate`` config groups (``wormopt calibrate``).
+"""Typed schema of the ``target`` and ``calibrate`` config groups (``wormopt calibrate``), and :class:`Calibration`,
+the parts of a composed config a calibration reads.
 
 A target is a list of constraints with a measured velocity; calibration fits model parameters (continuous)
 and model options (categorical) so that the oracle restricted to each constraint gives those velocities.
@@ -12,7 +13,9 @@ from typing import Any, Dict, List, Optional
 
 from omegaconf import MISSING
 
+from wormopt.config.compose import typed
 from wormopt.model.choice import Choice
+from wormopt.model.params import WormModel
 
 # conf/wormopt.yaml searches ./conf of the working directory for the user's own targets and presets;
 # Hydra warns when that folder does not exist, which is the usual case and not a problem.
@@ -70,3 +73,25 @@ class CalibrateConf:
     max_evals: int = 60  # loss evaluations: per option combination (scipy) or in all (optuna)
     xtol: float = 1e-3  # scipy: simplex size, parameters scaled to [0, 1] over their bounds
     ftol: float = 1e-6  # scipy: loss change that counts as converged
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """What a calibration reads, resolved once at the task's entry: the model it starts from (and whose keys it
+    sets), what to fit and how, the measured velocities, and the seed (optuna's sampler)."""
+
+    base: WormModel
+    settings: CalibrateConf
+    target: TargetConf
+    seed: int
+
+    @classmethod
+    def from_cfg(cls, cfg: Any) -> Calibration:
+        """The parts of a composed config; a one-line :class:`PhysicsError` / :class:`ConfigError` for bad physics
+        or a section of the wrong shape (the fit's own checks are :func:`wormopt.calibrate.check`)."""
+        return cls(
+            WormModel.from_cfg(cfg),
+            typed(cfg["calibrate"], CalibrateConf, "calibrate"),
+            typed(cfg["target"], TargetConf, "target"),
+            int(cfg["seed"]),
+        )
