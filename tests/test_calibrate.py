@@ -18,6 +18,7 @@ from wormopt.config.resolve import Problem
 from wormopt.errors import ConfigError, WormoptError
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
+from wormopt.model.params import WormModel
 from wormopt.simulator import oracle
 from wormopt.simulator.engine import Simulator
 
@@ -218,7 +219,7 @@ def test_search_box_comes_from_calibrate_bounds_or_a_factor_four_around_a_dynami
     cfg = compose(["calibrate.params=[gait.f,dynamics.k,gait.dphi]", "calibrate.bounds.gait.f=[0.5,3]"])
     space = build_space(cfg)
     assert space.bounds == ((0.5, 3.0), (205.0 / 4, 205.0 * 4), (0.05, 3.14))
-    assert start_point(cfg, space) == [1.335, 205.0, 2 * np.pi / 11]  # dphi null is one wave per body
+    assert start_point(WormModel.from_cfg(cfg), space) == [1.335, 205.0, 2 * np.pi / 11]  # dphi null: a wave
     assert space.from_unit([0.0, 1.0, 2.0]) == [0.5, 820.0, 3.14]  # clipped into the box
 
 

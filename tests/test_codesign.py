@@ -19,6 +19,7 @@ from wormopt.config.compose import compose
 from wormopt.config.resolve import Problem
 from wormopt.model import configuration
 from wormopt.model.objective import Objective
+from wormopt.model.params import WormModel
 from wormopt.simulator import oracle
 from wormopt.simulator.engine import Simulator
 
@@ -51,11 +52,11 @@ def test_nested_charges_every_placement_of_every_gait_and_picks_the_oracles_best
     assert [int(p["evaluations"]) for p in points] == [10 * (i + 1) for i in range(len(points))]
     best = max(points, key=lambda p: float(p["score"]))
     assert out["design"] == {"gait.dphi": float(best["gait.dphi"])} and out["config"] == best["config"]
-    model = model_at(cfg, out["design"])
+    model = model_at(WormModel.from_cfg(cfg), out["design"])
     table = oracle.enumerate_velocities(model, Problem.from_cfg(cfg).constraint)
     assert table.optimum() == (out["config"], out["velocity_mps"]) and out["score"] == out["velocity_mps"]
     # the fixed gait's optimum (docs/model.md §3's dphi = 2 pi / N) and the gain over it
-    fixed = oracle.enumerate_velocities(model_at(cfg, {}), Problem.from_cfg(cfg).constraint)
+    fixed = oracle.enumerate_velocities(WormModel.from_cfg(cfg), Problem.from_cfg(cfg).constraint)
     assert (out["fixed_config"], out["fixed_velocity_mps"]) == fixed.optimum()
     assert out["gain_mps"] == pytest.approx(out["velocity_mps"] - out["fixed_velocity_mps"], abs=1e-15)
     assert out["gain"] == pytest.approx(out["gain_score"] / abs(out["fixed_score"]))
@@ -78,13 +79,15 @@ def test_the_polish_tunes_each_candidate_placements_gait_a_pair_a_point_and_ends
     best = max(tables, key=lambda p: float(p["score"]))
     others = [p["config"] for p in sorted(tables, key=lambda p: -float(p["score"])) if p is not best]
     table = oracle.enumerate_velocities(
-        model_at(cfg, {k: float(best[k]) for k in keys}), Problem.from_cfg(cfg).constraint
+        model_at(WormModel.from_cfg(cfg), {k: float(best[k]) for k in keys}), Problem.from_cfg(cfg).constraint
     )
     expected = list(dict.fromkeys([best["config"], *others, *table.ranked(Objective(name="speed"), top=3)[1:]]))[:3]
     assert list(dict.fromkeys(pairs))[:3] == expected
     assert all(1 <= pairs.count(c) <= 12 for c in expected)  # codesign.polish, and CMA-ES's last generation of 6
     assert out["score"] >= plain["score"] and out["evaluations"] == bill[-1] == plain["evaluations"] + sum(steps)
-    there = oracle.enumerate_velocities(model_at(cfg, out["design"]), Problem.from_cfg(cfg).constraint)
+    there = oracle.enumerate_velocities(
+        model_at(WormModel.from_cfg(cfg), out["design"]), Problem.from_cfg(cfg).constraint
+    )
     assert there.optimum() == (out["config"], out["velocity_mps"])  # the checking table agrees with the answer
 
 
@@ -127,12 +130,12 @@ def test_recovery_retunes_the_gait_of_a_placement_with_a_failed_actuator(tmp_pat
     cfg, out, points = run(tmp_path, *place, "codesign.gaits=4")
     assert out["evaluations"] == len(points) and all(p["config"] == "XXX.." for p in points)  # one pair a gait
     assert out["velocity_mps"] >= out["fixed_velocity_mps"]  # the start (the config's own gait) is among them
-    model = model_at(cfg, {})
+    model = WormModel.from_cfg(cfg)
     intact = Simulator(model).steady_state(configuration.parse("XXX..", 5)[None]).velocity[0]
     masked = np.array([False, True, False, False, False])  # the failed actuator, as dynamics.masked_as says
     failed = Simulator(model, masked).steady_state(configuration.parse("X.X..", 5)[None]).velocity[0]
     assert (out["intact_velocity_mps"], out["fixed_velocity_mps"]) == (intact, failed)
-    retuned = Simulator(model_at(cfg, out["design"]), masked).steady_state(configuration.parse("X.X..", 5)[None])
+    retuned = Simulator(model_at(model, out["design"]), masked).steady_state(configuration.parse("X.X..", 5)[None])
     assert out["velocity_mps"] == retuned.velocity[0]
     assert out["recovered"] == pytest.approx((out["velocity_mps"] - failed) / (intact - failed))
     assert recovered(0.1, 0.04, 0.07) == pytest.approx(0.5) and recovered(0.1, 0.1, 0.2) is None
@@ -149,8 +152,9 @@ def test_fault_tolerant_codesign_charges_the_failures_too(tmp_path):
     _, out, _ = run(tmp_path, "reward=fault_tolerant", "codesign.method=fixed", "codesign.free=[gait.f]")
     assert out["objective"] == "fault_tolerant" and out["evaluations"] == 10 + 5  # and the 5 one-actuator ones
     cfg = compose([*SMALL, "reward=fault_tolerant"])
-    table = oracle.enumerate_velocities(model_at(cfg, {}), Problem.from_cfg(cfg).constraint)
-    one = oracle.enumerate_velocities(model_at(cfg, {}), Problem.from_cfg(compose([*SMALL, "budget=1"])).constraint)
+    model = WormModel.from_cfg(cfg)
+    table = oracle.enumerate_velocities(model, Problem.from_cfg(cfg).constraint)
+    one = oracle.enumerate_velocities(model, Problem.from_cfg(compose([*SMALL, "budget=1"])).constraint)
     scores = {c: min(one.velocity(c[:j] + "." + c[j + 1 :]) for j in range(5) if c[j] == "X") for c in table.config}
     assert out["score"] == max(scores.values()) and scores[out["config"]] == out["score"]
 
@@ -206,7 +210,10 @@ def test_beyond_the_oracles_limit_each_point_is_charged_the_inner_searchs_evalua
     method = replace(from_cfg(cfg), name="random", max_evaluations=6)
     alone = search(
         velocity_problem(
-            model_at(cfg, {"gait.dphi": out["design"]["gait.dphi"]}), problem.constraint, 6, Objective(name="speed")
+            model_at(WormModel.from_cfg(cfg), {"gait.dphi": out["design"]["gait.dphi"]}),
+            problem.constraint,
+            6,
+            Objective(name="speed"),
         ),
         method,
         0,
@@ -228,7 +235,7 @@ def test_beyond_the_oracles_limit_the_inner_search_may_be_the_pretrained_policy_
     cfg, out, _ = run(tmp_path, *over)  # C(5, 2) = 10 placements > 5: the oracle would refuse
     point = {"gait.dphi": out["design"]["gait.dphi"]}
     assert point == {"gait.dphi": 0.9} and cfg_at(cfg, point).gait.dphi == 0.9 and cfg.gait.dphi == 0.9
-    model = model_at(cfg, point)
+    model = model_at(WormModel.from_cfg(cfg), point)
     problem = velocity_problem(model, Problem.from_cfg(cfg).constraint, 4, Objective(name="speed"))
     alone = searcher(cfg_at(cfg, point))(problem, replace(from_cfg(cfg), name="policy", max_evaluations=4), 0)
     assert alone.method == "policy" and out["evaluations"] == alone.evaluations == 4

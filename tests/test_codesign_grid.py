@@ -41,7 +41,9 @@ def test_each_cells_best_per_budget_is_its_oracles_and_shards_make_the_whole_gri
     assert halves[0] + halves[1] == whole and store.simulated == 4 * 32  # the merge reads the store back
     assert len(whole) == 4 * 6  # 0..5 actuators per cell
     for row in (r for r in whole if r["n_active"] > 0):  # (and the one configuration of none)
-        table = oracle.enumerate_velocities(model_at(cfg, points[row["cell"]]), Constraint(5, row["n_active"]))
+        table = oracle.enumerate_velocities(
+            model_at(design.problem.model, points[row["cell"]]), Constraint(5, row["n_active"])
+        )
         assert (row["config"], row["velocity_mps"]) == table.optimum() and row["score"] == row["velocity_mps"]
     best = grid.best_cell(whole, 2)
     assert best["score"] == max(r["score"] for r in whole if r["n_active"] == 2)
@@ -137,7 +139,9 @@ def test_a_cell_where_some_configurations_collapse_keeps_the_budgets_that_do_not
     first = [r for r in rows if r["cell"] == 0]
     assert [r["n_active"] for r in first] == [1, 2, 4, 5]  # one table per budget, none of 3 (nor of 0 actuators)
     for row in first:
-        table = oracle.enumerate_velocities(model_at(cfg, grid.cells(design, SIZES)[0]), Constraint(5, row["n_active"]))
+        table = oracle.enumerate_velocities(
+            model_at(design.problem.model, grid.cells(design, SIZES)[0]), Constraint(5, row["n_active"])
+        )
         assert (row["config"], row["velocity_mps"]) == table.optimum()
     assert len(rows) == 4 + 3 * 6  # the other cells whole: 0..5 actuators
     assert grid.truth(cfg, design, Objective(name="speed"), SIZES, store, budget=3)[0]["cell"] == 1  # cell 0: none

@@ -37,8 +37,8 @@ def fingerprint(cfg: Any) -> dict[str, Any]:
 class _Objective:
     """Loss of a point: from the log if it was evaluated before, else simulated and logged."""
 
-    def __init__(self, cfg: Any, targets: list, log: EvalLog, tick: Callable[[str], None]) -> None:
-        self.cfg, self.targets, self.log, self.tick = cfg, targets, log, tick
+    def __init__(self, base: WormModel, targets: list, log: EvalLog, tick: Callable[[str], None]) -> None:
+        self.base, self.targets, self.log, self.tick = base, targets, log, tick
         self.layouts: dict[bool, residuals.Layout] = {}
         self.order: list[dict[str, Any]] = []  # entries in the order the optimiser asked for them
         self.simulated = 0
@@ -49,7 +49,7 @@ class _Objective:
         if entry is None:
             start, n_configs = time.perf_counter(), 0
             try:
-                model = model_at(self.cfg, point)
+                model = model_at(self.base, point)
                 matter = residuals.masks_matter(model)
                 if matter not in self.layouts:
                     self.layouts[matter] = residuals.make_layout(self.targets, matter)
@@ -130,8 +130,8 @@ def calibrate(cfg: Any, run_dir: Path, progress: bool = True) -> dict:
     combos = space.combinations()
     total = 1 + (int(cal["max_evals"]) * len(combos) if cal["method"] == "scipy" else int(cal["max_evals"]))
     with progress_bar(f"calibrate {name}", total, progress) as tick:
-        objective = _Objective(cfg, targets, log, tick)
-        x0 = start_point(cfg, space)
+        objective = _Objective(base, targets, log, tick)
+        x0 = start_point(base, space)
         start = {**dict(zip(space.params, x0)), **{k: str(OmegaConf.select(cfg, k)) for k in space.options}}
         start_entry = objective.entry(start)
         if start_entry["rows"] is None:

@@ -5,9 +5,9 @@ A *point* is a dict ``{"gait.f": 1.3, "dynamics.inactive": "passive", ...}`` of 
 
 from __future__ import annotations
 
-import copy
 import itertools
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import Any
 
@@ -71,11 +71,10 @@ class Space:
         return [lo + min(max(float(w), 0.0), 1.0) * (hi - lo) for w, (lo, hi) in zip(u, self.bounds)]
 
 
-def _get(tree: Any, key: str) -> Any:
-    node = tree
-    for part in key.split("."):
-        node = node[part]
-    return node
+def value_of(model: WormModel, key: str) -> Any:
+    """The model's value of a dotted key (``gait.f``)."""
+    section, name = key.split(".")
+    return getattr(getattr(model, section), name)
 
 
 def build_space(cfg: Any) -> Space:
@@ -97,7 +96,7 @@ def build_space(cfg: Any) -> Space:
             raise ConfigError(f"calibrate.options has unknown key {key!r}: allowed {', '.join(OPTIONS)}")
     if len(set(params)) < len(params) or len(set(options)) < len(options):
         raise ConfigError(f"calibrate.params={list(params)} calibrate.options={list(options)}: a key is repeated")
-    bounds = tuple(_bounds(cfg, key) for key in params)
+    bounds = tuple(box_of(WormModel.from_cfg(cfg), key, cal["bounds"], "calibrate") for key in params)
     if int(cal["max_evals"]) < 1:
         raise ConfigError(f"calibrate.max_evals={cal['max_evals']} is out of range: allowed >= 1")
     for key in ("xtol", "ftol"):  # scipy's convergence tests (0: run to max_evals)
@@ -106,13 +105,10 @@ def build_space(cfg: Any) -> Space:
     return Space(params, bounds, options, tuple(OPTIONS[o] for o in options))
 
 
-def _bounds(cfg: Any, key: str) -> tuple[float, float]:
-    return box_of(cfg, key, cfg["calibrate"]["bounds"], "calibrate")
-
-
-def box_of(cfg: Any, key: str, bounds: Any, group: str) -> tuple[float, float]:
+def box_of(base: WormModel, key: str, bounds: Mapping[str, Any] | None, group: str) -> tuple[float, float]:
     """The search box of ``key``: ``bounds`` (nested like the config, ``{group}.bounds.gait.f=[lo,hi]``), else
-    its default box; a one-line ConfigError unless it is a finite, nonempty box inside the key's PHYSICAL range."""
+    its default box (a dynamics key's around ``base``'s value); a one-line ConfigError unless it is a finite,
+    nonempty box inside the key's PHYSICAL range."""
     section, name = key.split(".")
     given = (bounds or {}).get(section, {}) or {}
     if name in given:
@@ -123,7 +119,7 @@ def box_of(cfg: Any, key: str, bounds: Any, group: str) -> tuple[float, float]:
     elif key in DEFAULT_BOUNDS:
         lo, hi = DEFAULT_BOUNDS[key]
     else:
-        default = _get(cfg, key)
+        default = value_of(base, key)
         if section != "dynamics" or default is None or float(default) <= 0:
             raise ConfigError(f"{group}.bounds.{key} is missing: give +{group}.bounds.{key}=[low,high]")
         lo, hi = float(default) / DEFAULT_SPAN, float(default) * DEFAULT_SPAN
@@ -137,27 +133,20 @@ def box_of(cfg: Any, key: str, bounds: Any, group: str) -> tuple[float, float]:
     return lo, hi
 
 
-def start_point(cfg: Any, space: Space) -> list[float]:
-    """The config's own parameter values (the default model), clipped into the bounds."""
-    model = WormModel.from_cfg(cfg)
+def start_point(base: WormModel, space: Space) -> list[float]:
+    """The base model's parameter values (``gait.dphi`` null is its phase step), clipped into the bounds."""
     out = []
     for key, (lo, hi) in zip(space.params, space.bounds):
-        value = _get(cfg, key)
-        if key == "gait.dphi" and value is None:
-            value = model.gait.phase_step(model.n)
+        value = base.gait.phase_step(base.n) if key == "gait.dphi" else value_of(base, key)
         out.append(min(max(float(value), lo), hi))
     return out
 
 
-def model_at(cfg: Any, point: dict[str, Any]) -> WormModel:
-    """The model of ``cfg`` with the point's keys set; :class:`PhysicsError` if it is not physical."""
-    tree = {s: copy.deepcopy(dict(cfg[s])) for s in ("dynamics", "gait", "sim")}
-    for key, value in point.items():
-        section, name = key.split(".")
-        tree[section][name] = value
+def model_at(base: WormModel, point: dict[str, Any]) -> WormModel:
+    """The base model with the point's keys set; :class:`PhysicsError` if it is not physical."""
     try:
-        return WormModel.from_cfg(tree)
-    except TypeError as exc:  # a key the dataclass lacks
+        return base.with_(**nested(point))
+    except TypeError as exc:  # a key the dataclass lacks, or a value validation cannot compare
         raise PhysicsError(str(exc)) from exc
 
 

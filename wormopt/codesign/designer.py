@@ -68,7 +68,7 @@ class Designer:
         self._memo: dict[tuple, Point] = {}
 
     def model(self, values: dict[str, float]) -> WormModel:
-        return model_at(self.cfg, values)
+        return model_at(self.design.problem.model, values)
 
     def best_at(self, values: dict[str, float]) -> Point:
         """The best placement at ``values`` (the fixed placement, failed or not, where there is one)."""

@@ -65,7 +65,7 @@ def truth(
     constraint = Constraint(design.problem.constraint.n_segments, budget, design.problem.constraint.masked)
     rows = []
     for i in range(lo, hi):
-        model = model_at(cfg, points[i])
+        model = model_at(design.problem.model, points[i])
         for part, table in _tables(model, constraint, store, limit):
             failed = failure_source(model, part, table, store, limit) if objective.needs_failures else None
             for row in table.best_per_budget(None if objective.ranks_velocity else objective, failed):
@@ -142,7 +142,7 @@ def grid_run(cfg: Any, design: Design, objective: Objective, run_dir: Path) -> t
     write_atomic(Path(run_dir) / "grid.csv", _rows_csv(rows, list(design.space.params)))
     constraint = Constraint(design.problem.constraint.n_segments, None, design.problem.constraint.masked)
     lo, hi = shard_range(len(cells(design, sizes)), shard)
-    model = model_at(cfg, {})
+    model = design.problem.model
     bill: dict[str, Any] = {
         "evaluations": (hi - lo) * constraint.count,
         "cycles": (hi - lo) * constraint.count * sim_cycles(model),
@@ -155,7 +155,7 @@ def grid_run(cfg: Any, design: Design, objective: Objective, run_dir: Path) -> t
     budget = design.problem.constraint.budget
     cell = best_cell(rows, budget)
     values = {k: float(cell[k]) for k in design.space.params}
-    table = answer_key(model_at(cfg, values), constraint, store, conf.limit)
+    table = answer_key(model_at(design.problem.model, values), constraint, store, conf.limit)
     assert table is not None  # stored by truth() above
     energy = table.energy(cell["config"])
     cot = energy["cost_of_transport"]

@@ -41,7 +41,7 @@ def codesign(cfg: Any, run_dir: Path) -> dict[str, Any]:
     objective = Objective.from_conf(cfg.reward)
     limit = enumeration.from_cfg(cfg).limit
     conf, seed, space = cfg.codesign, int(cfg.seed), design.space
-    x0 = start_point(cfg, space)
+    x0 = start_point(design.problem.model, space)
     if str(conf.method) == "grid":  # the truth: every cell's table through the store, then refined
         bill, best = grid_run(cfg, design, objective, Path(run_dir))
         points: list[Point] = []

@@ -66,7 +66,7 @@ def build(cfg: Any) -> Design:
             raise ConfigError(f"codesign.free has unknown key {key!r}: allowed {', '.join(PHYSICAL)}")
     if len(set(free)) < len(free):
         raise ConfigError(f"codesign.free={list(free)}: a key is repeated")
-    bounds = tuple(box_of(cfg, key, conf.bounds, "codesign") for key in free)
+    bounds = tuple(box_of(problem.model, key, conf.bounds, "codesign") for key in free)
     for key, (lo, hi) in zip(free, bounds):
         if key == "gait.dphi" and not (0 < lo and hi < 2 * math.pi):  # a phase: 0 and 2 pi are one gait
             raise ConfigError(f"codesign.bounds.gait.dphi=[{lo:g}, {hi:g}] is not inside (0, 2 pi)")
