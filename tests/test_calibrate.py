@@ -2,6 +2,7 @@
 run, the masked_as shortcut is exact where it is used, bad input is one line."""
 
 import csv
+import json
 import shutil
 import stat
 
@@ -10,15 +11,16 @@ import pytest
 from omegaconf import OmegaConf
 
 from wormopt.calibrate import calibrate, check, evaluate_target, residuals
+from wormopt.calibrate.fit import fingerprint
 from wormopt.calibrate.parameters import OPTIONS
 from wormopt.calibrate.targets import load_targets
-from wormopt.config.calibrate import CalibrateConf
+from wormopt.config.calibrate import CalibrateConf, Calibration
 from wormopt.config.compose import compose
 from wormopt.config.resolve import Problem
 from wormopt.errors import ConfigError, WormoptError
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
-from wormopt.model.params import WormModel
+from wormopt.record.settings import flatten
 from wormopt.simulator import oracle
 from wormopt.simulator.engine import Simulator
 
@@ -34,6 +36,11 @@ pytestmark = pytest.mark.filterwarnings("ignore:provider=hydra.searchpath in mai
 SHORT = ["sim.warmup_cycles=1", "sim.measure_cycles=1", "dynamics.n_segments=5", "target=tiny"]
 
 
+def resolved(overrides: list[str]) -> Calibration:
+    """The calibration of a composed config, as the task resolves it."""
+    return Calibration.from_cfg(compose(overrides))
+
+
 @pytest.fixture()
 def tiny(tmp_path, monkeypatch):
     """A user's own target in ./conf/target/tiny.yaml of the working directory (5 segments)."""
@@ -46,7 +53,7 @@ def tiny(tmp_path, monkeypatch):
 def test_study_target_loads_its_ten_rows_and_calibrate_yaml_equals_schema():
     cfg = compose([])
     assert OmegaConf.to_container(cfg.calibrate) == OmegaConf.to_container(OmegaConf.structured(CalibrateConf()))
-    name, targets = load_targets(cfg, 11)
+    name, targets = load_targets(Calibration.from_cfg(cfg).target, 11)
     assert name == "study" and [len(t.configs) for t in targets] == [11, 165, 462, 330, 11, 1, 2048, 512, 256, 64]
 
 
@@ -59,7 +66,7 @@ def test_option_table_names_the_model_options_with_the_default_first():
 
 def test_fitted_preset_reproduces_the_residual_table_exactly(tiny):
     overrides = [*SHORT, "calibrate.params=[gait.f,gait.a]", "calibrate.max_evals=6"]
-    result = calibrate(compose(overrides), tiny / "run", progress=False)
+    result = calibrate(resolved(overrides), tiny / "run", progress=False)
     assert set(result["point"]) == {"gait.f", "gait.a"} and result["n_evaluations"] == 7
     assert result["loss"] <= result["start_loss"]
     # the preset, copied into ./conf/fitted/, composes to the same floats as the overrides
@@ -95,7 +102,7 @@ def test_fitted_preset_reproduces_the_residual_table_exactly(tiny):
 
 def test_masked_as_inactive_shares_one_batch_exactly_and_passive_does_not(tiny):
     cfg = compose(SHORT)
-    _, targets = load_targets(cfg, 5)
+    _, targets = load_targets(Calibration.from_cfg(cfg).target, 5)
     shared, apart = residuals.make_layout(targets, False), residuals.make_layout(targets, True)
     assert shared.n_configs == 32 and len(shared.batches) == 1  # the mask=[] row needs all 2^5
     assert apart.n_configs == 32 + 16 and len(apart.batches) == 2  # mask=[3] simulated on its own
@@ -118,7 +125,7 @@ def test_interrupted_calibration_resumes_to_the_uninterrupted_answer(tiny, monke
         "calibrate.max_evals=4",
         "seed=3",
     ]
-    whole = calibrate(compose(overrides), tiny / "whole", progress=False)
+    whole = calibrate(resolved(overrides), tiny / "whole", progress=False)
     real, calls = residuals.evaluate, []
 
     def cut(*args, **kwargs):
@@ -129,9 +136,9 @@ def test_interrupted_calibration_resumes_to_the_uninterrupted_answer(tiny, monke
 
     monkeypatch.setattr(residuals, "evaluate", cut)
     with pytest.raises(KeyboardInterrupt):
-        calibrate(compose(overrides), tiny / "cut", progress=False)
+        calibrate(resolved(overrides), tiny / "cut", progress=False)
     monkeypatch.setattr(residuals, "evaluate", real)
-    resumed = calibrate(compose(overrides), tiny / "cut", progress=False)
+    resumed = calibrate(resolved(overrides), tiny / "cut", progress=False)
     assert resumed["n_simulated"] == whole["n_simulated"] - 3  # three points came from the log
     for key in ("point", "loss", "rows", "start_loss", "n_evaluations", "configs_per_evaluation"):
         assert resumed[key] == whole[key]
@@ -142,11 +149,11 @@ def test_interrupted_calibration_resumes_to_the_uninterrupted_answer(tiny, monke
 
 def test_a_run_directory_of_other_settings_is_refused_and_more_evaluations_continue_it(tiny):
     base = [*SHORT, "calibrate.params=[gait.f,gait.a]"]
-    calibrate(compose([*base, "calibrate.max_evals=2"]), tiny / "r", progress=False)
+    calibrate(resolved([*base, "calibrate.max_evals=2"]), tiny / "r", progress=False)
     with pytest.raises(ConfigError, match=r"other settings \(calibrate.xtol\)"):
-        calibrate(compose([*base, "calibrate.max_evals=2", "calibrate.xtol=0.01"]), tiny / "r", progress=False)
-    longer = calibrate(compose([*base, "calibrate.max_evals=5"]), tiny / "r", progress=False)
-    fresh = calibrate(compose([*base, "calibrate.max_evals=5"]), tiny / "fresh", progress=False)
+        calibrate(resolved([*base, "calibrate.max_evals=2", "calibrate.xtol=0.01"]), tiny / "r", progress=False)
+    longer = calibrate(resolved([*base, "calibrate.max_evals=5"]), tiny / "r", progress=False)
+    fresh = calibrate(resolved([*base, "calibrate.max_evals=5"]), tiny / "fresh", progress=False)
     assert longer["n_simulated"] == fresh["n_simulated"] - 2  # the first run simulated the start and one vertex
     assert (longer["point"], longer["loss"], longer["rows"]) == (fresh["point"], fresh["loss"], fresh["rows"])
 
@@ -166,7 +173,7 @@ def test_a_run_directory_of_other_settings_is_refused_and_more_evaluations_conti
 )
 def test_bad_input_is_one_line_config_error(tmp_path, override, message):
     with pytest.raises(ConfigError, match=message) as err:
-        calibrate(compose(["sim.warmup_cycles=1", "sim.measure_cycles=1", *override]), tmp_path, progress=False)
+        calibrate(resolved(["sim.warmup_cycles=1", "sim.measure_cycles=1", *override]), tmp_path, progress=False)
     assert "\n" not in str(err.value) and isinstance(err.value, WormoptError)
     assert not (tmp_path / "calibration_log.jsonl").exists()
 
@@ -177,34 +184,35 @@ def test_evaluate_target_gives_the_starting_rows_and_a_configuration_pattern_mus
         "  - {budget: 2, velocity_mps: 0.01, pattern: 'XX...'}\n"
     )
     overrides = [*SHORT[:3], "target=exact", "calibrate.params=[gait.f]", "calibrate.max_evals=1"]
-    rows = evaluate_target(compose(overrides))
+    rows = evaluate_target(resolved(overrides))
     model = Problem.from_cfg(compose(overrides)).model
     best3, v3 = oracle.enumerate_velocities(model, Constraint(5, budget=3)).optimum()
     best2, _ = oracle.enumerate_velocities(model, Constraint(5, budget=2)).optimum()
     assert [r["model_config"] for r in rows] == [best3, best2] and rows[0]["model_velocity_mps"] == v3
     assert [r["pattern_match"] for r in rows] == [best3 == "..XXX", best2 == "XX..."]
     assert best2 != "XX..."  # two head segments alone do not make the fastest pair, so one row fails
-    result = calibrate(compose(overrides), tiny / "exact", progress=False)
+    result = calibrate(resolved(overrides), tiny / "exact", progress=False)
     assert result["start_rows"] == rows and result["n_evaluations"] == 2
 
 
 def test_check_refuses_bad_input_before_any_simulation(tiny):
-    check(compose(SHORT))  # a good config passes
+    check(resolved(SHORT))  # a good config passes
     with pytest.raises(ConfigError, match=r"target.rows\[0\].velocity_mps=0.0"):
-        check(compose([*SHORT, "target.rows.0.velocity_mps=0"]))
+        check(resolved([*SHORT, "target.rows.0.velocity_mps=0"]))
     with pytest.raises(ConfigError, match=r"target.rows\[0\].side='front'"):
-        check(compose([*SHORT, "target.rows.0.side=front"]))
+        check(resolved([*SHORT, "target.rows.0.side=front"]))
 
 
 def test_options_alone_are_enumerated_and_the_best_combination_is_kept(tiny):
     overrides = [*SHORT, "calibrate.params=[]", "calibrate.options=[dynamics.inactive,dynamics.masked_as]"]
-    result = calibrate(compose(overrides), tiny / "opts", progress=False)
+    result = calibrate(resolved(overrides), tiny / "opts", progress=False)
     assert result["n_evaluations"] == 1 + 4 and result["n_simulated"] == 4  # the start is locked/inactive
     losses = {}
     for inactive in ("locked", "passive"):
         for masked_as in ("inactive", "passive"):
-            cfg = compose([*SHORT, f"dynamics.inactive={inactive}", f"dynamics.masked_as={masked_as}"])
-            rows = evaluate_target(cfg)
+            rows = evaluate_target(
+                resolved([*SHORT, f"dynamics.inactive={inactive}", f"dynamics.masked_as={masked_as}"])
+            )
             losses[(inactive, masked_as)] = sum(r["weight"] * r["rel_error"] ** 2 for r in rows)
     best = min(losses, key=losses.get)
     assert (result["point"]["dynamics.inactive"], result["point"]["dynamics.masked_as"]) == best
@@ -216,11 +224,21 @@ def test_options_alone_are_enumerated_and_the_best_combination_is_kept(tiny):
 def test_search_box_comes_from_calibrate_bounds_or_a_factor_four_around_a_dynamics_default():
     from wormopt.calibrate.parameters import build_space, start_point
 
-    cfg = compose(["calibrate.params=[gait.f,dynamics.k,gait.dphi]", "calibrate.bounds.gait.f=[0.5,3]"])
-    space = build_space(cfg)
+    calibration = resolved(["calibrate.params=[gait.f,dynamics.k,gait.dphi]", "calibrate.bounds.gait.f=[0.5,3]"])
+    space = build_space(calibration.settings, calibration.base)
     assert space.bounds == ((0.5, 3.0), (205.0 / 4, 205.0 * 4), (0.05, 3.14))
-    assert start_point(WormModel.from_cfg(cfg), space) == [1.335, 205.0, 2 * np.pi / 11]  # dphi null: a wave
+    assert start_point(calibration.base, space) == [1.335, 205.0, 2 * np.pi / 11]  # dphi null is one wave per body
     assert space.from_unit([0.0, 1.0, 2.0]) == [0.5, 820.0, 3.14]  # clipped into the box
+
+
+def test_the_fingerprint_is_the_one_earlier_logs_were_written_with(tiny):
+    """A log written when calibration read the composed config still resumes: its sections' keys and values (less
+    sim.threads and calibrate.max_evals) and the seed, as JSON reads them back."""
+    bounds = ["calibrate.params=[dynamics.k]", "+calibrate.bounds.dynamics.k=[100,400]"]
+    cfg = compose([*SHORT, *bounds, "seed=3", "gait.dphi=1", "dynamics.inactive=passive", "sim.threads=2"])
+    tree = {k: OmegaConf.to_container(cfg[k], resolve=True) for k in ("dynamics", "gait", "sim", "target", "calibrate")}
+    del tree["sim"]["threads"], tree["calibrate"]["max_evals"]
+    assert json.loads(json.dumps(flatten({**tree, "seed": 3}))) == fingerprint(Calibration.from_cfg(cfg))
 
 
 def test_calibrate_command_writes_its_record_and_resume_continues_it(tiny):

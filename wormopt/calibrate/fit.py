@@ -1,19 +1,19 @@
-"""``calibrate(cfg, run_dir)``: fit model parameters and options to a target's measured velocities."""
+"""``calibrate(calibration, run_dir)``: fit model parameters and options to a target's measured velocities."""
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from omegaconf import OmegaConf
-
 from wormopt.calibrate import outputs, residuals, search
 from wormopt.calibrate.log import LOG_NAME, EvalLog
-from wormopt.calibrate.parameters import build_space, model_at, nested, start_point
-from wormopt.calibrate.targets import load_targets
+from wormopt.calibrate.parameters import Space, build_space, model_at, nested, start_point, value_of
+from wormopt.calibrate.targets import Target, load_targets
+from wormopt.config.calibrate import Calibration
 from wormopt.errors import PhysicsError
 from wormopt.model.params import WormModel
 from wormopt.record.settings import flatten
@@ -22,22 +22,30 @@ from wormopt.record.settings import flatten
 PENALTY = 1e6
 
 
-def fingerprint(cfg: Any) -> dict[str, Any]:
-    """The settings that decide every number of a calibration, flattened. Not sim.threads, and not
-    calibrate.max_evals: both optimisers walk the same path whatever their limit, so a finished run
-    continues with a larger max_evals to the answer of a run started with it."""
-    sections = ("dynamics", "gait", "sim", "target", "calibrate")
-    tree: dict[str, Any] = {k: OmegaConf.to_container(cfg[k], resolve=True) for k in sections}
-    tree["sim"].pop("threads", None)
-    tree["calibrate"].pop("max_evals", None)
-    tree["seed"] = int(cfg["seed"])
+def fingerprint(calibration: Calibration) -> dict[str, Any]:
+    """The settings that decide every number of a calibration, flattened under the config's section names (the base
+    model's dynamics, gait and sim, the target, the calibrate settings, the seed): the same dict as the logs written
+    from the composed config hold, so they resume. Not sim.threads, and not calibrate.max_evals: both optimisers walk
+    the same path whatever their limit, so a finished run continues with a larger max_evals to the answer of a run
+    started with it."""
+    base = calibration.base
+    tree: dict[str, Any] = {
+        "dynamics": asdict(base.dynamics),
+        "gait": asdict(base.gait),
+        "sim": asdict(base.sim),
+        "target": asdict(calibration.target),
+        "calibrate": asdict(calibration.settings),
+    }
+    tree["sim"].pop("threads")
+    tree["calibrate"].pop("max_evals")
+    tree["seed"] = calibration.seed
     return flatten(tree)
 
 
 class _Objective:
     """Loss of a point: from the log if it was evaluated before, else simulated and logged."""
 
-    def __init__(self, base: WormModel, targets: list, log: EvalLog, tick: Callable[[str], None]) -> None:
+    def __init__(self, base: WormModel, targets: list[Target], log: EvalLog, tick: Callable[[str], None]) -> None:
         self.base, self.targets, self.log, self.tick = base, targets, log, tick
         self.layouts: dict[bool, residuals.Layout] = {}
         self.order: list[dict[str, Any]] = []  # entries in the order the optimiser asked for them
@@ -91,24 +99,29 @@ def progress_bar(label: str, total: int, enabled: bool) -> Iterator[Callable[[st
         yield lambda note: bar.update(task, advance=1, note=note)
 
 
-def check(cfg: Any) -> None:
-    """Validate a calibration's config without simulating (for the CLI, before a run directory exists):
+def _space_and_targets(calibration: Calibration) -> tuple[Space, str, list[Target]]:
+    """The search space and the target's name and rows, validated (one line for bad input)."""
+    space = build_space(calibration.settings, calibration.base)
+    name, targets = load_targets(calibration.target, calibration.base.n)
+    return space, name, targets
+
+
+def check(calibration: Calibration) -> None:
+    """Validate a calibration without simulating (for the CLI, before a run directory exists):
     one-line :class:`ConfigError` / :class:`PhysicsError`."""
-    base = WormModel.from_cfg(cfg)
-    build_space(cfg)
-    load_targets(cfg, base.n)
+    _space_and_targets(calibration)
 
 
-def evaluate_target(cfg: Any) -> list[dict]:
-    """Residual rows of the config's own model against ``cfg.target``, no fitting (one loss evaluation):
+def evaluate_target(calibration: Calibration) -> list[dict]:
+    """Residual rows of the base model against the target, no fitting (one loss evaluation):
     the "default model" columns of a report."""
-    model = WormModel.from_cfg(cfg)
-    _, targets = load_targets(cfg, model.n)
+    model = calibration.base
+    _, targets = load_targets(calibration.target, model.n)
     return residuals.evaluate(model, targets, residuals.make_layout(targets, residuals.masks_matter(model)))
 
 
-def calibrate(cfg: Any, run_dir: Path, progress: bool = True) -> dict:
-    """Fit ``cfg.calibrate.params`` and ``cfg.calibrate.options`` to ``cfg.target``; write
+def calibrate(calibration: Calibration, run_dir: Path, progress: bool = True) -> dict:
+    """Fit ``calibrate.params`` and ``calibrate.options`` of the base model to the target; write
     fitted.yaml, residuals.csv, residuals.md and residuals.png into ``run_dir``.
 
     Resumable: every evaluation is logged in ``run_dir/calibration_log.jsonl`` before it is used; calling
@@ -116,37 +129,35 @@ def calibrate(cfg: Any, run_dir: Path, progress: bool = True) -> dict:
     uninterrupted run (also with a larger ``calibrate.max_evals``: the run goes on from where it ended).
 
     Returns the fitted ``point`` (dotted keys), ``fitted`` (nested), ``overrides``, ``loss``, residual
-    ``rows``, ``start_loss``/``start_rows`` (the config's own model), ``wall_s``, ``n_evaluations`` (loss
+    ``rows``, ``start_loss``/``start_rows`` (the base model), ``wall_s``, ``n_evaluations`` (loss
     evaluations asked for), ``n_simulated`` (of them simulated in this call), ``configs_per_evaluation``.
     Raises :class:`ConfigError` / :class:`PhysicsError` with one line for bad input.
     """
     wall = time.perf_counter()
     run_dir = Path(run_dir)
-    base = WormModel.from_cfg(cfg)
-    space = build_space(cfg)
-    name, targets = load_targets(cfg, base.n)
-    log = EvalLog(run_dir / LOG_NAME, fingerprint(cfg))
-    cal = cfg["calibrate"]
+    base, settings = calibration.base, calibration.settings
+    space, name, targets = _space_and_targets(calibration)
+    log = EvalLog(run_dir / LOG_NAME, fingerprint(calibration))
     combos = space.combinations()
-    total = 1 + (int(cal["max_evals"]) * len(combos) if cal["method"] == "scipy" else int(cal["max_evals"]))
+    total = 1 + (int(settings.max_evals) * len(combos) if settings.method == "scipy" else int(settings.max_evals))
     with progress_bar(f"calibrate {name}", total, progress) as tick:
         objective = _Objective(base, targets, log, tick)
         x0 = start_point(base, space)
-        start = {**dict(zip(space.params, x0)), **{k: str(OmegaConf.select(cfg, k)) for k in space.options}}
+        start = {**dict(zip(space.params, x0)), **{k: str(value_of(base, k)) for k in space.options}}
         start_entry = objective.entry(start)
         if start_entry["rows"] is None:
             raise PhysicsError(f"the starting model is not physical: {start_entry['error']}")
-        if cal["method"] == "scipy":
-            search.run_scipy(space, objective, x0, cal)
+        if settings.method == "scipy":
+            search.run_scipy(space, objective, x0, settings)
         else:
-            search.run_optuna(space, objective, start, cal, int(cfg["seed"]))
+            search.run_optuna(space, objective, start, settings, calibration.seed)
     best = min(objective.order, key=lambda e: e["loss"])  # ties: the first asked for
     point = {k: best["point"][k] for k in (*space.params, *space.options)}
     result = {
         "status": "done",
         "command": "calibrate",
         "target": name,
-        "method": str(cal["method"]),
+        "method": str(settings.method),
         "point": point,
         "fitted": nested(point),
         "overrides": outputs.overrides(point),

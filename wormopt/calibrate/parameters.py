@@ -11,6 +11,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import Any
 
+from wormopt.config.calibrate import CalibrateConf
 from wormopt.errors import ConfigError, PhysicsError
 from wormopt.model.params import Dynamics, FrictionSegment, Gait, Inactive, MaskedAs, Phase, WormModel
 
@@ -77,12 +78,12 @@ def value_of(model: WormModel, key: str) -> Any:
     return getattr(getattr(model, section), name)
 
 
-def build_space(cfg: Any) -> Space:
-    """Validate ``cfg.calibrate`` against the model's keys; one-line :class:`ConfigError` otherwise."""
-    cal = cfg["calibrate"]
+def build_space(settings: CalibrateConf, base: WormModel) -> Space:
+    """Validate ``calibrate`` against the model's keys (a dynamics key's default box is around ``base``'s value);
+    one-line :class:`ConfigError` otherwise."""
     known = _schema_fields()
-    params = tuple(str(p) for p in cal["params"])
-    options = tuple(str(o) for o in cal["options"])
+    params = tuple(str(p) for p in settings.params)
+    options = tuple(str(o) for o in settings.options)
     if not params and not options:
         raise ConfigError("calibrate.params=[] and calibrate.options=[]: nothing to fit, name at least one key")
     for key in params:
@@ -96,12 +97,13 @@ def build_space(cfg: Any) -> Space:
             raise ConfigError(f"calibrate.options has unknown key {key!r}: allowed {', '.join(OPTIONS)}")
     if len(set(params)) < len(params) or len(set(options)) < len(options):
         raise ConfigError(f"calibrate.params={list(params)} calibrate.options={list(options)}: a key is repeated")
-    bounds = tuple(box_of(WormModel.from_cfg(cfg), key, cal["bounds"], "calibrate") for key in params)
-    if int(cal["max_evals"]) < 1:
-        raise ConfigError(f"calibrate.max_evals={cal['max_evals']} is out of range: allowed >= 1")
+    bounds = tuple(box_of(base, key, settings.bounds, "calibrate") for key in params)
+    if int(settings.max_evals) < 1:
+        raise ConfigError(f"calibrate.max_evals={settings.max_evals} is out of range: allowed >= 1")
     for key in ("xtol", "ftol"):  # scipy's convergence tests (0: run to max_evals)
-        if not (math.isfinite(cal[key]) and cal[key] >= 0):
-            raise ConfigError(f"calibrate.{key}={cal[key]} is out of range: allowed finite and >= 0")
+        tol = getattr(settings, key)
+        if not (math.isfinite(tol) and tol >= 0):
+            raise ConfigError(f"calibrate.{key}={tol} is out of range: allowed finite and >= 0")
     return Space(params, bounds, options, tuple(OPTIONS[o] for o in options))
 
 

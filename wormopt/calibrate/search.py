@@ -10,6 +10,7 @@ from __future__ import annotations
 from typing import Any, Callable
 
 from wormopt.calibrate.parameters import Space
+from wormopt.config.calibrate import CalibrateConf
 
 Objective = Callable[[dict[str, Any]], float]
 
@@ -24,7 +25,7 @@ def initial_simplex(u0: list[float], step: float = 0.1) -> list[list[float]]:
     return out
 
 
-def run_scipy(space: Space, objective: Objective, x0: list[float], cal: Any) -> None:
+def run_scipy(space: Space, objective: Objective, x0: list[float], settings: CalibrateConf) -> None:
     from scipy.optimize import minimize
 
     for combo in space.combinations():
@@ -42,15 +43,15 @@ def run_scipy(space: Space, objective: Objective, x0: list[float], cal: Any) -> 
             method="Nelder-Mead",
             bounds=[(0.0, 1.0)] * len(u0),
             options={
-                "maxfev": int(cal["max_evals"]),
-                "xatol": float(cal["xtol"]),
-                "fatol": float(cal["ftol"]),
+                "maxfev": int(settings.max_evals),
+                "xatol": float(settings.xtol),
+                "fatol": float(settings.ftol),
                 "initial_simplex": initial_simplex(u0),
             },
         )
 
 
-def run_optuna(space: Space, objective: Objective, start: dict[str, Any], cal: Any, seed: int) -> None:
+def run_optuna(space: Space, objective: Objective, start: dict[str, Any], settings: CalibrateConf, seed: int) -> None:
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -62,4 +63,4 @@ def run_optuna(space: Space, objective: Objective, start: dict[str, Any], cal: A
         point.update({k: trial.suggest_categorical(k, list(v)) for k, v in zip(space.options, space.values)})
         return objective(point)
 
-    study.optimize(trial_objective, n_trials=int(cal["max_evals"]), catch=())
+    study.optimize(trial_objective, n_trials=int(settings.max_evals), catch=())

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
+from wormopt.config.calibrate import TargetConf
 from wormopt.errors import ConfigError
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
@@ -48,36 +48,34 @@ def side_matches(side: str | None, active: np.ndarray) -> bool | None:
     return bias > 0 if side == "posterior" else bias < 0 if side == "anterior" else abs(bias) <= 0.1
 
 
-def load_targets(cfg: Any, n_segments: int) -> tuple[str, list[Target]]:
+def load_targets(target: TargetConf, n_segments: int) -> tuple[str, list[Target]]:
     """The target's name and rows, validated; one-line :class:`ConfigError` for a bad row."""
-    target = cfg["target"]
-    rows = list(target["rows"])
-    if not rows:
-        raise ConfigError(f"target={target['name']} has no rows: list constraints with velocity_mps")
+    if not target.rows:
+        raise ConfigError(f"target={target.name} has no rows: list constraints with velocity_mps")
     out, labels = [], set()
-    for i, row in enumerate(rows):
+    for i, row in enumerate(target.rows):
         key = f"target.rows[{i}]"
-        velocity = float(row["velocity_mps"])
+        velocity = float(row.velocity_mps)
         if not math.isfinite(velocity) or velocity == 0:
             raise ConfigError(f"{key}.velocity_mps={velocity}: needs a finite nonzero velocity (relative error)")
-        weight = float(row["weight"])
+        weight = float(row.weight)
         if not math.isfinite(weight) or weight < 0:
             raise ConfigError(f"{key}.weight={weight}: allowed finite and >= 0")
-        side = row["side"]
+        side = row.side
         if side is not None and side not in SIDES:
             raise ConfigError(f"{key}.side={side!r}: allowed {', '.join(SIDES)} or null")
-        budget = row["budget"]
-        constraint = Constraint(n_segments, None if budget is None else int(budget), frozenset(map(int, row["mask"])))
-        if row["config"] is not None:
-            active = configuration.parse(row["config"], n_segments)
+        budget = row.budget
+        constraint = Constraint(n_segments, None if budget is None else int(budget), frozenset(map(int, row.mask)))
+        if row.config is not None:
+            active = configuration.parse(row.config, n_segments)
             if not constraint.allows(active):
-                raise ConfigError(f"{key}.config={row['config']} violates its constraint {constraint.label}")
-            configs, label = active[None, :], f"config={row['config']}"
+                raise ConfigError(f"{key}.config={row.config} violates its constraint {constraint.label}")
+            configs, label = active[None, :], f"config={row.config}"
         else:
             configs, label = constraint.configurations(), constraint.label
-        label = str(row["name"]) if row["name"] is not None else label
+        label = str(row.name) if row.name is not None else label
         if label in labels:
             raise ConfigError(f"{key} repeats the row {label!r}: give it a distinct name")
         labels.add(label)
-        out.append(Target(label, constraint, configs, velocity, weight, row["pattern"], side))
-    return str(target["name"]), out
+        out.append(Target(label, constraint, configs, velocity, weight, row.pattern, side))
+    return str(target.name), out
