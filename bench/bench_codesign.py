@@ -72,10 +72,11 @@ def evaluations_to(points_csv: Path, reference: float) -> int | None:
 def run_method(overrides: list[str], method: str) -> tuple[dict, Path, tempfile.TemporaryDirectory]:
     from wormopt.codesign.outcome import codesign
     from wormopt.config.compose import compose
+    from wormopt.runs.parts import codesign_job
 
     tmp = tempfile.TemporaryDirectory()
     start = time.perf_counter()
-    out = codesign(compose([*overrides, f"codesign.method={method}", "sim.threads=1"]), Path(tmp.name))
+    out = codesign(codesign_job(compose([*overrides, f"codesign.method={method}", "sim.threads=1"])), Path(tmp.name))
     out["wall_s"] = time.perf_counter() - start
     return out, Path(tmp.name) / "points.csv", tmp
 
@@ -85,20 +86,17 @@ def refined_truths(overrides: list[str], sizes: list[int], budgets: list[int]) -
     The grid is read once: its cells' tables through the store (computed first where missing)."""
     from wormopt.codesign import grid
     from wormopt.codesign.outcome import codesign
-    from wormopt.codesign.space import build
-    from wormopt.config import enumeration
     from wormopt.config.compose import compose
-    from wormopt.model.objective import Objective
-    from wormopt.simulator.store import OracleStore
+    from wormopt.runs.parts import codesign_job
 
     cfg = compose([*overrides, "budget=null", "sim.threads=1"])
-    design = build(cfg)
-    rows = grid.truth(cfg, design, Objective.from_conf(cfg.reward), sizes, OracleStore(enumeration.store_root(cfg)))
+    job = codesign_job(cfg)
+    rows = grid.truth(job.design, job.objective, sizes, job.answer_keys.store)
     out = {}
     for budget in budgets:
         cell = grid.best_cell(rows, budget)
         with tempfile.TemporaryDirectory() as tmp:
-            refined = codesign(grid.refine_cfg(cfg, design, sizes, cell, budget, gaits=40), Path(tmp))
+            refined = codesign(grid.refine(job, sizes, cell, budget, gaits=40), Path(tmp))
         out[budget] = {"grid_score": cell["score"], "refined_score": refined["score"]}
     return out
 
@@ -206,18 +204,16 @@ def bench_faults(args: argparse.Namespace) -> None:
 def bench_map(args: argparse.Namespace) -> None:
     from wormopt.codesign import grid
     from wormopt.codesign.placement_map import placement_map
-    from wormopt.codesign.space import build
-    from wormopt.config import enumeration
     from wormopt.config.compose import compose
-    from wormopt.model.objective import Objective
-    from wormopt.simulator.store import OracleStore
+    from wormopt.runs.parts import codesign_job
 
     budget, sizes = args.budgets[0], args.truth or [8, 8]
     free = "codesign.free=[gait.dphi,gait.f]"
     cfg = compose([*OBJECTIVE[args.objectives[0]], free, "sim.threads=1", *args.overrides])
-    design, store = build(cfg), OracleStore(enumeration.store_root(cfg))
+    job = codesign_job(cfg)
+    design, store = job.design, job.answer_keys.store
     start = time.perf_counter()
-    rows = grid.truth(cfg, design, Objective.from_conf(cfg.reward), sizes, store, budget=budget)
+    rows = grid.truth(design, job.objective, sizes, store, budget=budget)
     print(f"{len(rows)} cells of budget {budget}: {time.perf_counter() - start:.1f} s")
     placement_map(rows, ("gait.dphi", "gait.f"), budget, HERE / "placement_map.png")
     pd.DataFrame(rows).to_csv(HERE / "placement_map.csv", index=False)
@@ -226,6 +222,7 @@ def bench_map(args: argparse.Namespace) -> None:
 def bench_recovery(args: argparse.Namespace) -> None:
     from wormopt.codesign.outcome import codesign
     from wormopt.config.compose import compose
+    from wormopt.runs.parts import codesign_job
 
     faults = pd.read_csv(HERE / "faults.csv", dtype={"fastest": str})
     rows = []
@@ -245,7 +242,7 @@ def bench_recovery(args: argparse.Namespace) -> None:
         ]
         with tempfile.TemporaryDirectory() as tmp:
             start = time.perf_counter()
-            out = codesign(compose(overrides), Path(tmp))
+            out = codesign(codesign_job(compose(overrides)), Path(tmp))
         keys = ("placement", "failed", "intact_velocity_mps", "fixed_velocity_mps", "velocity_mps", "recovered")
         rows.append({"budget": k, **{key: out[key] for key in keys}, **out["design"]})
         rows[-1].update(evaluations=out["evaluations"], wall_s=time.perf_counter() - start)
@@ -254,16 +251,16 @@ def bench_recovery(args: argparse.Namespace) -> None:
 
 def bench_grid(args: argparse.Namespace) -> None:
     from wormopt.codesign import grid
-    from wormopt.codesign.space import build
     from wormopt.config import enumeration
     from wormopt.config.compose import compose
-    from wormopt.model.objective import Objective
+    from wormopt.runs.parts import codesign_job
     from wormopt.simulator.store import OracleStore
 
     cfg = compose([*OBJECTIVE[args.objectives[0]], "budget=null", "sim.threads=1", *args.overrides])
     store = OracleStore(enumeration.store_root(cfg))
     start = time.perf_counter()
-    rows = grid.truth(cfg, build(cfg), Objective.from_conf(cfg.reward), args.truth, store, tuple(args.shard))
+    job = codesign_job(cfg)
+    rows = grid.truth(job.design, job.objective, args.truth, store, tuple(args.shard))
     print(
         f"shard {args.shard[0]} of {args.shard[1]}: {len(rows)} rows, {store.simulated:,} simulated, "
         f"{time.perf_counter() - start:.1f} s"

@@ -14,12 +14,12 @@ from wormopt.calibrate.parameters import model_at
 from wormopt.cli.main import app
 from wormopt.codesign.designer import Point
 from wormopt.codesign.outcome import at_bound, codesign, recovered
-from wormopt.codesign.space import build
 from wormopt.config.compose import compose
 from wormopt.config.resolve import Problem
 from wormopt.model import configuration
 from wormopt.model.objective import Objective
 from wormopt.model.params import WormModel
+from wormopt.runs.parts import codesign_job
 from wormopt.simulator import oracle
 from wormopt.simulator.engine import Simulator
 
@@ -39,7 +39,7 @@ def in_tmp(tmp_path, monkeypatch):
 
 def run(tmp_path, *overrides):
     cfg = compose([*SMALL, *overrides])
-    out = codesign(cfg, tmp_path)
+    out = codesign(codesign_job(cfg), tmp_path)
     return cfg, out, list(csv.DictReader(open(tmp_path / "points.csv")))
 
 
@@ -142,7 +142,7 @@ def test_recovery_retunes_the_gait_of_a_placement_with_a_failed_actuator(tmp_pat
 
 
 def test_a_free_key_at_an_end_of_its_box_is_reported_at_that_bound():
-    space = build(compose([*SMALL, "codesign.free=[gait.a,gait.f]"])).space
+    space = codesign_job(compose([*SMALL, "codesign.free=[gait.a,gait.f]"])).design.space
     point = Point({"gait.a": 0.6, "gait.f": 0.3 + 1e-9}, "XX...", 0.1, 0.1, 1.0, 0.1, 1, 2)
     assert at_bound(point, space) == {"gait.a": "high", "gait.f": "low"}
     assert at_bound(Point({"gait.a": 0.3, "gait.f": 2.0}, "XX...", 0.1, 0.1, 1.0, 0.1, 1, 2), space) == {}

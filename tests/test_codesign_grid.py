@@ -7,10 +7,10 @@ from settings import BASIC, SHORT
 from wormopt.calibrate.parameters import model_at
 from wormopt.codesign import grid
 from wormopt.codesign.outcome import codesign
-from wormopt.codesign.space import build
 from wormopt.config.compose import compose
 from wormopt.model.constraint import Constraint
 from wormopt.model.objective import Objective
+from wormopt.runs.parts import codesign_job
 from wormopt.simulator import oracle
 from wormopt.simulator.store import OracleStore
 
@@ -22,7 +22,7 @@ def tiny(tmp_path):
     cfg = compose(
         [*SHORT, "dynamics.n_segments=5", "reward=speed", "codesign.free=[gait.dphi,gait.f]", "codesign.polish=0"]
     )
-    return cfg, build(cfg), OracleStore(tmp_path / "store")
+    return cfg, codesign_job(cfg).design, OracleStore(tmp_path / "store")
 
 
 def test_each_cells_best_per_budget_is_its_oracles_and_shards_make_the_whole_grid(tiny):
@@ -35,9 +35,9 @@ def test_each_cells_best_per_budget_is_its_oracles_and_shards_make_the_whole_gri
         {"gait.dphi": 6.2332, "gait.f": 0.3},
         {"gait.dphi": 6.2332, "gait.f": 4.0},
     ]
-    halves = [grid.truth(cfg, design, speed, SIZES, store, (i, 2)) for i in range(2)]
+    halves = [grid.truth(design, speed, SIZES, store, (i, 2)) for i in range(2)]
     assert store.simulated == 4 * 32  # every configuration of every cell, once
-    whole = grid.truth(cfg, design, speed, SIZES, store)
+    whole = grid.truth(design, speed, SIZES, store)
     assert halves[0] + halves[1] == whole and store.simulated == 4 * 32  # the merge reads the store back
     assert len(whole) == 4 * 6  # 0..5 actuators per cell
     for row in (r for r in whole if r["n_active"] > 0):  # (and the one configuration of none)
@@ -51,22 +51,28 @@ def test_each_cells_best_per_budget_is_its_oracles_and_shards_make_the_whole_gri
 
 def test_refinement_starts_at_the_best_cell_within_one_step_and_never_reports_worse_than_it(tiny, tmp_path):
     cfg, design, store = tiny
-    rows = grid.truth(cfg, design, Objective(name="speed"), SIZES, store)
+    rows = grid.truth(design, Objective(name="speed"), SIZES, store)
     cell = grid.best_cell(rows, 2)
-    refined = grid.refine_cfg(cfg, design, SIZES, cell, 2, gaits=6)
-    assert refined.budget == 2 and refined.codesign.method == "nested"
-    assert refined.gait.dphi == cell["gait.dphi"] and refined.gait.f == cell["gait.f"]
-    box = refined.codesign.bounds.gait
-    assert list(box.f) == [0.3, 4.0] and list(box.dphi) == [0.05, 6.2332]  # one step of a 2-point axis: the box
+    refined = grid.refine(codesign_job(cfg), SIZES, cell, 2, gaits=6)
+    start = refined.design.problem.model.gait
+    assert refined.design.problem.constraint.budget == 2 and refined.conf.method == "nested"
+    assert start.dphi == cell["gait.dphi"] and start.f == cell["gait.f"]
+    box = refined.conf.bounds["gait"]
+    assert box["f"] == [0.3, 4.0] and box["dphi"] == [0.05, 6.2332]  # one step of a 2-point axis: the box
+    assert dict(zip(refined.design.space.params, refined.design.space.bounds)) == {
+        "gait.dphi": (0.05, 6.2332),
+        "gait.f": (0.3, 4.0),
+    }
     out = codesign(refined, tmp_path)
-    assert max(out["score"], cell["score"]) >= cell["score"] and out["evaluations"] == out["points"] * 10
+    # nested starts at the cell: its first point is the cell's best placement there
+    assert out["score"] >= cell["score"] and out["evaluations"] == out["points"] * 10
 
 
 def test_a_budgets_grid_holds_only_that_budget_and_its_placement_map_is_a_png(tiny, tmp_path):
     from wormopt.codesign.placement_map import placement_map
 
     cfg, design, store = tiny
-    rows = grid.truth(cfg, design, Objective(name="speed"), SIZES, store, budget=2)
+    rows = grid.truth(design, Objective(name="speed"), SIZES, store, budget=2)
     assert [r["n_active"] for r in rows] == [2] * 4 and store.simulated == 4 * 10  # C(5, 2) a cell
     path = placement_map(rows, ("gait.dphi", "gait.f"), 2, tmp_path / "placement_map.png")
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -78,13 +84,18 @@ def test_the_grid_as_a_run_shards_then_merges_writes_its_cells_and_refines_the_b
     monkeypatch.chdir(tmp_path)  # the store under ./runs/oracle-store
     base = [*SHORT, "dynamics.n_segments=5", "reward=speed", "codesign.free=[gait.dphi,gait.f]", "codesign.polish=0"]
     base += ["codesign.method=grid", "codesign.grid=[2,2]", "codesign.gaits=6"]
-    shards = [codesign(compose([*base, "oracle.shards=2", f"oracle.shard={i}"]), tmp_path / f"s{i}") for i in (0, 1)]
+    shards = [
+        codesign(codesign_job(compose([*base, "oracle.shards=2", f"oracle.shard={i}"])), tmp_path / f"s{i}")
+        for i in (0, 1)
+    ]
     assert [s["cells"] for s in shards] == [2, 2] and [s["simulated"] for s in shards] == [64, 64]
     assert all(s["evaluations"] == 2 * 32 and "refined_score" not in s for s in shards)
-    out = codesign(compose([*base, "budget=2"]), tmp_path / "whole")
+    out = codesign(codesign_job(compose([*base, "budget=2"])), tmp_path / "whole")
     assert out["simulated"] == 0 and out["cells"] == 4  # every cell read back from the store
     cfg = compose([*base, "budget=2"])
-    rows = grid.truth(cfg, build(cfg), Objective(name="speed"), SIZES, OracleStore(tmp_path / "runs/oracle-store"))
+    rows = grid.truth(
+        codesign_job(cfg).design, Objective(name="speed"), SIZES, OracleStore(tmp_path / "runs/oracle-store")
+    )
     written = pd.read_csv(tmp_path / "whole" / "grid.csv", dtype={"config": str})
     assert written.to_dict("records") == rows
     cell = grid.best_cell(rows, 2)
@@ -113,10 +124,12 @@ def test_a_codesign_sweep_computes_the_grids_shards_as_jobs_a_merge_reads_them_a
     assert out.exit_code == 0, out.output
     jobs = [json.loads((tmp_path / "sw" / str(i) / "result.json").read_text()) for i in (0, 1)]
     assert [(j["command"], j["status"], j["cells"], j["simulated"]) for j in jobs] == [("codesign", "done", 2, 64)] * 2
-    merged = codesign(compose(base), tmp_path / "whole")
+    merged = codesign(codesign_job(compose(base)), tmp_path / "whole")
     assert merged["simulated"] == 0 and merged["cells"] == 4  # every cell from the jobs' shards
     cfg = compose(base)
-    rows = grid.truth(cfg, build(cfg), Objective(name="speed"), SIZES, OracleStore(tmp_path / "runs/oracle-store"))
+    rows = grid.truth(
+        codesign_job(cfg).design, Objective(name="speed"), SIZES, OracleStore(tmp_path / "runs/oracle-store")
+    )
     assert merged["score"] == max(r["score"] for r in rows)
     again = CliRunner().invoke(app, args, prog_name="wormopt")  # the same sweep again: both jobs kept as they were
     assert again.exit_code == 0, again.output
@@ -135,7 +148,7 @@ def test_a_cell_where_some_configurations_collapse_keeps_the_budgets_that_do_not
         return answer_key(model, constraint, store, limit)
 
     monkeypatch.setattr(grid, "answer_key", collapsing)
-    rows = grid.truth(cfg, design, Objective(name="speed"), SIZES, store)
+    rows = grid.truth(design, Objective(name="speed"), SIZES, store)
     first = [r for r in rows if r["cell"] == 0]
     assert [r["n_active"] for r in first] == [1, 2, 4, 5]  # one table per budget, none of 3 (nor of 0 actuators)
     for row in first:
@@ -144,4 +157,4 @@ def test_a_cell_where_some_configurations_collapse_keeps_the_budgets_that_do_not
         )
         assert (row["config"], row["velocity_mps"]) == table.optimum()
     assert len(rows) == 4 + 3 * 6  # the other cells whole: 0..5 actuators
-    assert grid.truth(cfg, design, Objective(name="speed"), SIZES, store, budget=3)[0]["cell"] == 1  # cell 0: none
+    assert grid.truth(design, Objective(name="speed"), SIZES, store, budget=3)[0]["cell"] == 1  # cell 0: none

@@ -50,7 +50,7 @@ def test_every_import_points_down_the_layer_list():
 # config into them: config/ types it, the model reads its physics sections, the record digests it into the run's
 # identity (its setting and keys) and the logs' header
 READS_THE_COMPOSED_CONFIG = {"config", "model/params.py", "record/settings.py", "record/record.py", "record/files.py"}
-TYPED_LAYERS = ("simulator", "mcap", "viz", "record", "env", "search", "training", "design")
+TYPED_LAYERS = ("simulator", "mcap", "viz", "record", "env", "search", "calibrate", "training", "design", "codesign")
 
 
 def _composed_config_readers(path: Path) -> list[str]:

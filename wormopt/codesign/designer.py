@@ -19,18 +19,17 @@ import numpy as np
 from wormopt.calibrate.fit import PENALTY
 from wormopt.calibrate.parameters import model_at
 from wormopt.config.method import MethodName
-from wormopt.config.method import from_cfg as method_from_cfg
 from wormopt.config.resolve import Problem
 from wormopt.errors import PhysicsError
 from wormopt.model import configuration
-from wormopt.model.objective import Objective, failures
+from wormopt.model.objective import failures
 from wormopt.model.params import WormModel
 from wormopt.simulator.answer import answer_key
 from wormopt.simulator.engine import Simulator, sim_cycles
 from wormopt.simulator.faults import FailureSimulator, failure_source
 from wormopt.simulator.store import OracleStore
 
-from .space import Design
+from .space import CodesignJob
 
 
 @dataclass(frozen=True)
@@ -57,12 +56,10 @@ class Designer:
     order asked (a point asked again is free). ``store``: oracle tables are read from and written to it (for the
     fixed gait's answer key; a method's continuous points are not worth storing)."""
 
-    def __init__(
-        self, cfg: Any, design: Design, objective: Objective, limit: int, seed: int, store: OracleStore | None = None
-    ) -> None:
-        self.cfg, self.design, self.objective = cfg, design, objective
-        self.limit, self.seed, self.store = limit, seed, store
-        self.constraint = design.problem.constraint
+    def __init__(self, job: CodesignJob, store: OracleStore | None = None) -> None:
+        self.job, self.design, self.objective = job, job.design, job.objective
+        self.limit, self.seed, self.store = job.answer_keys.limit, job.seed, store
+        self.constraint = job.design.problem.constraint
         self.evaluations = 0
         self.cycles = 0
         self.points: list[Point] = []
@@ -112,7 +109,7 @@ class Designer:
             elif self.objective.needs_failures:  # the answer key: from the store where it holds them
                 fails = failure_source(model, self.constraint, table, self.store, self.limit)
             config, velocity, score = table.best(self.objective, fails)
-            runners_up = tuple(table.ranked(self.objective, fails, int(self.cfg.codesign.candidates))[1:])
+            runners_up = tuple(table.ranked(self.objective, fails, self.job.conf.candidates)[1:])
         except PhysicsError as exc:  # a placement collapses at this point: every row was simulated
             return self._penalty(values, str(exc), count, count * sim_cycles(model))
         extra = fails.simulated if isinstance(fails, FailureSimulator) else 0
@@ -137,14 +134,12 @@ class Designer:
         from wormopt.search.result import SearchResult
         from wormopt.search.result import search as classical
 
-        conf = self.cfg.codesign
-        inner = MethodName(str(conf.inner))
-        method = replace(method_from_cfg(self.cfg), name=inner, max_evaluations=int(conf.inner_evaluations))
+        method = self.job.inner
         search: Callable[[SearchProblem, Any, int], SearchResult] = classical
-        if inner is MethodName.policy:
+        if method.name == MethodName.policy:
             from wormopt.design.policy_search import searcher
 
-            search = searcher(Problem(model, self.constraint), method, int(self.cfg.ppo.torch_threads))
+            search = searcher(Problem(model, self.constraint), method, self.job.torch_threads)
         try:
             problem = velocity_problem(model, self.constraint, method.max_evaluations, self.objective)
             result = search(problem, method, self.seed)

@@ -12,14 +12,16 @@ from __future__ import annotations
 import csv
 import io
 import itertools
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, Optional
 
 import numpy as np
-from omegaconf import OmegaConf
 
 from wormopt.calibrate.parameters import model_at
+from wormopt.config.codesign import CodesignMethod
 from wormopt.config.enumeration import DEFAULT_LIMIT
+from wormopt.config.resolve import Problem
 from wormopt.errors import PhysicsError
 from wormopt.model.constraint import Constraint
 from wormopt.model.objective import Objective
@@ -29,7 +31,7 @@ from wormopt.simulator.faults import failure_source
 from wormopt.simulator.oracle import shard_range
 from wormopt.simulator.store import OracleStore
 
-from .space import Design
+from .space import CodesignJob, Design, build
 
 GRID_COLUMNS = ["cell", "n_active", "config", "velocity_mps", "score"]
 
@@ -48,7 +50,6 @@ def cells(design: Design, sizes: list[int]) -> list[dict[str, float]]:
 
 
 def truth(
-    cfg: Any,
     design: Design,
     objective: Objective,
     sizes: list[int],
@@ -103,24 +104,27 @@ def best_cell(rows: list[dict[str, Any]], budget: Optional[int]) -> dict[str, An
     return max((r for r in rows if budget is None or r["n_active"] == budget), key=lambda r: r["score"])
 
 
-def refine_cfg(cfg: Any, design: Design, sizes: list[int], cell: dict[str, Any], budget: int, gaits: int) -> Any:
-    """A codesign config that refines ``cell`` of budget ``budget``: nested, started at the cell, within one grid step
-    of it on every free key (inside the box)."""
-    out = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
-    out.budget = budget
+def refine(job: CodesignJob, sizes: list[int], cell: dict[str, Any], budget: int, gaits: int) -> CodesignJob:
+    """A codesign job that refines ``cell`` of budget ``budget``: nested, started at the cell (the base model at its
+    values), within one grid step of it on every free key (inside the box)."""
+    design = job.design
     bounds: dict[str, dict[str, list[float]]] = {}
+    start: dict[str, float] = {}
     for key, (lo, hi), size in zip(design.space.params, design.space.bounds, sizes):
         step = (hi - lo) / max(int(size) - 1, 1)
         section, name = key.split(".")
         bounds.setdefault(section, {})[name] = [max(lo, cell[key] - step), min(hi, cell[key] + step)]
-        OmegaConf.update(out, key, cell[key])  # the start point
-    out.codesign.bounds = bounds
+        start[key] = cell[key]
+    c = design.problem.constraint
+    problem = Problem(model_at(design.problem.model, start), Constraint(c.n_segments, budget, c.masked))
     # a local search: a short scan of the small box, CMA-ES from the best of it and the cell
-    out.codesign.method, out.codesign.gaits, out.codesign.scan = "nested", int(gaits), min(8, int(gaits) // 4)
-    return out
+    conf = replace(
+        job.conf, bounds=bounds, method=CodesignMethod.nested, gaits=int(gaits), scan=min(8, int(gaits) // 4)
+    )
+    return replace(job, design=build(problem, conf, job.inner, job.answer_keys.limit), conf=conf)
 
 
-def grid_run(cfg: Any, design: Design, objective: Objective, run_dir: Path) -> tuple[dict[str, Any], Any]:
+def grid_run(job: CodesignJob, run_dir: Path) -> tuple[dict[str, Any], Any]:
     """``codesign.method=grid``: the truth as a run. Every cell of ``codesign.grid`` (sizes per free key) through the
     store, one table of every configuration per cell (every budget at once); ``oracle.shards`` / ``oracle.shard``
     split the cells as they split an enumeration (a shard job stores its cells; the run without a shard reads them
@@ -129,16 +133,13 @@ def grid_run(cfg: Any, design: Design, objective: Objective, run_dir: Path) -> t
 
     Returns the bill and the best point (``Point``-like: the run's budget, else the best of any) for the result."""
     from wormopt.codesign.designer import Point
-    from wormopt.config import enumeration
     from wormopt.simulator.engine import sim_cycles
 
     from .outcome import codesign
 
-    sizes = [int(s) for s in cfg.codesign.grid]
-    conf = enumeration.from_cfg(cfg)
-    shard = (int(conf.shard or 0), int(conf.shards)) if enumeration.is_sharded(conf) else None
-    store = OracleStore(enumeration.store_root(cfg))
-    rows = truth(cfg, design, objective, sizes, store, shard, conf.limit)
+    design, sizes, shard = job.design, [int(s) for s in job.conf.grid], job.shard
+    store, limit = job.answer_keys.store, job.answer_keys.limit
+    rows = truth(design, job.objective, sizes, store, shard, limit)
     write_atomic(Path(run_dir) / "grid.csv", _rows_csv(rows, list(design.space.params)))
     constraint = Constraint(design.problem.constraint.n_segments, None, design.problem.constraint.masked)
     lo, hi = shard_range(len(cells(design, sizes)), shard)
@@ -155,7 +156,7 @@ def grid_run(cfg: Any, design: Design, objective: Objective, run_dir: Path) -> t
     budget = design.problem.constraint.budget
     cell = best_cell(rows, budget)
     values = {k: float(cell[k]) for k in design.space.params}
-    table = answer_key(model_at(design.problem.model, values), constraint, store, conf.limit)
+    table = answer_key(model_at(design.problem.model, values), constraint, store, limit)
     assert table is not None  # stored by truth() above
     energy = table.energy(cell["config"])
     cot = energy["cost_of_transport"]
@@ -171,7 +172,7 @@ def grid_run(cfg: Any, design: Design, objective: Objective, run_dir: Path) -> t
     )
     bill.update(grid_config=best.config, grid_score=best.score, grid_design=dict(values))
     if budget is not None and shard is None:
-        refined = codesign(refine_cfg(cfg, design, sizes, cell, budget, int(cfg.codesign.gaits)), run_dir / "refined")
+        refined = codesign(refine(job, sizes, cell, budget, job.conf.gaits), run_dir / "refined")
         bill["evaluations"] += refined["evaluations"]
         bill["cycles"] += refined["cycles"]
         bill["refined_score"] = refined["score"]

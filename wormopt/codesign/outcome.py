@@ -1,4 +1,4 @@
-"""``codesign(cfg, run_dir)``: run a co-design method, compare it with the fixed gait, write design.yaml and
+"""``codesign(job, run_dir)``: run a co-design method, compare it with the fixed gait, write design.yaml and
 points.csv, and return the fields of result.json."""
 
 from __future__ import annotations
@@ -12,47 +12,36 @@ from typing import Any, Optional
 
 from wormopt.calibrate.outputs import config_yaml
 from wormopt.calibrate.parameters import start_point
-from wormopt.config import enumeration
 from wormopt.model.objective import Objective
 from wormopt.record.files import write_atomic
-from wormopt.simulator.store import OracleStore
 
 from .designer import Designer, Point
 from .grid import grid_run
 from .methods import METHODS
-from .space import build
+from .space import CodesignJob
 
 AT_BOUND = 1e-3  # a free key within this share of its box's width of an end counts as at that bound
 POINT_COLUMNS = ["point", "evaluations", "cycles", "config", "velocity_mps", "power_w", "cost_of_transport", "score"]
 
 
-def check(cfg: Any) -> None:
-    """Everything a run needs, validated without simulating (one line, before a run directory exists)."""
-    build(cfg)
-    Objective.from_conf(cfg.reward)
-    enumeration.from_cfg(cfg)
-
-
-def codesign(cfg: Any, run_dir: Path) -> dict[str, Any]:
-    """Run ``cfg.codesign.method``; writes ``design.yaml`` and ``points.csv`` into ``run_dir`` and returns the
+def codesign(job: CodesignJob, run_dir: Path) -> dict[str, Any]:
+    """Run ``codesign.method``; writes ``design.yaml`` and ``points.csv`` into ``run_dir`` and returns the
     result (module docstring of :mod:`wormopt.codesign.designer` for the costs)."""
     wall = time.perf_counter()
-    design = build(cfg)
-    objective = Objective.from_conf(cfg.reward)
-    limit = enumeration.from_cfg(cfg).limit
-    conf, seed, space = cfg.codesign, int(cfg.seed), design.space
+    design, objective = job.design, job.objective
+    conf, seed, space = job.conf, job.seed, design.space
     x0 = start_point(design.problem.model, space)
     if str(conf.method) == "grid":  # the truth: every cell's table through the store, then refined
-        bill, best = grid_run(cfg, design, objective, Path(run_dir))
+        bill, best = grid_run(job, Path(run_dir))
         points: list[Point] = []
     else:
-        designer = Designer(cfg, design, objective, limit, seed)
+        designer = Designer(job)
         METHODS[str(conf.method)](designer, space, x0, conf, seed)
         best = max(designer.points, key=lambda p: p.score)  # ties: the first asked for
         bill, points = {"evaluations": designer.evaluations, "cycles": designer.cycles}, designer.points
         bill["points"] = len(points)
     # the answer key at the config's own gait (docs/model.md §3's by default), not charged, through the store
-    key = Designer(cfg, design, objective, limit, seed, OracleStore(enumeration.store_root(cfg)))
+    key = Designer(job, job.answer_keys.store)
     fixed = key.best_at({})
     out: dict[str, Any] = {
         "method": str(conf.method),

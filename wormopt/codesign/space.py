@@ -6,15 +6,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Optional
+from typing import Optional
 
 from wormopt.calibrate.parameters import OPTIONS, PHYSICAL, Space, box_of
-from wormopt.config import enumeration
-from wormopt.config.method import DESIGN_METHODS, SEARCH_METHODS
-from wormopt.config.method import from_cfg as method_from_cfg
+from wormopt.config.codesign import CodesignConf
+from wormopt.config.method import DESIGN_METHODS, SEARCH_METHODS, MethodConf
 from wormopt.config.resolve import Problem
 from wormopt.errors import ConfigError
 from wormopt.model.constraint import Constraint
+from wormopt.model.objective import Objective
+from wormopt.simulator.answer import AnswerKeys
 
 JOINT_LIMIT = 4096  # joint: TPE picks the placement as one categorical choice among at most this many
 
@@ -30,10 +31,27 @@ class Design:
     failed: Optional[int]
 
 
-def build(cfg: Any) -> Design:
-    """Validate ``cfg.codesign`` (module docstring); one-line ConfigError / PhysicsError."""
-    conf = cfg.codesign
-    problem = Problem.from_cfg(cfg)
+@dataclass(frozen=True)
+class CodesignJob:
+    """What a codesign run is handed, resolved once from the composed config (``wormopt.runs.parts.codesign_job``):
+    the design, the ``codesign`` settings, the objective and seed, the answer keys (the oracle's store and limit),
+    the grid's ``shard`` (index, count; None: every cell), and ``inner``, the search per point beyond the oracle's
+    limit (``codesign.inner`` under ``codesign.inner_evaluations``) with ``torch_threads`` for the policy's."""
+
+    design: Design
+    conf: CodesignConf
+    objective: Objective
+    seed: int
+    answer_keys: AnswerKeys
+    shard: Optional[tuple[int, int]]
+    inner: MethodConf
+    torch_threads: int
+
+
+def build(problem: Problem, conf: CodesignConf, method_conf: MethodConf, limit: int) -> Design:
+    """Validate the ``codesign`` settings ``conf`` on ``problem`` (module docstring), ``method_conf`` being the
+    ``method`` section the policy reads when it is ``codesign.inner`` and ``limit`` the oracle's; one-line
+    ConfigError / PhysicsError."""
     method = str(conf.method)  # one of CodesignMethod: the schema checked it at composition
     for key, low in (
         ("gaits", 1),
@@ -44,8 +62,8 @@ def build(cfg: Any) -> Design:
         ("inner_evaluations", 1),
         ("pop_size", 2),
     ):
-        if int(conf[key]) < low:
-            raise ConfigError(f"codesign.{key}={conf[key]} is out of range: allowed >= {low}")
+        if int(getattr(conf, key)) < low:
+            raise ConfigError(f"codesign.{key}={getattr(conf, key)} is out of range: allowed >= {low}")
     if not 0 < float(conf.sigma0) <= 1:
         raise ConfigError(f"codesign.sigma0={conf.sigma0} is out of range: allowed (0, 1] (the box scaled to [0, 1])")
     inner = str(conf.inner)
@@ -57,7 +75,7 @@ def build(cfg: Any) -> Design:
         from wormopt.design.policy_search import check as check_policy
 
         # the policy reads the problem (a budget, gait.phase=index) and method.policy loads
-        check_policy(method_from_cfg(cfg), problem)
+        check_policy(method_conf, problem)
     free = tuple(str(k) for k in conf.free)
     if not free and method != "fixed":
         raise ConfigError("codesign.free=[]: nothing to design; name a gait or physical key, or codesign.method=fixed")
@@ -74,7 +92,7 @@ def build(cfg: Any) -> Design:
             raise ConfigError(f"codesign.bounds.gait.dphi=[{lo:g}, {hi:g}] is not inside (0, 2 pi)")
     placement, failed = _placement(conf, problem)
     if method == "grid":
-        _check_grid(conf, free, problem, placement, enumeration.from_cfg(cfg).limit)
+        _check_grid(conf, free, problem, placement, limit)
     if method in ("joint", "ga") and placement is None:
         count = problem.constraint.count
         if count > JOINT_LIMIT:
@@ -85,7 +103,9 @@ def build(cfg: Any) -> Design:
     return Design(Space(free, bounds, (), ()), problem, placement, failed)
 
 
-def _check_grid(conf: Any, free: tuple[str, ...], problem: Problem, placement: Optional[str], limit: int) -> None:
+def _check_grid(
+    conf: CodesignConf, free: tuple[str, ...], problem: Problem, placement: Optional[str], limit: int
+) -> None:
     sizes = list(conf.grid)
     if len(sizes) != len(free) or any(not isinstance(v, int) or v < 1 for v in sizes):
         raise ConfigError(f"codesign.grid={sizes}: one integer >= 1 per free key {list(free)}")
@@ -96,7 +116,7 @@ def _check_grid(conf: Any, free: tuple[str, ...], problem: Problem, placement: O
         raise ConfigError(f"codesign.method=grid: {whole.count:,} configurations a cell, over oracle.limit={limit:,}")
 
 
-def _placement(conf: Any, problem: Problem) -> tuple[Optional[str], Optional[int]]:
+def _placement(conf: CodesignConf, problem: Problem) -> tuple[Optional[str], Optional[int]]:
     if conf.placement is None:
         if conf.failed is not None:
             raise ConfigError(f"codesign.failed={conf.failed} needs codesign.placement: whose actuator failed?")

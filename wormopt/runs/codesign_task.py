@@ -8,7 +8,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from wormopt.codesign.outcome import check as check_codesign
 from wormopt.codesign.outcome import codesign
 from wormopt.config.resolve import Problem
 from wormopt.config.schema import WormoptConf
@@ -16,14 +15,15 @@ from wormopt.record import record as records
 from wormopt.record.index import RunIndex
 from wormopt.record.life import RunLife
 from wormopt.record.record import RunRecord
+from wormopt.runs.parts import codesign_job
 
 
 def check(cfg: WormoptConf) -> None:
-    """Bad input is one line before a run directory exists."""
-    check_codesign(cfg)
+    """Bad input is one line before a run directory exists: the job resolves (and validates) without simulating."""
+    codesign_job(cfg)
 
 
 def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None) -> RunRecord:
     constraint = Problem.from_cfg(cfg).constraint
     with RunLife(records.for_run("codesign", cfg, run_dir, constraint), index) as life:
-        return life.finish(**codesign(cfg, run_dir))
+        return life.finish(**codesign(codesign_job(cfg), run_dir))

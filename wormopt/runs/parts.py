@@ -7,15 +7,18 @@ Heavy layers (torch, via training and design) are imported inside the functions 
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
 
 from omegaconf import OmegaConf
 
 from wormopt.config import enumeration, problem_family
-from wormopt.config.method import DESIGN_METHODS, from_cfg
+from wormopt.config.codesign import CodesignConf
+from wormopt.config.method import DESIGN_METHODS, MethodName, from_cfg
 from wormopt.config.resolve import EnvSpec, Problem
 from wormopt.config.schema import PPOConf, WormoptConf
+from wormopt.model.objective import Objective
 from wormopt.model.params import WormModel
 from wormopt.record import record as records
 from wormopt.record.files import mcap_header
@@ -23,6 +26,7 @@ from wormopt.simulator.answer import AnswerKeys
 from wormopt.simulator.store import OracleStore
 
 if TYPE_CHECKING:
+    from wormopt.codesign.space import CodesignJob
     from wormopt.design.pretrain import PretrainingJob
     from wormopt.search.task import Searcher
     from wormopt.training.job import TrainingJob
@@ -83,3 +87,20 @@ def searcher(cfg: WormoptConf) -> Searcher | None:
     from wormopt.design import policy_search
 
     return policy_search.searcher(Problem.from_cfg(cfg), method, int(cfg.ppo.torch_threads))
+
+
+def codesign_job(cfg: WormoptConf) -> CodesignJob:
+    """``wormopt codesign``: the design (validated: one line, before a run directory), its settings, the objective,
+    the answer keys, the grid's shard, and the search per point beyond the oracle's limit."""
+    from wormopt.codesign.space import CodesignJob, build
+
+    problem = Problem.from_cfg(cfg)
+    objective = Objective.from_conf(cfg.reward)
+    oracle = enumeration.from_cfg(cfg)
+    conf = cast(CodesignConf, OmegaConf.to_object(cfg.codesign))
+    method = from_cfg(cfg)
+    design = build(problem, conf, method, oracle.limit)
+    inner = replace(method, name=MethodName(conf.inner), max_evaluations=int(conf.inner_evaluations))
+    shard = (int(oracle.shard or 0), int(oracle.shards)) if enumeration.is_sharded(oracle) else None
+    threads = int(cfg.ppo.torch_threads)
+    return CodesignJob(design, conf, objective, int(cfg.seed), answer_keys(cfg), shard, inner, threads)
