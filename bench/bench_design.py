@@ -23,7 +23,9 @@ Resumable: one row per (problem, role, method, seed, cap), appended to ``--out``
 one line; a rerun skips the rows present (a torn last line is dropped). Then bench/design.md and bench/design.png.
 
 Usage: python bench/bench_design.py [--problems 40] [--seeds 5] [--cap 1000] [--methods policy,block,...]
-       [--policy ZIP] [--oracle-limit 5000] [--truth-factor 20] [--out bench/design.csv] [--label TEXT] [OVERRIDES...]
+       [--policy ZIP] [--oracle-limit 5000] [--truth-factor 20] [--out bench/design.csv] [--label TEXT]
+       [--shard I/N] [OVERRIDES...]
+Two cores: the same command twice, with --shard 0/2 and --shard 1/2 (each runs every second problem).
 Quick: python bench/bench_design.py --problems 6 --seeds 2 --cap 100 --out /tmp/design.csv
 """
 
@@ -37,6 +39,7 @@ import json
 import math
 import os
 import platform
+import re
 import sys
 import time
 from collections.abc import Callable, Iterable, Sequence
@@ -504,13 +507,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=HERE / "design.csv")
     parser.add_argument("--label", default="", help="a line at the top of the md (e.g. a reduced run)")
     parser.add_argument("--report-only", action="store_true", help="write the md and png from the csv")
+    parser.add_argument("--shard", default="0/1", help="I/N: only the problems whose index is I mod N")
     parser.add_argument("overrides", nargs="*", default=[])
     args = parser.parse_args(argv)
     args.methods = args.methods.split(",")
     unknown = [m for m in args.methods if m not in METHODS]
-    if unknown or args.problems < 1 or args.cap < 1:
+    shard, shards = (int(x) for x in args.shard.split("/")) if re.fullmatch(r"\d+/\d+", args.shard) else (0, 0)
+    if unknown or args.problems < 1 or args.cap < 1 or not 0 <= shard < shards:
         print(
-            f"bench_design: bad --methods {unknown} (choose {', '.join(METHODS)}) or --problems/--cap", file=sys.stderr
+            f"bench_design: bad --methods {unknown} (choose {', '.join(METHODS)}), --problems, --cap or --shard",
+            file=sys.stderr,
         )
         return 2
     args.seeds = list(range(args.seeds))
@@ -527,7 +533,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         torch.set_num_threads(1)
         warm_up()
         for index, p in enumerate(problems):
-            run_problem(index, p, args, {key(r) for r in read_rows(args.out)}, args.out)
+            if index % shards == shard:  # shards append to one csv: each row is one write of one line
+                run_problem(index, p, args, {key(r) for r in read_rows(args.out)}, args.out)
     rows = [  # the problems and seeds asked for (a larger earlier run's rows stay in the csv)
         r for r in read_rows(args.out) if int(r["problem"]) < len(problems) and int(r["seed"]) < len(args.seeds)
     ]
