@@ -51,8 +51,9 @@ class EnvConf:
 
 
 def check_env(conf: EnvConf) -> None:
-    """Raise :class:`ConfigError` (one line) for an ``env`` setting out of range; the env factory checks the kind
-    and the budgets against the constraint (wormopt.env.factory.check_env_cfg)."""
+    """Raise :class:`ConfigError` (one line) for an ``env`` setting out of range; ``EnvSpec.from_cfg``
+    (wormopt.config.resolve) checks the kind against the budget, wormopt.env.factory.check_env the budgets
+    against the mask."""
     for key, low in (("horizon", 1), ("n_envs", 1)):
         value = getattr(conf, key)
         if value < low:
