@@ -6,16 +6,20 @@ STAMP := $(VENV)/.installed
 
 .PHONY: install test lint demo reproduce codesign bench clean
 
+SITE := $(BIN)/python -c 'import sysconfig; print(sysconfig.get_path("purelib"))'
+NO_BYTECODE := '/(tests|testing/_internal)/'
+
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	# the CPU build of torch first: an unpinned torch would pull several GB of CUDA wheels
 	$(BIN)/pip install --quiet --no-compile torch==2.13.0
-	$(BIN)/pip install --quiet --no-compile -e '.[dev]'
-	# the bytecode pip would write one file at a time, on every core (a third of the install's time); as pip does,
-	# files that do not compile are left (torch ships a few in a newer Python's syntax)
-	$(BIN)/python -m compileall -q -j 0 $$($(BIN)/python -c 'import sysconfig; print(sysconfig.get_path("purelib"))') \
-		> /dev/null 2>&1 || true
+	# the bytecode pip would write one file at a time, on every core: torch's (half of it) on the core pip's single
+	# thread leaves idle while it installs the rest, then the rest. As pip does, files that do not compile are left
+	# (torch ships a few in a newer Python's syntax); the packages' own tests are never imported and get none
+	$(BIN)/python -m compileall -q -x $(NO_BYTECODE) $$($(SITE))/torch > /dev/null 2>&1 & compiling=$$!; \
+		$(BIN)/pip install --quiet --no-compile -e '.[dev]'; installed=$$?; wait $$compiling; exit $$installed
+	$(BIN)/python -m compileall -q -j 0 -x $(NO_BYTECODE) $$($(SITE)) > /dev/null 2>&1 || true
 	touch $(STAMP)
 
 install: $(STAMP)
