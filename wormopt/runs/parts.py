@@ -1,6 +1,8 @@
 """From the composed config to the typed parts the work below this layer takes, resolved once at a task's entry:
 the problem, the env, PPO's settings, the method, the answer keys and the run's place (its new record and the
-header of its logs). Nothing below ``runs/`` but ``config/`` and ``record/settings.py`` reads the composed config.
+header of its logs). Below ``runs/`` only ``config/``, the model's physics sections (``WormModel.from_cfg``) and the
+record's identity and log header (``record/settings.py``, ``records.for_run``, ``mcap_header``) read the composed
+config (tests/test_layers.py).
 
 Heavy layers (torch, via training and design) are imported inside the functions that need them, as the tasks do.
 """
