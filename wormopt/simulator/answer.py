@@ -18,7 +18,7 @@ from wormopt.simulator import oracle
 from wormopt.simulator.oracle import OracleTable
 from wormopt.simulator.store import OracleStore
 
-Progress = Callable[[int, int], None]  # (configurations done, of total), after each chunk
+ProgressCallback = Callable[[int, int], None]  # (configurations done, of total), after each chunk
 
 
 def answer_key(
@@ -26,7 +26,7 @@ def answer_key(
     constraint: Constraint,
     store: OracleStore | None,
     limit: int = DEFAULT_LIMIT,
-    progress: Progress | None = None,
+    progress: ProgressCallback | None = None,
 ) -> OracleTable | None:
     """The oracle table of ``constraint`` under ``model``: ``store``'s if it has one (whatever its size: a
     merged sharded enumeration counts), else enumerated, saved in ``store`` and returned when the constraint
@@ -41,7 +41,7 @@ def answer_key(
 
 
 @contextmanager
-def progress_bar(label: str, enabled: bool = True) -> Iterator[Progress | None]:
+def progress_bar(label: str, enabled: bool = True) -> Iterator[ProgressCallback | None]:
     """A rich bar on stderr for an enumeration, as a ``progress(done, total)`` callback; None (no bar) when
     ``enabled`` is false or stderr is not a terminal. The bar appears only once a first chunk is done, so an
     enumeration of one chunk shows none."""
@@ -79,5 +79,7 @@ class AnswerKeys:
     store: OracleStore
     limit: int = DEFAULT_LIMIT
 
-    def of(self, model: WormModel, constraint: Constraint, progress: Progress | None = None) -> OracleTable | None:
+    def of(
+        self, model: WormModel, constraint: Constraint, progress: ProgressCallback | None = None
+    ) -> OracleTable | None:
         return answer_key(model, constraint, self.store, self.limit, progress)
