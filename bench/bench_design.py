@@ -61,6 +61,7 @@ from wormopt.search.result import SearchResult, search
 
 HERE = Path(__file__).resolve().parent
 BENCH_SEED = 2026  # the benchmark's stream of the test family
+MAX_PROBLEMS = 40  # the benchmark's set: a validation stream shares none of its problems
 WAVES = (1.0, 2.0)  # the test family's two gaits, both posed for every draw
 MARKS = (1, 10, 32, 100, 1000)  # evaluations at which the fraction within 1 % is read
 # the policy was pretrained with the steady-state detector (its record's command): the benchmark poses every
@@ -70,6 +71,10 @@ METHODS: dict[str, tuple[str, ...]] = {  # label -> method overrides
     "policy": ("method=policy",),
     "policy-no-finetune": ("method=policy", "method.design.finetune_after=-1"),  # the beam and samples alone
     "policy-swap": ("method=policy", "method.design.local_search=true"),  # swap descent after the beam
+    # beam sizes with the swap descent, for the validation set (docs/design-benchmark.md)
+    "policy-swap-b4": ("method=policy", "method.design.local_search=true", "method.design.beam=4"),
+    "policy-swap-b8": ("method=policy", "method.design.local_search=true", "method.design.beam=8"),
+    "policy-swap-b16": ("method=policy", "method.design.local_search=true", "method.design.beam=16"),
     "block": ("method=block",),
     "greedy": ("method=greedy",),
     "anneal": ("method=anneal",),
@@ -108,15 +113,19 @@ def content(p: problem_family.DesignProblem) -> tuple:
 
 
 def test_problems(
-    count: int, pretraining: Iterable[problem_family.DesignProblem]
+    count: int, pretraining: Iterable[problem_family.DesignProblem], stream: int = BENCH_SEED
 ) -> list[problem_family.DesignProblem]:
-    """The first ``count`` (even) problems of the benchmark's fixed set, none in ``pretraining`` (asserted)."""
+    """The first ``count`` (even) problems of the benchmark's fixed set, none in ``pretraining`` (asserted); another
+    ``stream``: a validation set of the same family for choosing settings, none of it in the benchmark's set of
+    ``MAX_PROBLEMS`` either (asserted)."""
     test = problem_family.from_cfg(compose(["problems=test"]))
-    draws = problem_family.sample_many(test, (count + 1) // 2, BENCH_SEED)
+    draws = problem_family.sample_many(test, (count + 1) // 2, stream)
     problems = [dataclasses.replace(p, waves=w) for p in draws for w in WAVES][:count]
     met = {content(p) for p in pretraining}
+    if stream != BENCH_SEED:
+        met |= {content(p) for p in test_problems(MAX_PROBLEMS, pretraining)}
     overlap = [p.label for p in problems if content(p) in met]
-    assert not overlap, f"test problems met in pretraining: {overlap}"
+    assert not overlap, f"problems met in pretraining or in the benchmark: {overlap}"
     return problems
 
 
@@ -406,7 +415,7 @@ def report(rows: list[dict], record: dict, args: Any, command: str, started: str
         f"Date: {started} UTC. Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores shared "
         f"with other work (load average {load}).",
         "",
-        f"{len(truth)} problems of the `test` family (stream {BENCH_SEED}, each draw at 1 and 2 waves per body), "
+        f"{len(truth)} problems of the `test` family (stream {args.stream}, each draw at 1 and 2 waves per body), "
         f"physics {' '.join(PHYSICS)}; cap {cap:,} evaluations per run; seeds {len(args.seeds)} "
         f"(block, greedy: 1). None of them is in the policy's pretraining pool (family `{record['family']}`, "
         f"pool {record['pool']}, seed {record['seed']}, re-sampled and compared by content: asserted).",
@@ -479,6 +488,8 @@ def policy_section(runs: dict[str, list[float]], record: dict) -> list[str]:
     if "policy" not in runs:
         return [*lines, "The policy was not run."]
     classical = {m: nearest_rank(v, 0.5) for m, v in runs.items() if not is_policy(m)}
+    if not classical:  # a run of policy variants alone (a validation set)
+        return [*lines, "No classical method was run: no break-even."]
     best = min(classical, key=lambda m: (classical[m], m))
     mine = nearest_rank(runs["policy"], 0.5)
     p = break_even(float(record["evaluations"]), mine, classical[best])
@@ -507,6 +518,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=HERE / "design.csv")
     parser.add_argument("--label", default="", help="a line at the top of the md (e.g. a reduced run)")
     parser.add_argument("--report-only", action="store_true", help="write the md and png from the csv")
+    parser.add_argument(
+        "--stream", type=int, default=BENCH_SEED, help="another stream: a validation set (docs/design-benchmark.md)"
+    )
     parser.add_argument("--shard", default="0/1", help="I/N: only the problems whose index is I mod N")
     parser.add_argument("overrides", nargs="*", default=[])
     args = parser.parse_args(argv)
@@ -523,7 +537,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     started = time.strftime("%Y-%m-%d %H:%M", time.gmtime())
     load_before = os.getloadavg()[0]
     record = pretraining_record(args.policy)
-    problems = test_problems(args.problems, pretraining_pool(record))
+    problems = test_problems(args.problems, pretraining_pool(record), args.stream)
     if not args.report_only:
         import torch
 

@@ -79,6 +79,14 @@ def test_problem_set_poses_every_draw_at_both_gaits_and_refuses_one_met_in_pretr
         bench.test_problems(6, [dataclasses.replace(problems[3], seed=1)])  # the problem's own seed= is not physics
 
 
+def test_a_validation_stream_shares_no_problem_with_the_benchmark_and_none_with_pretraining(bench):
+    benchmark = {bench.content(p) for p in bench.test_problems(bench.MAX_PROBLEMS, [])}
+    validation = bench.test_problems(20, [], stream=2027)
+    assert len(validation) == 20 and not {bench.content(p) for p in validation} & benchmark
+    with pytest.raises(AssertionError, match="met in pretraining"):
+        bench.test_problems(20, [dataclasses.replace(validation[5], seed=1)], stream=2027)
+
+
 def test_a_rerun_skips_done_rows_and_redoes_a_torn_last_one(bench, tmp_path, capsys):
     out = tmp_path / "design.csv"
     args = ["--problems", "2", "--seeds", "1", "--cap", "4", "--methods", "policy,block", "--truth-factor", "2"]
