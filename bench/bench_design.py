@@ -68,13 +68,13 @@ MARKS = (1, 10, 32, 100, 1000)  # evaluations at which the fraction within 1 % i
 # problem in the same physics, which is also 2.5 times cheaper per configuration (docs/benchmarks.md)
 PHYSICS = ("sim.steady=detect",)
 METHODS: dict[str, tuple[str, ...]] = {  # label -> method overrides
-    "policy": ("method=policy",),
-    "policy-no-finetune": ("method=policy", "method.design.finetune_after=-1"),  # the beam and samples alone
-    "policy-swap": ("method=policy", "method.design.local_search=true"),  # swap descent after the beam
-    # beam sizes with the swap descent, for the validation set (docs/design-benchmark.md)
-    "policy-swap-b4": ("method=policy", "method.design.local_search=true", "method.design.beam=4"),
-    "policy-swap-b8": ("method=policy", "method.design.local_search=true", "method.design.beam=8"),
-    "policy-swap-b16": ("method=policy", "method.design.local_search=true", "method.design.beam=16"),
+    "policy": ("method=policy",),  # the preset: the beam, the swap descent from its best, samples and the fine-tune
+    "policy-no-swap": ("method=policy", "method.design.local_search=false"),  # the preset before 2026-12-18
+    "policy-no-finetune": ("method=policy", "method.design.finetune_after=-1", "method.design.local_search=false"),
+    # other beam sizes, for the validation set (docs/design-benchmark.md)
+    "policy-b4": ("method=policy", "method.design.beam=4"),
+    "policy-b8": ("method=policy", "method.design.beam=8"),
+    "policy-b16": ("method=policy", "method.design.beam=16"),
     "block": ("method=block",),
     "greedy": ("method=greedy",),
     "anneal": ("method=anneal",),

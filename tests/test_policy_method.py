@@ -80,7 +80,9 @@ def test_greedy_first_never_a_repeat_never_past_the_cap(policy_zip, cap, beam, s
     searched = fake_problem(cap, calls)
     d = designer(policy_zip)
     with pytest.raises(StopSearch) as done:
-        conf = MethodConf(name="policy", max_evaluations=cap, design=PolicyConf(beam=beam, patience=5000))
+        conf = MethodConf(
+            name="policy", max_evaluations=cap, design=PolicyConf(beam=beam, patience=5000, local_search=False)
+        )
         policy_search.run(d, searched, conf, 0)
     assert done.value.reason == stop and searched.evaluations == len(calls) == len(set(calls)) == cap
     greedy = configuration.format(d.beam(1)[0])
@@ -203,7 +205,8 @@ def run_wide(cap, after, seed=0, lr=1e-2):
     conf = MethodConf(
         name="policy",
         max_evaluations=cap,
-        design=PolicyConf(beam=4, patience=5000, finetune_after=after, lr=lr),
+        # no swap descent: the samples (and the fine-tune) follow the beam directly
+        design=PolicyConf(beam=4, patience=5000, finetune_after=after, lr=lr, local_search=False),
     )
     with pytest.raises(StopSearch) as done:
         policy_search.run(shipped_designer(), searched, conf, seed)
@@ -260,6 +263,7 @@ def test_the_same_seed_gives_the_same_fine_tuned_run_and_another_seed_another():
 def test_the_search_command_fine_tunes_the_same_per_seed(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     problem = [*SHORT, "dynamics.n_segments=10", "budget=3", "method.max_evaluations=30", "method.design.beam=4"]
+    problem += ["method.design.local_search=false"]  # the samples follow the beam: the fine-tune has evaluations
 
     def record(seed, name):
         run_dir = tmp_path / name
@@ -306,5 +310,5 @@ def test_the_preset_holds_the_fine_tune_defaults():
     from wormopt.config.compose import compose
 
     preset = OmegaConf.to_container(compose(["method=policy"]).method.design)
-    want = {"beam": 32, "patience": 200, "finetune_after": 0, "lr": 0.01, "local_search": False}
+    want = {"beam": 32, "patience": 200, "finetune_after": 0, "lr": 0.01, "local_search": True}
     assert preset == asdict(PolicyConf()) == want

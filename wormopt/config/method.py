@@ -117,7 +117,7 @@ class PolicyConf:
     patience: int = 200
     finetune_after: int = 0
     lr: float = 0.01
-    local_search: bool = False
+    local_search: bool = True  # ahead after 100 evaluations on the benchmark and a validation set of problems
 
 
 @dataclass

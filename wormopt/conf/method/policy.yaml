@@ -1,5 +1,6 @@
 # A pretrained placement policy designs the problem (wormopt pretrain; docs/design.md): its greedy choice first,
-# then the most probable configurations by a beam over its probabilities, then samples from it.
+# then the most probable configurations by a beam over its probabilities, a swap descent from the best, then
+# samples from it.
 name: policy
 max_evaluations: 32    # the regime it is built for: a handful of evaluations per new problem
 policy: null           # a finished pretraining run directory (or its model.zip); null = the policy shipped in wormopt
@@ -9,4 +10,4 @@ design:
   finetune_after: 0    # evaluations spent before each batch of samples fine-tunes a copy of the policy (0: from
                        # the first batch of samples; -1: never; docs/design.md has the measurement)
   lr: 0.01             # Adam's learning rate of the fine-tune (one REINFORCE step per batch of 8 samples)
-  local_search: false  # after the beam, swap descent from its best (wormopt.search.greedy.local_search) before sampling
+  local_search: true   # after the beam, swap descent from its best (wormopt.search.greedy.local_search) before sampling
