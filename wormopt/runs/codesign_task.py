@@ -9,7 +9,6 @@ from __future__ import annotations
 from pathlib import Path
 
 from wormopt.codesign.outcome import codesign
-from wormopt.config.resolve import Problem
 from wormopt.config.schema import WormoptConf
 from wormopt.record import record as records
 from wormopt.record.index import RunIndex
@@ -24,6 +23,6 @@ def check(cfg: WormoptConf) -> None:
 
 
 def run(cfg: WormoptConf, run_dir: Path, index: RunIndex | None = None) -> RunRecord:
-    constraint = Problem.from_cfg(cfg).constraint
-    with RunLife(records.for_run("codesign", cfg, run_dir, constraint), index) as life:
-        return life.finish(**codesign(codesign_job(cfg), run_dir))
+    job = codesign_job(cfg)  # validated by check before the run directory was made
+    with RunLife(records.for_run("codesign", cfg, run_dir, job.design.problem.constraint), index) as life:
+        return life.finish(**codesign(job, run_dir))
