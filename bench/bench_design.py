@@ -61,7 +61,7 @@ from wormopt.search.result import SearchResult, search
 
 HERE = Path(__file__).resolve().parent
 BENCH_SEED = 2026  # the benchmark's stream of the test family
-MAX_PROBLEMS = 40  # the benchmark's set: a validation stream shares none of its problems
+MAX_PROBLEMS = 40  # the benchmark's set (--problems takes its first P); a validation stream shares none of it
 WAVES = (1.0, 2.0)  # the test family's two gaits, both posed for every draw
 MARKS = (1, 10, 32, 100, 1000)  # evaluations at which the fraction within 1 % is read
 # the policy was pretrained with the steady-state detector (its record's command): the benchmark poses every
@@ -449,7 +449,9 @@ def report(rows: list[dict], record: dict, args: Any, command: str, started: str
     return "\n".join(lines) + "\n"
 
 
-def full_cost(rows: list[dict], problems: int = 40, seeds: int = 5, cap: int = 1000, factor: int = 20) -> list[str]:
+def full_cost(
+    rows: list[dict], problems: int = MAX_PROBLEMS, seeds: int = 5, cap: int = 1000, factor: int = 20
+) -> list[str]:
     """The full benchmark's time, estimated as this run's measured rates x its size."""
     rate: dict[str, list[float]] = {}
     for r in rows:
@@ -508,7 +510,7 @@ def policy_section(runs: dict[str, list[float]], record: dict) -> list[str]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--problems", type=int, default=40)
+    parser.add_argument("--problems", type=int, default=MAX_PROBLEMS)
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--cap", type=int, default=1000)
     parser.add_argument("--methods", default=",".join(METHODS))
