@@ -9,10 +9,11 @@ import subprocess
 import sys
 import zipfile
 
+import pytest
 import torch as th
 from settings import TINY, train_tiny
 
-from wormopt.determinism import PINNED
+from wormopt.determinism import IDLE_THREADS, PINNED
 
 RUN = [*TINY, "budget=3"]  # 3 updates of 4 envs x 8 steps
 # values a host or a user may have set: native AVX2 kernels, MKL's own branch, oneDNN below the pinned ISA
@@ -26,7 +27,7 @@ MAIN = "import runpy; runpy.run_module('wormopt.cli.main', run_name='__main__')"
 
 def environment(preset: dict) -> dict:
     """This process's environment without the pinned variables (importing wormopt set them here), plus ``preset``."""
-    return {**{k: v for k, v in os.environ.items() if k not in PINNED}, **preset}
+    return {**{k: v for k, v in os.environ.items() if k not in {**PINNED, **IDLE_THREADS}}, **preset}
 
 
 def start(cwd, preset: dict, *overrides: str, first: str = "") -> subprocess.Popen:
@@ -63,6 +64,13 @@ def test_importing_wormopt_pins_the_dispatch_over_the_values_the_environment_hel
     capability, pinned = json.loads(out.stdout)
     # torch imported but not yet computing: its kernels are still chosen under the pinned values, no warning
     assert capability == "DEFAULT" and pinned == PINNED and out.stderr == ""
+
+
+@pytest.mark.parametrize("preset, policy", [({}, "PASSIVE"), ({"OMP_WAIT_POLICY": "ACTIVE"}, "ACTIVE")])
+def test_importing_wormopt_lets_idle_openmp_threads_sleep_unless_the_environment_chose(preset, policy):
+    code = "import os, wormopt; print(os.environ['OMP_WAIT_POLICY'])"
+    out = subprocess.run([sys.executable, "-c", code], env=environment(preset), capture_output=True, text=True)
+    assert out.stdout.strip() == policy and out.stderr == ""
 
 
 def test_runs_under_other_preset_capabilities_save_bitwise_the_same_policy_and_configuration(tmp_path):

@@ -8,9 +8,11 @@ from sb3_contrib.common.maskable.distributions import (
     MaskableBernoulliDistribution,
     MaskableCategorical,
     MaskableCategoricalDistribution,
+    MaskableMultiCategoricalDistribution,
 )
 from settings import train_tiny as run
 
+from wormopt.training.multicategorical import FusedMultiCategorical
 from wormopt.training.regularizer import LogBarrierCategorical, LogBarrierMultiCategorical, log_barrier, regularized
 from wormopt.training.two_rate import TwoRateMaskablePPO
 
@@ -45,12 +47,20 @@ def test_multi_discrete_sums_each_segments_barrier():
     assert dist.entropy().item() == pytest.approx(0.5 * (math.log(0.25) + math.log(0.75)) + 0.0 + math.log(0.5))
 
 
-def test_regularized_swaps_only_what_entropy_returns():
+def test_regularized_swaps_what_entropy_returns_and_fuses_sub_actions_of_one_size():
     plain = MaskableCategoricalDistribution(11)
     assert regularized(plain, "entropy") is plain
-    assert isinstance(regularized(plain, "log_barrier"), LogBarrierCategorical)
+    assert type(regularized(plain, "log_barrier")) is LogBarrierCategorical
     with pytest.raises(ValueError, match="'magic' is not a valid Regularizer"):
         regularized(plain, "magic")
+    segments = MaskableMultiCategoricalDistribution([2] * 11)
+    assert type(regularized(segments, "entropy")) is FusedMultiCategorical
+    assert type(regularized(segments, "log_barrier")) is LogBarrierMultiCategorical
+    assert regularized(segments, "log_barrier").action_dims == [2] * 11
+    uneven = MaskableMultiCategoricalDistribution([2, 3])
+    assert regularized(uneven, "entropy") is uneven
+    with pytest.raises(ValueError, match="needs a categorical"):
+        regularized(uneven, "log_barrier")
     with pytest.raises(ValueError, match="needs a categorical"):
         regularized(MaskableBernoulliDistribution(3), "log_barrier")
 

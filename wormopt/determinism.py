@@ -26,12 +26,19 @@ PINNED = {
     # oneDNN's convolutions (ppo.policy=segments) capped at the instruction set every such host has
     "ONEDNN_MAX_CPU_ISA": "AVX2",
 }
+# Not for the numbers, for the cores: torch's OpenMP threads (GNU's libgomp, read at ``import torch``) spin for a
+# while after each parallel region before they sleep, even at one torch thread. A training run calls torch between
+# the simulator's steps, so its idle thread held a second core for about 60 % of the run, which in a sweep is the
+# other job's core (docs/benchmarks.md). Passive threads sleep at once. A value set in the environment is kept.
+IDLE_THREADS = {"OMP_WAIT_POLICY": "PASSIVE"}
 
 
 def pin() -> None:
     """Set :data:`PINNED` in the environment, over any value the user set: a run must give the numbers the
     committed reports hold on any host. Warns once if torch already computed with its own dispatch."""
     os.environ.update(PINNED)
+    for name, value in IDLE_THREADS.items():
+        os.environ.setdefault(name, value)
     if "torch" in sys.modules:
         check_torch()
 

@@ -10,7 +10,8 @@ were learned. The log barrier, the mean log-probability of the allowed actions (
 converges to the global optimum), pulls every logit up by ``1/n - p_a``, so no allowed action's
 probability collapses while there is a bonus; annealed to 0 (``ppo.ent_coef_final``) the policy ends
 greedy. The distributions below only change what ``entropy()`` returns, so SB3's
-``train/entropy_loss`` is minus the mean barrier when this regulariser is on.
+``train/entropy_loss`` is minus the mean barrier when this regulariser is on. Multi-discrete actions of one
+sub-action size (the paper env's) are held fused, as one tensor (:mod:`wormopt.training.multicategorical`).
 """
 
 from __future__ import annotations
@@ -24,11 +25,13 @@ from sb3_contrib.common.maskable.distributions import (
 )
 
 from wormopt.config.schema import Regularizer
+from wormopt.training.multicategorical import FusedMultiCategorical
 
 
-def log_barrier(distribution: MaskableCategorical) -> th.Tensor:
+def log_barrier(distribution: MaskableCategorical | FusedMultiCategorical) -> th.Tensor:
     """(B,) mean log-probability of the allowed actions: -log n for a uniform choice among n,
-    0 for a forced one (no gradient), towards -inf as any allowed action's probability goes to 0."""
+    0 for a forced one (no gradient), towards -inf as any allowed action's probability goes to 0; (B, D) for a
+    fused multi-categorical, one per sub-action."""
     allowed = distribution.masks if distribution.masks is not None else th.ones_like(distribution.logits, dtype=th.bool)
     log_p = th.where(allowed, distribution.logits, th.zeros_like(distribution.logits))  # normalised logits
     return log_p.sum(-1) / allowed.sum(-1)
@@ -41,22 +44,26 @@ class LogBarrierCategorical(MaskableCategoricalDistribution):
         return log_barrier(self.distribution)
 
 
-class LogBarrierMultiCategorical(MaskableMultiCategoricalDistribution):
+class LogBarrierMultiCategorical(FusedMultiCategorical):
     """MultiDiscrete actions (paper); ``entropy()`` is the sum of each sub-action's log barrier, (B,)."""
 
     def entropy(self) -> th.Tensor:
-        return th.stack([log_barrier(d) for d in self.distributions], dim=1).sum(dim=1)
+        return log_barrier(self).sum(dim=1)
 
 
 def regularized(distribution: MaskableDistribution, regularizer: Regularizer | str) -> MaskableDistribution:
-    """``distribution`` (as sb3-contrib made it for the action space) with ``regularizer``'s entropy()."""
-    if Regularizer(regularizer) is Regularizer.entropy:
+    """The action distribution a policy uses where sb3-contrib made ``distribution`` for the action space:
+    ``regularizer``'s entropy(), and multi-discrete actions of one sub-action size fused."""
+    regularizer = Regularizer(regularizer)
+    fusable = type(distribution) is MaskableMultiCategoricalDistribution and len(set(distribution.action_dims)) == 1
+    if fusable:
+        fused = LogBarrierMultiCategorical if regularizer is Regularizer.log_barrier else FusedMultiCategorical
+        return fused(list(distribution.action_dims))
+    if regularizer is Regularizer.entropy:
         return distribution
-    if type(distribution) is MaskableMultiCategoricalDistribution:
-        return LogBarrierMultiCategorical(list(distribution.action_dims))
     if type(distribution) is MaskableCategoricalDistribution:
         return LogBarrierCategorical(distribution.action_dim)
     raise ValueError(
-        f"the log barrier needs a categorical or multi-categorical action distribution, "
-        f"not {type(distribution).__name__}"
+        f"the log barrier needs a categorical action distribution or a multi-categorical one of sub-actions of one "
+        f"size, not {type(distribution).__name__}"
     )
