@@ -406,7 +406,7 @@ def report(rows: list[dict], record: dict, args: Any, command: str, started: str
         f"optimum not a block ({len(truth) - len(block)})": set(truth) - block,
     }
     split = {title: method_runs(rows, truth, cap, problems) for title, problems in subsets.items()}
-    figure(split, cap, args.out.with_suffix(".png"))
+    figure(split, cap, args.report.with_suffix(".png"))
     lines = [
         "# Design benchmark: the pretrained policy against the classical searches (issue 16 §5)",
         "",
@@ -441,7 +441,7 @@ def report(rows: list[dict], record: dict, args: Any, command: str, started: str
         "seed 0 of each method on a fresh velocity cache of its own (every simulation it asked for included), "
         "median over problems; the other seeds share the problem's cache.",
         "",
-        f"![fraction of runs within 1 % against evaluations]({args.out.with_suffix('.png').name})",
+        f"![fraction of runs within 1 % against evaluations]({args.report.with_suffix('.png').name})",
         "",
         *full_cost(rows),
         *policy_section(split[f"all {len(truth)} problems"], record),
@@ -520,6 +520,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=HERE / "design.csv")
     parser.add_argument("--label", default="", help="a line at the top of the md (e.g. a reduced run)")
     parser.add_argument("--report-only", action="store_true", help="write the md and png from the csv")
+    parser.add_argument("--report", type=Path, default=None, help="the md (and its png beside it); default: --out's")
     parser.add_argument(
         "--stream", type=int, default=BENCH_SEED, help="another stream: a validation set (docs/design-benchmark.md)"
     )
@@ -536,6 +537,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         return 2
     args.seeds = list(range(args.seeds))
+    args.report = args.report or args.out.with_suffix(".md")
     started = time.strftime("%Y-%m-%d %H:%M", time.gmtime())
     load_before = os.getloadavg()[0]
     record = pretraining_record(args.policy)
@@ -557,7 +559,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     load = f"{load_before:.1f} at the start, {os.getloadavg()[0]:.1f} at the end"
     command = "python bench/bench_design.py " + " ".join(sys.argv[1:] if argv is None else argv)
     text = report(rows, record, args, command, started, load)
-    with atomic_path(args.out.with_suffix(".md")) as tmp:
+    with atomic_path(args.report) as tmp:
         tmp.write_text(text)
     print(text)
     return 0

@@ -87,7 +87,7 @@ def test_a_validation_stream_shares_no_problem_with_the_benchmark_and_none_with_
         bench.test_problems(20, [dataclasses.replace(validation[5], seed=1)], stream=2027)
 
 
-def test_a_rerun_skips_done_rows_and_redoes_a_torn_last_one(bench, tmp_path, capsys):
+def test_a_rerun_skips_done_rows_and_redoes_a_torn_last_one_and_a_report_goes_where_asked(bench, tmp_path, capsys):
     out = tmp_path / "design.csv"
     args = ["--problems", "2", "--seeds", "1", "--cap", "4", "--methods", "policy,block", "--truth-factor", "2"]
     args += ["--oracle-limit", "0", "--out", str(out), *SHORT, f"runs_root={tmp_path}"]
@@ -112,6 +112,11 @@ def test_a_rerun_skips_done_rows_and_redoes_a_torn_last_one(bench, tmp_path, cap
     assert out.read_text().startswith(kept) and [bench.key(r) for r in again] == [bench.key(r) for r in rows]
     md = out.with_suffix(".md").read_text()
     assert "| policy | 2 |" in md and "| block | 2 |" in md and out.with_suffix(".png").stat().st_size > 0
+    elsewhere = tmp_path / "design-cap4.md"
+    assert bench.main([*args, "--report-only", "--report", str(elsewhere), "--label", "cap 4"]) == 0
+    assert bench.read_rows(out) == again and out.with_suffix(".md").read_text() == md  # the csv and first md as were
+    text = elsewhere.read_text()
+    assert "**cap 4**" in text and "(design-cap4.png)" in text and elsewhere.with_suffix(".png").stat().st_size > 0
 
 
 def test_unknown_method_is_one_line_and_exit_2(bench, tmp_path, capsys):
