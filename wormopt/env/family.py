@@ -20,7 +20,7 @@ import numpy as np
 
 from wormopt.config.problem_family import DesignProblem
 from wormopt.env.core import StepResult
-from wormopt.env.placement import start_episodes
+from wormopt.env.placement import Picks, start_episodes
 from wormopt.errors import ConfigError
 from wormopt.model import configuration
 from wormopt.model.constraint import Constraint
@@ -123,7 +123,7 @@ def static_channels(problem: DesignProblem, n_max: int) -> np.ndarray:
     return out
 
 
-class FamilyCore:
+class FamilyCore(Picks):
     """B copies; each episode draws a task (uniformly, from ``rng``) and picks its exactly ``k`` segments in
     increasing order, as :class:`~wormopt.env.placement.PlacementCore` does for one problem. ``exploring_starts``:
     the chance an episode starts with one random allowed pick made (budgets >= 2), as there."""
@@ -232,24 +232,10 @@ class FamilyCore:
         )
         return np.concatenate([self.static[t], dynamic], axis=1).reshape(self.n, -1).astype(np.float32)
 
-    def pick(self, actions: np.ndarray) -> np.ndarray:
-        """Make each copy's pick (B,) where allowed, nothing simulated; returns where it was not (invalid)."""
-        actions = np.asarray(actions, dtype=np.int64).reshape(self.n)
-        rows = np.arange(self.n)
-        invalid = ~self.action_masks()[rows, actions]
-        ok = ~invalid
-        self.chosen[rows[ok], actions[ok]] = True
-        self.last[ok] = actions[ok]
-        self.remaining[ok] -= 1
-        self.steps += 1
-        return invalid
-
     def step(self, actions: np.ndarray) -> StepResult:
         """As :meth:`PlacementCore.step`; the k-th pick's reward is v / v_full of the copy's problem."""
         invalid = self.pick(actions)
-        ok = ~invalid
-        terminated = ok & (self.remaining == 0)
-        truncated = ~terminated & (self.steps >= self.time_limit)
+        terminated, truncated = self.ended(invalid)
         velocity = np.full(self.n, np.nan)
         reward = np.zeros(self.n)
         for p in np.unique(self.task[terminated]):  # one batched simulation per problem

@@ -60,7 +60,40 @@ def start_episodes(core: Any, index: np.ndarray, rng: np.random.Generator) -> No
             core.remaining[b] -= 1
 
 
-class PlacementCore:
+class Picks:
+    """B copies picking segments one per step, where :meth:`action_masks` (the subclass's) allows: the state
+    ``chosen`` (B, N), ``last``, ``remaining`` and ``steps`` (B,), the bound ``time_limit`` on steps, and the one
+    rule for a pick."""
+
+    n: int
+    chosen: np.ndarray
+    last: np.ndarray
+    remaining: np.ndarray
+    steps: np.ndarray
+    time_limit: int
+
+    def action_masks(self) -> np.ndarray:
+        raise NotImplementedError
+
+    def pick(self, actions: np.ndarray) -> np.ndarray:
+        """Make each copy's pick (B,) where allowed, nothing simulated; returns where it was not (invalid)."""
+        actions = np.asarray(actions, dtype=np.int64).reshape(self.n)
+        rows = np.arange(self.n)
+        invalid = ~self.action_masks()[rows, actions]
+        ok = ~invalid
+        self.chosen[rows[ok], actions[ok]] = True
+        self.last[ok] = actions[ok]
+        self.remaining[ok] -= 1
+        self.steps += 1
+        return invalid
+
+    def ended(self, invalid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(terminated, truncated) after a pick: the k-th valid pick ends an episode, the time limit truncates it."""
+        terminated = ~invalid & (self.remaining == 0)
+        return terminated, ~terminated & (self.steps >= self.time_limit)
+
+
+class PlacementCore(Picks):
     """B copies of the placement MDP. Segments are picked in increasing order (one ordering per set).
 
     ``budgets``: each episode's budget k is drawn (uniformly, from ``rng``) from this list; with one
@@ -139,16 +172,8 @@ class PlacementCore:
     def step(self, actions: np.ndarray) -> StepResult:
         """actions (B,) segment indices. velocity is NaN until the k-th pick; invalid: the pick was not
         allowed (it is ignored). Terminated at the k-th pick, truncated after N steps without it."""
-        actions = np.asarray(actions, dtype=np.int64).reshape(self.n)
-        rows = np.arange(self.n)
-        invalid = ~self.action_masks()[rows, actions]
-        ok = ~invalid
-        self.chosen[rows[ok], actions[ok]] = True
-        self.last[ok] = actions[ok]
-        self.remaining[ok] -= 1
-        self.steps += 1
-        terminated = ok & (self.remaining == 0)
-        truncated = ~terminated & (self.steps >= self.time_limit)
+        invalid = self.pick(actions)
+        terminated, truncated = self.ended(invalid)
         velocity = np.full(self.n, np.nan)
         reward = np.zeros(self.n)
         if terminated.any():
