@@ -26,16 +26,19 @@ def normalised(logits: th.Tensor) -> th.Tensor:
 class FusedMultiCategorical(MaskableMultiCategoricalDistribution):
     """MultiDiscrete actions whose D sub-actions all have n choices, held as (B, D, n) logits.
 
-    ``distributions`` stays empty: nothing here builds per-sub-action objects. ``logits`` are the normalised,
-    masked logits, ``masks`` the (B, D, n) mask or None."""
+    ``distributions`` stays empty: nothing here builds per-sub-action objects. After :meth:`proba_distribution`,
+    ``logits`` are the normalised, masked logits and ``masks`` the (B, D, n) mask or None."""
+
+    logits: th.Tensor
+    masks: th.Tensor | None
+    _original: th.Tensor  # normalised, unmasked
+    _probs: th.Tensor | None  # softmax of logits, once asked for
 
     def __init__(self, action_dims: list[int]) -> None:
         if len(set(action_dims)) != 1:
             raise ValueError(f"a fused multi-categorical needs sub-actions of one size, got {action_dims}")
         super().__init__(action_dims)
-        self.logits: th.Tensor | None = None
-        self.masks: th.Tensor | None = None
-        self._probs: th.Tensor | None = None
+        self.masks, self._probs = None, None
 
     def proba_distribution(self, action_logits: th.Tensor) -> FusedMultiCategorical:
         self._original = normalised(action_logits.view(-1, len(self.action_dims), self.action_dims[0]))
@@ -43,7 +46,7 @@ class FusedMultiCategorical(MaskableMultiCategoricalDistribution):
         return self
 
     def apply_masking(self, masks: MaybeMasks) -> None:
-        assert self._original is not None, "Must set distribution parameters"
+        assert hasattr(self, "_original"), "Must set distribution parameters"
         if masks is None:
             self.masks, logits = None, self._original
         else:

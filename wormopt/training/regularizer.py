@@ -55,8 +55,7 @@ def regularized(distribution: MaskableDistribution, regularizer: Regularizer | s
     """The action distribution a policy uses where sb3-contrib made ``distribution`` for the action space:
     ``regularizer``'s entropy(), and multi-discrete actions of one sub-action size fused."""
     regularizer = Regularizer(regularizer)
-    fusable = type(distribution) is MaskableMultiCategoricalDistribution and len(set(distribution.action_dims)) == 1
-    if fusable:
+    if type(distribution) is MaskableMultiCategoricalDistribution and len(set(distribution.action_dims)) == 1:
         fused = LogBarrierMultiCategorical if regularizer is Regularizer.log_barrier else FusedMultiCategorical
         return fused(list(distribution.action_dims))
     if regularizer is Regularizer.entropy:
