@@ -28,7 +28,7 @@ PINNED = {
 }
 # Not for the numbers, for the cores: torch's OpenMP threads (GNU's libgomp, read at ``import torch``) spin for a
 # while after each parallel region before they sleep, even at one torch thread. A training run calls torch between
-# the simulator's steps, so its idle thread held a second core for about 60 % of the run, which in a sweep is the
+# the simulator's steps, so its idle thread held a second core for about 70 % of the run, which in a sweep is the
 # other job's core (docs/benchmarks.md). Passive threads sleep at once. A value set in the environment is kept.
 IDLE_THREADS = {"OMP_WAIT_POLICY": "PASSIVE"}
 
