@@ -5,8 +5,8 @@ The paper env's action is one on/off choice per segment (MultiDiscrete [2] * N).
 and each taking its own small torch calls: at N = 11 about 190,000 ``Categorical`` constructions in one
 40,000-step training run, 8.5 of its 57 s under cProfile. When every sub-action has the same number of choices,
 the logits fit one (B, D, n) tensor, and every op sb3-contrib applies to a sub-action's (B, n) logits works along
-the last axis row by row, so applying it once to the whole tensor gives bitwise the same values and gradients. Sampling still
-draws sub-action by sub-action, in sb3-contrib's order, so the random stream is consumed as before.
+the last axis row by row, so applying it once to the whole tensor gives bitwise the same values and gradients.
+Sampling still draws sub-action by sub-action, in sb3-contrib's order, so the random stream is consumed as before.
 ``tests/test_multicategorical.py`` holds it to sb3-contrib's class: values, samples and gradients, bit for bit.
 """
 
