@@ -87,11 +87,24 @@ def test_a_validation_stream_shares_no_problem_with_the_benchmark_and_none_with_
         bench.test_problems(20, [dataclasses.replace(validation[5], seed=1)], stream=2027)
 
 
-def test_a_rerun_skips_done_rows_and_redoes_a_torn_last_one_and_a_report_goes_where_asked(bench, tmp_path, capsys):
-    out = tmp_path / "design.csv"
-    args = ["--problems", "2", "--seeds", "1", "--cap", "4", "--methods", "policy,block", "--truth-factor", "2"]
-    args += ["--oracle-limit", "0", "--out", str(out), *SHORT, f"runs_root={tmp_path}"]
+RUN = ["--problems", "2", "--seeds", "1", "--cap", "4", "--methods", "policy,block", "--truth-factor", "2"]
+
+
+@pytest.fixture(scope="module")
+def first_run(bench, tmp_path_factory):
+    """A tiny benchmark run: its csv, its md, and the arguments that ran it."""
+    root = tmp_path_factory.mktemp("design")
+    out = root / "design.csv"
+    args = [*RUN, "--oracle-limit", "0", "--out", str(out), *SHORT, f"runs_root={root}"]
     assert bench.main(args) == 0
+    return out, args
+
+
+def test_a_rerun_skips_done_rows_and_redoes_a_torn_last_one(bench, first_run, tmp_path, capsys):
+    first_out, first_args = first_run
+    out = tmp_path / "design.csv"
+    out.write_text(first_out.read_text())
+    args = [*first_args[: first_args.index("--out")], "--out", str(out), *SHORT, f"runs_root={tmp_path}"]
     first = out.read_text()
     rows = bench.read_rows(out)
     # per problem: policy and block at cap 4, then the truth methods at cap 8
@@ -112,11 +125,17 @@ def test_a_rerun_skips_done_rows_and_redoes_a_torn_last_one_and_a_report_goes_wh
     assert out.read_text().startswith(kept) and [bench.key(r) for r in again] == [bench.key(r) for r in rows]
     md = out.with_suffix(".md").read_text()
     assert "| policy | 2 |" in md and "| block | 2 |" in md and out.with_suffix(".png").stat().st_size > 0
+
+
+def test_a_report_goes_where_asked_and_leaves_the_csv_and_its_md_as_they_were(bench, first_run, tmp_path):
+    out, args = first_run
+    csv_before, md_before = out.read_text(), out.with_suffix(".md").read_text()
     elsewhere = tmp_path / "design-cap4.md"
     assert bench.main([*args, "--report-only", "--report", str(elsewhere), "--label", "cap 4"]) == 0
-    assert bench.read_rows(out) == again and out.with_suffix(".md").read_text() == md  # the csv and first md as were
+    assert out.read_text() == csv_before and out.with_suffix(".md").read_text() == md_before
     text = elsewhere.read_text()
-    assert "**cap 4**" in text and "(design-cap4.png)" in text and elsewhere.with_suffix(".png").stat().st_size > 0
+    assert "**cap 4**" in text and "| policy | 2 |" in text and "(design-cap4.png)" in text
+    assert elsewhere.with_suffix(".png").stat().st_size > 0
 
 
 def test_unknown_method_is_one_line_and_exit_2(bench, tmp_path, capsys):
