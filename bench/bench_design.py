@@ -89,6 +89,8 @@ METHODS: dict[str, tuple[str, ...]] = {  # label -> method overrides
     "random": ("method=random",),
 }
 DETERMINISTIC = ("block", "greedy")
+BEAM_SIZES = ("policy-b4", "policy-b8", "policy-b16")  # the validation set's; the benchmark runs the preset's beam
+DEFAULT_METHODS = tuple(m for m in METHODS if m not in BEAM_SIZES)
 
 
 def is_policy(label: str) -> bool:
@@ -513,7 +515,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--problems", type=int, default=MAX_PROBLEMS)
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--cap", type=int, default=1000)
-    parser.add_argument("--methods", default=",".join(METHODS))
+    parser.add_argument("--methods", default=",".join(DEFAULT_METHODS), help="default: all but the beam sizes")
     parser.add_argument("--policy", default=None, help="a pretraining run dir or model.zip (default: the shipped one)")
     parser.add_argument("--oracle-limit", type=int, default=5000)
     parser.add_argument("--truth-factor", type=int, default=20)

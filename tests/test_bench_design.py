@@ -138,6 +138,12 @@ def test_a_report_goes_where_asked_and_leaves_the_csv_and_its_md_as_they_were(be
     assert elsewhere.with_suffix(".png").stat().st_size > 0
 
 
+def test_by_default_the_benchmark_runs_every_method_but_the_validation_sets_beam_sizes(bench):
+    assert set(bench.METHODS) - set(bench.DEFAULT_METHODS) == {"policy-b4", "policy-b8", "policy-b16"}
+    expected = {"policy", "policy-no-swap", "policy-no-finetune", "block", "ea", "poss", "ng-NGOpt"}
+    assert expected <= set(bench.DEFAULT_METHODS)
+
+
 def test_unknown_method_is_one_line_and_exit_2(bench, tmp_path, capsys):
     assert bench.main(["--methods", "policy,bogus", "--out", str(tmp_path / "d.csv")]) == 2
     err = capsys.readouterr().err
