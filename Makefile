@@ -34,8 +34,8 @@ test: $(STAMP)
 
 # the habits that keep the code readable: lint, format check, types
 lint: $(STAMP)
-	$(BIN)/ruff check wormopt tests bench
-	$(BIN)/ruff format --check wormopt tests bench
+	$(BIN)/ruff check wormopt hydra_plugins tests bench
+	$(BIN)/ruff format --check wormopt hydra_plugins tests bench
 	$(BIN)/mypy
 
 demo: $(STAMP)

@@ -3,7 +3,7 @@
 import json
 
 import pytest
-from settings import ONE_UPDATE
+from settings import BASIC, ONE_UPDATE, SHORT
 from typer.testing import CliRunner
 
 from wormopt.cli.main import app
@@ -32,6 +32,29 @@ def test_an_infeasible_job_stops_the_sweep_before_anything_runs(tmp_path, monkey
     out = invoke("sweep", "budget=5..7", "mask=center5", *ONE_UPDATE)
     assert out.exit_code == 2 and "job budget=7" in out.stderr and "infeasible" in out.stderr
     assert not (tmp_path / "runs").exists()
+
+
+@pytest.mark.parametrize("sweeper, compositions", [("planned", 3), ("basic", 6)])
+def test_hydra_composes_each_planned_job_once_to_launch_it_where_its_basic_sweeper_checks_it_first(
+    tmp_path, monkeypatch, sweeper, compositions
+):
+    from hydra._internal.config_loader_impl import ConfigLoaderImpl
+
+    composed = []
+    load = ConfigLoaderImpl.load_sweep_config
+
+    def counted(self, master_config, sweep_overrides):
+        composed.append(tuple(sweep_overrides))
+        return load(self, master_config, sweep_overrides)
+
+    monkeypatch.setattr(ConfigLoaderImpl, "load_sweep_config", counted)
+    monkeypatch.chdir(tmp_path)
+    args = ["method=greedy", "dynamics.n_segments=6", "budget=1..3", *SHORT, BASIC, f"hydra/sweeper={sweeper}"]
+    out = invoke("sweep", *args, "hydra.sweep.dir=runs/s")
+    assert out.exit_code == 0 and "3 done, 0 skipped, 0 failed" in out.output, out.output
+    assert len(composed) == compositions and len(set(composed)) == 3  # the plan composed each before, outside Hydra
+    budgets = [json.loads((tmp_path / "runs/s" / str(i) / "result.json").read_text())["constraint"] for i in range(3)]
+    assert budgets == ["budget=1", "budget=2", "budget=3"]
 
 
 def test_sweep_runs_skips_what_is_done_and_forces_on_request(tmp_path, monkeypatch):

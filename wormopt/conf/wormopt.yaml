@@ -15,6 +15,7 @@ defaults:
   - problems: default  # pretrain: the family of design problems (conf/problems/NAME.yaml)
   - codesign: default  # codesign: design variables, their box, the method
   - override hydra/launcher: joblib  # sweeps run locally in parallel, one job per core
+  - override hydra/sweeper: planned  # the basic sweeper without a second check of the planned jobs
   - _self_
 
 seed: 0
