@@ -21,6 +21,7 @@ from wormopt.mcap import read_messages, recover
 from wormopt.model import configuration
 from wormopt.runs import train_task
 from wormopt.simulator.engine import Simulator
+from wormopt.training import two_rate
 from wormopt.training.callbacks import NS_PER_TIMESTEP
 from wormopt.training.two_rate import TwoRateMaskablePPO
 
@@ -77,6 +78,26 @@ def test_same_seed_same_numbers_other_seed_other_numbers(tmp_path):
     assert all(th.equal(pa[k], pb[k]) for k in pa) and not all(th.equal(pa[k], pc[k]) for k in pa)
     episodes = [read_messages(tmp_path / n / "training.mcap", "/train/episode") for n in ("a", "b")]
     assert episodes[0] == episodes[1] and len(episodes[0]) == 96 // 4
+
+
+@pytest.mark.parametrize("overrides", [["mask=center5"], ["budget=3"], ["budget=3", "ppo.policy=segments"]])
+def test_multi_tensor_optimizer_steps_train_the_single_tensor_steps_weights_bit_for_bit(
+    tmp_path, monkeypatch, overrides
+):
+    multi = run(tmp_path, "foreach", *overrides, "ppo.total_timesteps=192")
+    monkeypatch.setattr(two_rate, "OPTIMIZER_DEFAULTS", {"foreach": False})
+    single = run(tmp_path, "single", *overrides, "ppo.total_timesteps=192")
+    optimizers = {
+        n: TwoRateMaskablePPO.load(tmp_path / n / "model.zip").policy.optimizer for n in ("foreach", "single")
+    }
+    assert [g["foreach"] for g in optimizers["foreach"].param_groups] == [True, True]
+    assert [g["foreach"] for g in optimizers["single"].param_groups] == [False, False]
+    # 192 / (4 envs x 8 steps) = 6 updates, each 2 epochs of 2 batches
+    assert all(int(s["step"]) == 6 * 2 * 2 for o in optimizers.values() for s in o.state.values())
+    pf, ps = params(tmp_path / "foreach"), params(tmp_path / "single")
+    assert all(th.equal(pf[k], ps[k]) for k in pf)
+    for key in ("config", "velocity_mps", "best_episode", "timesteps"):
+        assert multi[key] == single[key]
 
 
 @pytest.mark.parametrize("overrides", [[], ["budget=3"]])

@@ -20,6 +20,11 @@ from torch import nn
 from wormopt.config.schema import Regularizer
 from wormopt.training.regularizer import regularized
 
+# torch's multi-tensor ("foreach") optimizer steps: on the CPU they loop over the parameters with the same ops in
+# the same order as the single-tensor steps torch picks there by default, so the weights come out bitwise the same
+# (tests/test_training.py) with fewer Python calls: a Table 3 job 0.96 times the wall time (docs/benchmarks.md)
+OPTIMIZER_DEFAULTS: dict[str, Any] = {"foreach": True}
+
 
 class SharedLayers(BaseFeaturesExtractor):
     """The layers actor and critic share: flat observation (B, obs) -> features (B, layers[-1]), tanh."""
@@ -62,7 +67,7 @@ class TwoRatePolicy(MaskableActorCriticPolicy):
                 {"params": critic, "name": "critic", "lr_ratio": self.critic_lr_ratio, "lr": lr * self.critic_lr_ratio},
             ],
             lr=lr,
-            **self.optimizer_kwargs,
+            **{**OPTIMIZER_DEFAULTS, **self.optimizer_kwargs},
         )
 
     def _build_heads(self) -> None:
