@@ -63,7 +63,7 @@ def make_core(spec: EnvSpec, problem: Problem, cache: VelocityCache | None = Non
 def make_vec_env(spec: EnvSpec, problem: Problem) -> VecEnv:
     """``env.n_envs`` copies: one :class:`BatchedVecEnv` (one simulator call per step) under an
     :class:`EpisodeMonitor`, or with ``env.vectorized=false`` a DummyVecEnv of single envs with the same
-    transitions. Placement copies share one velocity cache (``.cache``, its ``simulated`` count)."""
+    transitions. Placement copies share one velocity cache (each core's ``.cache``, its ``simulated`` count)."""
     cache = (
         None
         if spec.kind == EnvKind.paper
@@ -73,5 +73,4 @@ def make_vec_env(spec: EnvSpec, problem: Problem) -> VecEnv:
         vec: VecEnv = DummyVecEnv([lambda: make_single_env(spec, problem, cache, training=True)] * spec.n_envs)
     else:
         vec = EpisodeMonitor(BatchedVecEnv(make_core(spec, problem, cache)))
-    vec.cache = cache  # type: ignore[attr-defined]  # read by the training result (configurations simulated)
     return vec
