@@ -11,13 +11,14 @@ from settings import SHORT
 from typer.testing import CliRunner
 
 from wormopt.cli.main import app
-from wormopt.config.method import MethodConf, PolicyConf
+from wormopt.config.method import MethodConf, PolicyConf, SwapOrder
 from wormopt.config.problem_family import DesignProblem
 from wormopt.design import policy_search
 from wormopt.env.family import N_FEATURES, FamilyCore, Task
 from wormopt.env.vec import BatchedVecEnv, EpisodeMonitor
 from wormopt.model import configuration
 from wormopt.model.params import WormModel
+from wormopt.search.moves import neighbours
 from wormopt.search.problem import SearchProblem, StopSearch
 from wormopt.training.two_rate import TwoRateMaskablePPO
 
@@ -233,12 +234,13 @@ def test_the_fine_tune_starts_after_finetune_after_evaluations_and_the_cap_holds
     assert all(th.equal(v, cached[k]) for k, v in policy_search.load_policy(policy_search.SHIPPED).state_dict().items())
 
 
-def test_the_local_search_after_the_beam_swaps_its_way_to_the_optimum_of_a_linear_stand_in():
+@pytest.mark.parametrize("order", ["all", "policy"])
+def test_the_local_search_after_the_beam_swaps_its_way_to_the_optimum_of_a_linear_stand_in(order):
     """On velocities linear in the segments every swap-local optimum is the optimum (the 3 largest weights): the
-    descent from the beam's best reaches it, by swaps only, before any sample is drawn."""
+    descent from the beam's best reaches it, by swaps only, before any sample is drawn, in either order."""
     calls: list[str] = []
     searched = wide_problem(220, calls)
-    design = PolicyConf(beam=4, patience=20, finetune_after=-1, local_search=True)
+    design = PolicyConf(beam=4, patience=20, finetune_after=-1, local_search=True, swap_order=SwapOrder(order))
     try:
         policy_search.run(
             shipped_designer(), searched, MethodConf(name="policy", max_evaluations=220, design=design), 0
@@ -310,5 +312,33 @@ def test_the_preset_holds_the_fine_tune_defaults():
     from wormopt.config.compose import compose
 
     preset = OmegaConf.to_container(compose(["method=policy"]).method.design)
-    want = {"beam": 32, "patience": 200, "finetune_after": 0, "lr": 0.01, "local_search": True}
+    want = {"beam": 32, "patience": 200, "finetune_after": 0, "lr": 0.01, "local_search": True, "swap_order": SwapOrder.all}
     assert preset == asdict(PolicyConf()) == want
+
+
+def test_the_ordered_descent_tries_the_most_probable_swaps_first_and_moves_on_the_first_better_batch():
+    """swap_order=policy: the first batch after the beam is the 8 unevaluated swaps of the beam's best with the
+    highest log pi, most probable first; the next batch is drawn around the best of the first batch that beat it."""
+    calls: list[str] = []
+    searched = wide_problem(220, calls)
+    design = PolicyConf(beam=4, patience=20, finetune_after=-1, local_search=True, swap_order=SwapOrder.policy)
+    d = shipped_designer()
+    try:
+        policy_search.run(d, searched, MethodConf(name="policy", max_evaluations=220, design=design), 0)
+    except StopSearch:
+        pass
+    beam = calls[: 1 + searched.notes["from_beam"]]
+    weights = np.sin(np.arange(1.0, 13.0) * 1.7)
+    score = {c: float(configuration.parse(c, 12) @ weights) for c in calls}
+    start = max(beam, key=score.get)
+    swaps = [r for r in neighbours(configuration.parse(start, 12), WIDE.constraint()) if configuration.format(r) not in beam]
+    lp = d.log_prob(np.array(swaps)).numpy()
+    want = [configuration.format(swaps[i]) for i in np.argsort(-lp, kind="stable")[: policy_search.BATCH]]
+    first = calls[len(beam) : len(beam) + policy_search.BATCH]
+    assert first == want and np.all(np.diff(np.sort(lp)[::-1][: policy_search.BATCH]) <= 0)
+    better = [c for c in first if score[c] > score[start]]
+    assert better  # on this stand-in the most probable swaps include an improvement
+    moved = max(better, key=score.get)
+    second = calls[len(beam) + policy_search.BATCH : len(beam) + 2 * policy_search.BATCH]
+    around = {configuration.format(r) for r in neighbours(configuration.parse(moved, 12), WIDE.constraint())}
+    assert second and set(second) <= around

@@ -105,6 +105,13 @@ class POSSConf:
     patience: int = 1000  # consecutive offspring without a new configuration that end the run (converged)
 
 
+class SwapOrder(Choice):
+    """``method.design.swap_order``: how method=policy's swap descent walks the neighbourhood (PolicyConf)."""
+
+    all = "all"  # greedy's best-improvement: every swap of the current configuration, then the best one
+    policy = "policy"  # first improvement: swaps in order of the policy's log-probability, a batch at a time
+
+
 @dataclass
 class PolicyConf:
     """method=policy: after the policy's greedy choice, a beam of ``beam`` over its probabilities, then samples
@@ -118,6 +125,7 @@ class PolicyConf:
     finetune_after: int = 0
     lr: float = 0.01
     local_search: bool = True  # ahead after 100 evaluations on the benchmark and a validation set of problems
+    swap_order: SwapOrder = SwapOrder.all
 
 
 @dataclass

@@ -35,7 +35,7 @@ from typing import Callable
 import numpy as np
 import torch as th
 
-from wormopt.config.method import MethodConf
+from wormopt.config.method import MethodConf, SwapOrder
 from wormopt.config.problem_family import DesignProblem
 from wormopt.config.resolve import Problem
 from wormopt.design.policy import FamilyFeatures, FamilyPolicy, logits
@@ -45,6 +45,7 @@ from wormopt.model import configuration
 from wormopt.model.params import WormModel
 from wormopt.record.record import Status, try_read
 from wormopt.search.greedy import local_search
+from wormopt.search.moves import neighbours
 from wormopt.search.problem import SearchProblem
 from wormopt.search.result import SearchResult, run_search
 from wormopt.training.torch_setup import prepare_torch
@@ -164,6 +165,22 @@ class Designer:
             score = lp[rows, cols]
         return list(picked)
 
+    def log_prob(self, rows: np.ndarray, grad: bool = False) -> th.Tensor:
+        """(B,) log pi of complete configurations ``rows`` (B, N): the sum over their picks, in increasing order,
+        of log pi(pick | the picks before); the observations are those sampling reads."""
+        count, n = rows.shape
+        k = self.problem.budget
+        picks = np.array([np.flatnonzero(r) for r in rows]).reshape(count, k)
+        partial = np.zeros((k, count, n), dtype=bool)  # [t]: the first t picks of every row
+        for t in range(1, k):
+            partial[t] = partial[t - 1]
+            partial[t, np.arange(count), picks[:, t - 1]] = True
+        core = self.core(partial.reshape(-1, n))
+        obs, masks = th.as_tensor(core.observe()), th.as_tensor(core.action_masks())
+        lp = th.log_softmax(logits(self.policy, obs, masks, grad=grad), dim=1)
+        chosen = lp.gather(1, th.as_tensor(picks.T.reshape(-1, 1)))  # row t * count + b: pick t of row b
+        return chosen.view(k, count).sum(dim=0)
+
     def sample(self, count: int, rng: np.random.Generator) -> np.ndarray:
         """``count`` configurations drawn from the policy (B, N)."""
         picked = np.zeros((count, self.problem.n_segments), dtype=bool)
@@ -185,20 +202,8 @@ class FineTune:
         self.steps = 0
 
     def log_prob(self, rows: np.ndarray) -> th.Tensor:
-        """(B,) log pi of complete configurations ``rows`` (B, N): the sum over their picks, in increasing order,
-        of log pi(pick | the picks before), with gradients; the observations are those sampling read."""
-        d = self.designer
-        count, n = rows.shape
-        picks = np.array([np.flatnonzero(r) for r in rows]).reshape(count, d.problem.budget)
-        partial = np.zeros((d.problem.budget, count, n), dtype=bool)  # [t]: the first t picks of every row
-        for t in range(1, d.problem.budget):
-            partial[t] = partial[t - 1]
-            partial[t, np.arange(count), picks[:, t - 1]] = True
-        core = d.core(partial.reshape(-1, n))
-        obs, masks = th.as_tensor(core.observe()), th.as_tensor(core.action_masks())
-        lp = th.log_softmax(logits(d.policy, obs, masks, grad=True), dim=1)
-        chosen = lp.gather(1, th.as_tensor(picks.T.reshape(-1, 1)))  # row t * count + b: pick t of row b
-        return chosen.view(d.problem.budget, count).sum(dim=0)
+        """(B,) log pi of ``rows`` under the copy, with gradients (:meth:`Designer.log_prob`)."""
+        return self.designer.log_prob(rows, grad=True)
 
     def step(self, rows: np.ndarray, scores: np.ndarray) -> None:
         """One step of REINFORCE on ``rows`` (B, N) with their ``scores`` (B,) normalised; none if all equal."""
@@ -223,6 +228,27 @@ def _evaluate(searched: SearchProblem, rows: np.ndarray, *notes: str) -> None:
             searched.notes[note] += searched.evaluations - before
 
 
+def ordered_descent(designer: Designer, searched: SearchProblem, current: np.ndarray) -> None:
+    """First-improvement swap descent from ``current``: its unevaluated swaps in order of the policy's
+    log-probability, a batch at a time; the best of the first batch that beats ``current`` becomes the current
+    one. Ends when every swap of the current configuration is evaluated and none beats it."""
+    score = searched.score[configuration.format(current)]
+    while True:
+        cand = np.array([c for c in neighbours(current, searched.constraint) if not searched.seen(c)])
+        if len(cand) == 0:
+            return
+        cand = cand[np.argsort(-designer.log_prob(cand).numpy(), kind="stable")]
+        for start in range(0, len(cand), BATCH):
+            batch = cand[start : start + BATCH]
+            scores = searched.evaluate(batch)
+            i = int(np.argmax(scores))
+            if scores[i] > score:
+                current, score = batch[i], float(scores[i])
+                break
+        else:
+            return
+
+
 def run(designer: Designer, searched: SearchProblem, conf: MethodConf, seed: int) -> None:
     """Evaluate greedy, then beam, then samples (see the module docstring); StopSearch or return (converged)."""
     greedy = designer.beam(1)[0]
@@ -237,7 +263,10 @@ def run(designer: Designer, searched: SearchProblem, conf: MethodConf, seed: int
         best = configuration.parse(searched.best_config, searched.constraint.n_segments)
         before = searched.evaluations
         try:
-            local_search(searched, best)
+            if conf.design.swap_order == SwapOrder.policy:
+                ordered_descent(designer, searched, best)
+            else:
+                local_search(searched, best)
         finally:
             searched.notes["from_local_search"] = searched.evaluations - before
     rng = np.random.default_rng(seed)

@@ -11,3 +11,4 @@ design:
                        # the first batch of samples; -1: never; docs/design.md has the measurement)
   lr: 0.01             # Adam's learning rate of the fine-tune (one REINFORCE step per batch of 8 samples)
   local_search: true   # after the beam, swap descent from its best (wormopt.search.greedy.local_search) before sampling
+  swap_order: all      # the descent's order: all (every swap, then the best) or policy (most probable first)
