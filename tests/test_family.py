@@ -18,7 +18,7 @@ from wormopt.model.params import WormModel
 
 
 def test_the_sampler_is_seeded_and_pinned_to_the_same_draws_on_any_machine():
-    conf = problem_family.from_cfg(compose([]))
+    conf = problem_family.from_cfg(ProblemFamilyConf(n_segments=[8, 20], budget_fraction=[0.2, 0.5]))
     first = problem_family.sample_many(conf, 3, seed=0)
     assert first == problem_family.sample_many(conf, 3, seed=0) != problem_family.sample_many(conf, 3, seed=1)
     # PCG64 draws, numbers pinned: a change of the draw order or of the generator shows here
@@ -37,10 +37,10 @@ def test_the_sampler_is_seeded_and_pinned_to_the_same_draws_on_any_machine():
 
 def test_every_draw_of_the_default_family_lies_in_its_ranges():
     problems = problem_family.sample_many(problem_family.from_cfg(compose([])), 300, seed=5)
-    assert {p.n_segments for p in problems} == set(range(8, 21))  # 300 draws meet all 13 sizes
+    assert {p.n_segments for p in problems} == set(range(8, 33))  # 300 draws meet all 25 sizes
     assert {len(p.masked) for p in problems} == {0, 1, 2}
     for p in problems:
-        assert 1 <= p.budget <= p.free and abs(p.budget / p.n_segments - 0.35) <= 0.15 + 0.5 / p.n_segments
+        assert 1 <= p.budget <= p.free and abs(p.budget / p.n_segments - 0.325) <= 0.175 + 0.5 / p.n_segments
         assert all(1 <= s <= p.n_segments for s in p.masked) and len(set(p.masked)) == len(p.masked)
         assert 0.75 <= p.waves <= 2.25 and round(p.waves, 2) == p.waves
         assert p.dphi == pytest.approx(2 * math.pi * p.waves / p.n_segments, rel=1e-15)

@@ -35,9 +35,9 @@ class ProblemFamilyConf:
     ``dynamics.mu`` and ``dynamics.beta``, empty = the model's value."""
 
     name: str = "default"
-    n_segments: List[int] = field(default_factory=lambda: [8, 20])
+    n_segments: List[int] = field(default_factory=lambda: [8, 32])
     budget: List[int] = field(default_factory=list)
-    budget_fraction: List[float] = field(default_factory=lambda: [0.2, 0.5])
+    budget_fraction: List[float] = field(default_factory=lambda: [0.15, 0.5])
     masked: List[int] = field(default_factory=lambda: [0, 2])
     mask_layout: str = "uniform"
     waves: List[float] = field(default_factory=lambda: [0.75, 2.25])

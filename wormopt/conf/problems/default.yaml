@@ -1,9 +1,9 @@
 # The training family of `wormopt pretrain` (wormopt/config/problem_family.py; docs/design.md says why each range).
 # Every range is inclusive [min, max]; min = max fixes a value.
 name: default
-n_segments: [8, 20]         # N
+n_segments: [8, 32]         # N
 budget: []                  # empty: budget_fraction decides k
-budget_fraction: [0.2, 0.5] # k = round(fraction x N), within 1..free segments
+budget_fraction: [0.15, 0.5] # k = round(fraction x N), within 1..free segments
 masked: [0, 2]              # how many segments are masked ...
 mask_layout: uniform        # ... anywhere (uniform), contiguous anywhere (block) or contiguous in the middle (central)
 waves: [0.75, 2.25]         # waves per body, w = dphi N / (2 pi); 1 is the model's default gait at every N
