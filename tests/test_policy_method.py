@@ -155,12 +155,13 @@ def test_the_shipped_policy_loads_and_designs_n_11_budget_5(tmp_path):
     assert record["policy"] == str(policy_search.SHIPPED) and record["stop"] == "max_evaluations"
 
 
-# the fine-tune: the shipped policy on a problem of 220 configurations, a stand-in's velocities
+# a problem of 220 configurations with a stand-in's velocities: the swap descent with the shipped policy, the
+# fine-tune with the untrained one (the shipped policy is so sure here that 32 samples are 2 configurations)
 WIDE = DesignProblem(12, 3, (), 1.0, 1.335, 0.3, 0.4, 5.0)
 
 
-def shipped_designer():
-    return policy_search.Designer(policy_search.load_policy(policy_search.SHIPPED), WIDE, BASE)
+def shipped_designer(path=policy_search.SHIPPED):
+    return policy_search.Designer(policy_search.load_policy(path), WIDE, BASE)
 
 
 def wide_problem(cap, calls):
@@ -177,8 +178,8 @@ def state(policy):
     return {k: v.clone() for k, v in policy.state_dict().items()}
 
 
-def test_a_step_moves_the_copy_toward_the_better_sample_and_leaves_the_cached_policy_alone():
-    d = shipped_designer()
+def test_a_step_moves_the_copy_toward_the_better_sample_and_leaves_the_cached_policy_alone(policy_zip):
+    d = shipped_designer(policy_zip)
     before = state(d.policy)
     tune = policy_search.FineTune(d, lr=1e-3)
     rows = d.sample(6, np.random.default_rng(0))
@@ -195,12 +196,12 @@ def test_a_step_moves_the_copy_toward_the_better_sample_and_leaves_the_cached_po
     changed = [k for k, v in tune.designer.policy.state_dict().items() if not th.equal(v, before[k])]
     assert "action_net.score.weight" in changed and "features_extractor.convs.0.weight" in changed
     assert all(th.equal(v, before[k]) for k, v in d.policy.state_dict().items())  # the cached one: untouched
-    assert policy_search.load_policy(policy_search.SHIPPED) is d.policy
+    assert policy_search.load_policy(policy_zip) is d.policy
     tune.step(pair, np.array([1.5, 1.5]))  # equal scores teach nothing: no step
     assert tune.steps == 1
 
 
-def run_wide(cap, after, seed=0, lr=1e-2):
+def run_wide(path, cap, after, seed=0, lr=1e-2):
     calls: list[str] = []
     searched = wide_problem(cap, calls)
     conf = MethodConf(
@@ -210,16 +211,16 @@ def run_wide(cap, after, seed=0, lr=1e-2):
         design=PolicyConf(beam=4, patience=5000, finetune_after=after, lr=lr, local_search=False),
     )
     with pytest.raises(StopSearch) as done:
-        policy_search.run(shipped_designer(), searched, conf, seed)
+        policy_search.run(shipped_designer(path), searched, conf, seed)
     assert done.value.reason == "max_evaluations"
     return searched, calls
 
 
 @pytest.mark.parametrize("after", [0, 13])
-def test_the_fine_tune_starts_after_finetune_after_evaluations_and_the_cap_holds(after):
-    cached = state(policy_search.load_policy(policy_search.SHIPPED))
-    plain, plain_calls = run_wide(40, -1)
-    tuned, calls = run_wide(40, after)
+def test_the_fine_tune_starts_after_finetune_after_evaluations_and_the_cap_holds(after, policy_zip):
+    cached = state(policy_search.load_policy(policy_zip))
+    plain, plain_calls = run_wide(policy_zip, 40, -1)
+    tuned, calls = run_wide(policy_zip, 40, after)
     assert plain.notes["finetune_steps"] == plain.notes["sampled_finetuned"] == 0
     for s, c in ((plain, plain_calls), (tuned, calls)):  # the cap, exactly, each configuration once
         assert s.evaluations == len(c) == len(set(c)) == 40 and 1 + s.notes["from_beam"] + s.notes["sampled"] == 40
@@ -231,7 +232,7 @@ def test_the_fine_tune_starts_after_finetune_after_evaluations_and_the_cap_holds
     assert calls != plain_calls  # and then another
     if after == 13:  # the first batch sampled once 13 were spent is the last sampled by the pretrained policy
         assert untuned - 13 <= policy_search.BATCH and calls[:13] == plain_calls[:13]
-    assert all(th.equal(v, cached[k]) for k, v in policy_search.load_policy(policy_search.SHIPPED).state_dict().items())
+    assert all(th.equal(v, cached[k]) for k, v in policy_search.load_policy(policy_zip).state_dict().items())
 
 
 @pytest.mark.parametrize("order", ["all", "policy"])
@@ -255,16 +256,18 @@ def test_the_local_search_after_the_beam_swaps_its_way_to_the_optimum_of_a_linea
     assert all(c.count("X") == 3 for c in descent) and len(set(calls)) == len(calls) == searched.evaluations
 
 
-def test_the_same_seed_gives_the_same_fine_tuned_run_and_another_seed_another():
-    (a, calls_a), (b, calls_b), (c, calls_c) = run_wide(40, 0, 3), run_wide(40, 0, 3), run_wide(40, 0, 4)
+def test_the_same_seed_gives_the_same_fine_tuned_run_and_another_seed_another(policy_zip):
+    runs = [run_wide(policy_zip, 40, 0, seed) for seed in (3, 3, 4)]
+    (a, calls_a), (b, calls_b), (c, calls_c) = runs
     assert calls_a == calls_b and a.notes == b.notes and a.best_score == b.best_score
     assert [r.best_score for r in a.rows] == [r.best_score for r in b.rows]
     assert calls_c != calls_a and c.notes["finetune_steps"] >= 1  # another seed: other samples, another copy
 
 
-def test_the_search_command_fine_tunes_the_same_per_seed(tmp_path, monkeypatch):
+def test_the_search_command_fine_tunes_the_same_per_seed(tmp_path, monkeypatch, policy_zip):
     monkeypatch.chdir(tmp_path)
     problem = [*SHORT, "dynamics.n_segments=10", "budget=3", "method.max_evaluations=30", "method.design.beam=4"]
+    problem += [f"method.policy={policy_zip}"]  # the untrained policy: its samples differ (the shipped one's repeat)
     problem += ["method.design.local_search=false"]  # the samples follow the beam: the fine-tune has evaluations
 
     def record(seed, name):
@@ -312,7 +315,7 @@ def test_the_preset_holds_the_fine_tune_defaults():
     from wormopt.config.compose import compose
 
     preset = OmegaConf.to_container(compose(["method=policy"]).method.design)
-    want = {"beam": 32, "patience": 200, "finetune_after": 0, "lr": 0.01, "local_search": True, "swap_order": SwapOrder.all}
+    want = {"beam": 8, "patience": 200, "finetune_after": 0, "lr": 0.01, "local_search": True, "swap_order": SwapOrder.policy}
     assert preset == asdict(PolicyConf()) == want
 
 

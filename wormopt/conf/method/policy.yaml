@@ -5,10 +5,10 @@ name: policy
 max_evaluations: 32    # the regime it is built for: a handful of evaluations per new problem
 policy: null           # a finished pretraining run directory (or its model.zip); null = the policy shipped in wormopt
 design:
-  beam: 32             # configurations the beam keeps per step (its most probable complete ones are evaluated in order)
+  beam: 8              # configurations the beam keeps per step (its most probable complete ones are evaluated in order)
   patience: 200        # consecutive samples already evaluated that end the run (converged)
   finetune_after: 0    # evaluations spent before each batch of samples fine-tunes a copy of the policy (0: from
                        # the first batch of samples; -1: never; docs/design.md has the measurement)
   lr: 0.01             # Adam's learning rate of the fine-tune (one REINFORCE step per batch of 8 samples)
-  local_search: true   # after the beam, swap descent from its best (wormopt.search.greedy.local_search) before sampling
-  swap_order: all      # the descent's order: all (every swap, then the best) or policy (most probable first)
+  local_search: true   # after the beam, a swap descent from its best before sampling
+  swap_order: policy   # the descent's order: policy (most probable swaps first, 8 at a time) or all (greedy's)
