@@ -67,14 +67,32 @@ MARKS = (1, 10, 32, 100, 1000)  # evaluations at which the fraction within 1 % i
 # the policy was pretrained with the steady-state detector (its record's command): the benchmark poses every
 # problem in the same physics, which is also 2.5 times cheaper per configuration (docs/benchmarks.md)
 PHYSICS = ("sim.steady=detect",)
+D = "method.design."
+POLICY_VARIANTS: dict[str, tuple[str, ...]] = {  # label -> overrides of method=policy
+    "policy": (),  # the preset: a beam of 8, the swap descent in the policy's order, samples and the fine-tune
+    "policy-no-swap": (f"{D}local_search=false",),
+    "policy-no-finetune": (f"{D}finetune_after=-1", f"{D}local_search=false"),
+    # tried on the validation set (docs/design-benchmark.md): other beams, and greedy's descent (every swap)
+    "policy-b4": (f"{D}beam=4",),
+    "policy-b16": (f"{D}beam=16",),
+    "policy-b32": (f"{D}beam=32",),
+    "policy-b8-all": (f"{D}swap_order=all",),
+    "policy-b16-all": (f"{D}beam=16", f"{D}swap_order=all"),
+    "policy-b32-all": (f"{D}beam=32", f"{D}swap_order=all"),  # the preset until 2026-12-25
+    "policy-b32-no-swap": (f"{D}beam=32", f"{D}local_search=false"),  # the preset until 2026-12-18
+}
+# the policy shipped until 2026-12-25 (bench/policies/v1), kept so that its rows can be rerun, each label with
+# the settings its rows were run with (docs/design-benchmark.md)
+EARLIER_POLICIES: dict[str, Path] = {"v1": HERE / "policies" / "v1.zip"}
+V1 = f"method.policy={EARLIER_POLICIES['v1']}"
+EARLIER_VARIANTS: dict[str, tuple[str, ...]] = {  # label -> overrides of method=policy
+    "policy-v1": (V1, *POLICY_VARIANTS["policy-b32-all"]),
+    "policy-v1-no-swap": (V1, *POLICY_VARIANTS["policy-b32-no-swap"]),
+    "policy-v1-no-finetune": (V1, f"{D}beam=32", f"{D}finetune_after=-1", f"{D}local_search=false"),
+    **{f"policy-v1-b{b}": (V1, f"{D}beam={b}", f"{D}swap_order=all") for b in (4, 8, 16)},
+}
 METHODS: dict[str, tuple[str, ...]] = {  # label -> method overrides
-    "policy": ("method=policy",),  # the preset: the beam, the swap descent from its best, samples and the fine-tune
-    "policy-no-swap": ("method=policy", "method.design.local_search=false"),  # the preset before 2026-12-18
-    "policy-no-finetune": ("method=policy", "method.design.finetune_after=-1", "method.design.local_search=false"),
-    # other beam sizes, for the validation set (docs/design-benchmark.md)
-    "policy-b4": ("method=policy", "method.design.beam=4"),
-    "policy-b8": ("method=policy", "method.design.beam=8"),
-    "policy-b16": ("method=policy", "method.design.beam=16"),
+    **{label: ("method=policy", *more) for label, more in {**POLICY_VARIANTS, **EARLIER_VARIANTS}.items()},
     "block": ("method=block",),
     "greedy": ("method=greedy",),
     "anneal": ("method=anneal",),
@@ -89,13 +107,20 @@ METHODS: dict[str, tuple[str, ...]] = {  # label -> method overrides
     "random": ("method=random",),
 }
 DETERMINISTIC = ("block", "greedy")
-BEAM_SIZES = ("policy-b4", "policy-b8", "policy-b16")  # the validation set's; the benchmark runs the preset's beam
-DEFAULT_METHODS = tuple(m for m in METHODS if m not in BEAM_SIZES)
+VALIDATION_ONLY = tuple(POLICY_VARIANTS)[3:]  # settings tried on the validation set; the benchmark runs the preset
 
 
 def is_policy(label: str) -> bool:
-    """Whether a METHODS label is a variant of method=policy (the shipped policy, not a classical search)."""
+    """Whether a METHODS label is a variant of method=policy (a pretrained policy, not a classical search)."""
     return METHODS.get(label, ("",))[0] == "method=policy"
+
+
+def names_a_policy(label: str) -> bool:
+    """Whether a METHODS label runs a policy of its own (an earlier one) rather than the shipped or --policy one."""
+    return any(o.startswith("method.policy=") for o in METHODS[label])
+
+
+DEFAULT_METHODS = tuple(m for m in METHODS if m not in VALIDATION_ONLY and not names_a_policy(m))
 
 
 TRUTH_METHODS = ("anneal", "ea-fast")  # the strongest searches at large caps (bench/methods.md), seed 0
@@ -140,8 +165,18 @@ def pretraining_record(policy: str | None) -> dict:
     return json.loads(path.read_text())
 
 
+def earlier_record(name: str) -> dict:
+    """The pretraining record of an earlier shipped policy, kept beside its zip."""
+    return json.loads(EARLIER_POLICIES[name].with_suffix(".json").read_text())
+
+
 def pretraining_pool(record: dict) -> list[problem_family.DesignProblem]:
-    conf = problem_family.from_cfg(compose([f"problems={record['family']}"]))
+    """The pool the record's policy was pretrained on, from the family's ranges as recorded (a shipped record's
+    ``problems``, a run's ``setting``): the family's yaml may have changed since."""
+    ranges = record.get("problems") or {
+        k.split(".", 1)[1]: v for k, v in record.get("setting", {}).items() if k.startswith("problems.")
+    }
+    conf = problem_family.from_cfg(problem_family.ProblemFamilyConf(**ranges))
     return problem_family.sample_many(conf, int(record["pool"]), int(record["seed"]))
 
 
@@ -261,7 +296,8 @@ def run_problem(index: int, p: problem_family.DesignProblem, args: Any, done: se
         if key(row) in done:
             continue
         if (label, cap) not in composed:
-            extra = [f"method.policy={args.policy}"] if is_policy(label) and args.policy else []
+            given = is_policy(label) and args.policy and not names_a_policy(label)
+            extra = [f"method.policy={args.policy}"] if given else []
             composed[label, cap] = runner(
                 label, compose([*base, *METHODS[label], f"method.max_evaluations={cap}", *extra])
             )
@@ -495,19 +531,23 @@ def policy_section(runs: dict[str, list[float]], record: dict) -> list[str]:
     if not classical:  # a run of policy variants alone (a validation set)
         return [*lines, "No classical method was run: no break-even."]
     best = min(classical, key=lambda m: (classical[m], m))
-    mine = nearest_rank(runs["policy"], 0.5)
-    p = break_even(float(record["evaluations"]), mine, classical[best])
-    lines.append(
-        f"Per problem (median evaluations to 1 %): policy {fmt(mine)}, the best classical method ({best}) "
-        f"{fmt(classical[best])}. "
-        + (
-            "The policy never breaks even: it does not get within 1 % more cheaply per problem."
-            if p is None
-            else f"Break-even after {p:,} problems: {record['evaluations']:,} + P x {fmt(mine)} < P x "
-            f"{fmt(classical[best])} from P = {p:,}."
-        )
-    )
-    return lines
+    earlier = [(f"policy-{name}", earlier_record(name)) for name in EARLIER_POLICIES]
+    for label, pretrained in [("policy", record), *((m, r) for m, r in earlier if m in runs)]:
+        mine = nearest_rank(runs[label], 0.5)
+        p = break_even(float(pretrained["evaluations"]), mine, classical[best])
+        lines += [
+            f"Per problem (median evaluations to 1 %): {label} {fmt(mine)}"
+            + ("" if label == "policy" else f" ({pretrained['evaluations']:,} evaluations of pretraining)")
+            + f", the best classical method ({best}) {fmt(classical[best])}. "
+            + (
+                "It never breaks even: it does not get within 1 % more cheaply per problem."
+                if p is None
+                else f"Break-even after {p:,} problems: {pretrained['evaluations']:,} + P x {fmt(mine)} < P x "
+                f"{fmt(classical[best])} from P = {p:,}."
+            ),
+            "",
+        ]
+    return lines[:-1]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -543,7 +583,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     started = time.strftime("%Y-%m-%d %H:%M", time.gmtime())
     load_before = os.getloadavg()[0]
     record = pretraining_record(args.policy)
-    problems = test_problems(args.problems, pretraining_pool(record), args.stream)
+    pools = [pretraining_pool(r) for r in (record, *map(earlier_record, EARLIER_POLICIES))]
+    problems = test_problems(args.problems, [p for pool in pools for p in pool], args.stream)
     if not args.report_only:
         import torch
 

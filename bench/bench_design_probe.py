@@ -18,6 +18,8 @@ import math
 import time
 from pathlib import Path
 
+from bench_design import pretraining_pool, pretraining_record  # beside this script
+
 from wormopt.config import problem_family
 from wormopt.config.compose import compose
 from wormopt.model.gap import velocity_gap
@@ -29,10 +31,9 @@ CAP = 32
 AFTER = (1, 10, 32)
 
 
-def problems(count: int, max_n: int) -> list[problem_family.DesignProblem]:
+def problems(count: int, max_n: int, policy: str | None) -> list[problem_family.DesignProblem]:
     test = problem_family.from_cfg(compose(["problems=test"]))
-    # pretraining's pool (default seed, pool size)
-    pool = set(problem_family.sample_many(problem_family.from_cfg(compose([])), 64, seed=0))
+    pool = set(pretraining_pool(pretraining_record(policy)))  # as the benchmark re-samples it
     drawn = [p for p in problem_family.sample_many(test, 50 * count, PROBE_SEED) if p.n_segments <= max_n]
     assert not set(drawn) & pool
     return drawn[:count]
@@ -52,7 +53,7 @@ def main() -> None:
     parser.add_argument("--table", type=Path, default=Path(__file__).parent / "design_probe.csv")
     args = parser.parse_args()
     rows = []
-    for p in problems(args.problems, args.max_n):
+    for p in problems(args.problems, args.max_n, args.policy):
         base = [*p.overrides(), f"runs_root={args.out}", f"method.max_evaluations={CAP}"]
         for method in ("policy", "block"):
             extra = [f"method.policy={args.policy}"] if method == "policy" and args.policy else []
