@@ -80,6 +80,7 @@ POLICY_VARIANTS: dict[str, tuple[str, ...]] = {  # label -> overrides of method=
     "policy-b16-all": (f"{D}beam=16", f"{D}swap_order=all"),
     "policy-b32-all": (f"{D}beam=32", f"{D}swap_order=all"),  # the preset until 2026-12-25
     "policy-b32-no-swap": (f"{D}beam=32", f"{D}local_search=false"),  # the preset until 2026-12-18
+    "policy-reheat2": (f"{D}reheat=2",),  # samples that repeat raise the sampling temperature
 }
 # the policy shipped until 2026-12-25 (bench/policies/v1), kept so that its rows can be rerun, each label with
 # the settings its rows were run with (docs/design-benchmark.md)

@@ -66,7 +66,8 @@ def main(argv: list[str] | None = None) -> int:
         shutil.copyfile(args.run_dir / "model.zip", tmp)
     with atomic_path(args.out / "default.json") as tmp:
         tmp.write_text(json.dumps(record, indent=2) + "\n")
-    print(f"shipped {args.run_dir}: {record['evaluations']:,} evaluations, {record['wall_s']:.0f} s: {record['command']}")
+    cost = f"{record['evaluations']:,} evaluations, {record['wall_s']:.0f} s"
+    print(f"shipped {args.run_dir}: {cost}: {record['command']}")
     return 0
 
 

@@ -298,6 +298,8 @@ def test_the_search_command_fine_tunes_the_same_per_seed(tmp_path, monkeypatch, 
         (["method.design.finetune_after=-2"], "method.design.finetune_after=-2 is invalid: must be >= 0, or -1"),
         (["method.design.lr=0"], "method.design.lr=0.0 is invalid: must be finite and > 0"),
         (["method.design.lr=nan"], "method.design.lr=nan is invalid: must be finite and > 0"),
+        (["method.design.reheat=0.5"], "method.design.reheat=0.5 is invalid: must be finite and >= 1 (1: never)"),
+        (["method.design.reheat=inf"], "method.design.reheat=inf is invalid: must be finite and >= 1 (1: never)"),
     ],
 )
 def test_bad_fine_tune_settings_are_one_line_exit_2_and_no_run_dir(tmp_path, monkeypatch, extra, words):
@@ -315,7 +317,8 @@ def test_the_preset_holds_the_fine_tune_defaults():
     from wormopt.config.compose import compose
 
     preset = OmegaConf.to_container(compose(["method=policy"]).method.design)
-    want = {"beam": 8, "patience": 200, "finetune_after": 0, "lr": 0.01, "local_search": True, "swap_order": SwapOrder.policy}
+    want = {"beam": 8, "patience": 200, "finetune_after": 0, "lr": 0.01, "local_search": True}
+    want |= {"swap_order": SwapOrder.policy, "reheat": 1.0}
     assert preset == asdict(PolicyConf()) == want
 
 
@@ -334,7 +337,8 @@ def test_the_ordered_descent_tries_the_most_probable_swaps_first_and_moves_on_th
     weights = np.sin(np.arange(1.0, 13.0) * 1.7)
     score = {c: float(configuration.parse(c, 12) @ weights) for c in calls}
     start = max(beam, key=score.get)
-    swaps = [r for r in neighbours(configuration.parse(start, 12), WIDE.constraint()) if configuration.format(r) not in beam]
+    around_start = neighbours(configuration.parse(start, 12), WIDE.constraint())
+    swaps = [r for r in around_start if configuration.format(r) not in beam]
     lp = d.log_prob(np.array(swaps)).numpy()
     want = [configuration.format(swaps[i]) for i in np.argsort(-lp, kind="stable")[: policy_search.BATCH]]
     first = calls[len(beam) : len(beam) + policy_search.BATCH]
@@ -345,3 +349,27 @@ def test_the_ordered_descent_tries_the_most_probable_swaps_first_and_moves_on_th
     second = calls[len(beam) + policy_search.BATCH : len(beam) + 2 * policy_search.BATCH]
     around = {configuration.format(r) for r in neighbours(configuration.parse(moved, 12), WIDE.constraint())}
     assert second and set(second) <= around
+
+
+@pytest.mark.parametrize("reheat", [1.0, 2.0])
+def test_reheat_spreads_a_sure_policys_samples_over_the_cap_where_without_it_they_repeat_until_patience(reheat):
+    """The shipped policy on WIDE: 32 samples are 2 configurations. Without reheat the samples repeat and patience
+    ends the run short of the cap; with reheat 2 every batch that brings nothing new flattens them, and the run
+    spends the cap, each configuration once. Until the first such batch the two runs are the same."""
+    runs = {}
+    for factor in (1.0, reheat):
+        calls: list[str] = []
+        searched = wide_problem(120, calls)
+        design = PolicyConf(beam=4, patience=40, finetune_after=-1, local_search=False, reheat=factor)
+        try:
+            policy_search.run(shipped_designer(), searched, MethodConf("policy", max_evaluations=120, design=design), 0)
+            runs[factor] = ("converged", calls, searched)
+        except StopSearch as stop:
+            runs[factor] = (stop.reason, calls, searched)
+    stop, calls, searched = runs[reheat]
+    if reheat == 1.0:
+        assert stop == "converged" and searched.evaluations < 40
+    else:
+        assert stop == "max_evaluations" and searched.evaluations == len(calls) == len(set(calls)) == 120
+        plain = runs[1.0][1]
+        assert calls[: len(plain)] == plain  # the same run until the samples first brought nothing new

@@ -2,12 +2,16 @@
 
 Order of evaluation: the policy's greedy choice first (argmax at every pick); then the most probable
 configurations of a beam of ``method.design.beam`` over its probabilities, most probable first (distinct by
-construction, deterministic); with ``method.design.local_search``, greedy's swap descent from the best of those
-until no swap improves (as ``method=block`` after its blocks); then configurations sampled from it (seeded),
+construction, deterministic); with ``method.design.local_search``, a swap descent from the best of those until
+no swap improves, in ``method.design.swap_order``: the policy's (its most probable unevaluated swaps first, 8 at a
+time, moving on the first batch that improves) or all (greedy's, as ``method=block`` after its blocks); then
+configurations sampled from it (seeded),
 skipping those already evaluated, until the cap, every allowed configuration, or ``method.design.patience``
-repeats in a row (converged). A beam before sampling: a sharp policy's samples mostly repeat its favourite, while
-the beam lists the runners-up in order of the policy's belief, which is what a handful of evaluations should be
-spent on.
+repeats in a row (converged); with ``method.design.reheat`` above 1, every batch of samples that brings no new
+configuration multiplies the sampling temperature by it (each pick from pi ** (1 / T), the fine-tune's log pi
+untempered), so a sure policy's samples spread out instead of repeating until patience ends the run. A beam
+before sampling: a sharp policy's samples mostly repeat its favourite, while the beam lists the runners-up in
+order of the policy's belief, which is what a handful of evaluations should be spent on.
 
 The fine-tune: once ``method.design.finetune_after`` evaluations are spent (0: from the first batch of samples;
 -1: never), the samples come from a private copy of the policy (the loaded one, cached, is never touched), and
@@ -20,8 +24,8 @@ new ones; leaving them out would bias the gradient against what the policy alrea
 is involved: the samples come from numpy's generator seeded by ``seed``, and each step is a function of them, so
 a seed gives the same run. ``result.json`` adds ``finetune_steps`` and ``sampled_finetuned`` (evaluations
 sampled from the copy after its first step). Defaults (0, lr 0.01) and what they are worth: docs/design.md
-(``bench/bench_policy_finetune.py``); under the preset cap of 32 the beam spends every evaluation and nothing is
-fine-tuned.
+(``bench/bench_policy_finetune.py``); under the preset cap of 32 the beam and the descent spend most or all of
+it.
 """
 
 from __future__ import annotations
@@ -122,6 +126,8 @@ def check(conf: MethodConf, problem: Problem) -> None:
         raise ConfigError(f"method.design.finetune_after={after} is invalid: must be >= 0, or -1 (no fine-tune)")
     if not (math.isfinite(conf.design.lr) and conf.design.lr > 0):
         raise ConfigError(f"method.design.lr={conf.design.lr} is invalid: must be finite and > 0")
+    if not (math.isfinite(conf.design.reheat) and conf.design.reheat >= 1):
+        raise ConfigError(f"method.design.reheat={conf.design.reheat} is invalid: must be finite and >= 1 (1: never)")
     design_problem(problem)
     load_policy(policy_file(conf))
 
@@ -181,11 +187,11 @@ class Designer:
         chosen = lp.gather(1, th.as_tensor(picks.T.reshape(-1, 1)))  # row t * count + b: pick t of row b
         return chosen.view(k, count).sum(dim=0)
 
-    def sample(self, count: int, rng: np.random.Generator) -> np.ndarray:
-        """``count`` configurations drawn from the policy (B, N)."""
+    def sample(self, count: int, rng: np.random.Generator, temperature: float = 1.0) -> np.ndarray:
+        """``count`` configurations drawn from the policy (B, N), each pick from pi ** (1 / temperature)."""
         picked = np.zeros((count, self.problem.n_segments), dtype=bool)
         for _ in range(self.problem.budget):
-            p = np.exp(self.log_probs(self.core(picked)))
+            p = np.exp(self.log_probs(self.core(picked)) / temperature)
             cdf = np.cumsum(p, axis=1)
             j = np.argmax(cdf > rng.random(count)[:, None] * cdf[:, -1:], axis=1)
             picked[np.arange(count), j] = True
@@ -271,11 +277,11 @@ def run(designer: Designer, searched: SearchProblem, conf: MethodConf, seed: int
             searched.notes["from_local_search"] = searched.evaluations - before
     rng = np.random.default_rng(seed)
     after, tune = conf.design.finetune_after, None
-    repeats = 0
+    repeats, temperature = 0, 1.0
     while repeats < conf.design.patience:
         if tune is None and 0 <= after <= searched.evaluations:
             tune = FineTune(designer, conf.design.lr)
-        rows = (tune.designer if tune else designer).sample(BATCH, rng)
+        rows = (tune.designer if tune else designer).sample(BATCH, rng, temperature)
         fresh: list[np.ndarray] = []
         for row in rows:
             if searched.seen(row) or any((row == f).all() for f in fresh):
@@ -285,6 +291,8 @@ def run(designer: Designer, searched: SearchProblem, conf: MethodConf, seed: int
                 fresh.append(row)
         if fresh:
             _evaluate(searched, np.array(fresh), "sampled", *(["sampled_finetuned"] if tune and tune.steps else []))
+        else:  # a sure policy repeats itself: flatten its samples (and the copy's) until they bring new ones
+            temperature *= conf.design.reheat
         if tune:
             tune.step(rows, np.array([searched.score[configuration.format(r)] for r in rows]))
             searched.notes["finetune_steps"] = tune.steps

@@ -12,3 +12,4 @@ design:
   lr: 0.01             # Adam's learning rate of the fine-tune (one REINFORCE step per batch of 8 samples)
   local_search: true   # after the beam, a swap descent from its best before sampling
   swap_order: policy   # the descent's order: policy (most probable swaps first, 8 at a time) or all (greedy's)
+  reheat: 1.0          # after a batch of samples with nothing new, the sampling temperature times this (1: never)
