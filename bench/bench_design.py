@@ -108,7 +108,8 @@ METHODS: dict[str, tuple[str, ...]] = {  # label -> method overrides
     "random": ("method=random",),
 }
 DETERMINISTIC = ("block", "greedy")
-VALIDATION_ONLY = tuple(POLICY_VARIANTS)[3:]  # settings tried on the validation set; the benchmark runs the preset
+BENCHMARKED = ("policy", "policy-no-swap", "policy-no-finetune")  # the preset, and without its later stages
+VALIDATION_ONLY = tuple(v for v in POLICY_VARIANTS if v not in BENCHMARKED)  # settings tried on the validation set
 
 
 def is_policy(label: str) -> bool:
@@ -171,13 +172,17 @@ def earlier_record(name: str) -> dict:
     return json.loads(EARLIER_POLICIES[name].with_suffix(".json").read_text())
 
 
-def pretraining_pool(record: dict) -> list[problem_family.DesignProblem]:
-    """The pool the record's policy was pretrained on, from the family's ranges as recorded (a shipped record's
-    ``problems``, a run's ``setting``): the family's yaml may have changed since."""
-    ranges = record.get("problems") or {
+def family_ranges(record: dict) -> dict:
+    """The family's ranges as pretrained: a shipped record's ``problems``, else a run's ``setting``."""
+    return record.get("problems") or {
         k.split(".", 1)[1]: v for k, v in record.get("setting", {}).items() if k.startswith("problems.")
     }
-    conf = problem_family.from_cfg(problem_family.ProblemFamilyConf(**ranges))
+
+
+def pretraining_pool(record: dict) -> list[problem_family.DesignProblem]:
+    """The pool the record's policy was pretrained on, from the family's ranges as recorded (the family's yaml
+    may have changed since)."""
+    conf = problem_family.from_cfg(problem_family.ProblemFamilyConf(**family_ranges(record)))
     return problem_family.sample_many(conf, int(record["pool"]), int(record["seed"]))
 
 

@@ -20,9 +20,9 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from bench_design import family_ranges, pretraining_pool  # beside this script
 
 from wormopt.atomic import atomic_path
-from wormopt.config import problem_family
 from wormopt.config.compose import compose
 from wormopt.env.family import Task
 from wormopt.model.params import WormModel
@@ -42,13 +42,13 @@ def shipped_record(run_dir: Path) -> dict:
     overrides = yaml.safe_load((run_dir / ".hydra" / "overrides.yaml").read_text())
     record = {k: result[k] for k in KEPT if k in result}
     record["command"] = "wormopt pretrain " + " ".join(overrides)
-    record["problems"] = {k.split(".", 1)[1]: v for k, v in result["setting"].items() if k.startswith("problems.")}
-    family = problem_family.from_cfg(problem_family.ProblemFamilyConf(**record["problems"]))
+    record["problems"] = family_ranges(result)
     base = WormModel.from_cfg(compose([o for o in overrides if not o.startswith("problems")]))
     full = []
-    for p in problem_family.sample_many(family, int(result["pool"]), int(result["seed"])):
+    for p in pretraining_pool(result):
         task = Task.of(p, base)
-        full.append(float(task.velocities(~task.constraint.mask_vector()[None])[0]))
+        task.velocities(np.zeros((0, p.n_segments), dtype=bool))  # the first call simulates v_full, as pretraining
+        full.append(float(task.full))
     record["v_full_mps"] = {
         "min": min(full), "median": float(np.median(full)), "max": max(full),
         "source": "each pool problem's full activation, simulated again in the run's physics (bench/ship_policy.py)",
