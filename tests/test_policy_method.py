@@ -351,25 +351,24 @@ def test_the_ordered_descent_tries_the_most_probable_swaps_first_and_moves_on_th
     assert second and set(second) <= around
 
 
-@pytest.mark.parametrize("reheat", [1.0, 2.0])
-def test_reheat_spreads_a_sure_policys_samples_over_the_cap_where_without_it_they_repeat_until_patience(reheat):
+def reheated_run(reheat: float) -> tuple[str, list[str], SearchProblem]:
+    """The shipped policy on WIDE, samples straight after a beam of 4, no fine-tune: (stop, calls, problem)."""
+    calls: list[str] = []
+    searched = wide_problem(120, calls)
+    design = PolicyConf(beam=4, patience=40, finetune_after=-1, local_search=False, reheat=reheat)
+    try:
+        policy_search.run(shipped_designer(), searched, MethodConf("policy", max_evaluations=120, design=design), 0)
+        return "converged", calls, searched
+    except StopSearch as stop:
+        return stop.reason, calls, searched
+
+
+def test_reheat_spreads_a_sure_policys_samples_over_the_cap_where_without_it_they_repeat_until_patience():
     """The shipped policy on WIDE: 32 samples are 2 configurations. Without reheat the samples repeat and patience
     ends the run short of the cap; with reheat 2 every batch that brings nothing new flattens them, and the run
     spends the cap, each configuration once. Until the first such batch the two runs are the same."""
-    runs = {}
-    for factor in (1.0, reheat):
-        calls: list[str] = []
-        searched = wide_problem(120, calls)
-        design = PolicyConf(beam=4, patience=40, finetune_after=-1, local_search=False, reheat=factor)
-        try:
-            policy_search.run(shipped_designer(), searched, MethodConf("policy", max_evaluations=120, design=design), 0)
-            runs[factor] = ("converged", calls, searched)
-        except StopSearch as stop:
-            runs[factor] = (stop.reason, calls, searched)
-    stop, calls, searched = runs[reheat]
-    if reheat == 1.0:
-        assert stop == "converged" and searched.evaluations < 40
-    else:
-        assert stop == "max_evaluations" and searched.evaluations == len(calls) == len(set(calls)) == 120
-        plain = runs[1.0][1]
-        assert calls[: len(plain)] == plain  # the same run until the samples first brought nothing new
+    stop, plain, searched = reheated_run(1.0)
+    assert stop == "converged" and searched.evaluations < 40
+    stop, calls, searched = reheated_run(2.0)
+    assert stop == "max_evaluations" and searched.evaluations == len(calls) == len(set(calls)) == 120
+    assert calls[: len(plain)] == plain  # the same run until the samples first brought nothing new
