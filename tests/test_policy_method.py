@@ -372,3 +372,33 @@ def test_reheat_spreads_a_sure_policys_samples_over_the_cap_where_without_it_the
     stop, calls, searched = reheated_run(2.0)
     assert stop == "max_evaluations" and searched.evaluations == len(calls) == len(set(calls)) == 120
     assert calls[: len(plain)] == plain  # the same run until the samples first brought nothing new
+
+
+def converged_run(cap: int) -> tuple[str, list[str], SearchProblem]:
+    """The shipped policy on PROBLEM (35 configurations): a beam of 2, then samples until 8 repeats in a row."""
+    calls: list[str] = []
+    searched = fake_problem(cap, calls)
+    design = PolicyConf(beam=2, patience=8, finetune_after=-1, local_search=False)
+    try:
+        policy_search.run(
+            designer(policy_search.SHIPPED), searched, MethodConf("policy", max_evaluations=cap, design=design), 0
+        )
+        return "converged", calls, searched
+    except StopSearch as stop:
+        return stop.reason, calls, searched
+
+
+def test_converged_samples_are_followed_by_the_configurations_left_most_probable_first_only_if_they_fit_the_cap():
+    """Once the samples repeat, the configurations not yet evaluated are evaluated in order of the policy's
+    probability and the run ends complete at the stand-in's optimum; with one evaluation too few left for them it
+    ends converged at the same point, none of them evaluated."""
+    stop, calls, searched = converged_run(100)
+    n = searched.notes["enumerated"]
+    assert stop == "complete" and searched.evaluations == len(calls) == len(set(calls)) == 35
+    assert 0 < n < 35 and 1 + searched.notes["from_beam"] + searched.notes["sampled"] + n == 35
+    assert searched.best_config == ".....XXX"
+    tail = np.array([configuration.parse(k, 8) for k in calls[-n:]])
+    lp = designer(policy_search.SHIPPED).log_prob(tail).numpy()
+    assert np.all(np.diff(lp) <= 1e-6)  # most probable first
+    stop, short, searched = converged_run(34)
+    assert stop == "converged" and short == calls[: 35 - n] and searched.notes["enumerated"] == 0

@@ -5,9 +5,10 @@ configurations of a beam of ``method.design.beam`` over its probabilities, most 
 construction, deterministic); with ``method.design.local_search``, a swap descent from the best of those until
 no swap improves, in ``method.design.swap_order``: the policy's (its most probable unevaluated swaps first, 8 at a
 time, moving on the first batch that improves) or all (greedy's, as ``method=block`` after its blocks); then
-configurations sampled from it (seeded),
-skipping those already evaluated, until the cap, every allowed configuration, or ``method.design.patience``
-repeats in a row (converged); with ``method.design.reheat`` above 1, every batch of samples that brings no new
+configurations sampled from it (seeded), skipping those already evaluated, until the cap, every allowed
+configuration, or ``method.design.patience`` repeats in a row (converged; but if every configuration not yet
+evaluated fits in what is left of the cap, those are evaluated, most probable first, and the run ends complete);
+with ``method.design.reheat`` above 1, every batch of samples that brings no new
 configuration multiplies the sampling temperature by it (each pick from pi ** (1 / T), the fine-tune's log pi
 untempered), so a sure policy's samples spread out instead of repeating until patience ends the run. A beam
 before sampling: a sharp policy's samples mostly repeat its favourite, while the beam lists the runners-up in
@@ -259,7 +260,12 @@ def run(designer: Designer, searched: SearchProblem, conf: MethodConf, seed: int
     """Evaluate greedy, then beam, then samples (see the module docstring); StopSearch or return (converged)."""
     greedy = designer.beam(1)[0]
     searched.notes.update(
-        greedy_config=configuration.format(greedy), from_beam=0, sampled=0, finetune_steps=0, sampled_finetuned=0
+        greedy_config=configuration.format(greedy),
+        from_beam=0,
+        sampled=0,
+        finetune_steps=0,
+        sampled_finetuned=0,
+        enumerated=0,
     )
     searched.evaluate(greedy[None])
     beam = [c for c in designer.beam(conf.design.beam) if not searched.seen(c)]
@@ -296,6 +302,21 @@ def run(designer: Designer, searched: SearchProblem, conf: MethodConf, seed: int
         if tune:
             tune.step(rows, np.array([searched.score[configuration.format(r)] for r in rows]))
             searched.notes["finetune_steps"] = tune.steps
+    enumerate_rest(designer, searched)
+
+
+def enumerate_rest(designer: Designer, searched: SearchProblem) -> None:
+    """When the samples have converged but every allowed configuration not yet evaluated fits in what remains of
+    the cap, evaluate them, most probable first: the run ends ``complete``, at the optimum, rather than
+    ``converged`` short of a configuration it could have afforded (a small problem's samples repeat long before
+    they have met every configuration)."""
+    rest = searched.n_configurations - searched.allowed_seen
+    if rest > searched.remaining:
+        return
+    unseen = np.array([c for c in searched.constraint.configurations() if not searched.seen(c)])
+    unseen = unseen[np.argsort(-designer.log_prob(unseen).numpy(), kind="stable")]
+    for start in range(0, len(unseen), BATCH):
+        _evaluate(searched, unseen[start : start + BATCH], "enumerated")
 
 
 def searcher(
