@@ -264,3 +264,20 @@ def test_report_fills_missing_optima_from_the_runs_store_within_their_limit(tmp_
     )
     assert pd.isna(filled.at[1, "oracle_velocity_mps"])  # C(11, 5) = 462 > 100: left empty
     assert not OracleStore(tmp_path / "oracle-store").path(model, Constraint(11, 5)).exists()
+
+
+@pytest.mark.parametrize(
+    "method, sections",
+    [("greedy", set()), ("anneal", {"anneal"}), ("ea", {"ea"}), ("policy", {"policy", "design"})],
+)
+def test_a_runs_setting_holds_its_own_methods_section_only_and_another_sections_value_leaves_its_key(method, sections):
+    base = compose(["budget=2", f"method={method}"])
+    setting = settings.setting(base, "search")
+    read = {k.split(".")[1] for k in setting if k.startswith("method.")} - {"name", "max_evaluations"}
+    assert read == sections and {"method.name", "method.max_evaluations"} <= set(setting)
+    unread = "method.poss.iterations=7" if method != "poss" else "method.ea.steps=7"
+    assert settings.config_key(compose(["budget=2", f"method={method}", unread]), "search") == settings.config_key(
+        base, "search"
+    )
+    trained = settings.setting(compose(["budget=2"]), "train")  # method=ppo reads none of the sections
+    assert {k for k in trained if k.startswith("method.")} == {"method.name", "method.max_evaluations"}

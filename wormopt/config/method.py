@@ -148,6 +148,25 @@ class MethodConf:
     design: PolicyConf = field(default_factory=PolicyConf)  # method=policy: beam and sampling
 
 
+# the sections of ``method`` each method reads beside its name and max_evaluations (the others it never reads, so
+# a search's setting leaves them out); every other section is one of these
+SECTIONS: dict[str, tuple[str, ...]] = {
+    MethodName.random.value: ("random",),
+    MethodName.anneal.value: ("anneal",),
+    MethodName.ga.value: ("ga",),
+    MethodName.tpe.value: ("tpe",),
+    MethodName.nevergrad.value: ("nevergrad",),
+    MethodName.ea.value: ("ea",),
+    MethodName.poss.value: ("poss",),
+    MethodName.policy.value: ("policy", "design"),
+}
+
+
+def unread_sections(name: str) -> tuple[str, ...]:
+    """The sections of ``method`` that method ``name`` does not read."""
+    return tuple(s for sections in SECTIONS.values() for s in sections if s not in SECTIONS.get(name, ()))
+
+
 def _positive(key: str, value: float) -> None:
     if not value > 0:
         raise ConfigError(f"{key}={value} is invalid: must be > 0")

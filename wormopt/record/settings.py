@@ -14,6 +14,8 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
+from wormopt.config.method import unread_sections
+
 # where or how a run runs, not what it computes (threads do not change a number: tests hold it)
 Config = Any  # a composed config (a DictConfig typed by WormoptConf) or the same as plain nested dicts
 
@@ -79,6 +81,8 @@ def configuration(cfg: Config, command: str = "train") -> dict[str, Any]:
     else:
         tree = dict(cfg)
     other = tuple(section for section, only in ONLY_FOR.items() if command not in only)
+    # of the methods' sections, the chosen method's only (a training run reads none)
+    other += tuple(f"method.{s}" for s in unread_sections(str(tree.get("method", {}).get("name"))))
     reads = READS.get(command)
     return {
         k: v
