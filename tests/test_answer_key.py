@@ -281,3 +281,15 @@ def test_a_runs_setting_holds_its_own_methods_section_only_and_another_sections_
     )
     trained = settings.setting(compose(["budget=2"]), "train")  # method=ppo reads none of the sections
     assert {k for k in trained if k.startswith("method.")} == {"method.name", "method.max_evaluations"}
+
+
+def test_a_run_saved_with_every_methods_section_is_the_same_configuration_and_group_as_one_saved_without():
+    """Runs saved before a setting held only its method's section hold every section at its default: a resume, a
+    sweep and the report's grouping take them as the same as a new run's; another value in such a section is not."""
+    from wormopt.report.grouping import differing_keys
+
+    now = settings.configuration(compose(["budget=2", "method=anneal"]), "search")
+    saved = {**now, "method.ea.steps": 100000, "method.poss.iterations": 100000, "method.design.beam": 8}
+    assert settings.changed_keys(saved, now) == [] and differing_keys([saved, now]) == []
+    other = {**saved, "method.ea.steps": 7}
+    assert settings.changed_keys(other, now) == ["method.ea.steps"] == differing_keys([other, now])

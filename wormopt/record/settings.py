@@ -74,12 +74,15 @@ def _dropped(key: str, names: tuple[str, ...]) -> bool:
     return any(key == name or key.startswith(name + ".") for name in names)
 
 
+def _tree(cfg: Config) -> dict[str, Any]:
+    if isinstance(cfg, DictConfig):  # Hydra's node is left unresolved: outside a job it cannot be
+        return {str(k): _plain(cfg[k]) for k in cfg if k != "hydra"}
+    return dict(cfg)
+
+
 def configuration(cfg: Config, command: str = "train") -> dict[str, Any]:
     """The dotted keys and values that fix what a ``command`` run computes (enums as their values)."""
-    if isinstance(cfg, DictConfig):  # Hydra's node is left unresolved: outside a job it cannot be
-        tree = {str(k): _plain(cfg[k]) for k in cfg if k != "hydra"}
-    else:
-        tree = dict(cfg)
+    tree = _tree(cfg)
     other = tuple(section for section, only in ONLY_FOR.items() if command not in only)
     # of the methods' sections, the chosen method's only (a training run reads none)
     other += tuple(f"method.{s}" for s in unread_sections(str(tree.get("method", {}).get("name"))))
@@ -93,11 +96,13 @@ def configuration(cfg: Config, command: str = "train") -> dict[str, Any]:
 
 @cache
 def defaults() -> dict[str, Any]:
-    """The schema's own configuration (train's keys): what a key an older run's config lacks has always meant.
+    """The schema's every key and value (but the how-keys), whichever command reads it: what a key one run's
+    setting lacks and another's holds has always meant (a newer key, or a section a newer run leaves out).
     Shared and cached: do not modify it."""
     from wormopt.config.schema import WormoptConf
 
-    return configuration(OmegaConf.structured(WormoptConf))
+    tree = flatten(_tree(OmegaConf.structured(WormoptConf)))
+    return {k: v for k, v in sorted(tree.items()) if not _dropped(k, HOW_KEYS)}
 
 
 def changed_keys(saved: dict[str, Any], now: dict[str, Any]) -> list[str]:
