@@ -82,18 +82,21 @@ POLICY_VARIANTS: dict[str, tuple[str, ...]] = {  # label -> overrides of method=
     "policy-b32-no-swap": (f"{D}beam=32", f"{D}local_search=false"),  # the preset until 2026-12-18
     "policy-reheat2": (f"{D}reheat=2",),  # samples that repeat raise the sampling temperature
 }
-# the policy shipped until 2026-12-25 (bench/policies/v1), kept so that its rows can be rerun, each label with
-# the settings its rows were run with (docs/design-benchmark.md)
-EARLIER_POLICIES: dict[str, Path] = {"v1": HERE / "policies" / "v1.zip"}
-V1 = f"method.policy={EARLIER_POLICIES['v1']}"
-EARLIER_VARIANTS: dict[str, tuple[str, ...]] = {  # label -> overrides of method=policy
+# policies kept beside the shipped one (bench/policies/NAME), so that their rows can be rerun: v1, shipped until
+# 2026-12-25, each label with the settings its rows were run with; and two pretrained on 2026-12-25 to compare
+# with the shipped one, not shipped (a pool of 1,024 problems; the regulariser ending at 0.01 instead of 0), under
+# the preset (docs/design-benchmark.md)
+OTHER_POLICIES: dict[str, Path] = {name: HERE / "policies" / f"{name}.zip" for name in ("v1", "pool1024", "ent001")}
+V1 = f"method.policy={OTHER_POLICIES['v1']}"
+OTHER_VARIANTS: dict[str, tuple[str, ...]] = {  # label -> overrides of method=policy
     "policy-v1": (V1, *POLICY_VARIANTS["policy-b32-all"]),
     "policy-v1-no-swap": (V1, *POLICY_VARIANTS["policy-b32-no-swap"]),
     "policy-v1-no-finetune": (V1, f"{D}beam=32", f"{D}finetune_after=-1", f"{D}local_search=false"),
     **{f"policy-v1-b{b}": (V1, f"{D}beam={b}", f"{D}swap_order=all") for b in (4, 8, 16)},
+    **{f"policy-{name}": (f"method.policy={OTHER_POLICIES[name]}",) for name in ("pool1024", "ent001")},
 }
 METHODS: dict[str, tuple[str, ...]] = {  # label -> method overrides
-    **{label: ("method=policy", *more) for label, more in {**POLICY_VARIANTS, **EARLIER_VARIANTS}.items()},
+    **{label: ("method=policy", *more) for label, more in {**POLICY_VARIANTS, **OTHER_VARIANTS}.items()},
     "block": ("method=block",),
     "greedy": ("method=greedy",),
     "anneal": ("method=anneal",),
@@ -167,9 +170,9 @@ def pretraining_record(policy: str | None) -> dict:
     return json.loads(path.read_text())
 
 
-def earlier_record(name: str) -> dict:
-    """The pretraining record of an earlier shipped policy, kept beside its zip."""
-    return json.loads(EARLIER_POLICIES[name].with_suffix(".json").read_text())
+def other_record(name: str) -> dict:
+    """The pretraining record of a policy kept beside the shipped one (OTHER_POLICIES), beside its zip."""
+    return json.loads(OTHER_POLICIES[name].with_suffix(".json").read_text())
 
 
 def family_ranges(record: dict) -> dict:
@@ -537,8 +540,8 @@ def policy_section(runs: dict[str, list[float]], record: dict) -> list[str]:
     if not classical:  # a run of policy variants alone (a validation set)
         return [*lines, "No classical method was run: no break-even."]
     best = min(classical, key=lambda m: (classical[m], m))
-    earlier = [(f"policy-{name}", earlier_record(name)) for name in EARLIER_POLICIES]
-    for label, pretrained in [("policy", record), *((m, r) for m, r in earlier if m in runs)]:
+    others = [(f"policy-{name}", other_record(name)) for name in OTHER_POLICIES]
+    for label, pretrained in [("policy", record), *((m, r) for m, r in others if m in runs)]:
         mine = nearest_rank(runs[label], 0.5)
         p = break_even(float(pretrained["evaluations"]), mine, classical[best])
         lines += [
@@ -589,7 +592,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     started = time.strftime("%Y-%m-%d %H:%M", time.gmtime())
     load_before = os.getloadavg()[0]
     record = pretraining_record(args.policy)
-    pools = [pretraining_pool(r) for r in (record, *map(earlier_record, EARLIER_POLICIES))]
+    pools = [pretraining_pool(r) for r in (record, *map(other_record, OTHER_POLICIES))]
     problems = test_problems(args.problems, [p for pool in pools for p in pool], args.stream)
     if not args.report_only:
         import torch

@@ -7,8 +7,9 @@ that no test problem was met in pretraining), the pool, the cost (evaluations, c
 and ``v_full_mps``: the pool problems' full activations (the reward's scale), simulated again here in the run's
 physics, which gives the bits pretraining simulated (the simulator is deterministic).
 
-Usage: python bench/ship_policy.py RUN_DIR [--out wormopt/design/policies]
-The shipped policy before the present one is kept as bench/policies/v1.{zip,json} (docs/design-benchmark.md).
+Usage: python bench/ship_policy.py RUN_DIR [--out wormopt/design/policies] [--name default]
+The shipped policy before the present one is kept as bench/policies/v1.{zip,json}, and policies pretrained to be
+compared but not shipped as bench/policies/NAME.{zip,json} (docs/design-benchmark.md).
 """
 
 from __future__ import annotations
@@ -60,11 +61,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run_dir", type=Path)
     parser.add_argument("--out", type=Path, default=ROOT / "wormopt" / "design" / "policies")
+    parser.add_argument("--name", default="default", help="NAME.zip and NAME.json (bench/policies: one tried)")
     args = parser.parse_args(argv)
     record = shipped_record(args.run_dir)
-    with atomic_path(args.out / "default.zip") as tmp:
+    with atomic_path(args.out / f"{args.name}.zip") as tmp:
         shutil.copyfile(args.run_dir / "model.zip", tmp)
-    with atomic_path(args.out / "default.json") as tmp:
+    with atomic_path(args.out / f"{args.name}.json") as tmp:
         tmp.write_text(json.dumps(record, indent=2) + "\n")
     cost = f"{record['evaluations']:,} evaluations, {record['wall_s']:.0f} s"
     print(f"shipped {args.run_dir}: {cost}: {record['command']}")

@@ -138,13 +138,17 @@ def test_a_report_goes_where_asked_and_leaves_the_csv_and_its_md_as_they_were(be
     assert elsewhere.with_suffix(".png").stat().st_size > 0
 
 
-def test_by_default_the_benchmark_runs_every_method_but_the_validation_sets_and_the_earlier_policies(bench):
+def test_by_default_the_benchmark_runs_every_method_but_the_validation_sets_and_the_other_policies(bench):
     validation = {"policy-b4", "policy-b16", "policy-b32", "policy-b8-all", "policy-b16-all", "policy-b32-all"}
     validation |= {"policy-b32-no-swap", "policy-reheat2"}
     earlier = {"policy-v1", "policy-v1-no-swap", "policy-v1-no-finetune"}
     earlier |= {"policy-v1-b4", "policy-v1-b8", "policy-v1-b16"}
-    assert set(bench.METHODS) - set(bench.DEFAULT_METHODS) == validation | earlier
+    tried = {"policy-pool1024", "policy-ent001"}
+    assert set(bench.METHODS) - set(bench.DEFAULT_METHODS) == validation | earlier | tried
     assert all(bench.names_a_policy(m) and "v1.zip" in " ".join(bench.METHODS[m]) for m in earlier)
+    for m in tried:  # the preset's settings, another policy
+        assert bench.METHODS[m] == ("method=policy", f"method.policy={bench.OTHER_POLICIES[m[len('policy-') :]]}")
+        assert bench.other_record(m[len("policy-") :])["command"].startswith("wormopt pretrain problems=default")
     expected = {"policy", "policy-no-swap", "policy-no-finetune", "block", "ea", "poss", "ng-NGOpt"}
     assert expected <= set(bench.DEFAULT_METHODS)
 
