@@ -7,7 +7,7 @@ the search code, which itself reads them.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any, Optional
 
 from wormopt.config.compose import typed
@@ -148,23 +148,15 @@ class MethodConf:
     design: PolicyConf = field(default_factory=PolicyConf)  # method=policy: beam and sampling
 
 
-# the sections of ``method`` each method reads beside its name and max_evaluations (the others it never reads, so
-# a search's setting leaves them out); every other section is one of these
-SECTIONS: dict[str, tuple[str, ...]] = {
-    MethodName.random.value: ("random",),
-    MethodName.anneal.value: ("anneal",),
-    MethodName.ga.value: ("ga",),
-    MethodName.tpe.value: ("tpe",),
-    MethodName.nevergrad.value: ("nevergrad",),
-    MethodName.ea.value: ("ea",),
-    MethodName.poss.value: ("poss",),
-    MethodName.policy.value: ("policy", "design"),
-}
+# a method whose sections of ``method`` are not the one named after it (every other reads its own, if it has one)
+OWN_SECTIONS: dict[str, tuple[str, ...]] = {MethodName.policy.value: ("policy", "design")}
 
 
 def unread_sections(name: str) -> tuple[str, ...]:
-    """The sections of ``method`` that method ``name`` does not read."""
-    return tuple(s for sections in SECTIONS.values() for s in sections if s not in SECTIONS.get(name, ()))
+    """The sections of ``method`` (every field but name and max_evaluations) that method ``name`` does not read:
+    a run's setting leaves them out."""
+    own = OWN_SECTIONS.get(name, (name,))
+    return tuple(f.name for f in fields(MethodConf) if f.name not in ("name", "max_evaluations", *own))
 
 
 def _positive(key: str, value: float) -> None:

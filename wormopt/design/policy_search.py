@@ -188,6 +188,10 @@ class Designer:
         chosen = lp.gather(1, th.as_tensor(picks.T.reshape(-1, 1)))  # row t * count + b: pick t of row b
         return chosen.view(k, count).sum(dim=0)
 
+    def most_probable_first(self, rows: np.ndarray) -> np.ndarray:
+        """Complete configurations ``rows`` (B, N) sorted by :meth:`log_prob`, highest first (ties: row order)."""
+        return rows[np.argsort(-self.log_prob(rows).numpy(), kind="stable")]
+
     def sample(self, count: int, rng: np.random.Generator, temperature: float = 1.0) -> np.ndarray:
         """``count`` configurations drawn from the policy (B, N), each pick from pi ** (1 / temperature)."""
         picked = np.zeros((count, self.problem.n_segments), dtype=bool)
@@ -235,6 +239,12 @@ def _evaluate(searched: SearchProblem, rows: np.ndarray, *notes: str) -> None:
             searched.notes[note] += searched.evaluations - before
 
 
+def _evaluate_in_batches(searched: SearchProblem, rows: np.ndarray, note: str) -> None:
+    """Evaluate ``rows`` in order, ``BATCH`` to a simulator call, counting them in ``notes[note]``."""
+    for start in range(0, len(rows), BATCH):
+        _evaluate(searched, rows[start : start + BATCH], note)
+
+
 def ordered_descent(designer: Designer, searched: SearchProblem, current: np.ndarray) -> None:
     """First-improvement swap descent from ``current``: its unevaluated swaps in order of the policy's
     log-probability, a batch at a time; the best of the first batch that beats ``current`` becomes the current
@@ -244,7 +254,7 @@ def ordered_descent(designer: Designer, searched: SearchProblem, current: np.nda
         cand = np.array([c for c in neighbours(current, searched.constraint) if not searched.seen(c)])
         if len(cand) == 0:
             return
-        cand = cand[np.argsort(-designer.log_prob(cand).numpy(), kind="stable")]
+        cand = designer.most_probable_first(cand)
         for start in range(0, len(cand), BATCH):
             batch = cand[start : start + BATCH]
             scores = searched.evaluate(batch)
@@ -268,9 +278,8 @@ def run(designer: Designer, searched: SearchProblem, conf: MethodConf, seed: int
         enumerated=0,
     )
     searched.evaluate(greedy[None])
-    beam = [c for c in designer.beam(conf.design.beam) if not searched.seen(c)]
-    for start in range(0, len(beam), BATCH):
-        _evaluate(searched, np.array(beam[start : start + BATCH]), "from_beam")
+    beam = np.array([c for c in designer.beam(conf.design.beam) if not searched.seen(c)])
+    _evaluate_in_batches(searched, beam, "from_beam")
     if conf.design.local_search and searched.best_config:  # the swaps around its best guess, before samples
         best = configuration.parse(searched.best_config, searched.constraint.n_segments)
         before = searched.evaluations
@@ -314,9 +323,7 @@ def enumerate_rest(designer: Designer, searched: SearchProblem) -> None:
     if rest > searched.remaining:
         return
     unseen = np.array([c for c in searched.constraint.configurations() if not searched.seen(c)])
-    unseen = unseen[np.argsort(-designer.log_prob(unseen).numpy(), kind="stable")]
-    for start in range(0, len(unseen), BATCH):
-        _evaluate(searched, unseen[start : start + BATCH], "enumerated")
+    _evaluate_in_batches(searched, designer.most_probable_first(unseen), "enumerated")
 
 
 def searcher(
