@@ -11,11 +11,15 @@ from typer.testing import CliRunner
 from wormopt.cli.main import app
 from wormopt.config.compose import compose
 from wormopt.config.resolve import EnvSpec, Problem
+from wormopt.config.schema import PolicyKind, PPOConf
+from wormopt.design import pretrain
+from wormopt.design.policy import FamilyFeatures
 from wormopt.env.factory import make_vec_env
+from wormopt.env.family import N_FEATURES
 from wormopt.runs.parts import ppo_settings
 from wormopt.training import checkpoint
-from wormopt.training.segments import SegmentPolicy, segment_inputs
-from wormopt.training.train import build_algorithm
+from wormopt.training.segments import SegmentFeatures, SegmentPolicy, segment_inputs
+from wormopt.training.train import build_algorithm, policy_setup
 
 
 def _policy(n: int) -> SegmentPolicy:
@@ -54,6 +58,20 @@ def test_weights_fit_every_number_of_segments_and_score_each_segment():
     assert large.predict_values(obs).shape == (3, 1)
 
 
+@pytest.mark.parametrize("kernel, depth", [(3, 1), (9, 3)])
+def test_segment_kernel_and_depth_set_the_convolutions_of_the_segments_and_the_family_policy(kernel, depth):
+    conf = PPOConf(policy=PolicyKind.segments, segment_channels=4, segment_kernel=kernel, segment_depth=depth)
+    for setup, extractor_class, width in (
+        (policy_setup, SegmentFeatures, 2 * 11 + 1),
+        (pretrain.policy_setup, FamilyFeatures, N_FEATURES * 11),
+    ):
+        _, kwargs = setup(conf)
+        space = gym.spaces.Box(0.0, 1.0, (width,), np.float32)
+        extractor = extractor_class(space, **kwargs["features_extractor_kwargs"])
+        convs = [m for m in extractor.modules() if isinstance(m, th.nn.Conv1d) and m.kernel_size[0] > 1]
+        assert [(c.kernel_size[0], c.padding[0], c.out_channels) for c in convs] == [(kernel, kernel // 2, 4)] * depth
+
+
 def test_a_run_warm_started_from_another_n_starts_from_its_weights(tmp_path):
     source = train_tiny(tmp_path, "n6", "dynamics.n_segments=6", "budget=2", "ppo.policy=segments")
     assert source["status"] == "done"
@@ -78,6 +96,8 @@ def test_a_run_warm_started_from_another_n_starts_from_its_weights(tmp_path):
         (["ppo.policy=conv"], "ppo.policy='conv' is unknown"),
         (["ppo.policy=segments"], "needs the placement env"),  # no budget: the paper env
         (["budget=2", "ppo.policy=segments", "ppo.segment_channels=0"], "ppo.segment_channels=0"),
+        (["budget=2", "ppo.policy=segments", "ppo.segment_kernel=4"], "ppo.segment_kernel=4 must be odd"),
+        (["budget=2", "ppo.policy=segments", "ppo.segment_depth=0"], "ppo.segment_depth=0 must be >= 1"),
         (["budget=2", "ppo.init_from=nowhere"], "ppo.init_from=nowhere: no model.zip"),
     ],
 )

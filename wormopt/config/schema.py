@@ -111,6 +111,8 @@ class PPOConf:
     torch_threads: int = 1
     policy: PolicyKind = PolicyKind.mlp  # mlp: dense layers over the observation; segments: per segment (placement)
     segment_channels: int = 32  # segments policy: channels per segment
+    segment_kernel: int = 5  # segments policy: convolution width along the body (odd)
+    segment_depth: int = 2  # segments policy: convolutions; each sees (segment_kernel - 1) / 2 more segments per side
     init_from: Optional[str] = None  # a run directory (or model.zip) whose policy weights start this run
 
 
@@ -136,8 +138,11 @@ def check_ppo(conf: PPOConf) -> None:
     ):
         if not ok:
             raise ConfigError(f"ppo.{key}={getattr(conf, key)} must be {allowed}")
-    if conf.segment_channels < 1:
-        raise ConfigError(f"ppo.segment_channels={conf.segment_channels} must be >= 1")
+    for key in ("segment_channels", "segment_depth"):
+        if getattr(conf, key) < 1:
+            raise ConfigError(f"ppo.{key}={getattr(conf, key)} must be >= 1")
+    if conf.segment_kernel < 1 or conf.segment_kernel % 2 == 0:
+        raise ConfigError(f"ppo.segment_kernel={conf.segment_kernel} must be odd and >= 1")
 
 
 @dataclass

@@ -32,7 +32,7 @@ from wormopt.training import checkpoint, logs
 from wormopt.training.callbacks import McapMetrics, Progress, ResumePoint
 from wormopt.training.job import PPORun
 from wormopt.training.torch_setup import prepare_torch
-from wormopt.training.train import build_algorithm, learn, regularizer_schedule
+from wormopt.training.train import build_algorithm, learn, regularizer_schedule, segment_layers
 
 COUNTS = "pretrain.json"  # cost and wall time at the last resume point
 POLICY = "model.zip"
@@ -61,7 +61,7 @@ def make_env(job: PretrainingJob) -> EpisodeMonitor:
 
 
 def policy_setup(p: PPOConf) -> tuple[type[FamilyPolicy], dict]:
-    return FamilyPolicy, {"features_extractor_kwargs": {"channels": p.segment_channels}}
+    return FamilyPolicy, {"features_extractor_kwargs": segment_layers(p)}
 
 
 def pretrain(

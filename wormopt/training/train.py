@@ -36,11 +36,16 @@ from wormopt.training.torch_setup import prepare_torch
 from wormopt.training.two_rate import SharedLayers, TwoRateMaskablePPO, TwoRatePolicy
 
 
+def segment_layers(p: PPOConf) -> dict[str, int]:
+    """The per-segment trunk's size (``ppo.segment_*``), for the segments policy and the family policy alike."""
+    return {"channels": p.segment_channels, "kernel": p.segment_kernel, "depth": p.segment_depth}
+
+
 def policy_setup(p: PPOConf) -> tuple[type[TwoRatePolicy], dict[str, Any]]:
     """The policy class and its architecture keywords: dense layers (``ppo.policy=mlp``) or per-segment
     features (``segments``, :mod:`wormopt.training.segments`)."""
     if p.policy == PolicyKind.segments:
-        return SegmentPolicy, {"features_extractor_kwargs": {"channels": p.segment_channels}}
+        return SegmentPolicy, {"features_extractor_kwargs": segment_layers(p)}
     return TwoRatePolicy, {
         "features_extractor_class": SharedLayers,
         "features_extractor_kwargs": {"layers": list(p.shared_layers)},

@@ -23,5 +23,7 @@ torch_threads: 1               # one core per run; sweeps run one run per core
 policy: mlp                    # mlp: the study's dense layers; segments: per-segment features along the body
                                # (wormopt/training/segments.py), the same weights for any N (placement env only)
 segment_channels: 32           # segments policy: channels per segment
+segment_kernel: 5              # segments policy: convolution width along the body (odd)
+segment_depth: 2               # segments policy: convolutions (each reaches (kernel - 1) / 2 segments further)
 init_from: null                # a run directory or model.zip whose policy weights start this run (a warm start;
                                # with the segments policy it may come from another N)
