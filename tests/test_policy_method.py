@@ -130,6 +130,7 @@ def mlp_zip(tmp_path_factory):
         (["budget=null"], "method=policy picks exactly k segments: set budget=k"),
         (["gait.phase=rank"], "the policy reads each segment's phase as j dphi (gait.phase=index)"),
         (["method.design.beam=0"], "method.design.beam=0 is invalid: must be >= 1"),
+        (["method.design.swap_batch=0"], "method.design.swap_batch=0 is invalid: must be >= 1"),
     ],
 )
 def test_bad_policy_input_is_one_line_exit_2_and_no_run_dir(tmp_path, monkeypatch, mlp_zip, extra, words):
@@ -156,7 +157,7 @@ def test_the_shipped_policy_loads_and_designs_n_11_budget_5(tmp_path):
 
 
 # a problem of 220 configurations with a stand-in's velocities: the swap descent with the shipped policy, the
-# fine-tune with the untrained one (the shipped policy is so sure here that 32 samples are 2 configurations)
+# fine-tune with the untrained one (the shipped policy is so sure here that 32 samples are 3 configurations)
 WIDE = DesignProblem(12, 3, (), 1.0, 1.335, 0.3, 0.4, 5.0)
 
 
@@ -318,16 +319,20 @@ def test_the_preset_holds_the_fine_tune_defaults():
 
     preset = OmegaConf.to_container(compose(["method=policy"]).method.design)
     want = {"beam": 8, "patience": 200, "finetune_after": 0, "lr": 0.01, "local_search": True}
-    want |= {"swap_order": SwapOrder.policy, "reheat": 1.0}
+    want |= {"swap_order": SwapOrder.policy, "swap_batch": 8, "reheat": 1.0}
     assert preset == asdict(PolicyConf()) == want
 
 
-def test_the_ordered_descent_tries_the_most_probable_swaps_first_and_moves_on_the_first_better_batch():
-    """swap_order=policy: the first batch after the beam is the 8 unevaluated swaps of the beam's best with the
-    highest log pi, most probable first; the next batch is drawn around the best of the first batch that beat it."""
+@pytest.mark.parametrize("batch", [8, 3])
+def test_the_ordered_descent_tries_the_most_probable_swaps_first_and_moves_on_the_first_better_batch(batch):
+    """swap_order=policy: the first batch after the beam is the ``swap_batch`` unevaluated swaps of the beam's best
+    with the highest log pi, most probable first; the next batch is drawn around the best of the first batch that
+    beat it."""
     calls: list[str] = []
     searched = wide_problem(220, calls)
-    design = PolicyConf(beam=4, patience=20, finetune_after=-1, local_search=True, swap_order=SwapOrder.policy)
+    design = PolicyConf(
+        beam=4, patience=20, finetune_after=-1, local_search=True, swap_order=SwapOrder.policy, swap_batch=batch
+    )
     d = shipped_designer()
     try:
         policy_search.run(d, searched, MethodConf(name="policy", max_evaluations=220, design=design), 0)
@@ -340,13 +345,13 @@ def test_the_ordered_descent_tries_the_most_probable_swaps_first_and_moves_on_th
     around_start = neighbours(configuration.parse(start, 12), WIDE.constraint())
     swaps = [r for r in around_start if configuration.format(r) not in beam]
     lp = d.log_prob(np.array(swaps)).numpy()
-    want = [configuration.format(swaps[i]) for i in np.argsort(-lp, kind="stable")[: policy_search.BATCH]]
-    first = calls[len(beam) : len(beam) + policy_search.BATCH]
-    assert first == want and np.all(np.diff(np.sort(lp)[::-1][: policy_search.BATCH]) <= 0)
+    want = [configuration.format(swaps[i]) for i in np.argsort(-lp, kind="stable")[: batch]]
+    first = calls[len(beam) : len(beam) + batch]
+    assert first == want and np.all(np.diff(np.sort(lp)[::-1][: batch]) <= 0)
     better = [c for c in first if score[c] > score[start]]
     assert better  # on this stand-in the most probable swaps include an improvement
     moved = max(better, key=score.get)
-    second = calls[len(beam) + policy_search.BATCH : len(beam) + 2 * policy_search.BATCH]
+    second = calls[len(beam) + batch : len(beam) + 2 * batch]
     around = {configuration.format(r) for r in neighbours(configuration.parse(moved, 12), WIDE.constraint())}
     assert second and set(second) <= around
 
@@ -364,14 +369,15 @@ def reheated_run(reheat: float) -> tuple[str, list[str], SearchProblem]:
 
 
 def test_reheat_spreads_a_sure_policys_samples_over_the_cap_where_without_it_they_repeat_until_patience():
-    """The shipped policy on WIDE: 32 samples are 2 configurations. Without reheat the samples repeat and patience
-    ends the run short of the cap; with reheat 2 every batch that brings nothing new flattens them, and the run
-    spends the cap, each configuration once. Until the first such batch the two runs are the same."""
+    """The shipped policy on WIDE is sure: without reheat its samples repeat and patience ends the run short of the
+    cap; with reheat 2 every batch that brings nothing new flattens them, and the run spends the cap, each
+    configuration once. Both runs begin with the same greedy choice and beam (reheat changes only the samples)."""
     stop, plain, searched = reheated_run(1.0)
     assert stop == "converged" and searched.evaluations < 40
+    start = 1 + searched.notes["from_beam"]
     stop, calls, searched = reheated_run(2.0)
     assert stop == "max_evaluations" and searched.evaluations == len(calls) == len(set(calls)) == 120
-    assert calls[: len(plain)] == plain  # the same run until the samples first brought nothing new
+    assert calls[:start] == plain[:start] and start == 1 + searched.notes["from_beam"]
 
 
 def converged_run(cap: int) -> tuple[str, list[str], SearchProblem]:

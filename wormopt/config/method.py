@@ -127,6 +127,7 @@ class PolicyConf:
     lr: float = 0.01
     local_search: bool = True  # ahead after 100 evaluations on the benchmark and a validation set of problems
     swap_order: SwapOrder = SwapOrder.policy
+    swap_batch: int = 8  # swap_order=policy: swaps evaluated per step, the best improving one taken
     reheat: float = 1.0  # the sampling temperature's factor after a batch of samples with nothing new (1: never)
 
 

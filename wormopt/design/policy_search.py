@@ -119,7 +119,8 @@ def design_problem(problem: Problem) -> DesignProblem:
 
 def check(conf: MethodConf, problem: Problem) -> None:
     """``method.design``'s settings, the problem against what the policy reads, and ``method.policy``'s file."""
-    for key, value in (("beam", conf.design.beam), ("patience", conf.design.patience)):
+    for key in ("beam", "patience", "swap_batch"):
+        value = getattr(conf.design, key)
         if value < 1:
             raise ConfigError(f"method.design.{key}={value} is invalid: must be >= 1")
     if conf.design.finetune_after < -1:
@@ -245,18 +246,18 @@ def _evaluate_in_batches(searched: SearchProblem, rows: np.ndarray, note: str) -
         _evaluate(searched, rows[start : start + BATCH], note)
 
 
-def ordered_descent(designer: Designer, searched: SearchProblem, current: np.ndarray) -> None:
+def ordered_descent(designer: Designer, searched: SearchProblem, current: np.ndarray, batch_size: int) -> None:
     """First-improvement swap descent from ``current``: its unevaluated swaps in order of the policy's
-    log-probability, a batch at a time; the best of the first batch that beats ``current`` becomes the current
-    one. Ends when every swap of the current configuration is evaluated and none beats it."""
+    log-probability, ``batch_size`` at a time; the best of the first batch that beats ``current`` becomes the
+    current one. Ends when every swap of the current configuration is evaluated and none beats it."""
     score = searched.score[configuration.format(current)]
     while True:
         cand = np.array([c for c in neighbours(current, searched.constraint) if not searched.seen(c)])
         if len(cand) == 0:
             return
         cand = designer.most_probable_first(cand)
-        for start in range(0, len(cand), BATCH):
-            batch = cand[start : start + BATCH]
+        for start in range(0, len(cand), batch_size):
+            batch = cand[start : start + batch_size]
             scores = searched.evaluate(batch)
             i = int(np.argmax(scores))
             if scores[i] > score:
@@ -285,7 +286,7 @@ def run(designer: Designer, searched: SearchProblem, conf: MethodConf, seed: int
         before = searched.evaluations
         try:
             if conf.design.swap_order == SwapOrder.policy:
-                ordered_descent(designer, searched, best)
+                ordered_descent(designer, searched, best, conf.design.swap_batch)
             else:
                 local_search(searched, best)
         finally:
