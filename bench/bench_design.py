@@ -81,19 +81,23 @@ POLICY_VARIANTS: dict[str, tuple[str, ...]] = {  # label -> overrides of method=
     "policy-b32-all": (f"{D}beam=32", f"{D}swap_order=all"),  # the preset until 2026-12-25
     "policy-b32-no-swap": (f"{D}beam=32", f"{D}local_search=false"),  # the preset until 2026-12-18
     "policy-reheat2": (f"{D}reheat=2",),  # samples that repeat raise the sampling temperature
+    **{f"policy-sb{b}": (f"{D}swap_batch={b}",) for b in (1, 2, 4)},  # the descent's batch
 }
 # policies kept beside the shipped one (bench/policies/NAME), so that their rows can be rerun: v1, shipped until
-# 2026-12-25, each label with the settings its rows were run with; and two pretrained on 2026-12-25 to compare
-# with the shipped one, not shipped (a pool of 1,024 problems; the regulariser ending at 0.01 instead of 0), under
-# the preset (docs/design-benchmark.md)
-OTHER_POLICIES: dict[str, Path] = {name: HERE / "policies" / f"{name}.zip" for name in ("v1", "pool1024", "ent001")}
-V1 = f"method.policy={OTHER_POLICIES['v1']}"
+# 2026-12-25 00:51 UTC, each label with the settings its rows were run with; v2, shipped until 2026-12-25 07:00 UTC,
+# under every setting above (policy-v2, policy-v2-no-swap, ...); and policies pretrained on 2026-12-25 to compare
+# with the shipped one, under the preset (docs/design-benchmark.md): the regulariser ending at 0.01 instead of 0;
+# a pool of 1,024 problems (as the shipped one) with convolutions 9 or 15 wide, 3 deep
+COMPARED = ("ent001", "k9d3", "k15d3")
+OTHER_POLICIES: dict[str, Path] = {name: HERE / "policies" / f"{name}.zip" for name in ("v1", "v2", *COMPARED)}
+V1, V2 = (f"method.policy={OTHER_POLICIES[v]}" for v in ("v1", "v2"))
 OTHER_VARIANTS: dict[str, tuple[str, ...]] = {  # label -> overrides of method=policy
     "policy-v1": (V1, *POLICY_VARIANTS["policy-b32-all"]),
     "policy-v1-no-swap": (V1, *POLICY_VARIANTS["policy-b32-no-swap"]),
     "policy-v1-no-finetune": (V1, f"{D}beam=32", f"{D}finetune_after=-1", f"{D}local_search=false"),
     **{f"policy-v1-b{b}": (V1, f"{D}beam={b}", f"{D}swap_order=all") for b in (4, 8, 16)},
-    **{f"policy-{name}": (f"method.policy={OTHER_POLICIES[name]}",) for name in ("pool1024", "ent001")},
+    **{"policy-v2" + label.removeprefix("policy"): (V2, *more) for label, more in POLICY_VARIANTS.items()},
+    **{f"policy-{name}": (f"method.policy={OTHER_POLICIES[name]}",) for name in COMPARED},
 }
 METHODS: dict[str, tuple[str, ...]] = {  # label -> method overrides
     **{label: ("method=policy", *more) for label, more in {**POLICY_VARIANTS, **OTHER_VARIANTS}.items()},

@@ -140,12 +140,18 @@ def test_a_report_goes_where_asked_and_leaves_the_csv_and_its_md_as_they_were(be
 
 def test_by_default_the_benchmark_runs_every_method_but_the_validation_sets_and_the_other_policies(bench):
     validation = {"policy-b4", "policy-b16", "policy-b32", "policy-b8-all", "policy-b16-all", "policy-b32-all"}
-    validation |= {"policy-b32-no-swap", "policy-reheat2"}
-    earlier = {"policy-v1", "policy-v1-no-swap", "policy-v1-no-finetune"}
-    earlier |= {"policy-v1-b4", "policy-v1-b8", "policy-v1-b16"}
-    tried = {"policy-pool1024", "policy-ent001"}
-    assert set(bench.METHODS) - set(bench.DEFAULT_METHODS) == validation | earlier | tried
-    assert all(bench.names_a_policy(m) and "v1.zip" in " ".join(bench.METHODS[m]) for m in earlier)
+    validation |= {"policy-b32-no-swap", "policy-reheat2", "policy-sb1", "policy-sb2", "policy-sb4"}
+    v1 = {"policy-v1", "policy-v1-no-swap", "policy-v1-no-finetune", "policy-v1-b4", "policy-v1-b8", "policy-v1-b16"}
+    shipped_labels = {"policy", "policy-no-swap", "policy-no-finetune", *validation}
+    v2 = {"policy-v2" + m.removeprefix("policy") for m in shipped_labels}
+    tried = {"policy-ent001", "policy-k9d3", "policy-k15d3"}
+    assert set(bench.METHODS) - set(bench.DEFAULT_METHODS) == validation | v1 | v2 | tried
+    for earlier, zip_name in ((v1, "v1.zip"), (v2, "v2.zip")):
+        assert all(bench.names_a_policy(m) and zip_name in " ".join(bench.METHODS[m]) for m in earlier)
+    for m in v2:  # the shipped policy's label's settings, on v2
+        same = "policy" + m.removeprefix("policy-v2")
+        assert bench.METHODS[m] == (*bench.METHODS[same][:1], f"method.policy={bench.OTHER_POLICIES['v2']}",
+                                    *bench.METHODS[same][1:])  # fmt: skip
     for m in tried:  # the preset's settings, another policy
         assert bench.METHODS[m] == ("method=policy", f"method.policy={bench.OTHER_POLICIES[m[len('policy-') :]]}")
         assert bench.other_record(m[len("policy-") :])["command"].startswith("wormopt pretrain problems=default")

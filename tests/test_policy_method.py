@@ -345,9 +345,9 @@ def test_the_ordered_descent_tries_the_most_probable_swaps_first_and_moves_on_th
     around_start = neighbours(configuration.parse(start, 12), WIDE.constraint())
     swaps = [r for r in around_start if configuration.format(r) not in beam]
     lp = d.log_prob(np.array(swaps)).numpy()
-    want = [configuration.format(swaps[i]) for i in np.argsort(-lp, kind="stable")[: batch]]
+    want = [configuration.format(swaps[i]) for i in np.argsort(-lp, kind="stable")[:batch]]
     first = calls[len(beam) : len(beam) + batch]
-    assert first == want and np.all(np.diff(np.sort(lp)[::-1][: batch]) <= 0)
+    assert first == want and np.all(np.diff(np.sort(lp)[::-1][:batch]) <= 0)
     better = [c for c in first if score[c] > score[start]]
     assert better  # on this stand-in the most probable swaps include an improvement
     moved = max(better, key=score.get)
