@@ -29,9 +29,10 @@ test: $(STAMP)
 	# than each compiling its own (wormopt/simulator/precompile.py)
 	$(BIN)/python -m wormopt.simulator.precompile & compiling=$$!; \
 		$(MAKE) --no-print-directory lint; linted=$$?; wait $$compiling && exit $$linted
-	# one worker per core (pytest-xdist): most tests are one process waiting on one core; the slowest 15 listed,
-	# the ones to make smaller when the suite nears its 8 minutes
-	$(BIN)/python -m pytest -q -n auto --durations=15
+	# one worker per core (pytest-xdist): most tests are one process waiting on one core. worksteal: an idle worker
+	# takes queued tests from a busy one, so a minute-long test near the end leaves no core idle (docs/benchmarks.md);
+	# the slowest 15 listed, the ones to make smaller when the suite nears its 8 minutes
+	$(BIN)/python -m pytest -q -n auto --dist worksteal --durations=15
 
 # the habits that keep the code readable: lint, format check, types
 lint: $(STAMP)

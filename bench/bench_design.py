@@ -86,9 +86,10 @@ POLICY_VARIANTS: dict[str, tuple[str, ...]] = {  # label -> overrides of method=
 # policies kept beside the shipped one (bench/policies/NAME), so that their rows can be rerun: v1, shipped until
 # 2026-12-25 00:51 UTC, each label with the settings its rows were run with; v2, shipped until 2026-12-25 07:00 UTC,
 # under every setting above (policy-v2, policy-v2-no-swap, ...); and policies pretrained on 2026-12-25 to compare
-# with the shipped one, under the preset (docs/design-benchmark.md): the regulariser ending at 0.01 instead of 0;
-# a pool of 1,024 problems (as the shipped one) with convolutions 9 or 15 wide, 3 deep
-COMPARED = ("ent001", "k9d3", "k15d3")
+# with the shipped one, under the preset (docs/design-benchmark.md): the regulariser ending at 0.01 instead of 0
+# (on v2's pool, and on the shipped one's pool of 1,024: p1024e001); the shipped one's command with convolutions
+# 9 or 15 wide, 3 deep
+COMPARED = ("ent001", "k9d3", "k15d3", "p1024e001")
 OTHER_POLICIES: dict[str, Path] = {name: HERE / "policies" / f"{name}.zip" for name in ("v1", "v2", *COMPARED)}
 V1, V2 = (f"method.policy={OTHER_POLICIES[v]}" for v in ("v1", "v2"))
 OTHER_VARIANTS: dict[str, tuple[str, ...]] = {  # label -> overrides of method=policy
