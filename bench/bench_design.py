@@ -84,7 +84,7 @@ POLICY_VARIANTS: dict[str, tuple[str, ...]] = {  # label -> overrides of method=
     **{f"policy-sb{b}": (f"{D}swap_batch={b}",) for b in (1, 2, 4)},  # the descent's batch
 }
 # policies kept beside the shipped one (bench/policies/NAME), so that their rows can be rerun: v1, shipped until
-# 2026-12-25 00:51 UTC, each label with the settings its rows were run with; v2, shipped until 2026-12-25 07:00 UTC,
+# 2026-12-25 01:42 UTC, each label with the settings its rows were run with; v2, shipped from then to 07:14 UTC,
 # under every setting above (policy-v2, policy-v2-no-swap, ...); and policies pretrained on 2026-12-25 to compare
 # with the shipped one, under the preset (docs/design-benchmark.md): the regulariser ending at 0.01 instead of 0
 # (on v2's pool, and on the shipped one's pool of 1,024: p1024e001); the shipped one's command with convolutions
