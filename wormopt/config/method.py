@@ -118,8 +118,9 @@ class PolicyConf:
     from it; ``patience`` consecutive samples already evaluated end the run (converged). Once ``finetune_after``
     evaluations are spent (0: from the first samples; -1: never) each batch of samples fine-tunes a copy of the
     policy by one REINFORCE step with Adam at ``lr`` (wormopt/design/policy_search.py). ``local_search``: between the
-    beam and the samples, a swap descent from the best configuration so far, in ``swap_order``. ``reheat``: the
-    factor by which a batch of samples that brings nothing new raises the sampling temperature."""
+    beam and the samples, a swap descent from the best configuration so far, in ``swap_order`` (``swap_batch`` swaps
+    a step in the policy's order). ``reheat``: the factor by which a batch of samples that brings nothing new raises
+    the sampling temperature."""
 
     beam: int = 8  # with the ordered descent, the best after 32 evaluations on a validation set of problems
     patience: int = 200

@@ -3,9 +3,9 @@
 Order of evaluation: the policy's greedy choice first (argmax at every pick); then the most probable
 configurations of a beam of ``method.design.beam`` over its probabilities, most probable first (distinct by
 construction, deterministic); with ``method.design.local_search``, a swap descent from the best of those until
-no swap improves, in ``method.design.swap_order``: the policy's (its most probable unevaluated swaps first, 8 at a
-time, moving on the first batch that improves) or all (greedy's, as ``method=block`` after its blocks); then
-configurations sampled from it (seeded), skipping those already evaluated, until the cap, every allowed
+no swap improves, in ``method.design.swap_order``: the policy's (its most probable unevaluated swaps first,
+``method.design.swap_batch`` at a time, moving on the first batch that improves) or all (greedy's, as
+``method=block`` after its blocks); then configurations sampled from it (seeded), skipping those already evaluated, until the cap, every allowed
 configuration, or ``method.design.patience`` repeats in a row (converged; but if every configuration not yet
 evaluated fits in what is left of the cap, those are evaluated, most probable first, and the run ends complete);
 with ``method.design.reheat`` above 1, every batch of samples that brings no new

@@ -11,6 +11,6 @@ design:
                        # the first batch of samples; -1: never; docs/design.md has the measurement)
   lr: 0.01             # Adam's learning rate of the fine-tune (one REINFORCE step per batch of 8 samples)
   local_search: true   # after the beam, a swap descent from its best before sampling
-  swap_order: policy   # the descent's order: policy (most probable swaps first, swap_batch at a time) or all (greedy's)
+  swap_order: policy   # the descent's order: policy (most probable swaps first, a batch at a time) or all (greedy's)
   swap_batch: 8        # swap_order=policy: swaps evaluated per step of the descent, the best improving one taken
   reheat: 1.0          # after a batch of samples with nothing new, the sampling temperature times this (1: never)
