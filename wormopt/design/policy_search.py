@@ -1,18 +1,18 @@
 """``method=policy``: a pretrained family policy designs one problem under ``method.max_evaluations``.
 
-Order of evaluation: the policy's greedy choice first (argmax at every pick); then the most probable
-configurations of a beam of ``method.design.beam`` over its probabilities, most probable first (distinct by
-construction, deterministic); with ``method.design.local_search``, a swap descent from the best of those until
-no swap improves, in ``method.design.swap_order``: the policy's (its most probable unevaluated swaps first,
+Order of evaluation: the policy's greedy choice first (argmax at every pick); then the most probable configurations
+of a beam of ``method.design.beam`` over its probabilities, most probable first (distinct by construction,
+deterministic); with ``method.design.local_search``, a swap descent from the best of those until no swap improves,
+in ``method.design.swap_order``: the policy's (its most probable unevaluated swaps first,
 ``method.design.swap_batch`` at a time, moving on the first batch that improves) or all (greedy's, as
-``method=block`` after its blocks); then configurations sampled from it (seeded), skipping those already evaluated, until the cap, every allowed
-configuration, or ``method.design.patience`` repeats in a row (converged; but if every configuration not yet
-evaluated fits in what is left of the cap, those are evaluated, most probable first, and the run ends complete);
-with ``method.design.reheat`` above 1, every batch of samples that brings no new
-configuration multiplies the sampling temperature by it (each pick from pi ** (1 / T), the fine-tune's log pi
-untempered), so a sure policy's samples spread out instead of repeating until patience ends the run. A beam
-before sampling: a sharp policy's samples mostly repeat its favourite, while the beam lists the runners-up in
-order of the policy's belief, which is what a handful of evaluations should be spent on.
+``method=block`` after its blocks); then configurations sampled from it (seeded), skipping those already evaluated,
+until the cap, every allowed configuration, or ``method.design.patience`` repeats in a row (converged; but if every
+configuration not yet evaluated fits in what is left of the cap, those are evaluated, most probable first, and the
+run ends complete); with ``method.design.reheat`` above 1, every batch of samples that brings no new configuration
+multiplies the sampling temperature by it (each pick from pi ** (1 / T), the fine-tune's log pi untempered), so a
+sure policy's samples spread out instead of repeating until patience ends the run. A beam before sampling: a sharp
+policy's samples mostly repeat its favourite, while the beam lists the runners-up in order of the policy's belief,
+which is what a handful of evaluations should be spent on.
 
 The fine-tune: once ``method.design.finetune_after`` evaluations are spent (0: from the first batch of samples;
 -1: never), the samples come from a private copy of the policy (the loaded one, cached, is never touched), and
