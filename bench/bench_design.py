@@ -68,27 +68,36 @@ MARKS = (1, 10, 32, 100, 1000)  # evaluations at which the fraction within 1 % i
 # problem in the same physics, which is also 2.5 times cheaper per configuration (docs/benchmarks.md)
 PHYSICS = ("sim.steady=detect",)
 D = "method.design."
+ORDERED = (f"{D}swap_order=policy", f"{D}pattern=false")  # the preset's descent until 2026-12-25 10:00 UTC
 POLICY_VARIANTS: dict[str, tuple[str, ...]] = {  # label -> overrides of method=policy
-    "policy": (),  # the preset: a beam of 8, the swap descent in the policy's order, samples and the fine-tune
+    "policy": (),  # the preset: a beam of 8, the descent (adjacent swaps first, pattern moves), samples, fine-tune
     "policy-no-swap": (f"{D}local_search=false",),
     "policy-no-finetune": (f"{D}finetune_after=-1", f"{D}local_search=false"),
-    # tried on the validation set (docs/design-benchmark.md): other beams, and greedy's descent (every swap)
-    "policy-b4": (f"{D}beam=4",),
-    "policy-b16": (f"{D}beam=16",),
-    "policy-b32": (f"{D}beam=32",),
+    # tried on the validation sets (docs/design-benchmark.md): the descent of the preset until 2026-12-25 10:00 UTC
+    # (every swap in the policy's order, no pattern move) and, on it, other beams, greedy's descent (every swap),
+    # reheat and other batches; then the run's-end swaps first and the pattern move, each alone and together
+    "policy-ordered": ORDERED,
+    "policy-b4": (*ORDERED, f"{D}beam=4"),
+    "policy-b16": (*ORDERED, f"{D}beam=16"),
+    "policy-b32": (*ORDERED, f"{D}beam=32"),
     "policy-b8-all": (f"{D}swap_order=all",),
     "policy-b16-all": (f"{D}beam=16", f"{D}swap_order=all"),
-    "policy-b32-all": (f"{D}beam=32", f"{D}swap_order=all"),  # the preset until 2026-12-25
+    "policy-b32-all": (f"{D}beam=32", f"{D}swap_order=all"),  # the preset until 2026-12-25 01:42 UTC
     "policy-b32-no-swap": (f"{D}beam=32", f"{D}local_search=false"),  # the preset until 2026-12-18
-    "policy-reheat2": (f"{D}reheat=2",),  # samples that repeat raise the sampling temperature
-    **{f"policy-sb{b}": (f"{D}swap_batch={b}",) for b in (1, 2, 4)},  # the descent's batch
+    "policy-reheat2": (*ORDERED, f"{D}reheat=2"),  # samples that repeat raise the sampling temperature
+    **{f"policy-sb{b}": (*ORDERED, f"{D}swap_batch={b}") for b in (1, 2, 4)},  # the descent's batch
+    "policy-adjacent": (f"{D}pattern=false",),
+    "policy-adjacent-sb4": (f"{D}pattern=false", f"{D}swap_batch=4"),
+    "policy-pattern": (f"{D}swap_order=policy",),
+    "policy-adjacent-pattern-sb4": (f"{D}swap_batch=4",),
+    "policy-adjacent-pattern-b4": (f"{D}beam=4",),
 }
 # policies kept beside the shipped one (bench/policies/NAME), so that their rows can be rerun: v1, shipped until
-# 2026-12-25 01:42 UTC, each label with the settings its rows were run with; v2, shipped from then to 07:14 UTC,
-# under every setting above (policy-v2, policy-v2-no-swap, ...); and policies pretrained on 2026-12-25 to compare
-# with the shipped one, under the preset (docs/design-benchmark.md): the regulariser ending at 0.01 instead of 0
-# (on v2's pool, and on the shipped one's pool of 1,024: p1024e001); the shipped one's command with convolutions
-# 9 or 15 wide, 3 deep
+# 2026-12-25 01:42 UTC, each label with the settings its rows were run with; v2, shipped from then to 07:14 UTC, under
+# every setting above (policy-v2, policy-v2-no-swap, ...); and policies pretrained on 2026-12-25 to compare with the
+# shipped one, under the descent then preset (ORDERED; docs/design-benchmark.md): the regulariser ending at 0.01 instead
+# of 0 (on v2's pool, and on the shipped one's pool of 1,024: p1024e001); the shipped one's command with convolutions 9
+# or 15 wide, 3 deep
 COMPARED = ("ent001", "k9d3", "k15d3", "p1024e001")
 OTHER_POLICIES: dict[str, Path] = {name: HERE / "policies" / f"{name}.zip" for name in ("v1", "v2", *COMPARED)}
 V1, V2 = (f"method.policy={OTHER_POLICIES[v]}" for v in ("v1", "v2"))
@@ -98,7 +107,7 @@ OTHER_VARIANTS: dict[str, tuple[str, ...]] = {  # label -> overrides of method=p
     "policy-v1-no-finetune": (V1, f"{D}beam=32", f"{D}finetune_after=-1", f"{D}local_search=false"),
     **{f"policy-v1-b{b}": (V1, f"{D}beam={b}", f"{D}swap_order=all") for b in (4, 8, 16)},
     **{"policy-v2" + label.removeprefix("policy"): (V2, *more) for label, more in POLICY_VARIANTS.items()},
-    **{f"policy-{name}": (f"method.policy={OTHER_POLICIES[name]}",) for name in COMPARED},
+    **{f"policy-{name}": (f"method.policy={OTHER_POLICIES[name]}", *ORDERED) for name in COMPARED},
 }
 METHODS: dict[str, tuple[str, ...]] = {  # label -> method overrides
     **{label: ("method=policy", *more) for label, more in {**POLICY_VARIANTS, **OTHER_VARIANTS}.items()},

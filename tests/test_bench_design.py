@@ -141,6 +141,8 @@ def test_a_report_goes_where_asked_and_leaves_the_csv_and_its_md_as_they_were(be
 def test_by_default_the_benchmark_runs_every_method_but_the_validation_sets_and_the_other_policies(bench):
     validation = {"policy-b4", "policy-b16", "policy-b32", "policy-b8-all", "policy-b16-all", "policy-b32-all"}
     validation |= {"policy-b32-no-swap", "policy-reheat2", "policy-sb1", "policy-sb2", "policy-sb4"}
+    validation |= {"policy-ordered", "policy-adjacent", "policy-adjacent-sb4", "policy-pattern"}
+    validation |= {"policy-adjacent-pattern-sb4", "policy-adjacent-pattern-b4"}
     v1 = {"policy-v1", "policy-v1-no-swap", "policy-v1-no-finetune", "policy-v1-b4", "policy-v1-b8", "policy-v1-b16"}
     shipped_labels = {"policy", "policy-no-swap", "policy-no-finetune", *validation}
     v2 = {"policy-v2" + m.removeprefix("policy") for m in shipped_labels}
@@ -152,8 +154,9 @@ def test_by_default_the_benchmark_runs_every_method_but_the_validation_sets_and_
         same = "policy" + m.removeprefix("policy-v2")
         assert bench.METHODS[m] == (*bench.METHODS[same][:1], f"method.policy={bench.OTHER_POLICIES['v2']}",
                                     *bench.METHODS[same][1:])  # fmt: skip
-    for m in tried:  # the preset's settings, another policy
-        assert bench.METHODS[m] == ("method=policy", f"method.policy={bench.OTHER_POLICIES[m[len('policy-') :]]}")
+    for m in tried:  # the preset's settings of when they were tried (the descent then), another policy
+        zip_path = bench.OTHER_POLICIES[m[len("policy-") :]]
+        assert bench.METHODS[m] == ("method=policy", f"method.policy={zip_path}", *bench.ORDERED)
         assert bench.other_record(m[len("policy-") :])["command"].startswith("wormopt pretrain problems=default")
     expected = {"policy", "policy-no-swap", "policy-no-finetune", "block", "ea", "poss", "ng-NGOpt"}
     assert expected <= set(bench.DEFAULT_METHODS)

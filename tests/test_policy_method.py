@@ -131,6 +131,8 @@ def mlp_zip(tmp_path_factory):
         (["gait.phase=rank"], "the policy reads each segment's phase as j dphi (gait.phase=index)"),
         (["method.design.beam=0"], "method.design.beam=0 is invalid: must be >= 1"),
         (["method.design.swap_batch=0"], "method.design.swap_batch=0 is invalid: must be >= 1"),
+        (["method.design.swap_order=sideways"], "'sideways' is unknown: choose one of all, policy, adjacent"),
+        (["method.design.pattern=maybe"], "method.design.pattern=maybe (Value 'maybe' is not a valid bool"),
     ],
 )
 def test_bad_policy_input_is_one_line_exit_2_and_no_run_dir(tmp_path, monkeypatch, mlp_zip, extra, words):
@@ -236,13 +238,16 @@ def test_the_fine_tune_starts_after_finetune_after_evaluations_and_the_cap_holds
     assert all(th.equal(v, cached[k]) for k, v in policy_search.load_policy(policy_zip).state_dict().items())
 
 
-@pytest.mark.parametrize("order", ["all", "policy"])
-def test_the_local_search_after_the_beam_swaps_its_way_to_the_optimum_of_a_linear_stand_in(order):
+@pytest.mark.parametrize("order, pattern", [("all", False), ("policy", False), ("policy", True), ("adjacent", True)])
+def test_the_local_search_after_the_beam_swaps_its_way_to_the_optimum_of_a_linear_stand_in(order, pattern):
     """On velocities linear in the segments every swap-local optimum is the optimum (the 3 largest weights): the
-    descent from the beam's best reaches it, by swaps only, before any sample is drawn, in either order."""
+    descent from the beam's best reaches it, by swaps only, before any sample is drawn, in every order, with or
+    without the pattern move."""
     calls: list[str] = []
     searched = wide_problem(220, calls)
-    design = PolicyConf(beam=4, patience=20, finetune_after=-1, local_search=True, swap_order=SwapOrder(order))
+    design = PolicyConf(
+        beam=4, patience=20, finetune_after=-1, local_search=True, swap_order=SwapOrder(order), pattern=pattern
+    )
     try:
         policy_search.run(
             shipped_designer(), searched, MethodConf(name="policy", max_evaluations=220, design=design), 0
@@ -319,7 +324,7 @@ def test_the_preset_holds_the_fine_tune_defaults():
 
     preset = OmegaConf.to_container(compose(["method=policy"]).method.design)
     want = {"beam": 8, "patience": 200, "finetune_after": 0, "lr": 0.01, "local_search": True}
-    want |= {"swap_order": SwapOrder.policy, "swap_batch": 8, "reheat": 1.0}
+    want |= {"swap_order": SwapOrder.adjacent, "swap_batch": 8, "pattern": True, "reheat": 1.0}
     assert preset == asdict(PolicyConf()) == want
 
 
@@ -331,7 +336,13 @@ def test_the_ordered_descent_tries_the_most_probable_swaps_first_and_moves_on_th
     calls: list[str] = []
     searched = wide_problem(220, calls)
     design = PolicyConf(
-        beam=4, patience=20, finetune_after=-1, local_search=True, swap_order=SwapOrder.policy, swap_batch=batch
+        beam=4,
+        patience=20,
+        finetune_after=-1,
+        local_search=True,
+        swap_order=SwapOrder.policy,
+        swap_batch=batch,
+        pattern=False,  # the next batch straight after the first that improves
     )
     d = shipped_designer()
     try:
@@ -408,3 +419,62 @@ def test_converged_samples_are_followed_by_the_configurations_left_most_probable
     assert np.all(np.diff(lp) <= 1e-6)  # most probable first
     stop, short, searched = converged_run(34)
     assert stop == "converged" and short == calls[: 35 - n] and searched.notes["enumerated"] == 0
+
+
+def rows_of(*texts: str) -> np.ndarray:
+    return np.array([configuration.parse(t, len(texts[0])) for t in texts])
+
+
+def test_adjacent_swaps_are_the_moves_of_a_runs_end_next_to_a_run_and_no_other():
+    current = configuration.parse("XXX....XXXX...", 14)
+    moves = {
+        "XXX.....XXXX..": True,  # the long run shifted right by one
+        "XXX...XXXX....": True,  # shifted left by one
+        "XXXX....XXX...": True,  # a segment from the long run's head to the short run's tail
+        "XX....XXXXX...": True,  # from the short run's tail to the long run's head
+        "XXX....X.XX..X": False,  # a segment out of the long run's middle
+        "XXX....XXX...X": False,  # its tail to a segment next to no run
+    }
+    got = policy_search.adjacent_swaps(current, rows_of(*moves))
+    assert got.tolist() == list(moves.values())
+
+
+@pytest.mark.parametrize(
+    "before, after, masked, repeat",
+    [
+        ("XX...XXXX.....", "XX....XXXX....", (), "XX.....XXXX..."),  # a run shifted right: shifted again
+        ("XX...XXXX.....", "XXX...XXX.....", (), "XXXX...XX....."),  # the head run grew from the long one: again
+        ("..X.....", "...X....", (), "....X..."),  # a lone segment moved right: moved on
+        ("..XXX...", ".XXX....", (), "XXX....."),  # shifted left
+        (".XXX....", "XXX.....", (), None),  # at the head: no segment further
+        ("XX...XXXX.....", "XX....XXXX....", (10,), None),  # the next segment is masked
+    ],
+)
+def test_the_pattern_move_repeats_the_last_swap_a_segment_further_or_is_none_where_it_cannot(
+    before, after, masked, repeat
+):
+    free = ~np.isin(np.arange(len(before)), masked)
+    b, a = (configuration.parse(t, len(before)) for t in (before, after))
+    got = policy_search.pattern_move(b, a, free)
+    assert (None if got is None else configuration.format(got)) == repeat
+
+
+def test_the_descent_with_adjacent_swaps_first_and_pattern_moves_shifts_a_block_one_evaluation_a_step():
+    """A stand-in that wants one block centred on segment 8: from XXX......... the first batch holds both
+    adjacent swaps first and takes the shift; then each shift is repeated alone, one evaluation each, until the
+    block is centred and the next shift is worse; then the batches resume."""
+    calls: list[str] = []
+
+    def velocities(active):
+        calls.extend(configuration.format(r) for r in active)
+        runs = np.count_nonzero(np.diff(np.pad(active, ((0, 0), (1, 0))).astype(int), axis=1) == 1, axis=1)
+        centroid = (active * np.arange(12)).sum(axis=1) / 3
+        return 10 - (centroid - 8) ** 2 - 100 * (runs - 1)
+
+    searched = SearchProblem(WIDE.constraint(), velocities, 200, cycles_per_evaluation=2)
+    start = configuration.parse("XXX.........", 12)
+    searched.evaluate(start[None])
+    policy_search.ordered_descent(shipped_designer(), searched, start, 8, adjacent_first=True, pattern=True)
+    assert set(calls[1:3]) == {".XXX........", "XX.X........"} and len(calls) > 9  # the adjacent swaps first
+    shifts = ["." * s + "XXX" + "." * (9 - s) for s in range(2, 9)]  # [2, 3, 4] ... [8, 9, 10], the last worse
+    assert calls[9:16] == shifts and searched.best_config == shifts[-2]

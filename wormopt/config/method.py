@@ -110,25 +110,27 @@ class SwapOrder(Choice):
 
     all = "all"  # greedy's best-improvement: every swap of the current configuration, then the best one
     policy = "policy"  # first improvement: swaps in order of the policy's log-probability, a batch at a time
+    adjacent = "adjacent"  # as policy, but first the swaps that move a run's end next to a run (block shifts)
 
 
 @dataclass
 class PolicyConf:
-    """method=policy: after the policy's greedy choice, a beam of ``beam`` over its probabilities, then samples
-    from it; ``patience`` consecutive samples already evaluated end the run (converged). Once ``finetune_after``
-    evaluations are spent (0: from the first samples; -1: never) each batch of samples fine-tunes a copy of the
-    policy by one REINFORCE step with Adam at ``lr`` (wormopt/design/policy_search.py). ``local_search``: between the
-    beam and the samples, a swap descent from the best configuration so far, in ``swap_order`` (``swap_batch`` swaps
-    a step in the policy's order). ``reheat``: the factor by which a batch of samples that brings nothing new raises
-    the sampling temperature."""
+    """method=policy: after the policy's greedy choice, a beam of ``beam`` over its probabilities, then samples from it;
+    ``patience`` consecutive samples already evaluated end the run (converged). Once ``finetune_after`` evaluations are
+    spent (0: from the first samples; -1: never) each batch of samples fine-tunes a copy of the policy by one REINFORCE
+    step with Adam at ``lr`` (wormopt/design/policy_search.py). ``local_search``: between the beam and the samples, a
+    swap descent from the best configuration so far, in ``swap_order`` (``swap_batch`` swaps a step in the policy's
+    order), with ``pattern`` each improving swap repeated a segment further. ``reheat``: the factor by which a batch of
+    samples that brings nothing new raises the sampling temperature."""
 
     beam: int = 8  # with the ordered descent, the best after 32 evaluations on a validation set of problems
     patience: int = 200
     finetune_after: int = 0
     lr: float = 0.01
     local_search: bool = True  # ahead after 100 evaluations on the benchmark and a validation set of problems
-    swap_order: SwapOrder = SwapOrder.policy
-    swap_batch: int = 8  # swap_order=policy: swaps evaluated per step, the best improving one taken
+    swap_order: SwapOrder = SwapOrder.adjacent  # with pattern: ahead after 32 and 100 on the validation sets
+    swap_batch: int = 8  # swap_order=policy or adjacent: swaps evaluated per step, the best improving one taken
+    pattern: bool = True  # the descent: after an improving swap, the same swap a segment further first, alone
     reheat: float = 1.0  # the sampling temperature's factor after a batch of samples with nothing new (1: never)
 
 

@@ -1,18 +1,20 @@
 """``method=policy``: a pretrained family policy designs one problem under ``method.max_evaluations``.
 
-Order of evaluation: the policy's greedy choice first (argmax at every pick); then the most probable configurations
-of a beam of ``method.design.beam`` over its probabilities, most probable first (distinct by construction,
-deterministic); with ``method.design.local_search``, a swap descent from the best of those until no swap improves,
-in ``method.design.swap_order``: the policy's (its most probable unevaluated swaps first,
-``method.design.swap_batch`` at a time, moving on the first batch that improves) or all (greedy's, as
-``method=block`` after its blocks); then configurations sampled from it (seeded), skipping those already evaluated,
-until the cap, every allowed configuration, or ``method.design.patience`` repeats in a row (converged; but if every
-configuration not yet evaluated fits in what is left of the cap, those are evaluated, most probable first, and the
-run ends complete); with ``method.design.reheat`` above 1, every batch of samples that brings no new configuration
-multiplies the sampling temperature by it (each pick from pi ** (1 / T), the fine-tune's log pi untempered), so a
-sure policy's samples spread out instead of repeating until patience ends the run. A beam before sampling: a sharp
-policy's samples mostly repeat its favourite, while the beam lists the runners-up in order of the policy's belief,
-which is what a handful of evaluations should be spent on.
+Order of evaluation: the policy's greedy choice first (argmax at every pick); then the most probable configurations of a
+beam of ``method.design.beam`` over its probabilities, most probable first (distinct by construction, deterministic);
+with ``method.design.local_search``, a swap descent from the best of those until no swap improves, in
+``method.design.swap_order``: the policy's (its most probable unevaluated swaps first, ``method.design.swap_batch`` at a
+time, moving on the first batch that improves), adjacent (the same, the swaps that move a run's end next to a run first)
+or all (greedy's, as ``method=block`` after its blocks); with ``method.design.pattern``, each improving step of an
+ordered descent is followed by the same swap a segment further, alone (a block walks to its place one evaluation a
+step); then configurations sampled from it (seeded), skipping those already evaluated, until the cap, every allowed
+configuration, or ``method.design.patience`` repeats in a row (converged; but if every configuration not yet evaluated
+fits in what is left of the cap, those are evaluated, most probable first, and the run ends complete); with
+``method.design.reheat`` above 1, every batch of samples that brings no new configuration multiplies the sampling
+temperature by it (each pick from pi ** (1 / T), the fine-tune's log pi untempered), so a sure policy's samples spread
+out instead of repeating until patience ends the run. A beam before sampling: a sharp policy's samples mostly repeat its
+favourite, while the beam lists the runners-up in order of the policy's belief, which is what a handful of evaluations
+should be spent on.
 
 The fine-tune: once ``method.design.finetune_after`` evaluations are spent (0: from the first batch of samples;
 -1: never), the samples come from a private copy of the policy (the loaded one, cached, is never touched), and
@@ -246,22 +248,72 @@ def _evaluate_in_batches(searched: SearchProblem, rows: np.ndarray, note: str) -
         _evaluate(searched, rows[start : start + BATCH], note)
 
 
-def ordered_descent(designer: Designer, searched: SearchProblem, current: np.ndarray, batch_size: int) -> None:
+def adjacent_swaps(current: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """(B,) True where row b is ``current`` with the end of a run of active segments moved next to a run: a run
+    shifted by one, or a segment moved from one run's end to another's (the moves of a blocky configuration)."""
+    padded = np.pad(current, 1)
+    run_end = ~padded[:-2] | ~padded[2:]  # (N,): an idle (or out-of-body) segment on either side
+    next_to_run = padded[:-2] | padded[2:]
+    removed = np.argmax(current & ~rows, axis=1)
+    added = np.argmax(rows & ~current, axis=1)
+    return run_end[removed] & next_to_run[added]
+
+
+def pattern_move(before: np.ndarray, after: np.ndarray, free: np.ndarray) -> np.ndarray | None:
+    """The swap that repeats the one from ``before`` to ``after`` a segment further (Hooke and Jeeves' pattern
+    move): the added segment one further from its run (or on in the direction it moved, if it is alone), the run
+    that lost a segment losing the next one; None where that is not an allowed swap of ``after``."""
+    out, into = int(np.flatnonzero(before & ~after)[0]), int(np.flatnonzero(after & ~before)[0])
+    n = len(after)
+
+    def on(i: int) -> bool:
+        return 0 <= i < n and bool(after[i])
+
+    step_in = 1 if on(into - 1) else -1 if on(into + 1) else int(np.sign(into - out))
+    step_out = 1 if on(out + 1) else -1 if on(out - 1) else 0
+    nxt_out, nxt_in = out + step_out, into + step_in
+    if step_out == 0 or not (on(nxt_out) and 0 <= nxt_in < n and free[nxt_in] and not after[nxt_in]):
+        return None
+    row = after.copy()
+    row[nxt_out], row[nxt_in] = False, True
+    return row
+
+
+def ordered_descent(
+    designer: Designer,
+    searched: SearchProblem,
+    current: np.ndarray,
+    batch_size: int,
+    adjacent_first: bool = False,
+    pattern: bool = False,
+) -> None:
     """First-improvement swap descent from ``current``: its unevaluated swaps in order of the policy's
-    log-probability, ``batch_size`` at a time; the best of the first batch that beats ``current`` becomes the
-    current one. Ends when every swap of the current configuration is evaluated and none beats it."""
+    log-probability (with ``adjacent_first``, the :func:`adjacent_swaps` first), ``batch_size`` at a time; the
+    best of the first batch that beats ``current`` becomes the current one, and with ``pattern`` the
+    :func:`pattern_move` of that step is evaluated next, alone, and taken if it is better still. Ends when every
+    swap of the current configuration is evaluated and none beats it."""
     score = searched.score[configuration.format(current)]
+    free = ~searched.constraint.mask_vector()
+    previous: np.ndarray | None = None
     while True:
+        repeat = pattern_move(previous, current, free) if pattern and previous is not None else None
+        if repeat is not None and not searched.seen(repeat):
+            (value,) = searched.evaluate(repeat[None])
+            if value > score:
+                previous, current, score = current, repeat, float(value)
+                continue
         cand = np.array([c for c in neighbours(current, searched.constraint) if not searched.seen(c)])
         if len(cand) == 0:
             return
         cand = designer.most_probable_first(cand)
+        if adjacent_first:
+            cand = cand[np.argsort(~adjacent_swaps(current, cand), kind="stable")]
         for start in range(0, len(cand), batch_size):
             batch = cand[start : start + batch_size]
             scores = searched.evaluate(batch)
             i = int(np.argmax(scores))
             if scores[i] > score:
-                current, score = batch[i], float(scores[i])
+                previous, current, score = current, batch[i], float(scores[i])
                 break
         else:
             return
@@ -285,8 +337,9 @@ def run(designer: Designer, searched: SearchProblem, conf: MethodConf, seed: int
         best = configuration.parse(searched.best_config, searched.constraint.n_segments)
         before = searched.evaluations
         try:
-            if conf.design.swap_order == SwapOrder.policy:
-                ordered_descent(designer, searched, best, conf.design.swap_batch)
+            if conf.design.swap_order != SwapOrder.all:
+                adjacent = conf.design.swap_order == SwapOrder.adjacent
+                ordered_descent(designer, searched, best, conf.design.swap_batch, adjacent, conf.design.pattern)
             else:
                 local_search(searched, best)
         finally:

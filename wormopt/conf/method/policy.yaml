@@ -11,6 +11,8 @@ design:
                        # the first batch of samples; -1: never; docs/design.md has the measurement)
   lr: 0.01             # Adam's learning rate of the fine-tune (one REINFORCE step per batch of 8 samples)
   local_search: true   # after the beam, a swap descent from its best before sampling
-  swap_order: policy   # the descent's order: policy (most probable swaps first, a batch at a time) or all (greedy's)
-  swap_batch: 8        # swap_order=policy: swaps evaluated per step of the descent, the best improving one taken
+  swap_order: adjacent # the descent's order: policy (most probable swaps first, a batch at a time), adjacent (as
+                       # policy, but first the swaps that move a run's end next to a run) or all (greedy's)
+  swap_batch: 8        # swap_order=policy or adjacent: swaps evaluated per step, the best improving one taken
+  pattern: true        # after an improving swap of the descent, the same swap a segment further first, alone
   reheat: 1.0          # after a batch of samples with nothing new, the sampling temperature times this (1: never)
