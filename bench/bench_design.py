@@ -68,12 +68,12 @@ MARKS = (1, 10, 32, 100, 1000)  # evaluations at which the fraction within 1 % i
 # problem in the same physics, which is also 2.5 times cheaper per configuration (docs/benchmarks.md)
 PHYSICS = ("sim.steady=detect",)
 D = "method.design."
-ORDERED = (f"{D}swap_order=policy", f"{D}pattern=false")  # the preset's descent until 2026-12-25 10:00 UTC
+ORDERED = (f"{D}swap_order=policy", f"{D}pattern=false")  # the preset's descent until 2026-12-25 08:52 UTC
 POLICY_VARIANTS: dict[str, tuple[str, ...]] = {  # label -> overrides of method=policy
     "policy": (),  # the preset: a beam of 8, the descent (adjacent swaps first, pattern moves), samples, fine-tune
     "policy-no-swap": (f"{D}local_search=false",),
     "policy-no-finetune": (f"{D}finetune_after=-1", f"{D}local_search=false"),
-    # tried on the validation sets (docs/design-benchmark.md): the descent of the preset until 2026-12-25 10:00 UTC
+    # tried on the validation sets (docs/design-benchmark.md): the descent of the preset until 2026-12-25 08:52 UTC
     # (every swap in the policy's order, no pattern move) and, on it, other beams, greedy's descent (every swap),
     # reheat and other batches; then the run's-end swaps first and the pattern move, each alone and together
     "policy-ordered": ORDERED,
@@ -108,6 +108,7 @@ OTHER_VARIANTS: dict[str, tuple[str, ...]] = {  # label -> overrides of method=p
     **{f"policy-v1-b{b}": (V1, f"{D}beam={b}", f"{D}swap_order=all") for b in (4, 8, 16)},
     **{"policy-v2" + label.removeprefix("policy"): (V2, *more) for label, more in POLICY_VARIANTS.items()},
     **{f"policy-{name}": (f"method.policy={OTHER_POLICIES[name]}", *ORDERED) for name in COMPARED},
+    **{f"policy-{name}-adjacent-pattern": (f"method.policy={OTHER_POLICIES[name]}",) for name in COMPARED},
 }
 METHODS: dict[str, tuple[str, ...]] = {  # label -> method overrides
     **{label: ("method=policy", *more) for label, more in {**POLICY_VARIANTS, **OTHER_VARIANTS}.items()},

@@ -147,7 +147,8 @@ def test_by_default_the_benchmark_runs_every_method_but_the_validation_sets_and_
     shipped_labels = {"policy", "policy-no-swap", "policy-no-finetune", *validation}
     v2 = {"policy-v2" + m.removeprefix("policy") for m in shipped_labels}
     tried = {"policy-ent001", "policy-k9d3", "policy-k15d3", "policy-p1024e001"}
-    assert set(bench.METHODS) - set(bench.DEFAULT_METHODS) == validation | v1 | v2 | tried
+    now = {f"{m}-adjacent-pattern" for m in tried}  # under the present preset
+    assert set(bench.METHODS) - set(bench.DEFAULT_METHODS) == validation | v1 | v2 | tried | now
     for earlier, zip_name in ((v1, "v1.zip"), (v2, "v2.zip")):
         assert all(bench.names_a_policy(m) and zip_name in " ".join(bench.METHODS[m]) for m in earlier)
     for m in v2:  # the shipped policy's label's settings, on v2
@@ -157,6 +158,7 @@ def test_by_default_the_benchmark_runs_every_method_but_the_validation_sets_and_
     for m in tried:  # the preset's settings of when they were tried (the descent then), another policy
         zip_path = bench.OTHER_POLICIES[m[len("policy-") :]]
         assert bench.METHODS[m] == ("method=policy", f"method.policy={zip_path}", *bench.ORDERED)
+        assert bench.METHODS[f"{m}-adjacent-pattern"] == ("method=policy", f"method.policy={zip_path}")
         assert bench.other_record(m[len("policy-") :])["command"].startswith("wormopt pretrain problems=default")
     expected = {"policy", "policy-no-swap", "policy-no-finetune", "block", "ea", "poss", "ng-NGOpt"}
     assert expected <= set(bench.DEFAULT_METHODS)
