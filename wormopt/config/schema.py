@@ -119,30 +119,16 @@ class PPOConf:
 def check_ppo(conf: PPOConf) -> None:
     """Raise :class:`ConfigError` (one line) for a ``ppo`` setting out of range; the train task checks the rollout
     against ``env.n_envs`` and the policy against the env."""
-    for key in (
-        "learning_rate",
-        "critic_learning_rate",
-        "total_timesteps",
-        "n_steps",
-        "batch_size",
-        "n_epochs",
-        "torch_threads",
-    ):
-        value = getattr(conf, key)
-        if not value > 0:
-            raise ConfigError(f"ppo.{key}={value} must be > 0")
-    for key, ok, allowed in (
+    positive = ("learning_rate", "critic_learning_rate", "total_timesteps", "n_steps", "batch_size", "n_epochs")
+    for key, ok, allowed in (  # one table: every range and the words that name it
+        *((key, getattr(conf, key) > 0, "> 0") for key in (*positive, "torch_threads", "clip_range")),
         ("gamma", 0 < conf.gamma <= 1, "in (0, 1]"),
         ("gae_lambda", 0 <= conf.gae_lambda <= 1, "in [0, 1]"),
-        ("clip_range", conf.clip_range > 0, "> 0"),
+        *((key, getattr(conf, key) >= 1, ">= 1") for key in ("segment_channels", "segment_depth")),
+        ("segment_kernel", conf.segment_kernel >= 1 and conf.segment_kernel % 2 == 1, "odd and >= 1"),
     ):
         if not ok:
             raise ConfigError(f"ppo.{key}={getattr(conf, key)} must be {allowed}")
-    for key in ("segment_channels", "segment_depth"):
-        if getattr(conf, key) < 1:
-            raise ConfigError(f"ppo.{key}={getattr(conf, key)} must be >= 1")
-    if conf.segment_kernel < 1 or conf.segment_kernel % 2 == 0:
-        raise ConfigError(f"ppo.segment_kernel={conf.segment_kernel} must be odd and >= 1")
 
 
 @dataclass
