@@ -94,11 +94,12 @@ POLICY_VARIANTS: dict[str, tuple[str, ...]] = {  # label -> overrides of method=
 }
 # policies kept beside the shipped one (bench/policies/NAME), so that their rows can be rerun: v1, shipped until
 # 2026-12-25 01:42 UTC, each label with the settings its rows were run with; v2, shipped from then to 07:14 UTC, under
-# every setting above (policy-v2, policy-v2-no-swap, ...); and policies pretrained on 2026-12-25 to compare with the
-# shipped one, under the descent then preset (ORDERED; docs/design-benchmark.md): the regulariser ending at 0.01 instead
-# of 0 (on v2's pool, and on the shipped one's pool of 1,024: p1024e001); the shipped one's command with convolutions 9
-# or 15 wide, 3 deep
-COMPARED = ("ent001", "k9d3", "k15d3", "p1024e001")
+# every setting above (policy-v2-ordered, policy-v2-no-swap, ...); and policies pretrained on 2026-12-25 to compare
+# with the shipped one, under the preset's descent of then (policy-NAME, with ORDERED) and the present preset
+# (policy-NAME-adjacent-pattern; docs/design-benchmark.md): the regulariser ending at 0.01 instead of 0 (on v2's pool,
+# and on the shipped one's pool of 1,024: p1024e001); the shipped one's command with convolutions 9 or 15 wide, 3 deep;
+# and that command at seed 1 (p1024s1: what a seed alone moves)
+COMPARED = ("ent001", "k9d3", "k15d3", "p1024e001", "p1024s1")
 OTHER_POLICIES: dict[str, Path] = {name: HERE / "policies" / f"{name}.zip" for name in ("v1", "v2", *COMPARED)}
 V1, V2 = (f"method.policy={OTHER_POLICIES[v]}" for v in ("v1", "v2"))
 OTHER_VARIANTS: dict[str, tuple[str, ...]] = {  # label -> overrides of method=policy

@@ -146,7 +146,7 @@ def test_by_default_the_benchmark_runs_every_method_but_the_validation_sets_and_
     v1 = {"policy-v1", "policy-v1-no-swap", "policy-v1-no-finetune", "policy-v1-b4", "policy-v1-b8", "policy-v1-b16"}
     shipped_labels = {"policy", "policy-no-swap", "policy-no-finetune", *validation}
     v2 = {"policy-v2" + m.removeprefix("policy") for m in shipped_labels}
-    tried = {"policy-ent001", "policy-k9d3", "policy-k15d3", "policy-p1024e001"}
+    tried = {"policy-ent001", "policy-k9d3", "policy-k15d3", "policy-p1024e001", "policy-p1024s1"}
     now = {f"{m}-adjacent-pattern" for m in tried}  # under the present preset
     assert set(bench.METHODS) - set(bench.DEFAULT_METHODS) == validation | v1 | v2 | tried | now
     for earlier, zip_name in ((v1, "v1.zip"), (v2, "v2.zip")):
