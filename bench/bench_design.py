@@ -69,6 +69,8 @@ MARKS = (1, 10, 32, 100, 1000)  # evaluations at which the fraction within 1 % i
 PHYSICS = ("sim.steady=detect",)
 D = "method.design."
 ORDERED = (f"{D}swap_order=policy", f"{D}pattern=false")  # the preset's descent until 2026-12-25 08:52 UTC
+# the preset's descent since: named in full by the labels that vary it, so that a later preset leaves them as run
+ADJACENT, PATTERN = f"{D}swap_order=adjacent", f"{D}pattern=true"
 POLICY_VARIANTS: dict[str, tuple[str, ...]] = {  # label -> overrides of method=policy
     "policy": (),  # the preset: a beam of 8, the descent (adjacent swaps first, pattern moves), samples, fine-tune
     "policy-no-swap": (f"{D}local_search=false",),
@@ -86,11 +88,11 @@ POLICY_VARIANTS: dict[str, tuple[str, ...]] = {  # label -> overrides of method=
     "policy-b32-no-swap": (f"{D}beam=32", f"{D}local_search=false"),  # the preset until 2026-12-18
     "policy-reheat2": (*ORDERED, f"{D}reheat=2"),  # samples that repeat raise the sampling temperature
     **{f"policy-sb{b}": (*ORDERED, f"{D}swap_batch={b}") for b in (1, 2, 4)},  # the descent's batch
-    "policy-adjacent": (f"{D}pattern=false",),
-    "policy-adjacent-sb4": (f"{D}pattern=false", f"{D}swap_batch=4"),
-    "policy-pattern": (f"{D}swap_order=policy",),
-    "policy-adjacent-pattern-sb4": (f"{D}swap_batch=4",),
-    "policy-adjacent-pattern-b4": (f"{D}beam=4",),
+    "policy-adjacent": (ADJACENT, f"{D}pattern=false"),
+    "policy-adjacent-sb4": (ADJACENT, f"{D}pattern=false", f"{D}swap_batch=4"),
+    "policy-pattern": (f"{D}swap_order=policy", PATTERN),
+    "policy-adjacent-pattern-sb4": (ADJACENT, PATTERN, f"{D}swap_batch=4"),
+    "policy-adjacent-pattern-b4": (ADJACENT, PATTERN, f"{D}beam=4"),
 }
 # policies kept beside the shipped one (bench/policies/NAME), so that their rows can be rerun: v1, shipped until
 # 2026-12-25 01:42 UTC, each label with the settings its rows were run with; v2, shipped from then to 07:14 UTC, under
@@ -109,7 +111,10 @@ OTHER_VARIANTS: dict[str, tuple[str, ...]] = {  # label -> overrides of method=p
     **{f"policy-v1-b{b}": (V1, f"{D}beam={b}", f"{D}swap_order=all") for b in (4, 8, 16)},
     **{"policy-v2" + label.removeprefix("policy"): (V2, *more) for label, more in POLICY_VARIANTS.items()},
     **{f"policy-{name}": (f"method.policy={OTHER_POLICIES[name]}", *ORDERED) for name in COMPARED},
-    **{f"policy-{name}-adjacent-pattern": (f"method.policy={OTHER_POLICIES[name]}",) for name in COMPARED},
+    **{
+        f"policy-{name}-adjacent-pattern": (f"method.policy={OTHER_POLICIES[name]}", ADJACENT, PATTERN)
+        for name in COMPARED
+    },
 }
 METHODS: dict[str, tuple[str, ...]] = {  # label -> method overrides
     **{label: ("method=policy", *more) for label, more in {**POLICY_VARIANTS, **OTHER_VARIANTS}.items()},

@@ -158,7 +158,12 @@ def test_by_default_the_benchmark_runs_every_method_but_the_validation_sets_and_
     for m in tried:  # the preset's settings of when they were tried (the descent then), another policy
         zip_path = bench.OTHER_POLICIES[m[len("policy-") :]]
         assert bench.METHODS[m] == ("method=policy", f"method.policy={zip_path}", *bench.ORDERED)
-        assert bench.METHODS[f"{m}-adjacent-pattern"] == ("method=policy", f"method.policy={zip_path}")
+        adjacent_pattern = ("method.design.swap_order=adjacent", "method.design.pattern=true")
+        assert bench.METHODS[f"{m}-adjacent-pattern"] == (
+            "method=policy",
+            f"method.policy={zip_path}",
+            *adjacent_pattern,
+        )
         assert bench.other_record(m[len("policy-") :])["command"].startswith("wormopt pretrain problems=default")
     expected = {"policy", "policy-no-swap", "policy-no-finetune", "block", "ea", "poss", "ng-NGOpt"}
     assert expected <= set(bench.DEFAULT_METHODS)

@@ -119,9 +119,10 @@ class PPOConf:
 def check_ppo(conf: PPOConf) -> None:
     """Raise :class:`ConfigError` (one line) for a ``ppo`` setting out of range; the train task checks the rollout
     against ``env.n_envs`` and the policy against the env."""
-    positive = ("learning_rate", "critic_learning_rate", "total_timesteps", "n_steps", "batch_size", "n_epochs")
+    positive = ("learning_rate", "critic_learning_rate", "total_timesteps", "n_steps", "batch_size", "n_epochs",
+                "torch_threads", "clip_range")  # fmt: skip
     for key, ok, allowed in (  # one table: every range and the words that name it
-        *((key, getattr(conf, key) > 0, "> 0") for key in (*positive, "torch_threads", "clip_range")),
+        *((key, getattr(conf, key) > 0, "> 0") for key in positive),
         ("gamma", 0 < conf.gamma <= 1, "in (0, 1]"),
         ("gae_lambda", 0 <= conf.gae_lambda <= 1, "in [0, 1]"),
         *((key, getattr(conf, key) >= 1, ">= 1") for key in ("segment_channels", "segment_depth")),
