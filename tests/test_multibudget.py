@@ -11,8 +11,8 @@ from settings import SHORT, TINY, interrupt_at
 
 from wormopt.config.compose import compose
 from wormopt.config.resolve import EnvSpec, Problem
-from wormopt.env.factory import check_env, make_single_env, make_vec_env
-from wormopt.env.placement import PlacementCore
+from wormopt.env.factory import make_single_env, make_vec_env
+from wormopt.env.placement import PlacementCore, check_budgets
 from wormopt.errors import ConfigError
 from wormopt.mcap import read_messages
 from wormopt.model.constraint import Constraint
@@ -90,7 +90,8 @@ def test_every_episode_keeps_its_own_budget_and_mask():
 def test_bad_budget_lists_are_one_line_config_errors(args, words):
     with pytest.raises(ConfigError) as error:
         cfg = compose(args)
-        check_env(EnvSpec.from_cfg(cfg), Problem.from_cfg(cfg))
+        spec = EnvSpec.from_cfg(cfg)
+        check_budgets(spec.kind, Problem.from_cfg(cfg).constraint, spec.budgets)
     assert words in str(error.value) and "\n" not in str(error.value)
 
 

@@ -1,6 +1,8 @@
 """Sweeps: ranges, validation of every job before any starts, skipping, failures, launchers."""
 
 import json
+import subprocess
+import sys
 
 import pytest
 from settings import BASIC, ONE_UPDATE, SHORT
@@ -32,6 +34,22 @@ def test_an_infeasible_job_stops_the_sweep_before_anything_runs(tmp_path, monkey
     out = invoke("sweep", "budget=5..7", "mask=center5", *ONE_UPDATE)
     assert out.exit_code == 2 and "job budget=7" in out.stderr and "infeasible" in out.stderr
     assert not (tmp_path / "runs").exists()
+
+
+def test_planning_a_training_sweep_checks_its_budgets_without_importing_torch_or_stable_baselines3(tmp_path):
+    """The sweep's own process composes and checks every job, then hands them to the launcher's workers, which
+    train: it must not pay torch's and stable-baselines3's import (about 2 s of CPU, beside the workers')."""
+    script = (
+        "import sys\n"
+        "from wormopt.runs import sweep\n"
+        "plan = sweep.plan(['budget=2,3', 'env.budgets=[]', 'ppo.policy=segments', 'hydra.sweep.dir=s'])\n"
+        "print(len(plan.jobs), sorted(m for m in ('torch', 'stable_baselines3', 'sb3_contrib') if m in sys.modules))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["2", "[]"]
+    with pytest.raises(ConfigError, match=r"env.budgets=\[1, 2\] and budget=2: set one"):
+        sweep.plan(["budget=2", "env.budgets=[1,2]", f"hydra.sweep.dir={tmp_path / 'bad'}"])  # still checked there
 
 
 @pytest.mark.parametrize("sweeper, compositions", [("planned", 3), ("basic", 6)])

@@ -52,7 +52,7 @@ class EnvConf:
 
 def check_env(conf: EnvConf) -> None:
     """Raise :class:`ConfigError` (one line) for an ``env`` setting out of range; ``EnvSpec.from_cfg``
-    (wormopt.config.resolve) checks the kind against the budget, wormopt.env.factory.check_env the budgets
+    (wormopt.config.resolve) checks the kind against the budget, wormopt.env.placement.check_budgets the budgets
     against the mask."""
     for key, low in (("horizon", 1), ("n_envs", 1)):
         value = getattr(conf, key)

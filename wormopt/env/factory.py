@@ -10,18 +10,11 @@ from wormopt.config.resolve import EnvSpec, Problem
 from wormopt.config.schema import EnvKind
 from wormopt.env.core import BatchedCore
 from wormopt.env.paper import EarthwormEnv, PaperCore
-from wormopt.env.placement import PlacementCore, PlacementEnv, episode_budgets
+from wormopt.env.placement import PlacementCore, PlacementEnv
 from wormopt.env.vec import BatchedVecEnv, EpisodeMonitor
 from wormopt.model.constraint import Constraint
 from wormopt.simulator.cache import VelocityCache
 from wormopt.simulator.engine import Simulator
-
-
-def check_env(spec: EnvSpec, problem: Problem) -> None:
-    """The budgets episodes draw from against the mask (placement); one-line ConfigError. The kind, the ranges
-    and the objective were checked by :meth:`EnvSpec.from_cfg`."""
-    if spec.kind == EnvKind.placement:
-        episode_budgets(problem.constraint, spec.budgets)
 
 
 def _raw_env(

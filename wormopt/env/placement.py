@@ -12,6 +12,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from wormopt.config.schema import EnvKind
 from wormopt.env.core import StepResult
 from wormopt.env.single import CoreEnv, build_constraint, build_model, build_reward
 from wormopt.errors import ConfigError
@@ -38,6 +39,14 @@ def episode_budgets(constraint: Constraint, budgets: Sequence[int] | None = None
     if constraint.budget is None:
         raise ConfigError("the placement env needs a budget: budget=k (or env.budgets=[k1, k2, ...])")
     return (constraint.budget,)
+
+
+def check_budgets(kind: EnvKind, constraint: Constraint, budgets: Sequence[int]) -> None:
+    """For the placement env, :func:`episode_budgets` against the mask; one-line ConfigError. The kind, the ranges
+    and the objective were checked by ``EnvSpec.from_cfg``. Here rather than beside the env factory, so a sweep's
+    plan checks its jobs without importing stable-baselines3 and torch."""
+    if kind == EnvKind.placement:
+        episode_budgets(constraint, budgets)
 
 
 def start_episodes(core: Any, index: np.ndarray, rng: np.random.Generator) -> None:

@@ -28,12 +28,12 @@ RESUME_MAY_CHANGE = ("ppo.total_timesteps",)
 def check(cfg: WormoptConf, command: str = "train") -> None:
     """Validate physics, constraint, env and PPO settings, and a resume target (a run of ``command``)."""
     from wormopt.config import enumeration
-    from wormopt.env.factory import check_env
+    from wormopt.env.placement import check_budgets
 
     problem = Problem.from_cfg(cfg)
     enumeration.from_cfg(cfg)
     spec = EnvSpec.from_cfg(cfg)  # the kind against the budget, the env's ranges, the objective
-    check_env(spec, problem)
+    check_budgets(spec.kind, problem.constraint, spec.budgets)
     if cfg.reward.objective == ObjectiveName.fault_tolerant:  # the envs score one configuration per episode
         raise ConfigError(
             "reward.objective=fault_tolerant is not a training reward: use wormopt oracle, search or codesign with it"
