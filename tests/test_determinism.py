@@ -15,11 +15,13 @@ from settings import TINY, train_tiny
 
 from wormopt.determinism import IDLE_THREADS, PINNED
 
-RUN = [*TINY, "budget=3"]  # 3 updates of 4 envs x 8 steps
+BUDGET = "budget=3"
+RUN = [*TINY, BUDGET]  # 3 updates of 4 envs x 8 steps
 # values a host or a user may have set: native AVX2 kernels, MKL's own branch, oneDNN below the pinned ISA
 NATIVE = {"ATEN_CPU_CAPABILITY": "avx2", "MKL_CBWR": "AUTO", "ONEDNN_MAX_CPU_ISA": "SSE41"}
-PRESETS = {"unset": {}, "avx2": NATIVE, "default": {"ATEN_CPU_CAPABILITY": "default"}}
-SEG = ("unset", "avx2")  # ppo.policy=segments under these: its convolutions run in oneDNN, the dense layers never
+# presets a host or a user may have set, each run in a fresh interpreter; the baseline is a run in the test's own
+# process, where wormopt was imported before torch computed (conftest.py), with nothing preset for it
+PRESETS = {"avx2": NATIVE, "default": {"ATEN_CPU_CAPABILITY": "default"}}
 # the control: torch chooses its kernels (and MKL its branch) under NATIVE before wormopt is imported
 TORCH_FIRST = "import torch; torch.ones(4, 4).mm(torch.ones(4, 4)).tanh(); "
 MAIN = "import runpy; runpy.run_module('wormopt.cli.main', run_name='__main__')"
@@ -75,17 +77,20 @@ def test_importing_wormopt_lets_idle_openmp_threads_sleep_unless_the_environment
 
 def test_runs_under_other_preset_capabilities_save_bitwise_the_same_policy_and_configuration(tmp_path):
     mlp = {name: start(tmp_path / name, preset) for name, preset in PRESETS.items()}
-    segments = {name: start(tmp_path / f"seg-{name}", PRESETS[name], "ppo.policy=segments") for name in SEG}
+    segments = start(tmp_path / "seg-avx2", NATIVE, "ppo.policy=segments")  # its convolutions run in oneDNN
     control = start(tmp_path / "torch-first", NATIVE, first=TORCH_FIRST)
-    runs = {name: finished(proc, tmp_path / name) for name, proc in mlp.items()}
-    seg = {name: finished(proc, tmp_path / f"seg-{name}") for name, proc in segments.items()}
-    weights, record, err = runs["unset"]
+    assert th.backends.cpu.get_cpu_capability() == "DEFAULT"  # the baseline's: pinned here too
+    record = train_tiny(tmp_path, "here", BUDGET)
+    seg_record = train_tiny(tmp_path, "seg-here", BUDGET, "ppo.policy=segments")
+    weights, seg_weights = weights_of(tmp_path / "here"), weights_of(tmp_path / "seg-here")
     assert record["status"] == "done" and record["timesteps"] == 96 and len(weights) > 0
-    for name, (other_weights, other_record, other_err) in runs.items():
+    for name, proc in mlp.items():
+        other_weights, other_record, other_err = finished(proc, tmp_path / name)
         assert other_weights == weights, name
         assert outcome(other_record) == outcome(record) and "RuntimeWarning" not in other_err, name
-    assert seg["avx2"][0] == seg["unset"][0] and outcome(seg["avx2"][1]) == outcome(seg["unset"][1])
-    assert seg["unset"][0].keys() != weights.keys()  # a different network indeed
+    other_weights, other_record, _ = finished(segments, tmp_path / "seg-avx2")
+    assert other_weights == seg_weights and outcome(other_record) == outcome(seg_record)
+    assert seg_weights.keys() != weights.keys()  # a different network indeed
     native_weights, _, native_err = finished(control, tmp_path / "torch-first")
     # the pins are what makes them equal: torch's own choice on this host trains other weights, and says so
     assert native_weights.keys() == weights.keys() and native_weights != weights

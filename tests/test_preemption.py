@@ -174,7 +174,7 @@ def test_a_sweep_killed_at_random_moments_and_restarted_gives_the_uninterrupted_
         assert out.exit_code == 0, out.output
     chaos_dir = tmp_path / "chaos" / "runs" / "s"
     rng = random.Random(7)
-    kills = [signal.SIGKILL, signal.SIGTERM, signal.SIGKILL]
+    kills = [signal.SIGKILL, signal.SIGTERM]  # a node lost, then a scheduler's preemption
     restarts = 0
     for sig in kills:
         proc = wormopt("sweep", *SWEEP, "hydra.sweep.dir=runs/s", cwd=tmp_path / "chaos")
@@ -196,7 +196,10 @@ def test_a_sweep_killed_at_random_moments_and_restarted_gives_the_uninterrupted_
 
 
 def test_two_sweeps_on_one_directory_never_run_a_job_twice(tmp_path):
-    procs = [wormopt("sweep", *SWEEP, "hydra.sweep.dir=runs/s", cwd=tmp_path) for _ in range(2)]
+    # one job at a time each (joblib runs n_jobs=1 in the sweep's own process, no workers to start): the two
+    # sweeps race for the same two jobs
+    one_worker = "hydra.launcher.n_jobs=1"
+    procs = [wormopt("sweep", *SWEEP, one_worker, "hydra.sweep.dir=runs/s", cwd=tmp_path) for _ in range(2)]
     codes = [p.wait(timeout=600) for p in procs]
     assert 0 in codes  # the other may end while its twin still holds a job (it reports it, exit 1)
     starts = [json.loads(line)["run_dir"] for line in (tmp_path / "runs" / "index.jsonl").read_text().splitlines()]

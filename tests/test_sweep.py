@@ -77,7 +77,8 @@ def test_hydra_composes_each_planned_job_once_to_launch_it_where_its_basic_sweep
 
 def test_sweep_runs_skips_what_is_done_and_forces_on_request(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    first = invoke("sweep", "budget=2,3", *ONE_UPDATE, "hydra.sweep.dir=runs/s1")
+    # the jobs in the test's process (BASIC): a job decides to skip or to run, whichever launcher runs it
+    first = invoke("sweep", "budget=2,3", *ONE_UPDATE, BASIC, "hydra.sweep.dir=runs/s1")
     assert first.exit_code == 0, first.output
     results = [json.loads((tmp_path / "runs/s1" / str(i) / "result.json").read_text()) for i in (0, 1)]
     assert [r["status"] for r in results] == ["done", "done"] and [r["constraint"] for r in results] == [
@@ -86,11 +87,11 @@ def test_sweep_runs_skips_what_is_done_and_forces_on_request(tmp_path, monkeypat
     ]
     assert "2 done, 0 skipped, 0 failed" in first.output
     assert not any("resumed_from_timestep" in r for r in results)  # ran from the start: no resume to report
-    again = invoke("sweep", "budget=2,3", *ONE_UPDATE, "hydra.sweep.dir=runs/s2")
+    again = invoke("sweep", "budget=2,3", *ONE_UPDATE, BASIC, "hydra.sweep.dir=runs/s2")
     assert again.exit_code == 0 and "0 done, 2 skipped" in again.output
     skipped = json.loads((tmp_path / "runs/s2/0/result.json").read_text())
     assert skipped["status"] == "skipped" and skipped["existing_run"].endswith("s1/0")
-    forced = invoke("sweep", "budget=2", *ONE_UPDATE, "hydra.sweep.dir=runs/s3", "--force")
+    forced = invoke("sweep", "budget=2", *ONE_UPDATE, BASIC, "hydra.sweep.dir=runs/s3", "--force")
     assert forced.exit_code == 0 and "1 done, 0 skipped" in forced.output
 
 
