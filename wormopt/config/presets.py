@@ -7,14 +7,13 @@ from __future__ import annotations
 from functools import cache
 from typing import Any
 
-import yaml
-
+from wormopt import yamlfile
 from wormopt.config.compose import CONF_DIR
 
 
 def read(group: str, name: str) -> Any:
     """``conf/GROUP/NAME.yaml`` as plain data (no composition: the file as shipped)."""
-    return yaml.safe_load((CONF_DIR / group / f"{name}.yaml").read_text())
+    return yamlfile.load((CONF_DIR / group / f"{name}.yaml").read_text())
 
 
 @cache

@@ -11,6 +11,7 @@ from typing import Any, Iterable
 import pandas as pd
 import yaml
 
+from wormopt import yamlfile
 from wormopt.errors import WormoptError
 from wormopt.model.constraint import Constraint
 from wormopt.record import record as records
@@ -51,7 +52,7 @@ def _candidates(root: Path, exclude: list[Path]) -> Iterable[Path]:
 def _config(run_dir: Path) -> dict | None:
     """The composed config Hydra saved for the run, or None."""
     try:
-        loaded = yaml.safe_load((run_dir / ".hydra" / "config.yaml").read_text())
+        loaded = yamlfile.load((run_dir / ".hydra" / "config.yaml").read_text())
     except (OSError, yaml.YAMLError):
         return None
     return loaded if isinstance(loaded, dict) else None

@@ -10,6 +10,7 @@ import math
 from functools import cache
 from typing import Any, Iterable, Mapping, Sequence
 
+from wormopt import yamlfile
 from wormopt.record import settings as record_settings
 from wormopt.record.settings import CONSTRAINT_KEYS, HOW_KEYS, ONLY_FOR
 
@@ -108,7 +109,7 @@ def matches(value: Any, wanted: str) -> bool:
     if text(value) == wanted:
         return True
     try:
-        parsed = yaml.safe_load(wanted)
+        parsed = yamlfile.load(wanted)
     except yaml.YAMLError:
         return False
     return _same(value, tuple(parsed) if isinstance(parsed, list) else parsed)

@@ -22,6 +22,7 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any, Sequence, cast
 
+from wormopt import yamlfile
 from wormopt.config.compose import compose
 from wormopt.config.schema import WormoptConf
 from wormopt.errors import ConfigError
@@ -246,8 +247,6 @@ def job(cfg: WormoptConf, run_dir: Path, index: RunIndex, codesign: bool = False
 def summary(sweep_dir: Path) -> list[dict]:
     """One row per job directory of the sweep: job number, overrides, status, where the result is, and the
     timestep a resumed job continued from (None for a job that ran from the start)."""
-    import yaml
-
     rows: list[dict[str, Any]] = []
     for job_dir in sorted(
         (p for p in Path(sweep_dir).iterdir() if p.is_dir() and p.name.isdigit()), key=lambda p: int(p.name)
@@ -260,7 +259,7 @@ def summary(sweep_dir: Path) -> list[dict]:
             earlier = try_read(Path(rec.existing_run))
             result = {**(earlier.to_json() if earlier else {}), **result}
         saved = job_dir / ".hydra" / "overrides.yaml"
-        overrides = yaml.safe_load(saved.read_text()) if saved.is_file() else []
+        overrides = yamlfile.load(saved.read_text()) if saved.is_file() else []
         rows.append(
             {
                 "job": int(job_dir.name),

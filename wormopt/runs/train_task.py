@@ -6,9 +6,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import yaml
 from omegaconf import OmegaConf
 
+from wormopt import yamlfile
 from wormopt.config.resolve import EnvSpec, Problem
 from wormopt.config.schema import EnvKind, PolicyKind, WormoptConf, check_ppo
 from wormopt.errors import ConfigError
@@ -107,7 +107,7 @@ def resume_overrides(overrides: Sequence[str]) -> list[str]:
     if not saved_file.is_file():
         raise ConfigError(f"resume={target}: not a wormopt run directory (no .hydra/overrides.yaml)")
     saved = [
-        o for o in yaml.safe_load(saved_file.read_text()) or [] if not o.startswith(("resume=", "hydra.", "hydra/"))
+        o for o in yamlfile.load(saved_file.read_text()) or [] if not o.startswith(("resume=", "hydra.", "hydra/"))
     ]
     extra = [o for o in overrides if not o.startswith("resume=")]
     return [*saved, *extra, f"resume={target}", f"hydra.run.dir={target}"]
