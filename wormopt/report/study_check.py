@@ -4,6 +4,7 @@ calibration's (a ``wormopt calibrate`` run among the collected ones)."""
 
 from __future__ import annotations
 
+import functools
 import math
 from pathlib import Path
 from typing import Any
@@ -13,6 +14,17 @@ import pandas as pd
 from wormopt.report import consistency, study
 
 COLUMNS = ["study_check", "model_rel_error", "calibrated_velocity_mps", "calibrated_rel_error"]
+
+
+@functools.lru_cache(maxsize=1)
+def _self_check() -> tuple[dict[str, str], str]:
+    """The study's row verdicts and their report section. The study's tables are constants and the check
+    enumerates every configuration per masked row (a sixth of a second), so it runs once per process, not three
+    times per report; callers copy the verdicts."""
+    findings = consistency.check_study(study.TABLE3, study.TABLE4)
+    return consistency.row_verdicts(study.TABLE3, study.TABLE4, findings), consistency.markdown(
+        study.TABLE3, study.TABLE4
+    )
 
 
 def _label(row: pd.Series, first: str) -> str:
@@ -35,7 +47,7 @@ def best_calibration(runs: pd.DataFrame, target: str = "study") -> dict[str, Any
 
 def with_study_check(table: pd.DataFrame, first: str, calibration: dict[str, Any] | None) -> pd.DataFrame:
     """``table`` (Table 3 or 4) with :data:`COLUMNS` filled on the rows the study has."""
-    verdicts = consistency.row_verdicts(study.TABLE3, study.TABLE4, consistency.check_study(study.TABLE3, study.TABLE4))
+    verdicts = dict(_self_check()[0])
     fitted = {r["constraint"]: r for r in (calibration or {}).get("rows") or []}
     table = table.copy()
     for column in COLUMNS:
@@ -66,7 +78,7 @@ def _shown(run_dir: str) -> str:
 
 def markdown(calibration: dict[str, Any] | None) -> str:
     """``study_check.md``: the verdict of every study row with its argument, and the calibration used."""
-    lines = ["### The study checked against itself", "", consistency.markdown(study.TABLE3, study.TABLE4)]
+    lines = ["### The study checked against itself", "", _self_check()[1]]
     if calibration is None:
         lines.append("No calibration among the runs (`wormopt calibrate target=study` adds one).\n")
     else:
