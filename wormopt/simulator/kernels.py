@@ -110,15 +110,14 @@ Dr (nb,) a drive row;
 lmin (nb,) running minimum length."""
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def _run_steps(ch, chain, drive, steps, s_from, s_to, mark, xc, ranked, energy):
     """Steps s_from..s_to-1 of one chunk; returns the next mark index. ranked, energy: None or arrays.
 
-    Compiled once per combination of ``None`` arguments, each pruned when numba compiles, so the plain path (shared
-    drive, no energy) is the bare loop and the others are separate specialisations: a runtime branch between loop
-    variants halved the kernel's speed. Not inlined at numba's level (``inline="always"``): LLVM inlines it anyway,
-    the numbers are bitwise the same and as fast, and the batched variants compiled in a quarter less CPU
-    (docs/simulator-speed.md).
+    Inlined into the chunk. ``None`` arguments are pruned when numba compiles, so the plain path (shared drive,
+    no energy) is the bare loop and the others are separate specialisations: a runtime branch between loop
+    variants halved the kernel's speed. Left to LLVM's inlining instead it compiled in a fifth less CPU but ran
+    6-10 % slower (``bench/bench_kernel_ab.py``; docs/simulator-speed.md).
     energy (N_ENERGY, nb), summed over these steps: the power of step n uses the rate after it, which is the rate
     the next step's segment loop reads anyway, so it is summed there, and the last step's after the loop.
     """

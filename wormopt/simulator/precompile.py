@@ -1,8 +1,8 @@
 """Compile every variant of the simulator's kernels into numba's on-disk cache ahead of use:
 ``python -m wormopt.simulator.precompile``.
 
-A process that finds a kernel variant uncompiled spends seconds to half a minute compiling it (every variant, 79 to
-87 s of CPU; docs/simulator-speed.md), and processes started together (a sweep's
+A process that finds a kernel variant uncompiled spends seconds to half a minute compiling it (every variant, 79 s
+of CPU in one process; docs/simulator-speed.md), and processes started together (a sweep's
 workers, the test suite's) each compile their own. Run once beforehand, every later process loads the variants
 from the cache. ``make test`` runs it beside lint. The variants are split over two processes of about equal
 compile time; numba's cache takes entries from several processes, as parallel workers fill it anyway.
@@ -43,8 +43,7 @@ def compile_reference() -> None:
     sim.reference(x[0], v[0], np.ones(sim.model.n, dtype=bool), 0, 2, np.array([2]))
 
 
-# Two groups of about equal compile time (CPU seconds, each alone with an empty cache on 2026-12-25: 41.5 and 45.4),
-# one per process
+# Two groups of about equal compile time (measured, CPU seconds: 40 and 39), one per process
 GROUPS: tuple[tuple[Callable[[], None], ...], ...] = (
     (partial(compile_variant, Phase.index, BATCH, False), partial(compile_variant, Phase.rank, BATCH, True)),
     (
