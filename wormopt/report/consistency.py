@@ -227,9 +227,11 @@ def row_verdicts(table3: dict, table4: dict, findings: list[Finding]) -> dict[st
     return out
 
 
-def markdown(table3: dict, table4: dict) -> str:
-    """A report section: one line per study row with its verdict, then every finding's argument."""
-    findings = check_study(table3, table4)
+def markdown(table3: dict, table4: dict, findings: list[Finding] | None = None) -> str:
+    """A report section: one line per study row with its verdict, then every finding's argument; ``findings``:
+    :func:`check_study`'s for these tables, if the caller has them already."""
+    if findings is None:
+        findings = check_study(table3, table4)
     verdicts = row_verdicts(table3, table4, findings)
     lines = ["| study row | velocity (m/s) | consistent with the other rows? |", "|---|---|---|"]
     velocity = {f"budget={b}": v for b, (_, v) in table3.items()}

@@ -22,9 +22,8 @@ def _self_check() -> tuple[dict[str, str], str]:
     enumerates every configuration per masked row (a sixth of a second), so it runs once per process, not three
     times per report; callers copy the verdicts."""
     findings = consistency.check_study(study.TABLE3, study.TABLE4)
-    return consistency.row_verdicts(study.TABLE3, study.TABLE4, findings), consistency.markdown(
-        study.TABLE3, study.TABLE4
-    )
+    verdicts = consistency.row_verdicts(study.TABLE3, study.TABLE4, findings)
+    return verdicts, consistency.markdown(study.TABLE3, study.TABLE4, findings)
 
 
 def _label(row: pd.Series, first: str) -> str:
