@@ -125,6 +125,21 @@ def test_report_does_not_depend_on_the_order_runs_finished_in(runs_root, report_
         assert (first / name).read_bytes() == (tmp_path / "second" / name).read_bytes(), name
 
 
+def test_no_figures_writes_the_same_tables_and_no_png(runs_root, report_of_runs, tmp_path):
+    result, with_figures = report_of_runs
+    out = CliRunner().invoke(
+        app, ["report", str(runs_root), "--out", str(tmp_path / "tables"), "--no-figures"], prog_name="wormopt"
+    )
+    assert out.exit_code == 0, out.output
+    tables = sorted(p.name for p in (tmp_path / "tables").iterdir())
+    drawn = sorted(p.name for p in result["written"])
+    figures = ["budget_map.png", "kymographs.png", "methods.png", "pareto.png", "training_curves.png"]
+    assert [name for name in drawn if name.endswith(".png")] == [*figures, "velocity_vs_budget.png"]  # all six
+    assert tables == [name for name in drawn if not name.endswith(".png")]
+    for name in tables:  # every table, byte for byte as the report with figures wrote it
+        assert (tmp_path / "tables" / name).read_bytes() == (with_figures / name).read_bytes(), name
+
+
 def test_incomplete_interrupted_and_corrupt_runs_are_listed_not_fatal(runs_root, tmp_path):
     root = tmp_path / "mixed"
     shutil.copytree(runs_root, root)
@@ -133,11 +148,13 @@ def test_incomplete_interrupted_and_corrupt_runs_are_listed_not_fatal(runs_root,
     (root / "corrupt" / "result.json").write_text("{not json")
     running = json.loads((root / "0-0" / "result.json").read_text())
     (root / "0-0" / "result.json").write_text(json.dumps({**running, "status": "running"}))
-    result = build_report([root], tmp_path / "rep")
+    result = build_report([root], tmp_path / "rep", figures=False)
     reasons = {ex.run_dir.name: ex.reason for ex in result["excluded"]}
     assert reasons["killed"].startswith("incomplete") and reasons["corrupt"] == "corrupt result.json"
     assert reasons["0-0"].startswith("dead: killed while running") and result["runs"] == 7  # no live owner
-    out = CliRunner().invoke(app, ["report", str(root), "--out", str(tmp_path / "cli")], prog_name="wormopt")
+    out = CliRunner().invoke(
+        app, ["report", str(root), "--out", str(tmp_path / "cli"), "--no-figures"], prog_name="wormopt"
+    )
     assert out.exit_code == 0 and "left out" in out.output and (tmp_path / "cli" / "table3.md").is_file()
 
 
@@ -224,7 +241,7 @@ def test_a_budget_11_run_beside_full_actuation_is_two_rows_told_apart_by_constra
     root = tmp_path / "runs"
     write_run(root, "b11", ["budget=11"], velocity_mps=0.12, oracle_velocity_mps=0.12, gap=0.0)
     write_run(root, "full", [], velocity_mps=0.1, oracle_velocity_mps=0.12, gap=1 / 6)
-    result = build_report([root], tmp_path / "rep")
+    result = build_report([root], tmp_path / "rep", figures=False)
     assert result["setting_keys"] == [] and result["groups"] == 2
     t3 = _csv(tmp_path / "rep" / "table3.csv")
     eleven = t3[t3["actuators"] == 11]
@@ -243,7 +260,7 @@ def test_a_seed_run_twice_is_kept_and_counted_as_a_run(tmp_path):
     write_run(root, "a", ["budget=3", "seed=0"], velocity_mps=0.03, reached_optimum=True)
     write_run(root, "b", ["budget=3", "seed=0"], velocity_mps=0.01)  # e.g. a forced re-run
     write_run(root, "c", ["budget=3", "seed=1"], velocity_mps=0.02, reached_optimum=True)
-    result = build_report([root], tmp_path / "rep")
+    result = build_report([root], tmp_path / "rep", figures=False)
     assert result["runs"] == 3 and result["seeds"] == 2 and result["groups"] == 1
     row = _csv(tmp_path / "rep" / "table3.csv").set_index("actuators").loc[3]
     assert (row["n_runs"], row["n_seeds"], row["runs_at_optimum"], row["runs_within_1pct"]) == (3, 2, 3, 2)
@@ -256,7 +273,7 @@ def test_runs_that_differ_only_in_env_keys_are_not_merged(tmp_path):
     root = tmp_path / "runs"
     write_run(root, "default", ["mask=center2"], velocity_mps=0.06)
     write_run(root, "fewer-starts", ["mask=center2", "env.exploring_starts=0.5"], velocity_mps=0.02)
-    result = build_report([root], tmp_path / "rep")
+    result = build_report([root], tmp_path / "rep", figures=False)
     assert result["setting_keys"] == ["env.exploring_starts"]
     t4 = _csv(tmp_path / "rep" / "table4.csv")
     two = t4[t4["masked_segments"] == "6, 7"]
@@ -286,12 +303,12 @@ def test_a_skipped_sweep_job_counts_the_run_it_points_to_once(tmp_path):
     (sweep / "1" / "result.json").write_text(json.dumps(marker))
     (sweep / "2").mkdir()
     (sweep / "2" / "result.json").write_text(json.dumps({**marker, "existing_run": str(sweep / "0")}))
-    result = build_report([sweep], tmp_path / "rep")
+    result = build_report([sweep], tmp_path / "rep", figures=False)
     assert result["runs"] == 2 and result["excluded"] == []  # budget 1 from elsewhere, budget 3 once
     t3 = _csv(tmp_path / "rep" / "table3.csv").set_index("actuators")
     assert t3.loc[1, "rl_velocity_mps"] == pytest.approx(0.01) and t3.loc[3, "n_runs"] == 1
     shutil.rmtree(earlier)  # the run a job skipped for is gone: the job is listed, not counted
-    result = build_report([sweep], tmp_path / "rep")
+    result = build_report([sweep], tmp_path / "rep", figures=False)
     assert result["runs"] == 1 and [(e.run_dir.name, e.reason) for e in result["excluded"]] == [
         ("1", f"sweep job skipped: {earlier} is gone")
     ]
@@ -351,7 +368,7 @@ def test_runs_that_differ_only_in_threads_are_one_group(tmp_path):
     root = tmp_path / "runs"
     write_run(root, "direct", ["budget=3", "seed=0"], velocity_mps=0.03)
     write_run(root, "sweep-job", ["budget=3", "seed=1", "sim.threads=1", "ppo.torch_threads=1"], velocity_mps=0.01)
-    result = build_report([root], tmp_path / "rep")
+    result = build_report([root], tmp_path / "rep", figures=False)
     assert result["setting_keys"] == [] and result["groups"] == 1
     row = _csv(tmp_path / "rep" / "table3.csv").set_index("actuators").loc[3]
     assert (row["n_runs"], row["n_seeds"]) == (2, 2) and row["rl_velocity_mps"] == pytest.approx(0.02)
@@ -391,7 +408,7 @@ def test_tables_carry_the_study_check_and_the_best_calibration(tmp_path):
                 }
             )
         )
-    build_report([root], tmp_path / "rep")
+    build_report([root], tmp_path / "rep", figures=False)
     t3 = _csv(tmp_path / "rep" / "table3.csv").set_index("actuators")
     assert t3.loc[5, "study_check"] == "strains pattern-words (strict reading)"
     assert t3.loc[3, "study_check"] == "consistent with the other rows"
@@ -428,7 +445,7 @@ def test_one_policy_for_every_budget_fills_table3_in_a_group_of_its_own(tmp_path
     for key in ("config", "velocity_mps", "oracle_config", "oracle_velocity_mps", "gap", "reached_optimum"):
         record.pop(key)  # a multi-budget run has no single answer, only its per-budget rows
     (multi / "result.json").write_text(json.dumps({**record, "constraint": "full", "budget": None}))
-    result = build_report([root], tmp_path / "rep")
+    result = build_report([root], tmp_path / "rep", figures=False)
     assert result["runs"] == 3 and result["setting_keys"] == ["env.budgets"]
     t3 = _csv(tmp_path / "rep" / "table3.csv")
     from_multi = t3[t3["env.budgets"] == "[2,3]"].set_index("actuators")

@@ -277,6 +277,7 @@ def report(
     out: Optional[Path] = typer.Option(
         None, "--out", "-o", help="Where the tables and figures go (default: report/ in the first run directory)."
     ),
+    figures: bool = typer.Option(True, "--figures/--no-figures", help="Draw the PNG figures (the tables either way)."),
 ) -> None:
     """Tables 3 and 4 (CSV and Markdown) and figures from finished training runs, beside the study's numbers,
     the speed-energy fronts, and the methods comparison of search and training runs (methods.csv/md/png).
@@ -285,7 +286,7 @@ def report(
         from wormopt.cli import render
         from wormopt.report.build import build_report
 
-        render.report(build_report(run_dirs or [Path("runs")], out))
+        render.report(build_report(run_dirs or [Path("runs")], out, figures))
 
 
 @app.command(

@@ -308,20 +308,23 @@ def csv(table: pd.DataFrame) -> str:
     return table.assign(local_optima=table["local_optima"].astype("Int64")).to_csv(index=False)
 
 
-def build(everything: pd.DataFrame, out: Path, local_optima: Tables | None = None) -> list[Path]:
-    """Write ``methods.csv``, ``methods.md`` and ``methods.png`` into ``out`` from :func:`method_runs` of
-    ``everything`` (every run the report read); nothing (an empty list) when no run has a method."""
-    from wormopt.report.methods_figure import gap_curves
-
+def build(everything: pd.DataFrame, out: Path, local_optima: Tables | None = None, figures: bool = True) -> list[Path]:
+    """Write ``methods.csv``, ``methods.md`` and (with ``figures``) ``methods.png`` into ``out`` from
+    :func:`method_runs` of ``everything`` (every run the report read); nothing (an empty list) when no run has a
+    method."""
     runs = method_runs(everything)
     if runs.empty:
         return []
     table, curves = summarize(runs, local_optima)
-    return [
+    written = [
         write_atomic(Path(out) / "methods.csv", csv(table)),
         write_atomic(Path(out) / "methods.md", markdown(table)),
-        gap_curves(curves, Path(out) / "methods.png"),
     ]
+    if figures:
+        from wormopt.report.methods_figure import gap_curves
+
+        written.append(gap_curves(curves, Path(out) / "methods.png"))
+    return written
 
 
 ORACLE_LIMIT = 20_000  # configurations the report enumerates itself to count local optima (N = 20, budget 5: 15,504)
