@@ -33,8 +33,8 @@ its runs stop on their timesteps; the ``stops`` column says so. At N = 30 traini
 ``oracle.limit``): its watch simulates the policy's picks itself. Exhaustive runs where the cap covers the space.
 
 Usage: python bench/bench_methods.py [--out bench-out] [--problems n11_b3,n20_b5] [--seeds 5] [--quick]
-``--quick``: one tiny problem (N = 8, budget 3, short gait cycles, a few PPO updates), 2 seeds, every method:
-what the test runs, in well under a minute; it writes only into ``--out``.
+``--quick``: one tiny problem (N = 8, budget 3, short gait cycles, a few PPO updates), 2 seeds, every method, and
+the report's tables without its figures: what the test runs, in well under a minute; it writes only into ``--out``.
 """
 
 from __future__ import annotations
@@ -165,7 +165,10 @@ def main(argv: list[str] | None = None) -> dict:
     # the report over every problem folder under --out: those of earlier invocations too
     folders = [out / p.name for p in [QUICK, *PROBLEMS] if (out / p.name).is_dir()]
     t_report = time.perf_counter()
-    code = wormopt("report", *map(str, folders), "--out", str(out / "report"))
+    # --quick: the tables alone (the test reads them; the report's figures have tests of their own)
+    code = wormopt(
+        "report", *map(str, folders), "--out", str(out / "report"), *(["--no-figures"] if args.quick else [])
+    )
     report_s, total_s = time.perf_counter() - t_report, time.perf_counter() - start
     shown = {f.name: times[f.name] for f in folders if f.name in times}
     md = (out / "report" / "methods.md").read_text() + "\n".join(timing_lines(shown, report_s, seeds)) + "\n"
