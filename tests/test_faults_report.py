@@ -35,7 +35,7 @@ def test_table3_gains_the_most_fault_tolerant_configuration_and_the_fastests_los
     record.update(config="XXXXX......", velocity_mps=0.01, oracle_config=best5, oracle_velocity_mps=v[best5], gap=0.8)
     record.update(reached_optimum=False, timesteps=32, run_dir=str(run_dir))
     (run_dir / "result.json").write_text(json.dumps(record))
-    build.build_report([tmp_path / "runs"], tmp_path / "rep", figures=False)
+    build.build_report([tmp_path / "runs"], tmp_path / "rep", draw=False)
     t3 = pd.read_csv(tmp_path / "rep" / "table3.csv", dtype={"oracle_config": str, "tolerant_config": str})
     assert list(t3.columns[-len(FAULT_COLUMNS) :]) == FAULT_COLUMNS
     assert list(t3["actuators"]) == [1, 3, 5, 7, 10, 11]

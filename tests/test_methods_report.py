@@ -170,7 +170,7 @@ def test_tables_3_and_4_keep_the_study_segment_count_and_list_the_other_runs(sea
     # (oracle.limit=1: the study's rows it did not run stay empty rather than enumerated, to keep the test short)
     one = ("XX.........", 0.01), [(4, 1.0, 0.01, "XX.........")]
     _run(searches, "ppo-n11", "ppo", 2, 0, *one, 0.01, "train", 11, ["oracle.limit=1"])
-    result = build_report([searches], tmp_path / "report", figures=False)
+    result = build_report([searches], tmp_path / "report", draw=False)
     assert result["runs"] == 1 and list(result["table3"].dropna(subset=["learned_config"])["constraint"]) == [
         "budget=2"
     ]

@@ -148,7 +148,7 @@ def test_incomplete_interrupted_and_corrupt_runs_are_listed_not_fatal(runs_root,
     (root / "corrupt" / "result.json").write_text("{not json")
     running = json.loads((root / "0-0" / "result.json").read_text())
     (root / "0-0" / "result.json").write_text(json.dumps({**running, "status": "running"}))
-    result = build_report([root], tmp_path / "rep", figures=False)
+    result = build_report([root], tmp_path / "rep", draw=False)
     reasons = {ex.run_dir.name: ex.reason for ex in result["excluded"]}
     assert reasons["killed"].startswith("incomplete") and reasons["corrupt"] == "corrupt result.json"
     assert reasons["0-0"].startswith("dead: killed while running") and result["runs"] == 7  # no live owner
@@ -241,7 +241,7 @@ def test_a_budget_11_run_beside_full_actuation_is_two_rows_told_apart_by_constra
     root = tmp_path / "runs"
     write_run(root, "b11", ["budget=11"], velocity_mps=0.12, oracle_velocity_mps=0.12, gap=0.0)
     write_run(root, "full", [], velocity_mps=0.1, oracle_velocity_mps=0.12, gap=1 / 6)
-    result = build_report([root], tmp_path / "rep", figures=False)
+    result = build_report([root], tmp_path / "rep", draw=False)
     assert result["setting_keys"] == [] and result["groups"] == 2
     t3 = _csv(tmp_path / "rep" / "table3.csv")
     eleven = t3[t3["actuators"] == 11]
@@ -260,7 +260,7 @@ def test_a_seed_run_twice_is_kept_and_counted_as_a_run(tmp_path):
     write_run(root, "a", ["budget=3", "seed=0"], velocity_mps=0.03, reached_optimum=True)
     write_run(root, "b", ["budget=3", "seed=0"], velocity_mps=0.01)  # e.g. a forced re-run
     write_run(root, "c", ["budget=3", "seed=1"], velocity_mps=0.02, reached_optimum=True)
-    result = build_report([root], tmp_path / "rep", figures=False)
+    result = build_report([root], tmp_path / "rep", draw=False)
     assert result["runs"] == 3 and result["seeds"] == 2 and result["groups"] == 1
     row = _csv(tmp_path / "rep" / "table3.csv").set_index("actuators").loc[3]
     assert (row["n_runs"], row["n_seeds"], row["runs_at_optimum"], row["runs_within_1pct"]) == (3, 2, 3, 2)
@@ -273,7 +273,7 @@ def test_runs_that_differ_only_in_env_keys_are_not_merged(tmp_path):
     root = tmp_path / "runs"
     write_run(root, "default", ["mask=center2"], velocity_mps=0.06)
     write_run(root, "fewer-starts", ["mask=center2", "env.exploring_starts=0.5"], velocity_mps=0.02)
-    result = build_report([root], tmp_path / "rep", figures=False)
+    result = build_report([root], tmp_path / "rep", draw=False)
     assert result["setting_keys"] == ["env.exploring_starts"]
     t4 = _csv(tmp_path / "rep" / "table4.csv")
     two = t4[t4["masked_segments"] == "6, 7"]
@@ -303,12 +303,12 @@ def test_a_skipped_sweep_job_counts_the_run_it_points_to_once(tmp_path):
     (sweep / "1" / "result.json").write_text(json.dumps(marker))
     (sweep / "2").mkdir()
     (sweep / "2" / "result.json").write_text(json.dumps({**marker, "existing_run": str(sweep / "0")}))
-    result = build_report([sweep], tmp_path / "rep", figures=False)
+    result = build_report([sweep], tmp_path / "rep", draw=False)
     assert result["runs"] == 2 and result["excluded"] == []  # budget 1 from elsewhere, budget 3 once
     t3 = _csv(tmp_path / "rep" / "table3.csv").set_index("actuators")
     assert t3.loc[1, "rl_velocity_mps"] == pytest.approx(0.01) and t3.loc[3, "n_runs"] == 1
     shutil.rmtree(earlier)  # the run a job skipped for is gone: the job is listed, not counted
-    result = build_report([sweep], tmp_path / "rep", figures=False)
+    result = build_report([sweep], tmp_path / "rep", draw=False)
     assert result["runs"] == 1 and [(e.run_dir.name, e.reason) for e in result["excluded"]] == [
         ("1", f"sweep job skipped: {earlier} is gone")
     ]
@@ -368,7 +368,7 @@ def test_runs_that_differ_only_in_threads_are_one_group(tmp_path):
     root = tmp_path / "runs"
     write_run(root, "direct", ["budget=3", "seed=0"], velocity_mps=0.03)
     write_run(root, "sweep-job", ["budget=3", "seed=1", "sim.threads=1", "ppo.torch_threads=1"], velocity_mps=0.01)
-    result = build_report([root], tmp_path / "rep", figures=False)
+    result = build_report([root], tmp_path / "rep", draw=False)
     assert result["setting_keys"] == [] and result["groups"] == 1
     row = _csv(tmp_path / "rep" / "table3.csv").set_index("actuators").loc[3]
     assert (row["n_runs"], row["n_seeds"]) == (2, 2) and row["rl_velocity_mps"] == pytest.approx(0.02)
@@ -408,7 +408,7 @@ def test_tables_carry_the_study_check_and_the_best_calibration(tmp_path):
                 }
             )
         )
-    build_report([root], tmp_path / "rep", figures=False)
+    build_report([root], tmp_path / "rep", draw=False)
     t3 = _csv(tmp_path / "rep" / "table3.csv").set_index("actuators")
     assert t3.loc[5, "study_check"] == "strains pattern-words (strict reading)"
     assert t3.loc[3, "study_check"] == "consistent with the other rows"
@@ -445,7 +445,7 @@ def test_one_policy_for_every_budget_fills_table3_in_a_group_of_its_own(tmp_path
     for key in ("config", "velocity_mps", "oracle_config", "oracle_velocity_mps", "gap", "reached_optimum"):
         record.pop(key)  # a multi-budget run has no single answer, only its per-budget rows
     (multi / "result.json").write_text(json.dumps({**record, "constraint": "full", "budget": None}))
-    result = build_report([root], tmp_path / "rep", figures=False)
+    result = build_report([root], tmp_path / "rep", draw=False)
     assert result["runs"] == 3 and result["setting_keys"] == ["env.budgets"]
     t3 = _csv(tmp_path / "rep" / "table3.csv")
     from_multi = t3[t3["env.budgets"] == "[2,3]"].set_index("actuators")

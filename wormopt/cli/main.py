@@ -286,7 +286,7 @@ def report(
         from wormopt.cli import render
         from wormopt.report.build import build_report
 
-        render.report(build_report(run_dirs or [Path("runs")], out, figures))
+        render.report(build_report(run_dirs or [Path("runs")], out, draw=figures))
 
 
 @app.command(

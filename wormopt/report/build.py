@@ -18,13 +18,13 @@ from wormopt.report import (
     aggregate,
     codesign_table,
     fault_table,
+    figures,
     markdown,
     methods_table,
     pareto,
     study,
     study_check,
 )
-from wormopt.report import figures as plots
 from wormopt.report.collect import Excluded, NoTrainingRuns, collect, read_runs
 from wormopt.simulator.answer import answer_key
 from wormopt.simulator.engine import Simulator
@@ -123,11 +123,11 @@ def _one_worm(runs: pd.DataFrame, excluded: list[Excluded]) -> tuple[pd.DataFram
     return runs[counts == n].reset_index(drop=True), [*excluded, *left]
 
 
-def build_report(roots: Iterable[Path], out: Path | None = None, figures: bool = True) -> dict:
+def build_report(roots: Iterable[Path], out: Path | None = None, draw: bool = True) -> dict:
     """Write ``table3.{csv,md}``, ``table4.{csv,md}``, ``pareto.csv`` and the PNG figures into ``out`` (default
     :func:`default_out`), and ``methods.{csv,md,png}`` where runs have a ``method`` (:mod:`methods_table`; with only
-    search runs, those alone). ``out`` itself is never collected as runs. ``figures=False`` writes the same tables
-    and no PNG (drawing is most of a small report's time). Returns counts, what was left out and why, the files
+    search runs, those alone). ``out`` itself is never collected as runs. ``draw=False`` writes the same tables and
+    no PNG (drawing is most of a small report's time). Returns counts, what was left out and why, the files
     written, both tables and the setting keys that tell groups apart."""
     roots = [Path(r) for r in roots]
     out = default_out(roots) if out is None else Path(out)
@@ -136,9 +136,9 @@ def build_report(roots: Iterable[Path], out: Path | None = None, figures: bool =
     everything = read_runs(roots, exclude=[out])  # every command's runs, read once
     # searches and PPO per problem; local optima from the runs' answer keys (their store, or small enough)
     compared = methods_table.build(
-        everything, out, lambda group: methods_table.oracle_local_optima(group, *_oracle_settings(group)), figures
+        everything, out, lambda group: methods_table.oracle_local_optima(group, *_oracle_settings(group)), draw
     )
-    compared = [*compared, *codesign_table.build(everything, out, figures)]  # codesign.{csv,md}: docs/codesign.md
+    compared = [*compared, *codesign_table.build(everything, out, draw)]  # codesign.{csv,md}: docs/codesign.md
     try:
         runs, excluded = collect(roots, read=everything)
     except NoTrainingRuns:
@@ -178,16 +178,16 @@ def build_report(roots: Iterable[Path], out: Path | None = None, figures: bool =
             markdown.render(csv4, "masked_segments", "Table 4: best configuration with masked segments", keys),
         ),
         write_atomic(out / "study_check.md", study_check.markdown(calibration)),
-        *pareto.write(energy, t3, out, figures),
-        *compared,
     ]
-    if figures:
-        written[5:5] = [
-            plots.velocity_vs_budget(t3, out / "velocity_vs_budget.png"),
-            plots.budget_map(summary, runs, n, keys, out / "budget_map.png"),
-            plots.training_curves(summary, runs, keys, out / "training_curves.png"),
+    if draw:
+        written += [
+            figures.velocity_vs_budget(t3, out / "velocity_vs_budget.png"),
+            figures.budget_map(summary, runs, n, keys, out / "budget_map.png"),
+            figures.training_curves(summary, runs, keys, out / "training_curves.png"),
         ]
-        written += [k] if (k := _kymographs(t3, runs, out / "kymographs.png")) is not None else []
+    written += [*pareto.write(energy, t3, out, draw), *compared]
+    if draw and (k := _kymographs(t3, runs, out / "kymographs.png")) is not None:
+        written.append(k)
     return {
         "runs": len(runs),
         "seeds": int(runs["seed"].nunique()),

@@ -111,8 +111,8 @@ def placement_map(everything: pd.DataFrame, out: Path) -> list[Path]:
     return []
 
 
-def build(everything: pd.DataFrame, out: Path, figures: bool = True) -> list[Path]:
-    """``codesign.csv``, ``codesign.md`` and (with ``figures``) ``placement_map.png`` in ``out``; nothing where no
+def build(everything: pd.DataFrame, out: Path, draw: bool = True) -> list[Path]:
+    """``codesign.csv``, ``codesign.md`` and (with ``draw``) ``placement_map.png`` in ``out``; nothing where no
     codesign run is done."""
     frame = table(everything)
     if frame.empty:
@@ -120,5 +120,5 @@ def build(everything: pd.DataFrame, out: Path, figures: bool = True) -> list[Pat
     return [
         write_atomic(Path(out) / "codesign.csv", frame.to_csv(index=False)),
         write_atomic(Path(out) / "codesign.md", markdown(frame)),
-        *(placement_map(everything, out) if figures else []),
+        *(placement_map(everything, out) if draw else []),
     ]

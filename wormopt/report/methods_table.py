@@ -308,8 +308,8 @@ def csv(table: pd.DataFrame) -> str:
     return table.assign(local_optima=table["local_optima"].astype("Int64")).to_csv(index=False)
 
 
-def build(everything: pd.DataFrame, out: Path, local_optima: Tables | None = None, figures: bool = True) -> list[Path]:
-    """Write ``methods.csv``, ``methods.md`` and (with ``figures``) ``methods.png`` into ``out`` from
+def build(everything: pd.DataFrame, out: Path, local_optima: Tables | None = None, draw: bool = True) -> list[Path]:
+    """Write ``methods.csv``, ``methods.md`` and (with ``draw``) ``methods.png`` into ``out`` from
     :func:`method_runs` of ``everything`` (every run the report read); nothing (an empty list) when no run has a
     method."""
     runs = method_runs(everything)
@@ -320,7 +320,7 @@ def build(everything: pd.DataFrame, out: Path, local_optima: Tables | None = Non
         write_atomic(Path(out) / "methods.csv", csv(table)),
         write_atomic(Path(out) / "methods.md", markdown(table)),
     ]
-    if figures:
+    if draw:
         from wormopt.report.methods_figure import gap_curves
 
         written.append(gap_curves(curves, Path(out) / "methods.png"))

@@ -213,9 +213,9 @@ def figure(tables: dict[str, OracleTable], table3: pd.DataFrame, path: Path) -> 
     return write_atomic(path, buffer.getvalue())
 
 
-def write(tables: dict[str, OracleTable], table3: pd.DataFrame, out: Path, figures: bool = True) -> list[Path]:
-    """pareto.csv (the front rows, FRONT_COLUMNS) and (with ``figures``) pareto.png; nothing without tables."""
+def write(tables: dict[str, OracleTable], table3: pd.DataFrame, out: Path, draw: bool = True) -> list[Path]:
+    """pareto.csv (the front rows, FRONT_COLUMNS) and (with ``draw``) pareto.png; nothing without tables."""
     if not tables:
         return []
     csv = write_atomic(out / "pareto.csv", front_rows(tables).to_csv(index=False))
-    return [csv, figure(tables, table3, out / "pareto.png")] if figures else [csv]
+    return [csv, figure(tables, table3, out / "pareto.png")] if draw else [csv]
