@@ -100,9 +100,13 @@ POLICY_VARIANTS: dict[str, tuple[str, ...]] = {  # label -> overrides of method=
 # with the shipped one, under the preset's descent of then (policy-NAME, with ORDERED) and the present preset
 # (policy-NAME-adjacent-pattern; docs/design-benchmark.md): the regulariser ending at 0.01 instead of 0 (on v2's pool,
 # and on the shipped one's pool of 1,024: p1024e001); the shipped one's command with convolutions 9 or 15 wide, 3 deep;
-# and that command at seed 1 (p1024s1: what a seed alone moves)
+# and that command at seed 1 (p1024s1: what a seed alone moves); under the present preset only, that command paid v over
+# the best velocity met so far in each problem instead of v_full (pretrain.reward=best), at seeds 0 and 1
 COMPARED = ("ent001", "k9d3", "k15d3", "p1024e001", "p1024s1")
-OTHER_POLICIES: dict[str, Path] = {name: HERE / "policies" / f"{name}.zip" for name in ("v1", "v2", *COMPARED)}
+COMPARED_NOW = ("rbest0", "rbest1")
+OTHER_POLICIES: dict[str, Path] = {
+    name: HERE / "policies" / f"{name}.zip" for name in ("v1", "v2", *COMPARED, *COMPARED_NOW)
+}
 V1, V2 = (f"method.policy={OTHER_POLICIES[v]}" for v in ("v1", "v2"))
 OTHER_VARIANTS: dict[str, tuple[str, ...]] = {  # label -> overrides of method=policy
     "policy-v1": (V1, *POLICY_VARIANTS["policy-b32-all"]),
@@ -113,7 +117,7 @@ OTHER_VARIANTS: dict[str, tuple[str, ...]] = {  # label -> overrides of method=p
     **{f"policy-{name}": (f"method.policy={OTHER_POLICIES[name]}", *ORDERED) for name in COMPARED},
     **{
         f"policy-{name}-adjacent-pattern": (f"method.policy={OTHER_POLICIES[name]}", ADJACENT, PATTERN)
-        for name in COMPARED
+        for name in (*COMPARED, *COMPARED_NOW)
     },
 }
 METHODS: dict[str, tuple[str, ...]] = {  # label -> method overrides

@@ -148,6 +148,7 @@ def test_by_default_the_benchmark_runs_every_method_but_the_validation_sets_and_
     v2 = {"policy-v2" + m.removeprefix("policy") for m in shipped_labels}
     tried = {"policy-ent001", "policy-k9d3", "policy-k15d3", "policy-p1024e001", "policy-p1024s1"}
     now = {f"{m}-adjacent-pattern" for m in tried}  # under the present preset
+    now |= {"policy-rbest0-adjacent-pattern", "policy-rbest1-adjacent-pattern"}  # under it only
     assert set(bench.METHODS) - set(bench.DEFAULT_METHODS) == validation | v1 | v2 | tried | now
     for earlier, zip_name in ((v1, "v1.zip"), (v2, "v2.zip")):
         assert all(bench.names_a_policy(m) and zip_name in " ".join(bench.METHODS[m]) for m in earlier)

@@ -17,7 +17,7 @@ from typer.testing import CliRunner
 
 from wormopt.cli.main import app
 from wormopt.config.compose import compose
-from wormopt.config.problem_family import DesignProblem
+from wormopt.config.problem_family import DesignProblem, PretrainReward
 from wormopt.design.policy import FamilyPolicy, logits
 from wormopt.env.family import FEATURES, N_FEATURES, FamilyCore, Task
 from wormopt.mcap import read_messages
@@ -77,6 +77,35 @@ def test_random_episodes_make_exactly_k_allowed_picks_and_are_paid_v_over_v_full
     # every distinct configuration once per problem, the full activation of each problem met included
     assert core.evaluations == sum(len(t.cache.values) for t in core.tasks) and core.problems_met == 2
     assert core.cycles == 2 * core.evaluations  # SHORT settings: two gait cycles per configuration
+
+
+def test_reward_best_pays_v_over_the_best_met_so_far_and_simulates_no_full_activation():
+    core = FamilyCore([Task.of(p, BASE) for p in (SMALL, LARGER)], 6, 10, seed=3, reward=PretrainReward.best)
+    core.reset(np.arange(6))
+    rng = np.random.default_rng(1)
+    best = {0: 0.0, 1: 0.0}
+    done = 0
+    while done < 20:
+        masks = core.action_masks()
+        result = core.step(np.array([rng.choice(np.flatnonzero(m)) for m in masks]))
+        ended = np.flatnonzero(result.terminated)
+        for p in {int(core.task[b]) for b in ended}:  # this step's configurations count towards the scale
+            best[p] = max(best[p], *(float(result.velocity[b]) for b in ended if core.task[b] == p))
+        for b in ended:
+            task = core.tasks[core.task[b]]
+            picked = result.active[b, : task.model.n]
+            (v,) = Simulator(task.model, task.constraint.mask_vector()).steady_state(picked[None]).velocity
+            p = int(core.task[b])
+            assert result.velocity[b] == v and result.reward[b] == np.float32(v / max(best[p], 0.005))
+            done += 1
+        core.reset(ended)
+    assert [t.best for t in core.tasks] == [best[0], best[1]] and max(best.values()) > 0.005
+    # only the episodes' configurations were simulated: no full activation
+    assert all(t.full is None for t in core.tasks) and core.evaluations == sum(len(t.cache.values) for t in core.tasks)
+    # the scale is part of the resumable state
+    again = FamilyCore([Task.of(p, BASE) for p in (SMALL, LARGER)], 6, 10, seed=3, reward=PretrainReward.best)
+    again.set_extra_state(core.extra_state())
+    assert [t.best for t in again.tasks] == [t.best for t in core.tasks] and again.evaluations == core.evaluations
 
 
 def test_a_policy_gives_the_same_logits_and_value_padded_or_not():
@@ -154,6 +183,7 @@ def test_a_killed_pretraining_is_dead_and_resumes_through_the_cli(tmp_path):
         (["pretrain.pool=0"], "pretrain.pool=0 must be >= 1"),
         (["ppo.batch_size=0"], "ppo.batch_size=0 must be > 0"),
         (["problems=nowhere"], "unknown problems 'nowhere'"),
+        (["pretrain.reward=magic"], "pretrain.reward='magic' is unknown: choose one of full, best"),
     ],
 )
 def test_bad_pretrain_input_is_one_line_exit_2_and_no_run_dir(tmp_path, monkeypatch, args, words):

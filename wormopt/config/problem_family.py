@@ -16,6 +16,7 @@ from typing import Any, List, Optional, Sequence
 import numpy as np
 
 from wormopt.errors import ConfigError
+from wormopt.model.choice import Choice
 from wormopt.model.constraint import Constraint
 from wormopt.model.params import WormModel
 
@@ -48,12 +49,20 @@ class ProblemFamilyConf:
     beta: List[float] = field(default_factory=list)
 
 
+class PretrainReward(Choice):
+    """``pretrain.reward``: what an episode's velocity is divided by, per pool problem (docs/design.md)."""
+
+    full = "full"  # the problem's full activation (every free segment active), one evaluation per problem met
+    best = "best"  # the best velocity of a configuration met so far in that problem, this step's included
+
+
 @dataclass
 class PretrainConf:
     """``wormopt pretrain``: ``pool`` training problems are drawn once from the family (seeded by ``seed``);
-    every episode of every env copy draws one of them."""
+    every episode of every env copy draws one of them, and is paid its velocity over the ``reward`` scale."""
 
     pool: int = 64
+    reward: PretrainReward = PretrainReward.full
 
 
 @dataclass(frozen=True)

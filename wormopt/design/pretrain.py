@@ -17,7 +17,7 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from wormopt.config import problem_family
-from wormopt.config.problem_family import ProblemFamilyConf
+from wormopt.config.problem_family import PretrainReward, ProblemFamilyConf
 from wormopt.config.schema import PPOConf
 from wormopt.design.policy import FamilyPolicy
 from wormopt.env.family import FEATURES, FamilyCore, Task
@@ -45,6 +45,7 @@ class PretrainingJob(PPORun):
     family: ProblemFamilyConf
     pool: int  # pretrain.pool
     base: WormModel
+    reward: PretrainReward  # pretrain.reward
 
 
 def pool(job: PretrainingJob) -> list[Task]:
@@ -56,7 +57,7 @@ def pool(job: PretrainingJob) -> list[Task]:
 
 def make_env(job: PretrainingJob) -> EpisodeMonitor:
     n_max = int(job.family.n_segments[1])
-    core = FamilyCore(pool(job), job.env.n_envs, n_max, job.env.exploring_starts, job.seed)
+    core = FamilyCore(pool(job), job.env.n_envs, n_max, job.env.exploring_starts, job.seed, job.reward)
     return EpisodeMonitor(BatchedVecEnv(core))
 
 
@@ -140,6 +141,6 @@ def pretrain(
 
 
 def _mean_return(algorithm: object) -> float | None:
-    """Mean return (v / v_full) of SB3's last 100 episodes, None before any."""
+    """Mean return (v over the problem's scale) of SB3's last 100 episodes, None before any."""
     buffer = getattr(algorithm, "ep_info_buffer", None)
     return float(np.mean([e["r"] for e in buffer])) if buffer else None

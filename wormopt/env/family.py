@@ -2,11 +2,12 @@
 episode on a problem drawn from a pool, observed segment by segment so one policy reads every N.
 
 Each pool problem has its own Simulator and :class:`VelocityCache` (a repeated configuration is free); a step's
-terminal configurations are simulated in one batched call per problem. The reward is ``v / v_full``: the episode's
-velocity over that problem's full activation (every free segment active), simulated once per problem met, in the
-same batched call and counted like any other configuration. The observation is ``N_FEATURES`` channels of
-``n_max`` segments (channel-major, flattened): problems with fewer segments are padded with absent segments whose
-channels are all zero (``present`` = 0), never pickable.
+terminal configurations are simulated in one batched call per problem. The reward is the episode's velocity over a
+per-problem scale (``pretrain.reward``): ``full``, that problem's full activation (every free segment active),
+simulated once per problem met, in the same batched call and counted like any other configuration; or ``best``, the
+best velocity met so far in that problem (this step's configurations included), which costs nothing. The observation
+is ``N_FEATURES`` channels of ``n_max`` segments (channel-major, flattened): problems with fewer segments are padded
+with absent segments whose channels are all zero (``present`` = 0), never pickable.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from wormopt.config.problem_family import DesignProblem
+from wormopt.config.problem_family import DesignProblem, PretrainReward
 from wormopt.env.core import StepResult
 from wormopt.env.placement import Picks, start_episodes
 from wormopt.errors import ConfigError
@@ -58,7 +59,7 @@ FEATURES = STATIC + DYNAMIC
 N_FEATURES = len(FEATURES)
 SIZE_SCALE = 20.0
 PICKS_SCALE = 10.0  # picks left / 10 as well as relative to the free segments: both stay O(1)
-FULL_FLOOR_MPS = 0.005  # the reward's denominator is at least this: a gait whose full activation barely moves
+FLOOR_MPS = 0.005  # the reward's denominator is at least this: a gait whose full activation barely moves
 _REFERENCE = (Gait().f, Gait().a, Dynamics().mu, Dynamics().beta)
 
 
@@ -71,6 +72,7 @@ class Task:
     constraint: Constraint
     cache: VelocityCache
     cycles: dict[str, float] = field(default_factory=dict)  # configuration -> gait cycles simulated
+    best: float = 0.0  # the best velocity [m/s] of a configuration an episode met (pretrain.reward=best)
 
     @classmethod
     def of(cls, problem: DesignProblem, base: WormModel) -> Task:
@@ -86,18 +88,23 @@ class Task:
         """v_full [m/s] once simulated."""
         return self.cache.values.get(self.full_config)
 
-    def velocities(self, active: np.ndarray) -> np.ndarray:
-        """Velocities (B,) of configurations (B, N), with the full activation in the same call the first time."""
-        rows = active if self.full is not None else np.vstack([active, ~self.constraint.mask_vector()[None]])
+    def velocities(self, active: np.ndarray, with_full: bool = True) -> np.ndarray:
+        """Velocities (B,) of configurations (B, N); ``with_full``: the full activation in the same call the first
+        time."""
+        first = with_full and self.full is None
+        rows = np.vstack([active, ~self.constraint.mask_vector()[None]]) if first else active
         v = self.cache.velocities(rows)
         for key in {configuration.format(r) for r in rows} - self.cycles.keys():
             steady, i = self.cache.steady[key]
             self.cycles[key] = float(steady.cycles[i])
         return v[: len(active)]
 
-    def scale(self) -> float:
+    def scale(self, reward: PretrainReward) -> float:
+        """The reward's denominator [m/s]: v_full or the best so far, at least FLOOR_MPS."""
+        if reward is PretrainReward.best:
+            return max(self.best, FLOOR_MPS)
         assert self.full is not None
-        return max(self.full, FULL_FLOOR_MPS)
+        return max(self.full, FLOOR_MPS)
 
 
 def static_channels(problem: DesignProblem, n_max: int) -> np.ndarray:
@@ -126,7 +133,8 @@ def static_channels(problem: DesignProblem, n_max: int) -> np.ndarray:
 class FamilyCore(Picks):
     """B copies; each episode draws a task (uniformly, from ``rng``) and picks its exactly ``k`` segments in
     increasing order, as :class:`~wormopt.env.placement.PlacementCore` does for one problem. ``exploring_starts``:
-    the chance an episode starts with one random allowed pick made (budgets >= 2), as there."""
+    the chance an episode starts with one random allowed pick made (budgets >= 2), as there. ``reward``: the
+    per-problem scale of :class:`PretrainReward`."""
 
     STATE = ("chosen", "last", "remaining", "budget", "steps", "task")
 
@@ -137,6 +145,7 @@ class FamilyCore(Picks):
         n_max: int | None = None,
         exploring_starts: float = 0.0,
         seed: int | None = None,
+        reward: PretrainReward = PretrainReward.full,
     ) -> None:
         if not tasks:
             raise ConfigError("a family env needs at least one problem (pretrain.pool >= 1)")
@@ -145,7 +154,7 @@ class FamilyCore(Picks):
         self.n_max = int(sizes.max()) if n_max is None else int(n_max)
         if sizes.max() > self.n_max:
             raise ConfigError(f"a problem has N = {sizes.max()} segments, more than the env's {self.n_max}")
-        self.n, self.exploring_starts = n, exploring_starts
+        self.n, self.exploring_starts, self.reward = n, exploring_starts, reward
         self.rng = np.random.default_rng(seed)
         self.sizes = sizes
         self.budgets = np.array([t.problem.budget for t in self.tasks])
@@ -233,7 +242,7 @@ class FamilyCore(Picks):
         return np.concatenate([self.static[t], dynamic], axis=1).reshape(self.n, -1).astype(np.float32)
 
     def step(self, actions: np.ndarray) -> StepResult:
-        """As :meth:`PlacementCore.step`; the k-th pick's reward is v / v_full of the copy's problem."""
+        """As :meth:`PlacementCore.step`; the k-th pick's reward is v over the copy's problem's scale."""
         invalid = self.pick(actions)
         terminated, truncated = self.ended(invalid)
         velocity = np.full(self.n, np.nan)
@@ -241,15 +250,22 @@ class FamilyCore(Picks):
         for p in np.unique(self.task[terminated]):  # one batched simulation per problem
             index = np.flatnonzero(terminated & (self.task == p))
             task = self.tasks[p]
-            velocity[index] = task.velocities(self.chosen[index, : task.model.n])
-            reward[index] = velocity[index] / task.scale()
+            v = task.velocities(self.chosen[index, : task.model.n], with_full=self.reward is PretrainReward.full)
+            task.best = max(task.best, float(v.max()))
+            velocity[index] = v
+            reward[index] = v / task.scale(self.reward)
         return StepResult(reward.astype(np.float32), terminated, truncated, velocity, invalid, self.chosen.copy())
 
     # -- resume: the caches are part of the state (costs and rewards continue exactly) ---------------
     def extra_state(self) -> dict[str, Any]:
-        return {"simulated": [{k: (t.cache.values[k], c) for k, c in sorted(t.cycles.items())} for t in self.tasks]}
+        return {
+            "simulated": [{k: (t.cache.values[k], c) for k, c in sorted(t.cycles.items())} for t in self.tasks],
+            "best": [t.best for t in self.tasks],
+        }
 
     def set_extra_state(self, state: dict[str, Any]) -> None:
+        for task, best in zip(self.tasks, state["best"]):
+            task.best = float(best)
         for task, simulated in zip(self.tasks, state["simulated"]):
             task.cache.values.update({k: float(v) for k, (v, _) in simulated.items()})
             task.cycles = {k: float(c) for k, (_, c) in simulated.items()}

@@ -77,6 +77,7 @@ def pretraining_job(cfg: WormoptConf, run_dir: Path) -> PretrainingJob:
         family=problem_family.from_cfg(cfg),
         pool=int(cfg.pretrain.pool),
         base=WormModel.from_cfg(cfg),
+        reward=problem_family.PretrainReward(cfg.pretrain.reward),
         **_place(cfg, "pretrain", run_dir, None),
     )
 
