@@ -264,7 +264,8 @@ class FamilyCore(Picks):
         }
 
     def set_extra_state(self, state: dict[str, Any]) -> None:
-        for task, best in zip(self.tasks, state["best"]):
+        # a checkpoint from before pretrain.reward has no "best": it was paid by v_full, which needs none
+        for task, best in zip(self.tasks, state.get("best", [0.0] * len(self.tasks))):
             task.best = float(best)
         for task, simulated in zip(self.tasks, state["simulated"]):
             task.cache.values.update({k: float(v) for k, (v, _) in simulated.items()})
