@@ -79,7 +79,7 @@ def test_random_episodes_make_exactly_k_allowed_picks_and_are_paid_v_over_v_full
     assert core.cycles == 2 * core.evaluations  # SHORT settings: two gait cycles per configuration
 
 
-def test_reward_best_pays_v_over_the_best_met_so_far_and_simulates_no_full_activation():
+def test_reward_best_pays_v_over_the_best_met_so_far_simulates_no_full_activation_and_resumes():
     core = FamilyCore([Task.of(p, BASE) for p in (SMALL, LARGER)], 6, 10, seed=3, reward=PretrainReward.best)
     core.reset(np.arange(6))
     rng = np.random.default_rng(1)
@@ -106,6 +106,9 @@ def test_reward_best_pays_v_over_the_best_met_so_far_and_simulates_no_full_activ
     again = FamilyCore([Task.of(p, BASE) for p in (SMALL, LARGER)], 6, 10, seed=3, reward=PretrainReward.best)
     again.set_extra_state(core.extra_state())
     assert [t.best for t in again.tasks] == [t.best for t in core.tasks] and again.evaluations == core.evaluations
+    older = core_of(SMALL, LARGER, n=6, seed=3)  # a checkpoint from before pretrain.reward: no scale in it
+    older.set_extra_state({"simulated": core.extra_state()["simulated"]})
+    assert [t.best for t in older.tasks] == [0.0, 0.0] and older.evaluations == core.evaluations
 
 
 def test_a_policy_gives_the_same_logits_and_value_padded_or_not():
