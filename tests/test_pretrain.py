@@ -102,13 +102,10 @@ def test_reward_best_pays_v_over_the_best_met_so_far_simulates_no_full_activatio
     assert [t.best for t in core.tasks] == [best[0], best[1]] and max(best.values()) > 0.005
     # only the episodes' configurations were simulated: no full activation
     assert all(t.full is None for t in core.tasks) and core.evaluations == sum(len(t.cache.values) for t in core.tasks)
-    # the scale is part of the resumable state
+    # a resumed run's scale is the same, derived from the cached velocities the checkpoint holds
     again = FamilyCore([Task.of(p, BASE) for p in (SMALL, LARGER)], 6, 10, seed=3, reward=PretrainReward.best)
     again.set_extra_state(core.extra_state())
-    assert [t.best for t in again.tasks] == [t.best for t in core.tasks] and again.evaluations == core.evaluations
-    older = core_of(SMALL, LARGER, n=6, seed=3)  # a checkpoint from before pretrain.reward: no scale in it
-    older.set_extra_state({"simulated": core.extra_state()["simulated"]})
-    assert [t.best for t in older.tasks] == [0.0, 0.0] and older.evaluations == core.evaluations
+    assert [t.best for t in again.tasks] == [best[0], best[1]] and again.evaluations == core.evaluations
 
 
 def test_a_policy_gives_the_same_logits_and_value_padded_or_not():

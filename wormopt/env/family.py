@@ -72,7 +72,7 @@ class Task:
     constraint: Constraint
     cache: VelocityCache
     cycles: dict[str, float] = field(default_factory=dict)  # configuration -> gait cycles simulated
-    best: float = 0.0  # the best velocity [m/s] of a configuration an episode met (pretrain.reward=best)
+    best: float = 0.0  # pretrain.reward=best: the best velocity [m/s] of a configuration an episode met
 
     @classmethod
     def of(cls, problem: DesignProblem, base: WormModel) -> Task:
@@ -251,22 +251,19 @@ class FamilyCore(Picks):
             index = np.flatnonzero(terminated & (self.task == p))
             task = self.tasks[p]
             v = task.velocities(self.chosen[index, : task.model.n], with_full=self.reward is PretrainReward.full)
-            task.best = max(task.best, float(v.max()))
+            if self.reward is PretrainReward.best:
+                task.best = max(task.best, float(v.max()))
             velocity[index] = v
             reward[index] = v / task.scale(self.reward)
         return StepResult(reward.astype(np.float32), terminated, truncated, velocity, invalid, self.chosen.copy())
 
     # -- resume: the caches are part of the state (costs and rewards continue exactly) ---------------
     def extra_state(self) -> dict[str, Any]:
-        return {
-            "simulated": [{k: (t.cache.values[k], c) for k, c in sorted(t.cycles.items())} for t in self.tasks],
-            "best": [t.best for t in self.tasks],
-        }
+        return {"simulated": [{k: (t.cache.values[k], c) for k, c in sorted(t.cycles.items())} for t in self.tasks]}
 
     def set_extra_state(self, state: dict[str, Any]) -> None:
-        # a checkpoint from before pretrain.reward has no "best": it was paid by v_full, which needs none
-        for task, best in zip(self.tasks, state.get("best", [0.0] * len(self.tasks))):
-            task.best = float(best)
         for task, simulated in zip(self.tasks, state["simulated"]):
             task.cache.values.update({k: float(v) for k, (v, _) in simulated.items()})
             task.cycles = {k: float(c) for k, (_, c) in simulated.items()}
+            if self.reward is PretrainReward.best:  # its scale: the best of the episodes' velocities, all cached
+                task.best = max(task.cache.values.values(), default=0.0)
